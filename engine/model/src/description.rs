@@ -1,0 +1,817 @@
+//! The platform description: the TOML file as written (`raw`), and the validated, immutable [`Platform`].
+//!
+//! Loading parses with serde (unknown fields rejected) and validates once; every error names the file,
+//! the field and what is wrong. Field names and frames: see NOTATION.md.
+
+use nalgebra::{Matrix3, Vector3, Vector6};
+use std::path::Path;
+
+use crate::error::DescriptionError;
+use crate::kinematics;
+
+/// The default description, built into the binary so `sim check` runs with no file at hand.
+pub const DEFAULT_PLATFORM_TOML: &str = include_str!("../../../assets/platform.toml");
+/// The name the built-in description is reported under.
+pub const DEFAULT_PLATFORM_NAME: &str = "assets/platform.toml (built in)";
+
+/// Tolerance on |e| = 1 for a rail direction: looser than f64 rounding of a hand-typed unit vector
+/// (about 1e-16) but far tighter than any real mistake (a typo changes |e| by more than 1e-3).
+const UNIT_VECTOR_TOLERANCE: f64 = 1e-9;
+
+mod raw {
+    use serde::Deserialize;
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Description {
+        pub gravity_m_per_s2: [f64; 3],
+        pub kinematics: Kinematics,
+        pub platform: Platform,
+        pub payload: Payload,
+        pub slider: Slider,
+        pub leg: Leg,
+        pub motor: Motor,
+        pub drive: Drive,
+        pub limits: Limits,
+        pub joint: Vec<Joint>,
+    }
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Kinematics {
+        pub ik_branch: i32,
+        pub characteristic_length_m: f64,
+    }
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Platform {
+        pub mass_kg: f64,
+        pub inertia_kg_m2: [f64; 3],
+        pub com_m: [f64; 3],
+        pub home_pose: [f64; 6],
+    }
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Payload {
+        pub mass_kg: f64,
+        pub inertia_kg_m2: [f64; 3],
+        pub com_m: [f64; 3],
+        pub rated_mass_kg: f64,
+        pub rated_inertia_kg_m2: [f64; 3],
+    }
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Slider {
+        pub mass_kg: f64,
+        pub inertia_kg_m2: [f64; 3],
+        pub viscous_friction_n_s_per_m: f64,
+    }
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Leg {
+        pub length_m: f64,
+        pub mass_kg: f64,
+        pub com_from_lower_joint_m: f64,
+        pub inertia_kg_m2: [f64; 3],
+    }
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Motor {
+        pub force_constant_n_per_a: f64,
+        pub current_continuous_a: f64,
+        pub current_peak_a: f64,
+    }
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Drive {
+        pub current_continuous_a: f64,
+        pub current_peak_a: f64,
+        pub analog_a_per_v: f64,
+        pub analog_full_scale_v: f64,
+    }
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Limits {
+        pub translation_range_m: [f64; 3],
+        pub rotation_range_rad: [f64; 3],
+        pub platform_speed_m_per_s: f64,
+        pub platform_acceleration_m_per_s2: f64,
+        pub slider_speed_m_per_s: f64,
+        pub slider_acceleration_m_per_s2: f64,
+        pub min_leg_rail_cos: f64,
+        pub max_condition_number: f64,
+    }
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Joint {
+        pub rail_origin_m: [f64; 3],
+        pub rail_dir: [f64; 3],
+        pub platform_joint_m: [f64; 3],
+        pub stroke_m: [f64; 2],
+    }
+}
+
+/// Mass properties of one rigid body: mass, centre of mass in the body frame, inertia about the centre
+/// of mass with axes of the body frame (kg m^2).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MassProperties {
+    pub mass_kg: f64,
+    pub com_in_body_m: Vector3<f64>,
+    pub inertia_about_com_kg_m2: Matrix3<f64>,
+}
+
+impl MassProperties {
+    /// A body with principal moments along the body axes.
+    pub fn principal(
+        mass_kg: f64,
+        com_in_body_m: Vector3<f64>,
+        moments_kg_m2: Vector3<f64>,
+    ) -> Self {
+        Self {
+            mass_kg,
+            com_in_body_m,
+            inertia_about_com_kg_m2: Matrix3::from_diagonal(&moments_kg_m2),
+        }
+    }
+
+    /// The two bodies rigidly joined: total mass, combined centre of mass and the inertia about it
+    /// (parallel-axis theorem).
+    pub fn combined(&self, other: &MassProperties) -> MassProperties {
+        let mass_kg = self.mass_kg + other.mass_kg;
+        if mass_kg <= 0.0 {
+            return self.clone();
+        }
+        let com =
+            (self.com_in_body_m * self.mass_kg + other.com_in_body_m * other.mass_kg) / mass_kg;
+        let shifted = |b: &MassProperties| {
+            let d = b.com_in_body_m - com;
+            b.inertia_about_com_kg_m2
+                + (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * b.mass_kg
+        };
+        MassProperties {
+            mass_kg,
+            com_in_body_m: com,
+            inertia_about_com_kg_m2: shifted(self) + shifted(other),
+        }
+    }
+}
+
+/// One leg's rail and platform joint, fixed by the design.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// Slider ball-joint centre at q = 0, base frame (m).
+    pub rail_origin_in_base_m: Vector3<f64>,
+    /// Unit rail direction e_i, base frame.
+    pub rail_dir_in_base: Vector3<f64>,
+    /// Platform ball-joint centre S_i, platform frame (m).
+    pub joint_in_platform_m: Vector3<f64>,
+    /// Slider travel [min, max] along the rail (m).
+    pub stroke_m: [f64; 2],
+}
+
+/// Identical legs: fixed length, mass and inertia of an axisymmetric tube.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Leg {
+    pub length_m: f64,
+    pub mass_kg: f64,
+    /// Distance of the centre of mass from the lower (slider) joint along the leg (m).
+    pub com_from_lower_joint_m: f64,
+    /// Moment of inertia about a transverse axis through the centre of mass (kg m^2).
+    pub inertia_transverse_kg_m2: f64,
+    /// Moment of inertia about the leg's own axis (kg m^2); only the passive spin sees it.
+    pub inertia_axial_kg_m2: f64,
+}
+
+/// Linear motor and drive figures that bound the force a slider can get.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Actuation {
+    pub force_constant_n_per_a: f64,
+    pub motor_current_continuous_a: f64,
+    pub motor_current_peak_a: f64,
+    pub drive_current_continuous_a: f64,
+    pub drive_current_peak_a: f64,
+    pub analog_a_per_v: f64,
+    pub analog_full_scale_v: f64,
+}
+
+impl Actuation {
+    /// The largest current the drive chain can deliver: motor peak, drive peak and the analogue
+    /// command's full scale, whichever is lowest (A).
+    pub fn current_limit_a(&self) -> f64 {
+        self.motor_current_peak_a
+            .min(self.drive_current_peak_a)
+            .min(self.analog_a_per_v * self.analog_full_scale_v)
+    }
+    /// The largest force a slider can get (N).
+    pub fn force_limit_n(&self) -> f64 {
+        self.current_limit_a() * self.force_constant_n_per_a
+    }
+}
+
+/// Limits every planned motion is checked against.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Limits {
+    pub translation_range_m: Vector3<f64>,
+    pub rotation_range_rad: Vector3<f64>,
+    pub platform_speed_m_per_s: f64,
+    pub platform_acceleration_m_per_s2: f64,
+    pub slider_speed_m_per_s: f64,
+    pub slider_acceleration_m_per_s2: f64,
+    pub min_leg_rail_cos: f64,
+    pub max_condition_number: f64,
+}
+
+/// The validated platform description; immutable once built (state lives elsewhere).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Platform {
+    /// Where the description came from, for messages.
+    pub source: String,
+    pub gravity_m_per_s2: Vector3<f64>,
+    /// Sign of the square root in the closed-form inverse kinematics (-1 or +1).
+    pub ik_branch: f64,
+    pub characteristic_length_m: f64,
+    /// The plate alone.
+    pub plate: MassProperties,
+    /// The payload alone (mass 0 when none is mounted).
+    pub payload: MassProperties,
+    pub rated_payload: MassProperties,
+    /// Plate and payload combined: the body the dynamics moves.
+    pub top: MassProperties,
+    pub slider_mass_kg: f64,
+    pub slider_inertia_kg_m2: Vector3<f64>,
+    pub slider_viscous_n_s_per_m: f64,
+    pub leg: Leg,
+    pub actuation: Actuation,
+    pub limits: Limits,
+    pub joints: [Joint; 6],
+    /// Home pose (x, y, z in m; alpha, beta, gamma in rad).
+    pub home: Vector6<f64>,
+    /// Slider positions at home (m).
+    pub home_q_m: Vector6<f64>,
+}
+
+impl Platform {
+    /// The built-in default description.
+    pub fn default_platform() -> Result<Platform, DescriptionError> {
+        Self::from_toml_str(DEFAULT_PLATFORM_TOML, DEFAULT_PLATFORM_NAME)
+    }
+
+    /// Loads and validates a description file.
+    pub fn load(path: &Path) -> Result<Platform, DescriptionError> {
+        let source = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| DescriptionError::Io {
+            file: source.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml_str(&text, &source)
+    }
+
+    /// Parses and validates a description; `source` names it in errors.
+    pub fn from_toml_str(text: &str, source: &str) -> Result<Platform, DescriptionError> {
+        let raw: raw::Description = toml::from_str(text).map_err(|e| DescriptionError::Parse {
+            file: source.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        build(raw, source)
+    }
+
+    /// The same platform with another payload mounted, re-validated (home must stay reachable).
+    pub fn with_payload(&self, payload: MassProperties) -> Result<Platform, DescriptionError> {
+        let mut p = self.clone();
+        let field = |f: &str| format!("payload.{f}");
+        check_mass(&p.source, &field("mass_kg"), payload.mass_kg, true)?;
+        check_inertia(
+            &p.source,
+            &field("inertia_kg_m2"),
+            &payload.inertia_about_com_kg_m2,
+            payload.mass_kg,
+        )?;
+        p.payload = payload;
+        p.top = p.plate.combined(&p.payload);
+        finish(p)
+    }
+
+    /// The rated payload of the description (Table 1: 5 kg), scaled to `mass_kg` when given: a block of
+    /// the same shape and density scaled in mass keeps its inertia per kilogram.
+    pub fn rated_payload_scaled(&self, mass_kg: f64) -> MassProperties {
+        let r = &self.rated_payload;
+        let scale = if r.mass_kg > 0.0 {
+            mass_kg / r.mass_kg
+        } else {
+            0.0
+        };
+        MassProperties {
+            mass_kg,
+            com_in_body_m: r.com_in_body_m,
+            inertia_about_com_kg_m2: r.inertia_about_com_kg_m2 * scale,
+        }
+    }
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+fn err(file: &str, field: &str, problem: String) -> DescriptionError {
+    DescriptionError::Invalid {
+        file: file.to_string(),
+        field: field.to_string(),
+        problem,
+    }
+}
+
+fn check_finite(file: &str, field: &str, values: &[f64]) -> Result<(), DescriptionError> {
+    match values.iter().find(|v| !v.is_finite()) {
+        Some(v) => Err(err(
+            file,
+            field,
+            format!("expected a finite number, found {v}"),
+        )),
+        None => Ok(()),
+    }
+}
+
+fn check_positive(file: &str, field: &str, value: f64) -> Result<(), DescriptionError> {
+    if value > 0.0 && value.is_finite() {
+        Ok(())
+    } else {
+        Err(err(
+            file,
+            field,
+            format!("expected a positive number, found {value}"),
+        ))
+    }
+}
+
+fn check_mass(
+    file: &str,
+    field: &str,
+    mass: f64,
+    zero_allowed: bool,
+) -> Result<(), DescriptionError> {
+    if !mass.is_finite() || mass < 0.0 || (mass == 0.0 && !zero_allowed) {
+        let expected = if zero_allowed {
+            "zero or positive"
+        } else {
+            "positive"
+        };
+        return Err(err(
+            file,
+            field,
+            format!("expected a {expected} mass in kg, found {mass}"),
+        ));
+    }
+    Ok(())
+}
+
+/// An inertia must be positive definite for a body with mass (and zero for a massless payload), and its
+/// principal moments must satisfy the triangle inequality of a real body.
+fn check_inertia(
+    file: &str,
+    field: &str,
+    inertia: &Matrix3<f64>,
+    mass: f64,
+) -> Result<(), DescriptionError> {
+    check_finite(file, field, inertia.as_slice())?;
+    let moments = inertia.symmetric_eigenvalues();
+    if mass == 0.0 {
+        if moments.iter().any(|m| *m != 0.0) {
+            return Err(err(
+                file,
+                field,
+                format!("a zero mass needs a zero inertia, found moments {moments:?}"),
+            ));
+        }
+        return Ok(());
+    }
+    if moments.iter().any(|m| *m <= 0.0) {
+        return Err(err(
+            file,
+            field,
+            format!(
+                "expected positive moments of inertia in kg m^2, found {:?}",
+                moments.as_slice()
+            ),
+        ));
+    }
+    let (a, b, c) = (moments[0], moments[1], moments[2]);
+    let slack = 1e-12 * (a + b + c);
+    if a + b < c - slack || b + c < a - slack || a + c < b - slack {
+        return Err(err(
+            file,
+            field,
+            format!(
+                "moments {:?} break the triangle inequality: no real body has them",
+                moments.as_slice()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn build(r: raw::Description, file: &str) -> Result<Platform, DescriptionError> {
+    check_finite(file, "gravity_m_per_s2", &r.gravity_m_per_s2)?;
+    let ik_branch = match r.kinematics.ik_branch {
+        -1 => -1.0,
+        1 => 1.0,
+        other => {
+            return Err(err(
+                file,
+                "kinematics.ik_branch",
+                format!("expected -1 or 1, found {other}"),
+            ));
+        }
+    };
+    check_positive(
+        file,
+        "kinematics.characteristic_length_m",
+        r.kinematics.characteristic_length_m,
+    )?;
+
+    check_mass(file, "platform.mass_kg", r.platform.mass_kg, false)?;
+    check_finite(file, "platform.com_m", &r.platform.com_m)?;
+    check_finite(file, "platform.home_pose", &r.platform.home_pose)?;
+    let plate = MassProperties::principal(
+        r.platform.mass_kg,
+        v3(r.platform.com_m),
+        v3(r.platform.inertia_kg_m2),
+    );
+    check_inertia(
+        file,
+        "platform.inertia_kg_m2",
+        &plate.inertia_about_com_kg_m2,
+        plate.mass_kg,
+    )?;
+
+    check_mass(file, "payload.mass_kg", r.payload.mass_kg, true)?;
+    check_finite(file, "payload.com_m", &r.payload.com_m)?;
+    let payload = MassProperties::principal(
+        r.payload.mass_kg,
+        v3(r.payload.com_m),
+        v3(r.payload.inertia_kg_m2),
+    );
+    check_inertia(
+        file,
+        "payload.inertia_kg_m2",
+        &payload.inertia_about_com_kg_m2,
+        payload.mass_kg,
+    )?;
+    check_mass(file, "payload.rated_mass_kg", r.payload.rated_mass_kg, true)?;
+    let rated_payload = MassProperties::principal(
+        r.payload.rated_mass_kg,
+        v3(r.payload.com_m),
+        v3(r.payload.rated_inertia_kg_m2),
+    );
+    check_inertia(
+        file,
+        "payload.rated_inertia_kg_m2",
+        &rated_payload.inertia_about_com_kg_m2,
+        rated_payload.mass_kg,
+    )?;
+
+    check_mass(file, "slider.mass_kg", r.slider.mass_kg, false)?;
+    let slider_inertia = v3(r.slider.inertia_kg_m2);
+    check_inertia(
+        file,
+        "slider.inertia_kg_m2",
+        &Matrix3::from_diagonal(&slider_inertia),
+        r.slider.mass_kg,
+    )?;
+    let viscous = r.slider.viscous_friction_n_s_per_m;
+    if !(viscous.is_finite() && viscous >= 0.0) {
+        return Err(err(
+            file,
+            "slider.viscous_friction_n_s_per_m",
+            format!("expected zero or a positive number, found {viscous}"),
+        ));
+    }
+
+    check_positive(file, "leg.length_m", r.leg.length_m)?;
+    check_mass(file, "leg.mass_kg", r.leg.mass_kg, false)?;
+    let com = r.leg.com_from_lower_joint_m;
+    if !(com.is_finite() && (0.0..=r.leg.length_m).contains(&com)) {
+        return Err(err(
+            file,
+            "leg.com_from_lower_joint_m",
+            format!(
+                "expected a distance between 0 and the leg length {} m, found {com}",
+                r.leg.length_m
+            ),
+        ));
+    }
+    let li = r.leg.inertia_kg_m2;
+    check_inertia(
+        file,
+        "leg.inertia_kg_m2",
+        &Matrix3::from_diagonal(&v3(li)),
+        r.leg.mass_kg,
+    )?;
+    if (li[0] - li[1]).abs() > 1e-12 * li[0].abs() {
+        return Err(err(
+            file,
+            "leg.inertia_kg_m2",
+            format!(
+                "a leg is an axisymmetric tube: expected equal transverse moments, found {} and {}",
+                li[0], li[1]
+            ),
+        ));
+    }
+
+    let m = &r.motor;
+    let d = &r.drive;
+    for (field, v) in [
+        ("motor.force_constant_n_per_a", m.force_constant_n_per_a),
+        ("motor.current_continuous_a", m.current_continuous_a),
+        ("motor.current_peak_a", m.current_peak_a),
+        ("drive.current_continuous_a", d.current_continuous_a),
+        ("drive.current_peak_a", d.current_peak_a),
+        ("drive.analog_a_per_v", d.analog_a_per_v),
+        ("drive.analog_full_scale_v", d.analog_full_scale_v),
+    ] {
+        check_positive(file, field, v)?;
+    }
+    if m.current_peak_a < m.current_continuous_a {
+        return Err(err(
+            file,
+            "motor.current_peak_a",
+            format!(
+                "expected at least the continuous current {} A, found {}",
+                m.current_continuous_a, m.current_peak_a
+            ),
+        ));
+    }
+
+    let l = &r.limits;
+    check_finite(file, "limits.translation_range_m", &l.translation_range_m)?;
+    check_finite(file, "limits.rotation_range_rad", &l.rotation_range_rad)?;
+    for (field, v) in [
+        ("limits.platform_speed_m_per_s", l.platform_speed_m_per_s),
+        (
+            "limits.platform_acceleration_m_per_s2",
+            l.platform_acceleration_m_per_s2,
+        ),
+        ("limits.slider_speed_m_per_s", l.slider_speed_m_per_s),
+        (
+            "limits.slider_acceleration_m_per_s2",
+            l.slider_acceleration_m_per_s2,
+        ),
+        ("limits.min_leg_rail_cos", l.min_leg_rail_cos),
+        ("limits.max_condition_number", l.max_condition_number),
+    ] {
+        check_positive(file, field, v)?;
+    }
+    if l.min_leg_rail_cos >= 1.0 {
+        return Err(err(
+            file,
+            "limits.min_leg_rail_cos",
+            format!("expected a value below 1, found {}", l.min_leg_rail_cos),
+        ));
+    }
+
+    if r.joint.len() != 6 {
+        return Err(err(
+            file,
+            "joint",
+            format!("a 6-PSS has six [[joint]] tables, found {}", r.joint.len()),
+        ));
+    }
+    let mut joints = Vec::with_capacity(6);
+    for (i, j) in r.joint.iter().enumerate() {
+        let field = |f: &str| format!("joint[{}].{f}", i + 1);
+        check_finite(file, &field("rail_origin_m"), &j.rail_origin_m)?;
+        check_finite(file, &field("platform_joint_m"), &j.platform_joint_m)?;
+        check_finite(file, &field("rail_dir"), &j.rail_dir)?;
+        check_finite(file, &field("stroke_m"), &j.stroke_m)?;
+        let e = v3(j.rail_dir);
+        if (e.norm() - 1.0).abs() > UNIT_VECTOR_TOLERANCE {
+            return Err(err(
+                file,
+                &field("rail_dir"),
+                format!(
+                    "expected a unit vector, found {:?} of length {}",
+                    j.rail_dir,
+                    e.norm()
+                ),
+            ));
+        }
+        if j.stroke_m[0] >= j.stroke_m[1] {
+            return Err(err(
+                file,
+                &field("stroke_m"),
+                format!("expected [min, max] with min < max, found {:?}", j.stroke_m),
+            ));
+        }
+        joints.push(Joint {
+            rail_origin_in_base_m: v3(j.rail_origin_m),
+            rail_dir_in_base: e,
+            joint_in_platform_m: v3(j.platform_joint_m),
+            stroke_m: j.stroke_m,
+        });
+    }
+    let joints: [Joint; 6] = joints
+        .try_into()
+        .map_err(|_| err(file, "joint", "expected six joints".to_string()))?;
+
+    let top = plate.combined(&payload);
+    let platform = Platform {
+        source: file.to_string(),
+        gravity_m_per_s2: v3(r.gravity_m_per_s2),
+        ik_branch,
+        characteristic_length_m: r.kinematics.characteristic_length_m,
+        plate,
+        payload,
+        rated_payload,
+        top,
+        slider_mass_kg: r.slider.mass_kg,
+        slider_inertia_kg_m2: slider_inertia,
+        slider_viscous_n_s_per_m: viscous,
+        leg: Leg {
+            length_m: r.leg.length_m,
+            mass_kg: r.leg.mass_kg,
+            com_from_lower_joint_m: com,
+            inertia_transverse_kg_m2: li[0],
+            inertia_axial_kg_m2: li[2],
+        },
+        actuation: Actuation {
+            force_constant_n_per_a: m.force_constant_n_per_a,
+            motor_current_continuous_a: m.current_continuous_a,
+            motor_current_peak_a: m.current_peak_a,
+            drive_current_continuous_a: d.current_continuous_a,
+            drive_current_peak_a: d.current_peak_a,
+            analog_a_per_v: d.analog_a_per_v,
+            analog_full_scale_v: d.analog_full_scale_v,
+        },
+        limits: Limits {
+            translation_range_m: v3(l.translation_range_m),
+            rotation_range_rad: v3(l.rotation_range_rad),
+            platform_speed_m_per_s: l.platform_speed_m_per_s,
+            platform_acceleration_m_per_s2: l.platform_acceleration_m_per_s2,
+            slider_speed_m_per_s: l.slider_speed_m_per_s,
+            slider_acceleration_m_per_s2: l.slider_acceleration_m_per_s2,
+            min_leg_rail_cos: l.min_leg_rail_cos,
+            max_condition_number: l.max_condition_number,
+        },
+        joints,
+        home: Vector6::from_row_slice(&r.platform.home_pose),
+        home_q_m: Vector6::zeros(),
+    };
+    finish(platform)
+}
+
+/// Checks the home pose against the geometry and fills in the home slider positions.
+fn finish(mut p: Platform) -> Result<Platform, DescriptionError> {
+    let file = p.source.clone();
+    let cfg = kinematics::inverse_kinematics(&p, &p.home).map_err(|e| {
+        err(
+            &file,
+            "platform.home_pose",
+            format!("home pose is not reachable: {e}"),
+        )
+    })?;
+    for (i, leg) in cfg.legs.iter().enumerate() {
+        let stroke = p.joints[i].stroke_m;
+        if !(stroke[0] <= leg.q_m && leg.q_m <= stroke[1]) {
+            return Err(err(
+                &file,
+                &format!("joint[{}].stroke_m", i + 1),
+                format!(
+                    "the stroke [{}, {}] m does not contain the home position q = {:.6} m",
+                    stroke[0], stroke[1], leg.q_m
+                ),
+            ));
+        }
+    }
+    let check = kinematics::check_pose(&p, &cfg);
+    if let Err(e) = check {
+        return Err(err(
+            &file,
+            "platform.home_pose",
+            format!("home pose is not usable: {e}"),
+        ));
+    }
+    p.home_q_m = cfg.q_m();
+    Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn with_edit(from: &str, to: &str) -> Result<Platform, DescriptionError> {
+        assert!(
+            DEFAULT_PLATFORM_TOML.contains(from),
+            "test edit {from:?} not in the default file"
+        );
+        Platform::from_toml_str(&DEFAULT_PLATFORM_TOML.replacen(from, to, 1), "edited.toml")
+    }
+
+    fn message(r: Result<Platform, DescriptionError>) -> String {
+        match r {
+            Ok(_) => panic!("expected an error"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn default_loads_with_home_at_zero_slider_positions() {
+        let p = Platform::default_platform().expect("default description");
+        assert!(p.home_q_m.amax() < 1e-12, "home q = {:?}", p.home_q_m);
+        assert_eq!(p.top.mass_kg, 4.0);
+    }
+
+    #[test]
+    fn unknown_field_is_rejected_with_line_and_name() {
+        let m = message(with_edit("mass_kg = 4.0", "mass_kg = 4.0\nmas = 1.0"));
+        assert!(
+            m.contains("edited.toml") && m.contains("unknown field") && m.contains("mas"),
+            "{m}"
+        );
+        assert!(m.contains("line"), "no line number in: {m}");
+    }
+
+    #[test]
+    fn rail_direction_not_unit() {
+        let m = message(with_edit(
+            "rail_dir = [-1.0, 0.0, 0.0]",
+            "rail_dir = [-1.0, 0.1, 0.0]",
+        ));
+        assert!(
+            m.contains("joint[1].rail_dir") && m.contains("unit vector"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn zero_or_negative_mass() {
+        let m = message(with_edit("mass_kg = 2.0", "mass_kg = -2.0"));
+        assert!(m.contains("slider.mass_kg") && m.contains("-2"), "{m}");
+        let m = message(with_edit("mass_kg = 0.4", "mass_kg = 0.0"));
+        assert!(m.contains("leg.mass_kg"), "{m}");
+    }
+
+    #[test]
+    fn inertia_not_positive() {
+        let m = message(with_edit(
+            "inertia_kg_m2 = [0.06303333333333333, 0.06303333333333333, 0.125]",
+            "inertia_kg_m2 = [0.063, -0.063, 0.125]",
+        ));
+        assert!(
+            m.contains("platform.inertia_kg_m2") && m.contains("positive"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn home_unreachable_and_leg_cannot_reach() {
+        let m = message(with_edit(
+            "home_pose = [0.0, 0.0, 0.6,",
+            "home_pose = [0.0, 0.0, 1.6,",
+        ));
+        assert!(m.contains("platform.home_pose") && m.contains("leg"), "{m}");
+        let m = message(with_edit("length_m = 0.9", "length_m = 0.5"));
+        assert!(
+            m.contains("platform.home_pose") && m.contains("cannot reach"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn stroke_must_contain_home() {
+        let m = message(with_edit(
+            "stroke_m = [-0.2, 0.2]",
+            "stroke_m = [0.05, 0.2]",
+        ));
+        assert!(
+            m.contains("joint[1].stroke_m") && m.contains("home position"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn six_joints_exactly() {
+        let cut = DEFAULT_PLATFORM_TOML.rfind("[[joint]]").expect("joints");
+        let m = message(Platform::from_toml_str(
+            &DEFAULT_PLATFORM_TOML[..cut],
+            "five.toml",
+        ));
+        assert!(m.contains("six") && m.contains("found 5"), "{m}");
+    }
+
+    #[test]
+    fn payload_override_combines_mass_and_inertia() {
+        let p = Platform::default_platform().expect("default");
+        let rated = p.rated_payload_scaled(5.0);
+        let q = p.with_payload(rated).expect("rated payload");
+        assert_eq!(q.top.mass_kg, 9.0);
+        // Combined COM: (4 * 0.025 + 5 * 0.081) / 9.
+        assert!((q.top.com_in_body_m.z - (4.0 * 0.025 + 5.0 * 0.081) / 9.0).abs() < 1e-15);
+        // Parallel axis: transverse moment grows by each mass times its squared offset from the new COM.
+        let c = q.top.com_in_body_m.z;
+        let expect = 0.06303333333333333
+            + 4.0 * (0.025 - c).powi(2)
+            + 0.012826666666666667
+            + 5.0 * (0.081 - c).powi(2);
+        assert!((q.top.inertia_about_com_kg_m2[(0, 0)] - expect).abs() < 1e-15);
+        let bad = MassProperties::principal(-1.0, Vector3::zeros(), Vector3::zeros());
+        assert!(p.with_payload(bad).is_err());
+    }
+}

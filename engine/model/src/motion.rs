@@ -1,0 +1,337 @@
+//! Planned platform motions (sums of sines about the home pose) and the check that refuses an
+//! unreachable or over-limit motion before anything runs.
+
+use nalgebra::Vector6;
+
+use crate::description::Platform;
+use crate::dynamics::inverse_dynamics_at;
+use crate::error::{LimitError, MotionError, Quantity};
+use crate::kinematics::{
+    self, accel_from_pose_rates, check_pose, inverse_kinematics, jacobian, twist_from_pose_rates,
+};
+
+/// One of the six pose coordinates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+    Alpha,
+    Beta,
+    Gamma,
+}
+
+impl Axis {
+    pub const ALL: [Axis; 6] = [
+        Axis::X,
+        Axis::Y,
+        Axis::Z,
+        Axis::Alpha,
+        Axis::Beta,
+        Axis::Gamma,
+    ];
+
+    /// Index into a pose vector.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+    /// True for alpha, beta, gamma (amplitudes in rad).
+    pub fn is_rotation(self) -> bool {
+        self.index() >= 3
+    }
+    pub fn name(self) -> &'static str {
+        ["x", "y", "z", "alpha", "beta", "gamma"][self.index()]
+    }
+    /// Parses `x`, `y`, `z`, `alpha`, `beta`, `gamma`.
+    pub fn parse(s: &str) -> Option<Axis> {
+        Axis::ALL.into_iter().find(|a| a.name() == s)
+    }
+}
+
+/// One sinusoidal component: `amplitude * cos(2 pi f t + phase)` on one pose coordinate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sine {
+    pub axis: Axis,
+    /// m for x, y, z; rad for alpha, beta, gamma.
+    pub amplitude: f64,
+    pub freq_hz: f64,
+    pub phase_rad: f64,
+}
+
+/// A motion about a centre pose: the sum of its sines, in the paper's form `home + A cos(2 pi f t)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Motion {
+    pub centre: Vector6<f64>,
+    pub sines: Vec<Sine>,
+}
+
+/// Pose, pose rates and the twist and its derivative at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotionSample {
+    pub pose: Vector6<f64>,
+    pub pose_rate: Vector6<f64>,
+    pub pose_acc: Vector6<f64>,
+    /// [v; omega], base frame.
+    pub twist: Vector6<f64>,
+    /// [a; omega_dot], base frame.
+    pub accel: Vector6<f64>,
+}
+
+impl Motion {
+    /// A single sine on one axis about `centre`.
+    pub fn sine(
+        centre: Vector6<f64>,
+        axis: Axis,
+        amplitude: f64,
+        freq_hz: f64,
+        phase_rad: f64,
+    ) -> Motion {
+        Motion {
+            centre,
+            sines: vec![Sine {
+                axis,
+                amplitude,
+                freq_hz,
+                phase_rad,
+            }],
+        }
+    }
+
+    /// The motion's state at time `t_s`.
+    pub fn sample(&self, t_s: f64) -> MotionSample {
+        let mut pose = self.centre;
+        let mut rate = Vector6::zeros();
+        let mut acc = Vector6::zeros();
+        for s in &self.sines {
+            let w = 2.0 * std::f64::consts::PI * s.freq_hz;
+            let (sn, cs) = (w * t_s + s.phase_rad).sin_cos();
+            let i = s.axis.index();
+            pose[i] += s.amplitude * cs;
+            rate[i] -= s.amplitude * w * sn;
+            acc[i] -= s.amplitude * w * w * cs;
+        }
+        MotionSample {
+            pose,
+            pose_rate: rate,
+            pose_acc: acc,
+            twist: twist_from_pose_rates(&pose, &rate),
+            accel: accel_from_pose_rates(&pose, &rate, &acc),
+        }
+    }
+}
+
+/// The extremes a motion reaches, reported with the limits so a user sees the margins.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionReport {
+    pub samples: usize,
+    pub q_min_m: Vector6<f64>,
+    pub q_max_m: Vector6<f64>,
+    pub max_slider_speed_m_per_s: f64,
+    pub max_slider_acceleration_m_per_s2: f64,
+    pub max_force_n: f64,
+    pub min_leg_rail_cos: f64,
+    pub max_condition_number: f64,
+    pub max_platform_speed_m_per_s: f64,
+    pub max_platform_acceleration_m_per_s2: f64,
+}
+
+/// Checks a motion over `[0, duration_s]` sampled at `rate_hz`: reach, stroke, leg-to-rail angle,
+/// condition number, translation and rotation range, platform and slider speed and acceleration, and
+/// the slider force of the inverse dynamics against the drive chain's force limit. The first failure is
+/// returned with its time, leg and quantity.
+pub fn check_motion(
+    p: &Platform,
+    motion: &Motion,
+    duration_s: f64,
+    rate_hz: f64,
+) -> Result<MotionReport, MotionError> {
+    let n = (duration_s * rate_hz).round().max(0.0) as usize + 1;
+    let lim = &p.limits;
+    let force_limit = p.actuation.force_limit_n();
+    let mut rep = MotionReport {
+        samples: n,
+        q_min_m: Vector6::repeat(f64::INFINITY),
+        q_max_m: Vector6::repeat(f64::NEG_INFINITY),
+        max_slider_speed_m_per_s: 0.0,
+        max_slider_acceleration_m_per_s2: 0.0,
+        max_force_n: 0.0,
+        min_leg_rail_cos: f64::INFINITY,
+        max_condition_number: 0.0,
+        max_platform_speed_m_per_s: 0.0,
+        max_platform_acceleration_m_per_s2: 0.0,
+    };
+    for k in 0..n {
+        let t = k as f64 / rate_hz;
+        let s = motion.sample(t);
+        let at = |e: LimitError| {
+            MotionError::Limit(LimitError {
+                time_s: Some(t),
+                ..e
+            })
+        };
+        let over = |leg: Option<usize>, quantity, value: f64, limit: f64, unit| {
+            MotionError::Limit(LimitError {
+                time_s: Some(t),
+                leg,
+                quantity,
+                value,
+                limit,
+                unit,
+            })
+        };
+        for a in 0..3 {
+            let d = s.pose[a] - p.home[a];
+            if d.abs() > lim.translation_range_m[a] * (1.0 + 1e-12) {
+                return Err(over(
+                    None,
+                    Quantity::Translation,
+                    d,
+                    lim.translation_range_m[a].copysign(d),
+                    "m",
+                ));
+            }
+            let r = s.pose[a + 3] - p.home[a + 3];
+            if r.abs() > lim.rotation_range_rad[a] * (1.0 + 1e-12) {
+                return Err(over(
+                    None,
+                    Quantity::Rotation,
+                    r,
+                    lim.rotation_range_rad[a].copysign(r),
+                    "rad",
+                ));
+            }
+        }
+        let cfg = inverse_kinematics(p, &s.pose)
+            .map_err(|source| MotionError::Kinematics { time_s: t, source })?;
+        let margins = check_pose(p, &cfg).map_err(at)?;
+        let speed = s.twist.fixed_rows::<3>(0).norm();
+        if speed > lim.platform_speed_m_per_s {
+            return Err(over(
+                None,
+                Quantity::PlatformSpeed,
+                speed,
+                lim.platform_speed_m_per_s,
+                "m/s",
+            ));
+        }
+        let acc = s.accel.fixed_rows::<3>(0).norm();
+        if acc > lim.platform_acceleration_m_per_s2 {
+            return Err(over(
+                None,
+                Quantity::PlatformAcceleration,
+                acc,
+                lim.platform_acceleration_m_per_s2,
+                "m/s^2",
+            ));
+        }
+        let jac = jacobian(&cfg);
+        let q_dot = jac * s.twist;
+        let q_ddot = jac * s.accel + kinematics::bias_acceleration(p, &cfg, &s.twist);
+        let force = inverse_dynamics_at(p, &cfg, &s.twist, &s.accel)
+            .map_err(|source| MotionError::Kinematics { time_s: t, source })?;
+        for i in 0..6 {
+            let leg = Some(i + 1);
+            if q_dot[i].abs() > lim.slider_speed_m_per_s {
+                return Err(over(
+                    leg,
+                    Quantity::SliderSpeed,
+                    q_dot[i],
+                    lim.slider_speed_m_per_s,
+                    "m/s",
+                ));
+            }
+            if q_ddot[i].abs() > lim.slider_acceleration_m_per_s2 {
+                return Err(over(
+                    leg,
+                    Quantity::SliderAcceleration,
+                    q_ddot[i],
+                    lim.slider_acceleration_m_per_s2,
+                    "m/s^2",
+                ));
+            }
+            if !(force[i].abs() <= force_limit) {
+                return Err(over(leg, Quantity::SliderForce, force[i], force_limit, "N"));
+            }
+            rep.q_min_m[i] = rep.q_min_m[i].min(cfg.legs[i].q_m);
+            rep.q_max_m[i] = rep.q_max_m[i].max(cfg.legs[i].q_m);
+        }
+        rep.max_slider_speed_m_per_s = rep.max_slider_speed_m_per_s.max(q_dot.amax());
+        rep.max_slider_acceleration_m_per_s2 =
+            rep.max_slider_acceleration_m_per_s2.max(q_ddot.amax());
+        rep.max_force_n = rep.max_force_n.max(force.amax());
+        rep.min_leg_rail_cos = rep.min_leg_rail_cos.min(margins.min_leg_rail_cos);
+        rep.max_condition_number = rep.max_condition_number.max(margins.condition_number);
+        rep.max_platform_speed_m_per_s = rep.max_platform_speed_m_per_s.max(speed);
+        rep.max_platform_acceleration_m_per_s2 = rep.max_platform_acceleration_m_per_s2.max(acc);
+    }
+    Ok(rep)
+}
+
+/// How far the platform can go from home along one axis, in one direction, before a single-pose check
+/// (reach, stroke, leg-to-rail angle, condition number) fails: bisection to 1e-6 of the search span.
+pub fn reachable_extent(p: &Platform, axis: Axis, direction: f64, span: f64) -> f64 {
+    let ok = |d: f64| {
+        let mut pose = p.home;
+        pose[axis.index()] += direction * d;
+        inverse_kinematics(p, &pose)
+            .ok()
+            .is_some_and(|cfg| check_pose(p, &cfg).is_ok())
+    };
+    if ok(span) {
+        return span;
+    }
+    // Scan first so a pocket of failure near home is not jumped over, then bisect the first failure.
+    let steps = 200;
+    let mut good = 0.0;
+    for k in 1..=steps {
+        let d = span * k as f64 / steps as f64;
+        if !ok(d) {
+            let (mut lo, mut hi) = (good, d);
+            while hi - lo > 1e-6 * span {
+                let mid = 0.5 * (lo + hi);
+                if ok(mid) { lo = mid } else { hi = mid }
+            }
+            return lo;
+        }
+        good = d;
+    }
+    span
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_motion_passes_with_margins() {
+        let p = Platform::default_platform().expect("default");
+        let m = Motion::sine(p.home, Axis::Z, 0.06, 0.5, 0.0);
+        let rep = check_motion(&p, &m, 2.0, 500.0).expect("z = 60 mm cos(pi t) is within limits");
+        assert!(rep.max_force_n > 9.0 && rep.max_force_n < p.actuation.force_limit_n());
+    }
+
+    #[test]
+    fn over_stroke_is_refused_with_time_leg_and_quantity() {
+        let p = Platform::default_platform().expect("default");
+        let mut p2 = p.clone();
+        p2.limits.translation_range_m.x = 1.0; // let the stroke be what fails
+        let m = Motion::sine(p.home, Axis::X, 0.25, 0.5, 0.0);
+        match check_motion(&p2, &m, 2.0, 500.0) {
+            Err(MotionError::Limit(e)) => {
+                assert_eq!(e.quantity, Quantity::Stroke);
+                assert_eq!(e.time_s, Some(0.0));
+                assert!(e.leg.is_some());
+            }
+            other => panic!("expected a stroke refusal, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn over_acceleration_is_refused() {
+        let p = Platform::default_platform().expect("default");
+        // 10 mm at 10 Hz: a = 0.01 (20 pi)^2 = 39.5 m/s^2 > 10 m/s^2.
+        let m = Motion::sine(p.home, Axis::Z, 0.01, 10.0, 0.0);
+        let e = check_motion(&p, &m, 1.0, 2500.0).expect_err("too fast");
+        assert!(e.to_string().contains("acceleration"), "{e}");
+    }
+}
