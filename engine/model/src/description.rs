@@ -268,8 +268,11 @@ impl Platform {
     /// Parses and validates a description; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Platform, DescriptionError> {
         let raw: raw::Description = toml::from_str(text).map_err(|e| DescriptionError::Parse {
-            file: source.to_string(),
-            message: e.to_string().trim_end().to_string(),
+            file: match e.span() {
+                Some(span) => format!("{source}:{}", line_column(text, span.start)),
+                None => source.to_string(),
+            },
+            message: e.message().to_string(),
         })?;
         build(raw, source)
     }
@@ -305,6 +308,14 @@ impl Platform {
             inertia_about_com_kg_m2: r.inertia_about_com_kg_m2 * scale,
         }
     }
+}
+
+/// `line:column` (1-based) of a byte offset, for error messages.
+fn line_column(text: &str, offset: usize) -> String {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    format!("{line}:{column}")
 }
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
@@ -725,7 +736,16 @@ mod tests {
             m.contains("edited.toml") && m.contains("unknown field") && m.contains("mas"),
             "{m}"
         );
-        assert!(m.contains("line"), "no line number in: {m}");
+        // The inserted key is on the line after the platform's mass, at column 1.
+        let line = DEFAULT_PLATFORM_TOML
+            .lines()
+            .position(|l| l.starts_with("mass_kg = 4.0"))
+            .expect("mass line")
+            + 2;
+        assert!(
+            m.starts_with(&format!("edited.toml:{line}:1:")),
+            "no line:column in: {m}"
+        );
     }
 
     #[test]

@@ -102,14 +102,15 @@ impl fmt::Display for LimitError {
     }
 }
 
-/// Why a motion was refused before it ran.
+/// Why a motion was refused before it ran. The inner errors are part of the message, not a `source`,
+/// so a report chain prints them once.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MotionError {
     #[error("motion refused: {0}")]
-    Limit(#[from] LimitError),
-    #[error("motion refused: at t = {time_s:.4} s: {source}")]
+    Limit(LimitError),
+    #[error("motion refused: at t = {time_s:.4} s: {reason}")]
     Kinematics {
         time_s: f64,
-        source: KinematicsError,
+        reason: KinematicsError,
     },
 }

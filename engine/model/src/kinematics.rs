@@ -333,7 +333,7 @@ pub fn check_pose(p: &Platform, cfg: &Configuration) -> Result<PoseMargins, Limi
         min_cos = min_cos.min(c);
     }
     let cond = condition_number(p, &jacobian(cfg));
-    if !(cond <= p.limits.max_condition_number) {
+    if cond.is_nan() || cond > p.limits.max_condition_number {
         return Err(fail(
             None,
             Quantity::ConditionNumber,

@@ -202,7 +202,7 @@ pub fn check_motion(
             }
         }
         let cfg = inverse_kinematics(p, &s.pose)
-            .map_err(|source| MotionError::Kinematics { time_s: t, source })?;
+            .map_err(|reason| MotionError::Kinematics { time_s: t, reason })?;
         let margins = check_pose(p, &cfg).map_err(at)?;
         let speed = s.twist.fixed_rows::<3>(0).norm();
         if speed > lim.platform_speed_m_per_s {
@@ -228,7 +228,7 @@ pub fn check_motion(
         let q_dot = jac * s.twist;
         let q_ddot = jac * s.accel + kinematics::bias_acceleration(p, &cfg, &s.twist);
         let force = inverse_dynamics_at(p, &cfg, &s.twist, &s.accel)
-            .map_err(|source| MotionError::Kinematics { time_s: t, source })?;
+            .map_err(|reason| MotionError::Kinematics { time_s: t, reason })?;
         for i in 0..6 {
             let leg = Some(i + 1);
             if q_dot[i].abs() > lim.slider_speed_m_per_s {
@@ -249,7 +249,7 @@ pub fn check_motion(
                     "m/s^2",
                 ));
             }
-            if !(force[i].abs() <= force_limit) {
+            if force[i].is_nan() || force[i].abs() > force_limit {
                 return Err(over(leg, Quantity::SliderForce, force[i], force_limit, "N"));
             }
             rep.q_min_m[i] = rep.q_min_m[i].min(cfg.legs[i].q_m);

@@ -1,0 +1,161 @@
+//! `sim check [PLATFORM]`: validate a description and print what a user needs to know about it.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use nalgebra::Vector6;
+use sim_model::dynamics::static_forces;
+use sim_model::kinematics::{check_pose, condition_number, inverse_kinematics, jacobian};
+use sim_model::motion::reachable_extent;
+use sim_model::{Axis, Platform};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Platform description (TOML); the built-in assets/platform.toml when omitted.
+    pub platform: Option<PathBuf>,
+}
+
+/// Search spans for the reachable range: well beyond any 6-PSS of this size.
+const SEARCH_SPAN_M: f64 = 0.6;
+const SEARCH_SPAN_RAD: f64 = 0.8;
+
+fn fmt6(v: &Vector6<f64>, scale: f64, prec: usize) -> String {
+    v.iter()
+        .map(|x| format!("{:>9.prec$}", x * scale))
+        .collect::<Vec<_>>()
+        .join("")
+}
+
+/// Why a pose just past the reachable edge fails, in words.
+fn edge_reason(p: &Platform, axis: Axis, offset: f64) -> String {
+    let mut pose = p.home;
+    pose[axis.index()] += offset;
+    match inverse_kinematics(p, &pose) {
+        Err(e) => e.to_string(),
+        Ok(cfg) => match check_pose(p, &cfg) {
+            Err(e) => e.to_string(),
+            Ok(_) => "no limit within the search span".to_string(),
+        },
+    }
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let p = crate::options::load_platform(args.platform.as_deref(), None)?;
+    let a = &p.actuation;
+    println!("platform: {} (valid)", p.source);
+    println!(
+        "moving bodies: plate {:.3} kg, payload {:.3} kg, 6 sliders x {:.3} kg, 6 legs x {:.3} kg ({:.3} m long)",
+        p.plate.mass_kg, p.payload.mass_kg, p.slider_mass_kg, p.leg.mass_kg, p.leg.length_m
+    );
+    println!(
+        "force limit per slider: {:.2} N ({:.3} A: lowest of motor peak {:.1} A, drive peak {:.1} A, analogue full scale {:.1} V x {:.3} A/V; {:.1} N/A)",
+        a.force_limit_n(),
+        a.current_limit_a(),
+        a.motor_current_peak_a,
+        a.drive_current_peak_a,
+        a.analog_full_scale_v,
+        a.analog_a_per_v,
+        a.force_constant_n_per_a
+    );
+    let h = p.home;
+    println!(
+        "home pose: x {:.3} mm, y {:.3} mm, z {:.3} mm, alpha {:.3} deg, beta {:.3} deg, gamma {:.3} deg",
+        h[0] * 1e3,
+        h[1] * 1e3,
+        h[2] * 1e3,
+        h[3].to_degrees(),
+        h[4].to_degrees(),
+        h[5].to_degrees()
+    );
+    println!("home slider positions [mm]:{}", fmt6(&p.home_q_m, 1e3, 3));
+    println!();
+    println!(
+        "reachable range from home (stroke, reach, |n.e| >= {}, condition number <= {}):",
+        p.limits.min_leg_rail_cos, p.limits.max_condition_number
+    );
+    println!(
+        "{:<6} {:>11} {:>11} {:>10} {:>10} {:>9}  limited by (minus side | plus side)",
+        "axis", "minus", "plus", "Table 1", "min |n.e|", "max cond"
+    );
+    let mut worst_cos = f64::INFINITY;
+    let mut worst_cond: f64 = 0.0;
+    for axis in Axis::ALL {
+        let span = if axis.is_rotation() {
+            SEARCH_SPAN_RAD
+        } else {
+            SEARCH_SPAN_M
+        };
+        let lo = reachable_extent(&p, axis, -1.0, span);
+        let hi = reachable_extent(&p, axis, 1.0, span);
+        // Extremes of the margins over the range, sampled finely.
+        let (mut min_cos, mut max_cond) = (f64::INFINITY, 0.0f64);
+        for k in 0..=400 {
+            let d = -lo + (lo + hi) * k as f64 / 400.0;
+            let mut pose = p.home;
+            pose[axis.index()] += d;
+            if let Ok(cfg) = inverse_kinematics(&p, &pose) {
+                min_cos = cfg
+                    .legs
+                    .iter()
+                    .map(|l| l.n_dot_e.abs())
+                    .fold(min_cos, f64::min);
+                max_cond = max_cond.max(condition_number(&p, &jacobian(&cfg)));
+            }
+        }
+        worst_cos = worst_cos.min(min_cos);
+        worst_cond = worst_cond.max(max_cond);
+        let (scale, unit, table) = if axis.is_rotation() {
+            (
+                180.0 / std::f64::consts::PI,
+                "deg",
+                p.limits.rotation_range_rad[axis.index() - 3],
+            )
+        } else {
+            (1e3, "mm", p.limits.translation_range_m[axis.index()])
+        };
+        let mark = if lo >= table && hi >= table {
+            ""
+        } else {
+            "  (short of Table 1)"
+        };
+        println!(
+            "{:<6} {:>8.1} {unit:<3}{:>8.1} {unit:<3}{:>6.0} {unit:<3} {:>10.3} {:>9.3}  {} | {}{mark}",
+            axis.name(),
+            -lo * scale,
+            hi * scale,
+            table * scale,
+            min_cos,
+            max_cond,
+            edge_reason(&p, axis, -lo - 1e-4 * span),
+            edge_reason(&p, axis, hi + 1e-4 * span),
+        );
+    }
+    println!(
+        "over all single-axis ranges: min |n.e| {worst_cos:.3}, max condition number {worst_cond:.3}"
+    );
+    println!();
+    let empty = p.with_payload(sim_model::MassProperties::principal(
+        0.0,
+        p.payload.com_in_body_m,
+        Default::default(),
+    ))?;
+    let rated_mass = p.rated_payload.mass_kg;
+    let rated = p.with_payload(p.rated_payload_scaled(rated_mass))?;
+    println!("static slider forces at home [N]:");
+    println!(
+        "  no payload        {}",
+        fmt6(&static_forces(&empty, &empty.home)?, 1.0, 3)
+    );
+    println!(
+        "  rated {rated_mass:>5.2} kg    {}",
+        fmt6(&static_forces(&rated, &rated.home)?, 1.0, 3)
+    );
+    if p.payload.mass_kg > 0.0 && p.payload.mass_kg != rated_mass {
+        println!(
+            "  file's {:>5.2} kg   {}",
+            p.payload.mass_kg,
+            fmt6(&static_forces(&p, &p.home)?, 1.0, 3)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,40 @@
+//! `sim`: the command line of the 6-PSS vibration-calibration simulator.
+//!
+//! Parses arguments, loads the description, calls the library crates and prints or writes results.
+//! Errors exit non-zero with a one-line message.
+
+mod check;
+mod invdyn;
+mod options;
+mod units;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "sim", version, about = "Simulator of a 6-PSS vibration calibration platform", long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate a platform description and print a summary: home, reachable range, statics.
+    Check(check::Args),
+    /// Inverse dynamics along a sinusoidal motion about home, written as CSV.
+    Invdyn(invdyn::Args),
+}
+
+/// Entry point of the `sim` binary (the root package's `src/main.rs` calls it).
+pub fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Check(args) => check::run(args),
+        Command::Invdyn(args) => invdyn::run(args),
+    };
+    if let Err(e) = result {
+        // One line: the chain of contexts, outermost first.
+        eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
+        std::process::exit(1);
+    }
+}

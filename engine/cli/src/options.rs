@@ -1,0 +1,119 @@
+//! Options shared by several subcommands: the platform description, the payload, the motion.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use sim_model::{Axis, Motion, Platform};
+
+use crate::units::{Kind, Measure};
+
+/// Which platform to load and what payload to mount on it.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PlatformArgs {
+    /// Platform description (TOML); the built-in assets/platform.toml when omitted.
+    #[arg(long, value_name = "FILE")]
+    pub platform: Option<PathBuf>,
+    /// Payload mass with unit (e.g. 5kg), replacing the file's payload. Its inertia is the rated
+    /// payload block's scaled by mass (same shape and density).
+    #[arg(long, value_name = "MASS")]
+    pub payload_mass: Option<Measure>,
+}
+
+impl PlatformArgs {
+    pub fn load(&self) -> Result<Platform> {
+        load_platform(self.platform.as_deref(), self.payload_mass)
+    }
+}
+
+pub fn load_platform(
+    path: Option<&std::path::Path>,
+    payload_mass: Option<Measure>,
+) -> Result<Platform> {
+    let platform = match path {
+        Some(path) => Platform::load(path)?,
+        None => Platform::default_platform()?,
+    };
+    match payload_mass {
+        None => Ok(platform),
+        Some(m) => {
+            let kg = m
+                .expect(Kind::Mass, "--payload-mass")
+                .map_err(anyhow::Error::msg)?;
+            let payload = platform.rated_payload_scaled(kg);
+            Ok(platform.with_payload(payload).context("--payload-mass")?)
+        }
+    }
+}
+
+/// A sinusoid on one axis about home: `home + A cos(2 pi f t + phase)`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct MotionArgs {
+    /// Axis of the motion: x, y, z (amplitude a length) or alpha, beta, gamma (amplitude an angle).
+    #[arg(long, default_value = "z", value_parser = parse_axis)]
+    pub axis: Axis,
+    /// Amplitude with unit: 10mm, 0.01m, 50um for x/y/z; 2deg, 0.03rad for alpha/beta/gamma.
+    #[arg(long, default_value = "10mm")]
+    pub amplitude: Measure,
+    /// Frequency with unit, e.g. 0.5Hz.
+    #[arg(long, default_value = "0.5Hz")]
+    pub frequency: Measure,
+    /// Phase of the cosine with unit, e.g. 0deg (start at +A, at rest) or -90deg (start at home).
+    #[arg(long, default_value = "0deg", allow_hyphen_values = true)]
+    pub phase: Measure,
+    /// Duration with unit, e.g. 2s.
+    #[arg(long, default_value = "2s")]
+    pub duration: Measure,
+}
+
+fn parse_axis(s: &str) -> Result<Axis, String> {
+    Axis::parse(s)
+        .ok_or_else(|| format!("expected one of x, y, z, alpha, beta, gamma, found `{s}`"))
+}
+
+impl MotionArgs {
+    /// The motion about the platform's home pose, and its duration in seconds.
+    pub fn motion(&self, platform: &Platform) -> Result<(Motion, f64)> {
+        let amp_kind = if self.axis.is_rotation() {
+            Kind::Angle
+        } else {
+            Kind::Length
+        };
+        let amplitude = self
+            .amplitude
+            .expect(amp_kind, "--amplitude")
+            .map_err(anyhow::Error::msg)?;
+        let freq_hz = self
+            .frequency
+            .expect(Kind::Frequency, "--frequency")
+            .map_err(anyhow::Error::msg)?;
+        let phase = self
+            .phase
+            .expect(Kind::Angle, "--phase")
+            .map_err(anyhow::Error::msg)?;
+        let duration_s = self
+            .duration
+            .expect(Kind::Time, "--duration")
+            .map_err(anyhow::Error::msg)?;
+        if freq_hz < 0.0 {
+            bail!("--frequency: expected zero or a positive frequency, found {freq_hz} Hz");
+        }
+        if duration_s <= 0.0 {
+            bail!("--duration: expected a positive time, found {duration_s} s");
+        }
+        Ok((
+            Motion::sine(platform.home, self.axis, amplitude, freq_hz, phase),
+            duration_s,
+        ))
+    }
+}
+
+/// A sample rate with unit, checked positive.
+pub fn rate_hz(m: &Measure, option: &str) -> Result<f64> {
+    let r = m
+        .expect(Kind::Frequency, option)
+        .map_err(anyhow::Error::msg)?;
+    if r <= 0.0 {
+        bail!("{option}: expected a positive rate, found {r} Hz");
+    }
+    Ok(r)
+}

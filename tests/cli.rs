@@ -1,0 +1,145 @@
+//! End-to-end tests of the `sim` binary: what a user types, what they get back.
+
+use std::process::Command;
+
+fn sim(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(args)
+        .output()
+        .expect("run sim");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn check_prints_home_reach_and_statics() {
+    let (ok, out, err) = sim(&["check"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("(valid)"));
+    // platform_checks.md: 9.463 N per slider at home, 18.562 N with the rated 5 kg.
+    assert!(out.contains("9.463") && out.contains("18.562"), "{out}");
+    for axis in ["x ", "y ", "z ", "alpha", "beta", "gamma"] {
+        assert!(
+            out.lines().any(|l| l.starts_with(axis)),
+            "no line for {axis}: {out}"
+        );
+    }
+    assert!(
+        !out.contains("short of Table 1"),
+        "default platform must cover Table 1: {out}"
+    );
+}
+
+#[test]
+fn check_reports_a_bad_file_with_field_and_line() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let text = std::fs::read_to_string("assets/platform.toml").expect("asset");
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        text.replacen(
+            "rail_dir = [-1.0, 0.0, 0.0]",
+            "rail_dir = [-2.0, 0.0, 0.0]",
+            1,
+        ),
+    )
+    .expect("write");
+    let (ok, _, err) = sim(&["check", bad.to_str().expect("utf-8 path")]);
+    assert!(!ok);
+    assert!(
+        err.contains("bad.toml")
+            && err.contains("joint[1].rail_dir")
+            && err.contains("unit vector"),
+        "{err}"
+    );
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "one-line message expected: {err}"
+    );
+    std::fs::write(&bad, text.replacen("[leg]", "[leg]\nlenght_m = 1.0", 1)).expect("write");
+    let (ok, _, err) = sim(&["check", bad.to_str().expect("utf-8 path")]);
+    assert!(!ok && err.contains("unknown field `lenght_m`"), "{err}");
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("[leg]"))
+        .expect("leg table")
+        + 2;
+    assert!(err.contains(&format!("bad.toml:{line}:1")), "{err}");
+}
+
+#[test]
+fn invdyn_writes_csv_that_matches_the_library() {
+    let path = std::env::temp_dir().join(format!("sim-invdyn-{}.csv", std::process::id()));
+    let (ok, _, err) = sim(&[
+        "invdyn",
+        "--axis",
+        "z",
+        "--amplitude",
+        "10mm",
+        "--frequency",
+        "0.5Hz",
+        "--duration",
+        "2s",
+        "--rate",
+        "2500Hz",
+        "--out",
+        path.to_str().expect("utf-8 path"),
+    ]);
+    assert!(ok, "{err}");
+    let csv = std::fs::read_to_string(&path).expect("csv");
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some(
+            "time_s,q1_m,q2_m,q3_m,q4_m,q5_m,q6_m,force1_n,force2_n,force3_n,force4_n,force5_n,force6_n"
+        )
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().expect("number")).collect())
+        .collect();
+    assert_eq!(rows.len(), 5001);
+    let p = sim_model::Platform::default_platform().expect("platform");
+    let m = sim_model::Motion::sine(p.home, sim_model::Axis::Z, 0.01, 0.5, 0.0);
+    for row in rows.iter().step_by(250) {
+        let s = m.sample(row[0]);
+        let f =
+            sim_model::dynamics::inverse_dynamics(&p, &s.pose, &s.twist, &s.accel).expect("forces");
+        for i in 0..6 {
+            assert!(
+                (row[7 + i] - f[i]).abs() < 1e-5,
+                "t = {}: {} vs {}",
+                row[0],
+                row[7 + i],
+                f[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn invdyn_refuses_unreachable_and_wrong_units() {
+    let (ok, _, err) = sim(&["invdyn", "--axis", "x", "--amplitude", "190mm"]);
+    assert!(
+        !ok && err.contains("motion refused") && err.contains("t = "),
+        "{err}"
+    );
+    let (ok, _, err) = sim(&[
+        "invdyn",
+        "--axis",
+        "z",
+        "--amplitude",
+        "10mm",
+        "--frequency",
+        "8Hz",
+    ]);
+    assert!(!ok && err.contains("acceleration"), "{err}");
+    let (ok, _, err) = sim(&["invdyn", "--axis", "beta", "--amplitude", "10mm"]);
+    assert!(!ok && err.contains("expected an angle"), "{err}");
+    let (ok, _, err) = sim(&["invdyn", "--duration", "2"]);
+    assert!(!ok && err.contains("no unit"), "{err}");
+}
