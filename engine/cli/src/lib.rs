@@ -7,6 +7,7 @@ mod check;
 mod invdyn;
 mod options;
 mod units;
+mod validate;
 
 use clap::{Parser, Subcommand};
 
@@ -23,6 +24,8 @@ enum Command {
     Check(check::Args),
     /// Inverse dynamics along a sinusoidal motion about home, written as CSV.
     Invdyn(invdyn::Args),
+    /// Run the plants' accuracy checks against the model and print each figure beside its bound.
+    Validate(validate::Args),
 }
 
 /// Entry point of the `sim` binary (the root package's `src/main.rs` calls it).
@@ -31,6 +34,7 @@ pub fn main() {
     let result = match cli.command {
         Command::Check(args) => check::run(args),
         Command::Invdyn(args) => invdyn::run(args),
+        Command::Validate(args) => validate::run(args),
     };
     if let Err(e) = result {
         // One line: the chain of contexts, outermost first.

@@ -186,37 +186,47 @@ impl TaskSpaceTerms {
     }
 }
 
-/// Adds one body with twist Jacobian `jac` (6x6, [v_com; omega] = jac X_dot), spatial inertia `m6`, and
-/// bias acceleration `bias` (the part of [a_com; omega_dot] with X_ddot = 0, plus the gyroscopic force
-/// mapped into `gyro`).
+/// M_X, V_X X_dot and G_X summed body by body. Each body enters through the 3x6 Jacobians of its
+/// centre-of-mass velocity and of its angular velocity, with the bias accelerations (the parts with
+/// X_ddot = 0) mapped the same way.
 struct Assembly {
     mass: Matrix6<f64>,
     velocity: Vector6<f64>,
     gravity: Vector6<f64>,
 }
 
+type Jac3x6 = SMatrix<f64, 3, 6>;
+
 impl Assembly {
-    fn add(
+    /// A point mass moving with v = jv X_dot, bias acceleration `bias`, weight m g.
+    fn add_linear(&mut self, jv: &Jac3x6, mass: f64, bias: &Vector3<f64>, g: &Vector3<f64>) {
+        let jt = jv.transpose();
+        self.mass += jt * jv * mass;
+        self.velocity += jt * (bias * mass);
+        self.gravity -= jt * (g * mass);
+    }
+    /// A rotational inertia turning with omega = jw X_dot, bias angular acceleration `bias`, and the
+    /// gyroscopic moment omega x I omega.
+    fn add_angular(
         &mut self,
-        jac: &Matrix6<f64>,
-        m6: &Matrix6<f64>,
-        bias_acc: &Vector6<f64>,
+        jw: &Jac3x6,
+        inertia: &Matrix3<f64>,
+        bias: &Vector3<f64>,
         gyro: &Vector3<f64>,
-        weight: &Vector3<f64>,
     ) {
-        let jt = jac.transpose();
-        self.mass += jt * m6 * jac;
-        self.velocity += jt * (m6 * bias_acc + stack(Vector3::zeros(), *gyro));
-        self.gravity -= jt * stack(*weight, Vector3::zeros());
+        let jt = jw.transpose();
+        self.mass += jt * (inertia * jw);
+        self.velocity += jt * (inertia * bias + gyro);
     }
 }
 
-fn spatial_inertia(mass: f64, inertia: &Matrix3<f64>) -> Matrix6<f64> {
-    let mut m = Matrix6::zeros();
-    m.fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&(Matrix3::identity() * mass));
-    m.fixed_view_mut::<3, 3>(3, 3).copy_from(inertia);
-    m
+/// [I, -[r]x]: the velocity of a point at offset r from the platform origin.
+fn point_map(r: &Vector3<f64>) -> Jac3x6 {
+    let mut u = Jac3x6::zeros();
+    u.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&Matrix3::identity());
+    u.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-skew(r)));
+    u
 }
 
 /// M_X, V_X X_dot and G_X at a pose and twist, assembled body by body (eqs. 22-25).
@@ -236,19 +246,20 @@ pub fn task_space_terms(
         gravity: Vector6::zeros(),
     };
 
-    // Platform with payload: [v_c; omega] = [I -[rho]x; 0 I] X_dot.
+    // Platform with payload: v_c = [I, -[rho]x] X_dot, omega = [0, I] X_dot.
     let top = &p.top;
     let rho = cfg.rotation * top.com_in_body_m;
     let inertia = cfg.rotation * top.inertia_about_com_kg_m2 * cfg.rotation.transpose();
-    let mut jp = Matrix6::identity();
-    jp.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-skew(&rho)));
-    let bias = stack(w.cross(&w.cross(&rho)), Vector3::zeros());
-    asm.add(
-        &jp,
-        &spatial_inertia(top.mass_kg, &inertia),
-        &bias,
+    asm.add_linear(&point_map(&rho), top.mass_kg, &w.cross(&w.cross(&rho)), &g);
+    let mut jw_top = Jac3x6::zeros();
+    jw_top
+        .fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&Matrix3::identity());
+    asm.add_angular(
+        &jw_top,
+        &inertia,
+        &Vector3::zeros(),
         &w.cross(&(inertia * w)),
-        &(g * top.mass_kg),
     );
 
     let (l, kl) = (
@@ -256,48 +267,33 @@ pub fn task_space_terms(
         p.leg.com_from_lower_joint_m / p.leg.length_m,
     );
     let leg_inertia = Matrix3::identity() * p.leg.inertia_transverse_kg_m2;
+    let ms = p.slider_mass_kg;
     for (i, leg) in cfg.legs.iter().enumerate() {
         let e = p.joints[i].rail_dir_in_base;
         let row = jac.row(i).into_owned();
-        // Slider: v = e J_i X_dot.
-        let js = SMatrix::<f64, 3, 6>::from_fn(|r, c| e[r] * row[c]);
-        let mut jac_s = Matrix6::zeros();
-        jac_s.fixed_view_mut::<3, 6>(0, 0).copy_from(&js);
-        let slider_bias = stack(e * jdot_xdot[i], Vector3::zeros());
-        asm.add(
-            &jac_s,
-            &spatial_inertia(p.slider_mass_kg, &Matrix3::zeros()),
-            &slider_bias,
-            &Vector3::zeros(),
-            &(g * p.slider_mass_kg),
-        );
-        // Viscous friction along the rail is a velocity term too.
-        asm.velocity +=
-            row.transpose() * (p.slider_viscous_n_s_per_m * row.dot(&twist.transpose()));
+        let q_dot = row.dot(&twist.transpose());
+        // Slider: speed q_dot = J_i X_dot along e; inertia, weight along the rail, viscous friction.
+        let rt = row.transpose();
+        asm.mass += rt * row * ms;
+        asm.velocity += rt * (ms * jdot_xdot[i] + p.slider_viscous_n_s_per_m * q_dot);
+        asm.gravity -= rt * (ms * g.dot(&e));
 
-        // Leg: u_dot = U X_dot with U = [I, -[r]x]; l_dot = (U - e J_i) X_dot.
-        let mut u = SMatrix::<f64, 3, 6>::zeros();
-        u.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&Matrix3::identity());
-        u.fixed_view_mut::<3, 3>(0, 3)
-            .copy_from(&(-skew(&leg.joint_offset_m)));
+        // Leg: u_dot = U X_dot, l_dot = (U - e J_i) X_dot; v_c = (1-k) e J_i + k U; omega_L = [n]x l_dot / L.
+        let u = point_map(&leg.joint_offset_m);
+        let js = e * row;
         let ldot_map = u - js;
         let jv = js * (1.0 - kl) + u * kl;
         let jw = skew(&leg.n) * ldot_map / l;
-        let mut jac_l = Matrix6::zeros();
-        jac_l.fixed_view_mut::<3, 6>(0, 0).copy_from(&jv);
-        jac_l.fixed_view_mut::<3, 6>(3, 0).copy_from(&jw);
-        // Bias accelerations with X_ddot = 0.
+        // Bias accelerations with X_ddot = 0 (omega_L is perpendicular to the leg: no gyroscopic term).
         let u_ddot_bias = w.cross(&w.cross(&leg.joint_offset_m));
         let n_ddot_bias = (u_ddot_bias - e * jdot_xdot[i]) / l;
         let a_bias = e * jdot_xdot[i] + n_ddot_bias * p.leg.com_from_lower_joint_m;
-        let wd_bias = leg.n.cross(&n_ddot_bias);
-        asm.add(
-            &jac_l,
-            &spatial_inertia(p.leg.mass_kg, &leg_inertia),
-            &stack(a_bias, wd_bias),
+        asm.add_linear(&jv, p.leg.mass_kg, &a_bias, &g);
+        asm.add_angular(
+            &jw,
+            &leg_inertia,
+            &leg.n.cross(&n_ddot_bias),
             &Vector3::zeros(),
-            &(g * p.leg.mass_kg),
         );
     }
     Ok(TaskSpaceTerms {

@@ -199,7 +199,11 @@ fn jacobian_row(leg: &LegConfiguration) -> RowVector6<f64> {
 
 /// The Jacobian J with q_dot = J [v; omega]. Eq. (4).
 pub fn jacobian(cfg: &Configuration) -> Matrix6<f64> {
-    Matrix6::from_fn(|i, j| jacobian_row(&cfg.legs[i])[j])
+    let mut jac = Matrix6::zeros();
+    for (i, leg) in cfg.legs.iter().enumerate() {
+        jac.set_row(i, &jacobian_row(leg));
+    }
+    jac
 }
 
 /// Rate of the leg vector l = u - b (m/s) of one leg, given its slider speed.
