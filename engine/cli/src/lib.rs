@@ -3,6 +3,7 @@
 //! Parses arguments, loads the description, calls the library crates and prints or writes results.
 //! Errors exit non-zero with a one-line message.
 
+mod bench;
 mod check;
 mod invdyn;
 mod options;
@@ -26,6 +27,8 @@ enum Command {
     Invdyn(invdyn::Args),
     /// Run the plants' accuracy checks against the model and print each figure beside its bound.
     Validate(validate::Args),
+    /// Measure the speed of the model and of both plants on this machine.
+    Bench(bench::Args),
 }
 
 /// Entry point of the `sim` binary (the root package's `src/main.rs` calls it).
@@ -35,6 +38,7 @@ pub fn main() {
         Command::Check(args) => check::run(args),
         Command::Invdyn(args) => invdyn::run(args),
         Command::Validate(args) => validate::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     if let Err(e) = result {
         // One line: the chain of contexts, outermost first.

@@ -4,14 +4,18 @@
 //! Owns everything that moves in simulation. It knows the model crate and rapier; it knows nothing of
 //! controllers, scripts or the command line. Controllers reach a plant only through [`Plant`].
 
+pub mod drive;
+pub mod instruments;
 pub mod plant;
 pub mod rapier_plant;
 pub mod reduced;
+pub mod rig;
 pub mod validate;
 
 pub use plant::{Plant, PlantError, PlantKind, PlantState};
 pub use rapier_plant::{RapierPlant, RapierSettings};
 pub use reduced::{ReducedPlant, ReducedSettings};
+pub use rig::{Rig, RigConfig, RigError, RigReading};
 
 use nalgebra::Vector6;
 use sim_model::Platform;

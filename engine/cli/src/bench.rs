@@ -1,0 +1,104 @@
+//! `sim bench`: steps per second of each plant and the cost of the model's hot paths, measured here.
+//! (The criterion benches, `cargo bench`, give the same with confidence intervals.)
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use anyhow::Result;
+use nalgebra::Vector6;
+use sim_model::dynamics::{inverse_dynamics, task_space_terms};
+use sim_model::kinematics::inverse_kinematics;
+use sim_plant::validate::{paper_motion, planned};
+use sim_plant::{PlantKind, PlantSettings, build_plant};
+
+use crate::options::PlatformArgs;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub platform: PlatformArgs,
+    /// Simulated seconds per plant measurement.
+    #[arg(long, default_value_t = 4.0)]
+    pub seconds: f64,
+}
+
+/// Median of `rounds` timings of `n` calls, in seconds per call.
+fn per_call(rounds: usize, n: usize, mut f: impl FnMut()) -> f64 {
+    let mut times: Vec<f64> = (0..rounds)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..n {
+                f();
+            }
+            t.elapsed().as_secs_f64() / n as f64
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[rounds / 2]
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let p = args.platform.load()?;
+    let s = PlantSettings::default();
+    let m = paper_motion(&p, 0.01);
+    let sample = m.sample(0.37);
+    println!("model (median of 11 rounds):");
+    let ik = per_call(11, 20_000, || {
+        let _ = black_box(inverse_kinematics(black_box(&p), black_box(&sample.pose)));
+    });
+    println!(
+        "  inverse kinematics, six legs   {:>8.3} us   (target <= 0.2 us)",
+        ik * 1e6
+    );
+    let id = per_call(11, 20_000, || {
+        let _ = black_box(inverse_dynamics(
+            black_box(&p),
+            &sample.pose,
+            &sample.twist,
+            &sample.accel,
+        ));
+    });
+    println!(
+        "  inverse dynamics               {:>8.3} us   (target <= 2 us)",
+        id * 1e6
+    );
+    let ts = per_call(11, 20_000, || {
+        let _ = black_box(task_space_terms(black_box(&p), &sample.pose, &sample.twist));
+    });
+    println!("  M_X, V_X X_dot, G_X assembled  {:>8.3} us", ts * 1e6);
+    // Open loop over 0.5 s windows (the mechanism is unstable; the model keeps it on its path that long),
+    // forces precomputed so only set_forces + step are timed.
+    let window = (0.5 / s.rapier.dt_s).round() as usize;
+    let forces: Vec<Vector6<f64>> = (0..window)
+        .map(|k| planned(&p, &m, (k as f64 + 0.5) * s.rapier.dt_s).map(|x| x.force_n))
+        .collect::<Result<_, _>>()?;
+    let windows = (args.seconds / 0.5).ceil().max(1.0) as usize;
+    let s0 = m.sample(0.0);
+    println!(
+        "plants, open loop on z = 10 mm cos(pi t) with the model's forces, {windows} x 0.5 s:"
+    );
+    for (kind, target) in [
+        (PlantKind::Rapier, 20_000.0),
+        (PlantKind::Reduced, 200_000.0),
+    ] {
+        let mut elapsed = 0.0;
+        for _ in 0..windows {
+            let mut plant = build_plant(kind, &p, &s, &s0.pose, &s0.twist)?;
+            let t = Instant::now();
+            for f in &forces {
+                plant.set_forces(f)?;
+                plant.step()?;
+            }
+            elapsed += t.elapsed().as_secs_f64();
+        }
+        let per_step = elapsed / (windows * window) as f64;
+        println!(
+            "  {:<8} {:>10.0} steps/s  ({:.2} us per step, {:.0} x real time; target >= {target:.0})",
+            kind.name(),
+            1.0 / per_step,
+            per_step * 1e6,
+            s.rapier.dt_s / per_step
+        );
+    }
+    Ok(())
+}

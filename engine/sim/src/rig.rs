@@ -1,0 +1,224 @@
+//! The simulated rig: a plant with six servo drives and the calibration instruments around it, stepped
+//! one servo period at a time. This is what a controller host drives: write six force commands, step,
+//! read the encoders and instruments; the true state is there for metrics. A physical rig will stand
+//! behind the same write/step/read calls (the drive-adapter issue).
+
+use nalgebra::{Vector3, Vector6};
+use sim_model::Platform;
+
+use crate::drive::{Drive, DriveConfig, DriveError, DriveOutput};
+use crate::instruments::{
+    Instruments, InstrumentsConfig, InstrumentsError, InstrumentsReading, PlatformKinematics,
+};
+use crate::plant::{Plant, PlantError, PlantKind, PlantState};
+use crate::{PlantSettings, build_plant};
+
+/// Everything that configures a simulated rig besides the platform itself.
+#[derive(Clone, Debug)]
+pub struct RigConfig {
+    pub plant: PlantKind,
+    pub settings: PlantSettings,
+    pub drive: DriveConfig,
+    pub instruments: InstrumentsConfig,
+    /// Seed of every noise source: the same seed gives the same run, bit for bit.
+    pub seed: u64,
+}
+
+impl RigConfig {
+    /// The default rig for a platform: rapier plant at 0.4 ms, the platform's drives, the built-in
+    /// instruments, seed 0.
+    pub fn default_for(p: &Platform) -> Result<RigConfig, RigError> {
+        Ok(RigConfig {
+            plant: PlantKind::default(),
+            settings: PlantSettings::default(),
+            drive: DriveConfig::from_platform(p),
+            instruments: InstrumentsConfig::default_config()?,
+            seed: 0,
+        })
+    }
+}
+
+/// Errors of the simulated rig.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum RigError {
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+    #[error(transparent)]
+    Drive(#[from] DriveError),
+    #[error(transparent)]
+    Instruments(#[from] InstrumentsError),
+    #[error("force command on slider {slider} is not finite ({value}) at t = {time_s:.4} s")]
+    NonFiniteCommand {
+        slider: usize,
+        value: f64,
+        time_s: f64,
+    },
+}
+
+/// What the rig's sensors and drives report after a step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RigReading {
+    pub time_s: f64,
+    pub instruments: InstrumentsReading,
+    /// Each drive's output over the step just taken (force, current, limits hit).
+    pub drives: [DriveOutput; 6],
+}
+
+/// A plant, its six drives and its instruments.
+pub struct Rig {
+    plant: Box<dyn Plant>,
+    drives: Vec<Drive>,
+    instruments: Instruments,
+    commands_n: Vector6<f64>,
+    reading: RigReading,
+}
+
+fn kinematics_of(state: &PlantState) -> PlatformKinematics {
+    let v = |x: &Vector6<f64>, at: usize| Vector3::new(x[at], x[at + 1], x[at + 2]);
+    PlatformKinematics {
+        position_m: v(&state.pose, 0),
+        rotation: state.rotation(),
+        velocity_m_per_s: v(&state.twist, 0),
+        angular_velocity_rad_s: v(&state.twist, 3),
+        acceleration_m_per_s2: v(&state.accel, 0),
+        angular_acceleration_rad_s2: v(&state.accel, 3),
+    }
+}
+
+impl Rig {
+    /// Builds the rig with the platform at `pose`, moving with `twist`.
+    pub fn new(
+        p: &Platform,
+        cfg: &RigConfig,
+        pose: &Vector6<f64>,
+        twist: &Vector6<f64>,
+    ) -> Result<Rig, RigError> {
+        let plant = build_plant(cfg.plant, p, &cfg.settings, pose, twist)?;
+        let dt = plant.dt_s();
+        let drives = (0..6)
+            .map(|_| Drive::new(cfg.drive.clone(), dt))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut instruments = Instruments::new(&cfg.instruments, dt, p.gravity_m_per_s2, cfg.seed)?;
+        let state = plant.state();
+        let first = instruments.sample(&state.q_m, &kinematics_of(&state));
+        let idle = DriveOutput {
+            force_n: 0.0,
+            current_a: 0.0,
+            command_current_a: 0.0,
+            dac_saturated: false,
+            limit: None,
+        };
+        Ok(Rig {
+            plant,
+            drives,
+            instruments,
+            commands_n: Vector6::zeros(),
+            reading: RigReading {
+                time_s: 0.0,
+                instruments: first,
+                drives: [idle; 6],
+            },
+        })
+    }
+
+    /// The servo period (s).
+    pub fn dt_s(&self) -> f64 {
+        self.plant.dt_s()
+    }
+
+    /// Writes the six force commands (N) for the next servo period; a non-finite command is refused and
+    /// the previous commands stay.
+    pub fn write(&mut self, force_commands_n: &Vector6<f64>) -> Result<(), RigError> {
+        if let Some(i) = force_commands_n.iter().position(|f| !f.is_finite()) {
+            return Err(RigError::NonFiniteCommand {
+                slider: i + 1,
+                value: force_commands_n[i],
+                time_s: self.reading.time_s,
+            });
+        }
+        self.commands_n = *force_commands_n;
+        Ok(())
+    }
+
+    /// Advances one servo period: drives turn commands into forces, the plant moves, the instruments
+    /// sample the new state.
+    pub fn step(&mut self) -> Result<&RigReading, RigError> {
+        let before = self.plant.state();
+        let mut forces = Vector6::zeros();
+        let mut outputs = self.reading.drives;
+        for (i, drive) in self.drives.iter_mut().enumerate() {
+            outputs[i] = drive.step(self.commands_n[i], before.q_m[i], before.q_dot_m_per_s[i]);
+            forces[i] = outputs[i].force_n;
+        }
+        self.plant.set_forces(&forces)?;
+        self.plant.step()?;
+        let state = self.plant.state();
+        self.reading = RigReading {
+            time_s: state.time_s,
+            instruments: self.instruments.sample(&state.q_m, &kinematics_of(&state)),
+            drives: outputs,
+        };
+        Ok(&self.reading)
+    }
+
+    /// The latest reading.
+    pub fn read(&self) -> &RigReading {
+        &self.reading
+    }
+
+    /// The true state (for metrics; a controller must not use it).
+    pub fn true_state(&self) -> PlantState {
+        self.plant.state()
+    }
+
+    pub fn plant(&self) -> &dyn Plant {
+        self.plant.as_ref()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The static forces commanded through the drives hold the platform at home; the instruments read
+    /// the platform at rest (accelerometer z channel = 98 mV/(m/s^2) x 9.81 m/s^2).
+    #[test]
+    fn rig_holds_home_with_static_commands_and_reads_gravity() {
+        let p = Platform::default_platform().expect("platform");
+        let cfg = RigConfig::default_for(&p).expect("config");
+        let mut rig = Rig::new(&p, &cfg, &p.home, &Vector6::zeros()).expect("rig");
+        let f = sim_model::dynamics::static_forces(&p, &p.home).expect("statics");
+        rig.write(&f).expect("finite");
+        for _ in 0..10 {
+            rig.step().expect("step");
+        }
+        let r = rig.read();
+        // The drives start at zero current and deliver the command one period (0.4 ms) plus the current
+        // loop's 0.11 ms later, so the platform first falls for ~0.5 ms: ~g * 0.5 ms * 4 ms = 20 um of
+        // sag in 4 ms, not more than 50 um; and by then the full static force acts.
+        let sag = (rig.true_state().q_m - p.home_q_m).amax();
+        assert!(sag > 1e-7 && sag < 50e-6, "sag {sag:e} m");
+        for (d, f) in r.drives.iter().zip(f.iter()) {
+            assert!(
+                (d.force_n - f).abs() < 0.01,
+                "drive force {} vs command {f}",
+                d.force_n
+            );
+        }
+        let uz = r.instruments.accelerometer.voltage_v.z;
+        assert!((uz - 0.098 * 9.81).abs() < 2e-3, "z channel {uz} V");
+        // The beam is vertical at the plate's centre: it sees the platform's fall (the plate does not
+        // tilt at home by symmetry), to the interferometer's picometre noise.
+        let fall = rig.true_state().pose.z - p.home.z;
+        let seen = r.instruments.interferometer.displacement_m;
+        assert!(
+            fall < -1e-7 && (seen - fall).abs() < 1e-9,
+            "interferometer {seen:e} m, true {fall:e} m"
+        );
+        let bad = Vector6::new(0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0);
+        assert!(matches!(
+            rig.write(&bad),
+            Err(RigError::NonFiniteCommand { slider: 2, .. })
+        ));
+    }
+}
