@@ -143,3 +143,58 @@ fn invdyn_refuses_unreachable_and_wrong_units() {
     let (ok, _, err) = sim(&["invdyn", "--duration", "2"]);
     assert!(!ok && err.contains("no unit"), "{err}");
 }
+
+#[test]
+fn payload_override_changes_the_forces_and_bad_values_are_refused() {
+    let path = std::env::temp_dir().join(format!("sim-payload-{}.csv", std::process::id()));
+    let out = path.to_str().expect("utf-8 path");
+    let (ok, _, err) = sim(&[
+        "invdyn",
+        "--payload-mass",
+        "5kg",
+        "--duration",
+        "0.1s",
+        "--out",
+        out,
+    ]);
+    assert!(ok, "{err}");
+    let csv = std::fs::read_to_string(&path).expect("csv");
+    let first: Vec<f64> = csv
+        .lines()
+        .nth(1)
+        .expect("row")
+        .split(',')
+        .map(|v| v.parse().expect("number"))
+        .collect();
+    // At z = home + 10 mm and rest, 5 kg more on the platform: roughly 9 N more per slider (18.6 vs 9.5 at home).
+    assert!(
+        first[7] > 17.0 && first[7] < 19.5,
+        "force with 5 kg: {}",
+        first[7]
+    );
+    let (ok, _, err) = sim(&[
+        "invdyn",
+        "--payload-mass",
+        "5kg",
+        "--payload-inertia-kg-m2",
+        "0.01,-0.01,0.02",
+        "--out",
+        out,
+    ]);
+    assert!(
+        !ok && err.contains("payload.inertia_kg_m2") && err.contains("positive"),
+        "{err}"
+    );
+    let (ok, _, err) = sim(&["invdyn", "--payload-mass", "-1kg", "--out", out]);
+    assert!(!ok && err.contains("payload.mass_kg"), "{err}");
+}
+
+#[test]
+fn validate_passes_every_bound_at_the_default_settings() {
+    let (ok, out, err) = sim(&["validate"]);
+    assert!(ok, "{out}{err}");
+    assert!(
+        out.contains("all 14 checks passed") && !out.contains("FAIL"),
+        "{out}"
+    );
+}

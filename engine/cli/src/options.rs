@@ -15,13 +15,43 @@ pub struct PlatformArgs {
     pub platform: Option<PathBuf>,
     /// Payload mass with unit (e.g. 5kg), replacing the file's payload. Its inertia is the rated
     /// payload block's scaled by mass (same shape and density).
-    #[arg(long, value_name = "MASS")]
+    #[arg(long, value_name = "MASS", allow_hyphen_values = true)]
     pub payload_mass: Option<Measure>,
+    /// Principal moments of the payload about its centre of mass in kg m^2, as IXX,IYY,IZZ (with
+    /// --payload-mass; replaces the scaled rated inertia).
+    #[arg(
+        long,
+        value_name = "IXX,IYY,IZZ",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub payload_inertia_kg_m2: Option<Vec<f64>>,
 }
 
 impl PlatformArgs {
     pub fn load(&self) -> Result<Platform> {
-        load_platform(self.platform.as_deref(), self.payload_mass)
+        let platform = load_platform(self.platform.as_deref(), self.payload_mass)?;
+        match &self.payload_inertia_kg_m2 {
+            None => Ok(platform),
+            Some(moments) => {
+                if self.payload_mass.is_none() {
+                    bail!("--payload-inertia-kg-m2 needs --payload-mass");
+                }
+                if moments.len() != 3 {
+                    bail!(
+                        "--payload-inertia-kg-m2: expected three moments IXX,IYY,IZZ, found {}",
+                        moments.len()
+                    );
+                }
+                let mut payload = platform.payload.clone();
+                payload.inertia_about_com_kg_m2 = nalgebra::Matrix3::from_diagonal(
+                    &nalgebra::Vector3::new(moments[0], moments[1], moments[2]),
+                );
+                Ok(platform
+                    .with_payload(payload)
+                    .context("--payload-inertia-kg-m2")?)
+            }
+        }
     }
 }
 
