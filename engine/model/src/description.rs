@@ -310,9 +310,14 @@ impl Platform {
     }
 }
 
-/// `line:column` (1-based) of a byte offset, for error messages.
-fn line_column(text: &str, offset: usize) -> String {
-    let before = &text[..offset.min(text.len())];
+/// `line:column` (1-based, columns in characters) of a byte offset into a text, for error messages
+/// about description files (shared by every TOML asset loader).
+pub fn line_column(text: &str, offset: usize) -> String {
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &text[..offset];
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     format!("{line}:{column}")

@@ -154,7 +154,10 @@ impl InstrumentsConfig {
     pub fn from_toml_str(text: &str, source: &str) -> Result<Self, InstrumentsError> {
         let cfg: Self = toml::from_str(text).map_err(|e| InstrumentsError::Parse {
             file: match e.span() {
-                Some(span) => format!("{source}:{}", line_column(text, span.start)),
+                Some(span) => format!(
+                    "{source}:{}",
+                    sim_model::description::line_column(text, span.start)
+                ),
                 None => source.to_string(),
             },
             message: e.message().to_string(),
@@ -230,18 +233,6 @@ impl Instruments {
         self.interferometer.reset();
         self.accelerometer.reset();
     }
-}
-
-/// `line:column` (1-based, columns in characters) of a byte offset, for error messages.
-fn line_column(text: &str, offset: usize) -> String {
-    let mut offset = offset.min(text.len());
-    while !text.is_char_boundary(offset) {
-        offset -= 1;
-    }
-    let before = &text[..offset];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    format!("{line}:{column}")
 }
 
 fn invalid(file: &str, field: &str, problem: String) -> InstrumentsError {
