@@ -42,11 +42,11 @@ pub fn run(args: Args) -> Result<()> {
     let s = PlantSettings::default();
     let m = paper_motion(&p, 0.01);
     let sample = m.sample(0.37);
-    println!("model (median of 11 rounds):");
+    say!("model (median of 11 rounds):");
     let ik = per_call(11, 20_000, || {
         let _ = black_box(inverse_kinematics(black_box(&p), black_box(&sample.pose)));
     });
-    println!(
+    say!(
         "  inverse kinematics, six legs   {:>8.3} us   (target <= 0.2 us)",
         ik * 1e6
     );
@@ -58,14 +58,14 @@ pub fn run(args: Args) -> Result<()> {
             &sample.accel,
         ));
     });
-    println!(
+    say!(
         "  inverse dynamics               {:>8.3} us   (target <= 2 us)",
         id * 1e6
     );
     let ts = per_call(11, 20_000, || {
         let _ = black_box(task_space_terms(black_box(&p), &sample.pose, &sample.twist));
     });
-    println!("  M_X, V_X X_dot, G_X assembled  {:>8.3} us", ts * 1e6);
+    say!("  M_X, V_X X_dot, G_X assembled  {:>8.3} us", ts * 1e6);
     // Open loop over 0.5 s windows (the mechanism is unstable; the model keeps it on its path that long),
     // forces precomputed so only set_forces + step are timed.
     let window = (0.5 / s.rapier.dt_s).round() as usize;
@@ -74,9 +74,7 @@ pub fn run(args: Args) -> Result<()> {
         .collect::<Result<_, _>>()?;
     let windows = (args.seconds / 0.5).ceil().max(1.0) as usize;
     let s0 = m.sample(0.0);
-    println!(
-        "plants, open loop on z = 10 mm cos(pi t) with the model's forces, {windows} x 0.5 s:"
-    );
+    say!("plants, open loop on z = 10 mm cos(pi t) with the model's forces, {windows} x 0.5 s:");
     for (kind, target) in [
         (PlantKind::Rapier, 20_000.0),
         (PlantKind::Reduced, 200_000.0),
@@ -92,7 +90,7 @@ pub fn run(args: Args) -> Result<()> {
             elapsed += t.elapsed().as_secs_f64();
         }
         let per_step = elapsed / (windows * window) as f64;
-        println!(
+        say!(
             "  {:<8} {:>10.0} steps/s  ({:.2} us per step, {:.0} x real time; target >= {target:.0})",
             kind.name(),
             1.0 / per_step,

@@ -42,12 +42,16 @@ fn edge_reason(p: &Platform, axis: Axis, offset: f64) -> String {
 pub fn run(args: Args) -> Result<()> {
     let p = crate::options::load_platform(args.platform.as_deref(), None)?;
     let a = &p.actuation;
-    println!("platform: {} (valid)", p.source);
-    println!(
+    say!("platform: {} (valid)", p.source);
+    say!(
         "moving bodies: plate {:.3} kg, payload {:.3} kg, 6 sliders x {:.3} kg, 6 legs x {:.3} kg ({:.3} m long)",
-        p.plate.mass_kg, p.payload.mass_kg, p.slider_mass_kg, p.leg.mass_kg, p.leg.length_m
+        p.plate.mass_kg,
+        p.payload.mass_kg,
+        p.slider_mass_kg,
+        p.leg.mass_kg,
+        p.leg.length_m
     );
-    println!(
+    say!(
         "force limit per slider: {:.2} N ({:.3} A: lowest of motor peak {:.1} A, drive peak {:.1} A, analogue full scale {:.1} V x {:.3} A/V; {:.1} N/A)",
         a.force_limit_n(),
         a.current_limit_a(),
@@ -58,7 +62,7 @@ pub fn run(args: Args) -> Result<()> {
         a.force_constant_n_per_a
     );
     let h = p.home;
-    println!(
+    say!(
         "home pose: x {:.3} mm, y {:.3} mm, z {:.3} mm, alpha {:.3} deg, beta {:.3} deg, gamma {:.3} deg",
         h[0] * 1e3,
         h[1] * 1e3,
@@ -67,15 +71,21 @@ pub fn run(args: Args) -> Result<()> {
         h[4].to_degrees(),
         h[5].to_degrees()
     );
-    println!("home slider positions [mm]:{}", fmt6(&p.home_q_m, 1e3, 3));
-    println!();
-    println!(
+    say!("home slider positions [mm]:{}", fmt6(&p.home_q_m, 1e3, 3));
+    say!("");
+    say!(
         "reachable range from home (stroke, reach, |n.e| >= {}, condition number <= {}):",
-        p.limits.min_leg_rail_cos, p.limits.max_condition_number
+        p.limits.min_leg_rail_cos,
+        p.limits.max_condition_number
     );
-    println!(
+    say!(
         "{:<6} {:>11} {:>11} {:>10} {:>10} {:>9}  limited by (minus side | plus side)",
-        "axis", "minus", "plus", "Table 1", "min |n.e|", "max cond"
+        "axis",
+        "minus",
+        "plus",
+        "Table 1",
+        "min |n.e|",
+        "max cond"
     );
     let mut worst_cos = f64::INFINITY;
     let mut worst_cond: f64 = 0.0;
@@ -118,7 +128,7 @@ pub fn run(args: Args) -> Result<()> {
         } else {
             "  (short of Table 1)"
         };
-        println!(
+        say!(
             "{:<6} {:>8.1} {unit:<3}{:>8.1} {unit:<3}{:>6.0} {unit:<3} {:>10.3} {:>9.3}  {} | {}{mark}",
             axis.name(),
             -lo * scale,
@@ -130,10 +140,10 @@ pub fn run(args: Args) -> Result<()> {
             edge_reason(&p, axis, hi + 1e-4 * span),
         );
     }
-    println!(
+    say!(
         "over all single-axis ranges: min |n.e| {worst_cos:.3}, max condition number {worst_cond:.3}"
     );
-    println!();
+    say!("");
     let empty = p.with_payload(sim_model::MassProperties::principal(
         0.0,
         p.payload.com_in_body_m,
@@ -141,17 +151,17 @@ pub fn run(args: Args) -> Result<()> {
     ))?;
     let rated_mass = p.rated_payload.mass_kg;
     let rated = p.with_payload(p.rated_payload_scaled(rated_mass))?;
-    println!("static slider forces at home [N]:");
-    println!(
+    say!("static slider forces at home [N]:");
+    say!(
         "  no payload        {}",
         fmt6(&static_forces(&empty, &empty.home)?, 1.0, 3)
     );
-    println!(
+    say!(
         "  rated {rated_mass:>5.2} kg    {}",
         fmt6(&static_forces(&rated, &rated.home)?, 1.0, 3)
     );
     if p.payload.mass_kg > 0.0 && p.payload.mass_kg != rated_mass {
-        println!(
+        say!(
             "  file's {:>5.2} kg   {}",
             p.payload.mass_kg,
             fmt6(&static_forces(&p, &p.home)?, 1.0, 3)

@@ -3,6 +3,27 @@
 //! Parses arguments, loads the description, calls the library crates and prints or writes results.
 //! Errors exit non-zero with a one-line message.
 
+/// `println!` that stops quietly when standard output is closed (`sim check | head`), instead of
+/// panicking on the broken pipe.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::say_line(&format!($($arg)*))
+    };
+}
+
+/// Writes one line to standard output; a closed pipe ends the process quietly with success.
+pub(crate) fn say_line(line: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = writeln!(out, "{line}") {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: writing to standard output: {e}");
+        std::process::exit(1);
+    }
+}
+
 mod bench;
 mod check;
 mod invdyn;

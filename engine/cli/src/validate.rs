@@ -27,7 +27,7 @@ pub fn run(args: Args) -> Result<()> {
     let p = args.platform.load()?;
     let settings = PlantSettings::default();
     let r = settings.rapier;
-    println!(
+    say!(
         "rapier plant: dt {} ms, {} substeps, {} solver sweeps per substep; reduced plant: RK4, {} per step",
         r.dt_s * 1e3,
         r.substeps,
@@ -39,7 +39,7 @@ pub fn run(args: Args) -> Result<()> {
     for c in &checks {
         let verdict = if c.passed() { "ok  " } else { "FAIL" };
         failed += usize::from(!c.passed());
-        println!(
+        say!(
             "{verdict} {:<66} {:>14}  (bound {})",
             c.name,
             show(c.value, c.unit),
@@ -47,14 +47,14 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     if args.substeps {
-        println!("\nrapier open loop, z = 10 mm cos(pi t), 0.5 s, against substeps:");
+        say!("\nrapier open loop, z = 10 mm cos(pi t), 0.5 s, against substeps:");
         for (n, e) in substep_study(&p, &settings, &[1, 2, 4, 8, 16])? {
-            println!("  {n:>2} substeps: {:.4} um", e * 1e6);
+            say!("  {n:>2} substeps: {:.4} um", e * 1e6);
         }
     }
     if failed > 0 {
         bail!("{failed} of {} checks failed", checks.len());
     }
-    println!("all {} checks passed", checks.len());
+    say!("all {} checks passed", checks.len());
     Ok(())
 }
