@@ -257,24 +257,13 @@ impl Platform {
 
     /// Loads and validates a description file.
     pub fn load(path: &Path) -> Result<Platform, DescriptionError> {
-        let source = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| DescriptionError::Io {
-            file: source.clone(),
-            message: e.to_string(),
-        })?;
+        let (text, source) = read_text(path)?;
         Self::from_toml_str(&text, &source)
     }
 
     /// Parses and validates a description; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Platform, DescriptionError> {
-        let raw: raw::Description = toml::from_str(text).map_err(|e| DescriptionError::Parse {
-            file: match e.span() {
-                Some(span) => format!("{source}:{}", line_column(text, span.start)),
-                None => source.to_string(),
-            },
-            message: e.message().to_string(),
-        })?;
-        build(raw, source)
+        build(parse_toml(text, source)?, source)
     }
 
     /// The same platform with another payload mounted, re-validated (home must stay reachable).
@@ -308,6 +297,33 @@ impl Platform {
             inertia_about_com_kg_m2: r.inertia_about_com_kg_m2 * scale,
         }
     }
+}
+
+/// Reads an asset file; the second value is the name errors give it. Shared by every TOML asset loader.
+pub fn read_text(path: &Path) -> Result<(String, String), DescriptionError> {
+    let source = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok((text, source)),
+        Err(e) => Err(DescriptionError::Io {
+            file: source,
+            message: e.to_string(),
+        }),
+    }
+}
+
+/// Parses an asset's TOML (serde; the types reject unknown fields), an error carrying
+/// `source:line:column` and the parser's message. Shared by every TOML asset loader.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    source: &str,
+) -> Result<T, DescriptionError> {
+    toml::from_str(text).map_err(|e| DescriptionError::Parse {
+        file: match e.span() {
+            Some(span) => format!("{source}:{}", line_column(text, span.start)),
+            None => source.to_string(),
+        },
+        message: e.message().to_string(),
+    })
 }
 
 /// `line:column` (1-based, columns in characters) of a byte offset into a text, for error messages

@@ -357,7 +357,8 @@ impl Plant for RapierPlant {
             q_m: q,
             q_dot_m_per_s: q_dot,
             pose: self.pose(),
-            twist: self.twist(),
+            // The twist after the last step, kept by `step` (and by `new` before the first).
+            twist: self.prev_twist[1],
             accel,
         }
     }

@@ -25,6 +25,8 @@ pub use interferometer::{Interferometer, InterferometerConfig, InterferometerRea
 
 use nalgebra::{Matrix3, Vector3, Vector6};
 use serde::Deserialize;
+use sim_model::DescriptionError;
+use sim_model::description::{parse_toml, read_text};
 use std::path::Path;
 
 /// The built-in instrument configuration.
@@ -50,17 +52,10 @@ const UNIT_VECTOR_TOLERANCE: f64 = 1e-9;
 /// Errors of the instruments: a configuration that cannot be loaded or used, with file and field.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum InstrumentsError {
-    #[error("{file}: {message}")]
-    Io { file: String, message: String },
-    /// TOML syntax or schema error; `file` ends in line:column when the parser gives a position.
-    #[error("{file}: {message}")]
-    Parse { file: String, message: String },
-    #[error("{file}: field `{field}`: {problem}")]
-    Invalid {
-        file: String,
-        field: String,
-        problem: String,
-    },
+    /// The file cannot be read or parsed, or a field is wrong: the same errors, with file, field or
+    /// line:column, as the platform description's.
+    #[error(transparent)]
+    Description(#[from] DescriptionError),
     #[error("instruments: the sample interval must be positive and finite, found {dt_s} s")]
     InvalidPeriod { dt_s: f64 },
 }
@@ -142,26 +137,13 @@ impl InstrumentsConfig {
 
     /// Loads and validates an instrument file.
     pub fn load(path: &Path) -> Result<Self, InstrumentsError> {
-        let source = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| InstrumentsError::Io {
-            file: source.clone(),
-            message: e.to_string(),
-        })?;
+        let (text, source) = read_text(path)?;
         Self::from_toml_str(&text, &source)
     }
 
     /// Parses and validates a configuration; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Self, InstrumentsError> {
-        let cfg: Self = toml::from_str(text).map_err(|e| InstrumentsError::Parse {
-            file: match e.span() {
-                Some(span) => format!(
-                    "{source}:{}",
-                    sim_model::description::line_column(text, span.start)
-                ),
-                None => source.to_string(),
-            },
-            message: e.message().to_string(),
-        })?;
+        let cfg: Self = parse_toml(text, source)?;
         cfg.validate(source)?;
         Ok(cfg)
     }
@@ -236,11 +218,11 @@ impl Instruments {
 }
 
 fn invalid(file: &str, field: &str, problem: String) -> InstrumentsError {
-    InstrumentsError::Invalid {
+    InstrumentsError::Description(DescriptionError::Invalid {
         file: file.to_string(),
         field: field.to_string(),
         problem,
-    }
+    })
 }
 
 fn check_period(dt_s: f64) -> Result<(), InstrumentsError> {
@@ -343,7 +325,7 @@ mod tests {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("does-not-exist.toml");
         assert!(matches!(
             InstrumentsConfig::load(&path),
-            Err(InstrumentsError::Io { .. })
+            Err(InstrumentsError::Description(DescriptionError::Io { .. }))
         ));
     }
 
