@@ -12,7 +12,7 @@ use sim_model::kinematics::{inverse_kinematics, jacobian};
 use sim_model::motion::Sine;
 use sim_model::{Axis, Motion, Platform};
 
-use crate::plant::{PlantError, PlantKind};
+use crate::plant::{PlantError, PlantKind, PlantState};
 use crate::{PlantSettings, build_plant};
 
 /// The planned slider motion and the inverse-dynamics forces at time t.
@@ -54,6 +54,14 @@ impl Default for WeakPd {
     }
 }
 
+impl WeakPd {
+    /// The loop's slider forces (N) for the planned motion `reference` and the plant's state.
+    pub fn force(&self, reference: &Planned, state: &PlantState) -> Vector6<f64> {
+        (reference.q_m - state.q_m) * self.kp_n_per_m
+            + (reference.q_dot - state.q_dot_m_per_s) * self.kd_n_s_per_m
+    }
+}
+
 /// What a tracking run measured.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct TrackingFigures {
@@ -87,15 +95,14 @@ pub fn track(
         ..TrackingFigures::default()
     };
     let mut peak_pd: f64 = 0.0;
+    // The reference at the start of each step is the one measured against at the end of the last.
+    let mut reference = planned(p, motion, 0.0)?;
     for k in 0..steps {
         let t = k as f64 * dt;
         let model = planned(p, motion, t + 0.5 * dt)?.force_n;
         let mut force = model;
         if let Some(g) = pd {
-            let now = planned(p, motion, t)?;
-            let st = plant.state();
-            let fb =
-                (now.q_m - st.q_m) * g.kp_n_per_m + (now.q_dot - st.q_dot_m_per_s) * g.kd_n_s_per_m;
+            let fb = g.force(&reference, &plant.state());
             peak_pd = peak_pd.max(fb.amax());
             force += fb;
         }
@@ -103,7 +110,7 @@ pub fn track(
         plant.set_forces(&force)?;
         plant.step()?;
         let st = plant.state();
-        let reference = planned(p, motion, st.time_s)?;
+        reference = planned(p, motion, st.time_s)?;
         fig.max_slider_error_m = fig.max_slider_error_m.max((st.q_m - reference.q_m).amax());
         fig.max_closure_gap_m = fig.max_closure_gap_m.max(plant.closure_gap_m());
     }
@@ -136,9 +143,7 @@ pub fn compare_plants(
         for plant in [&mut a, &mut b] {
             let mut f = model;
             if let Some(g) = pd {
-                let st = plant.state();
-                f += (now.q_m - st.q_m) * g.kp_n_per_m
-                    + (now.q_dot - st.q_dot_m_per_s) * g.kd_n_s_per_m;
+                f += g.force(&now, &plant.state());
             }
             plant.set_forces(&f)?;
             plant.step()?;
