@@ -198,3 +198,100 @@ fn validate_passes_every_bound_at_the_default_settings() {
         "{out}"
     );
 }
+
+/// `sim run` with the shipped feedforward script: the table, the CSV (one row per tick, SI column
+/// names) and the JSON summary, whose figures are the table's.
+#[test]
+fn run_writes_timeseries_and_summary() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-run-{}", std::process::id()));
+    let out_dir = dir.to_str().expect("utf-8");
+    let (ok, out, err) = sim(&[
+        "run",
+        "--controller",
+        "feedforward",
+        "--axis",
+        "z",
+        "--amplitude",
+        "10mm",
+        "--frequency",
+        "0.5Hz",
+        "--duration",
+        "1s",
+        "--hold",
+        "0.5s",
+        "--set",
+        "delay_samples=2",
+        "--out",
+        out_dir,
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("peak |e| (mm)") && out.lines().any(|l| l.trim_start().starts_with("6 ")),
+        "{out}"
+    );
+    let csv = std::fs::read_to_string(dir.join("timeseries.csv")).expect("csv");
+    let header = csv.lines().next().expect("header");
+    for col in [
+        "time_s",
+        "q_ref_1_m",
+        "q_6_m",
+        "error_3_m",
+        "feedback_2_n",
+        "feedforward_5_n",
+        "current_4_a",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == col),
+            "no column {col}: {header}"
+        );
+    }
+    assert_eq!(csv.lines().count(), 1 + 3750, "1.5 s at 0.4 ms");
+    let summary = std::fs::read_to_string(dir.join("summary.json")).expect("json");
+    let json: serde_json::Value = serde_json::from_str(&summary).expect("valid JSON");
+    assert_eq!(json["status"], "completed");
+    assert_eq!(json["parameters"]["delay_samples"], 2.0);
+    assert_eq!(json["sliders"].as_array().expect("sliders").len(), 6);
+    let peak_mm = json["sliders"][0]["peak_error_m"].as_f64().expect("number") * 1e3;
+    let row = out
+        .lines()
+        .find(|l| l.trim_start().starts_with("1 "))
+        .expect("slider 1 row");
+    assert!(row.contains(&format!("{peak_mm:.4}")), "{row} vs {peak_mm}");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+/// A student's mistakes get their answer: a syntax error with file:line:column, an unknown
+/// parameter with the known ones, an unknown controller with the choices.
+#[test]
+fn run_reports_script_mistakes_clearly() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let bad = dir.join("bad.rhai");
+    std::fs::write(
+        &bad,
+        "fn params() { #{} }\nfn init(p) { #{} }\nfn step(obs, p) {\n    zeros(\n}\n",
+    )
+    .expect("write");
+    let (ok, _, err) = sim(&["run", "--controller", bad.to_str().expect("utf-8")]);
+    assert!(!ok);
+    assert!(
+        err.contains("bad.rhai:5:") && err.contains("syntax error"),
+        "{err}"
+    );
+    let (ok, _, err) = sim(&["run", "--set", "kp=3"]);
+    assert!(
+        !ok && err.contains("unknown parameter `kp`") && err.contains("kp_n_per_m"),
+        "{err}"
+    );
+    let (ok, _, err) = sim(&["run", "--controller", "pdi"]);
+    assert!(
+        !ok && err.contains("pdi") && err.contains("fuzzy_smc"),
+        "{err}"
+    );
+    let (ok, out, err) = sim(&["run", "--controller", "feedforward", "--list-params"]);
+    assert!(
+        ok && out.contains("mode = \"paper\"") && out.contains("delay_samples = 3"),
+        "{out}{err}"
+    );
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}

@@ -28,6 +28,7 @@ mod bench;
 mod check;
 mod invdyn;
 mod options;
+mod run;
 mod units;
 mod validate;
 
@@ -48,6 +49,8 @@ enum Command {
     Invdyn(invdyn::Args),
     /// Run the plants' accuracy checks against the model and print each figure beside its bound.
     Validate(validate::Args),
+    /// Run a controller along a motion on the simulated rig; CSV time series and JSON summary.
+    Run(run::Args),
     /// Measure the speed of the model and of both plants on this machine.
     Bench(bench::Args),
 }
@@ -60,6 +63,7 @@ pub fn main() {
         Command::Invdyn(args) => invdyn::run(args),
         Command::Validate(args) => validate::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Run(args) => run::run(args),
     };
     if let Err(e) = result {
         // One line: the chain of contexts, outermost first.

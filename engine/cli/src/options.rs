@@ -137,6 +137,23 @@ impl MotionArgs {
     }
 }
 
+impl MotionArgs {
+    /// The motion in words with units at the edge, e.g. `z 10 mm 0.5 Hz phase 0 deg`.
+    pub fn label(&self) -> String {
+        let amplitude = if self.axis.is_rotation() {
+            format!("{} deg", self.amplitude.si.to_degrees())
+        } else {
+            format!("{} mm", self.amplitude.si * 1e3)
+        };
+        format!(
+            "{} {amplitude} {} Hz phase {} deg",
+            self.axis.name(),
+            self.frequency.si,
+            self.phase.si.to_degrees()
+        )
+    }
+}
+
 /// A sample rate with unit, checked positive.
 pub fn rate_hz(m: &Measure, option: &str) -> Result<f64> {
     let r = m

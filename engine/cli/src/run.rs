@@ -1,0 +1,119 @@
+//! `sim run`: one motion under one controller on the simulated rig; a CSV time series, a JSON
+//! summary and a printed table.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use sim_lab::{ControllerChoice, RunSpec, run_motion};
+use sim_plant::{PlantKind, RigConfig};
+
+use crate::options::{MotionArgs, PlatformArgs};
+use crate::units::{Kind, Measure};
+
+/// Runs a controller along a sinusoid about home and reports the following errors.
+///
+/// Example: sim run --controller feedforward --axis z --amplitude 10mm --frequency 0.5Hz --duration 4s --out out/ff
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub platform: PlatformArgs,
+    #[command(flatten)]
+    pub motion: MotionArgs,
+    /// The controller: a shipped script by name (pid, feedforward, fuzzy_smc, computed_torque), a
+    /// .rhai file, or a native twin (native:pid, native:feedforward).
+    #[arg(long, default_value = "pid")]
+    pub controller: String,
+    /// Override a controller parameter, NAME=VALUE (repeatable); `--list-params` shows them.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Print the controller's parameters and their defaults, and stop.
+    #[arg(long)]
+    pub list_params: bool,
+    /// The plant: rapier (the multibody, default) or reduced (the task-space equations).
+    #[arg(long, default_value = "rapier", value_parser = parse_plant)]
+    pub plant: PlantKind,
+    /// Time the start pose is held before the motion, for the servo to settle, e.g. 1s.
+    #[arg(long, default_value = "1s")]
+    pub hold: Measure,
+    /// Seed of the instruments' noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Folder for timeseries.csv and summary.json; nothing is written when omitted.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+fn parse_plant(s: &str) -> Result<PlantKind, String> {
+    PlantKind::parse(s).ok_or_else(|| format!("expected rapier or reduced, found `{s}`"))
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let controller = ControllerChoice::parse(&args.controller)?;
+    if args.list_params {
+        let mut params = controller.defaults()?;
+        params.apply(&args.set)?;
+        say!("parameters of {}:", controller.name());
+        for (k, v) in &params.0 {
+            say!("  {k} = {v}");
+        }
+        return Ok(());
+    }
+    let platform = args.platform.load()?;
+    let (motion, duration_s) = args.motion.motion(&platform)?;
+    let hold_s = args
+        .hold
+        .expect(Kind::Time, "--hold")
+        .map_err(anyhow::Error::msg)?;
+    let mut rig = RigConfig::default_for(&platform)?;
+    rig.plant = args.plant;
+    rig.seed = args.seed;
+    let label = args.motion.label();
+    let spec = RunSpec {
+        platform,
+        motion,
+        motion_label: label.clone(),
+        duration_s,
+        hold_s,
+        controller,
+        overrides: args.set.clone(),
+        rig,
+    };
+    let record = run_motion(&spec)?;
+    let s = &record.summary;
+    say!(
+        "{} on the {} plant, {label}, {} s after a {} s hold ({} ticks of {} ms)",
+        s.controller,
+        args.plant.name(),
+        duration_s,
+        hold_s,
+        s.ticks,
+        s.servo_period_s * 1e3
+    );
+    say!("slider  peak |e| (mm)  RMS e (mm)  peak current (A)  current-limit ticks");
+    for sl in &s.sliders {
+        say!(
+            "{:>6}  {:>13.4}  {:>10.4}  {:>16.3}  {:>19}",
+            sl.slider,
+            sl.peak_error_m * 1e3,
+            sl.rms_error_m * 1e3,
+            sl.peak_current_a,
+            sl.current_limit_ticks
+        );
+    }
+    if let Some(dir) = &args.out {
+        record
+            .write(dir)
+            .with_context(|| format!("writing {}", dir.display()))?;
+        say!(
+            "wrote {} and {}",
+            dir.join("timeseries.csv").display(),
+            dir.join("summary.json").display()
+        );
+    }
+    if let Some(e) = &s.error {
+        bail!(
+            "the run stopped: {e} (the commands were ramped to zero; the record up to then is kept)"
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,122 @@
+//! The interface between a controller host and what it drives: the simulated rig now, a physical
+//! drive adapter later. Modelled on ros2_control's hardware interface: a lifecycle (configure,
+//! activate, deactivate) and, while active, one `read` and one `write` per servo period.
+
+use nalgebra::Vector6;
+
+use crate::command::Command;
+
+/// Lifecycle states, as ros2_control's: unconfigured -> (configure) -> inactive -> (activate) ->
+/// active -> (deactivate) -> inactive. Reading is allowed once configured; writing only when active.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lifecycle {
+    Unconfigured,
+    Inactive,
+    Active,
+}
+
+/// What the drives report at one servo tick.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct BackendState {
+    /// Time of this reading (s).
+    pub time_s: f64,
+    /// Encoder positions of the six sliders (m).
+    pub q_m: Vector6<f64>,
+    /// The servo's velocity estimates (m/s).
+    pub q_dot_m_per_s: Vector6<f64>,
+    /// Each motor's current over the last period (A).
+    pub current_a: Vector6<f64>,
+    /// Which drives limited their current (DAC, peak or continuous rating) over the last period.
+    pub current_limited: [bool; 6],
+}
+
+/// A back end refused an operation or failed.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum BackendError {
+    #[error("{backend}: cannot {operation} while {state:?}")]
+    Lifecycle {
+        backend: String,
+        operation: &'static str,
+        state: Lifecycle,
+    },
+    #[error("{backend}: {message} at t = {time_s:.4} s")]
+    Failed {
+        backend: String,
+        message: String,
+        time_s: f64,
+    },
+}
+
+/// A set of six slider drives with their encoders, simulated or real.
+pub trait Backend {
+    /// The name used in messages (`sim (rapier)`, `ethercat eth0`).
+    fn name(&self) -> &str;
+    /// The servo period (s): the time one `write` lets pass.
+    fn period_s(&self) -> f64;
+    fn lifecycle(&self) -> Lifecycle;
+    /// Checks and applies the configuration; unconfigured -> inactive.
+    fn configure(&mut self) -> Result<(), BackendError>;
+    /// Enables the drives; inactive -> active.
+    fn activate(&mut self) -> Result<(), BackendError>;
+    /// Disables the drives (zero force); active -> inactive.
+    fn deactivate(&mut self) -> Result<(), BackendError>;
+    /// The drives' state now.
+    fn read(&mut self) -> Result<BackendState, BackendError>;
+    /// Sends six force commands; they act for one servo period, after which the next `read` reports.
+    fn write(&mut self, command: &Command) -> Result<(), BackendError>;
+}
+
+/// The lifecycle bookkeeping every back end needs: checks each transition and names the refused one.
+#[derive(Clone, Debug)]
+pub struct LifecycleMachine {
+    backend: String,
+    state: Lifecycle,
+}
+
+impl LifecycleMachine {
+    pub fn new(backend: &str) -> LifecycleMachine {
+        LifecycleMachine {
+            backend: backend.to_string(),
+            state: Lifecycle::Unconfigured,
+        }
+    }
+
+    pub fn state(&self) -> Lifecycle {
+        self.state
+    }
+
+    /// Moves from `from` to `to`, or names the operation refused in the current state.
+    pub fn transition(
+        &mut self,
+        operation: &'static str,
+        from: Lifecycle,
+        to: Lifecycle,
+    ) -> Result<(), BackendError> {
+        if self.state != from {
+            return Err(self.refuse(operation));
+        }
+        self.state = to;
+        Ok(())
+    }
+
+    /// Ok when the state is one of `allowed`, else the error naming `operation`.
+    pub fn require(
+        &self,
+        operation: &'static str,
+        allowed: &[Lifecycle],
+    ) -> Result<(), BackendError> {
+        if allowed.contains(&self.state) {
+            Ok(())
+        } else {
+            Err(self.refuse(operation))
+        }
+    }
+
+    fn refuse(&self, operation: &'static str) -> BackendError {
+        BackendError::Lifecycle {
+            backend: self.backend.clone(),
+            operation,
+            state: self.state,
+        }
+    }
+}

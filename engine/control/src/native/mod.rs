@@ -1,0 +1,39 @@
+//! Native Rust twins of the shipped Rhai controllers `scripts/pid.rhai` and
+//! `scripts/feedforward.rhai`: the same law, the same parameter names and defaults, so a test can
+//! hold a script to its twin (1e-9 N) and a benchmark can show what the interpreter costs.
+
+mod feedforward;
+mod pid;
+
+pub use feedforward::{Feedforward, FeedforwardMode, feedforward_defaults};
+pub use pid::{Pid, PidGains, pid_defaults};
+
+use crate::command::{ControlError, Controller};
+use crate::params::Params;
+use crate::plan::Plan;
+
+/// Names of the native controllers, as `native:<name>` on the command line.
+pub const NATIVE_CONTROLLERS: [&str; 2] = ["pid", "feedforward"];
+
+/// The default parameters of native controller `name`.
+pub fn defaults(name: &str) -> Option<Params> {
+    match name {
+        "pid" => Some(pid_defaults()),
+        "feedforward" => Some(feedforward_defaults()),
+        _ => None,
+    }
+}
+
+/// Builds native controller `name` with `params` (its defaults with any overrides) along `plan`.
+pub fn build(
+    name: &str,
+    params: &Params,
+    plan: &Plan,
+    dt_s: f64,
+) -> Result<Option<Box<dyn Controller + Send>>, ControlError> {
+    Ok(match name {
+        "pid" => Some(Box::new(Pid::new(params)?)),
+        "feedforward" => Some(Box::new(Feedforward::new(params, plan, dt_s)?)),
+        _ => None,
+    })
+}

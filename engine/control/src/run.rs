@@ -1,0 +1,190 @@
+//! The closed loop: read the back end, build the observation, ask the controller, check its command,
+//! write it. A controller's failure (an error, a wrong or non-finite command) stops the loop with the
+//! time and the reason, after ramping the last good command down so the plant is left safe.
+
+use nalgebra::Vector6;
+use sim_model::KinematicsError;
+
+use crate::backend::{Backend, BackendError, BackendState, Lifecycle};
+use crate::command::{Command, ControlError, Controller, Observation, check_command};
+use crate::plan::Plan;
+
+/// Default duration of the ramp from the last good command to zero after a failure (s): long against
+/// the current loop (0.1 ms) so the drives do not jerk, short against the mechanism's unstable modes
+/// (time constants from 0.18 s), so the platform barely moves while the force goes.
+pub const DEFAULT_RAMP_DOWN_S: f64 = 0.02;
+
+/// Why a closed loop stopped early.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum RunError {
+    #[error(transparent)]
+    Control(#[from] ControlError),
+    #[error(transparent)]
+    Backend(#[from] BackendError),
+    #[error("the reference motion is unreachable at t = {time_s:.4} s: {reason}")]
+    Reference {
+        time_s: f64,
+        reason: KinematicsError,
+    },
+}
+
+/// Whether a tick ran the controller or ramped down after a failure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    Control,
+    RampDown,
+}
+
+/// One servo tick as it happened: what the controller saw, what it commanded.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tick {
+    pub phase: Phase,
+    /// The drives' reading at this tick (currents over the period before it).
+    pub state: BackendState,
+    pub observation: Observation,
+    /// The command written at this tick.
+    pub command: Command,
+}
+
+/// The loop's own state between ticks: the plan and the last command.
+pub struct ClosedLoop<'a> {
+    plan: &'a Plan,
+    previous: Command,
+}
+
+impl<'a> ClosedLoop<'a> {
+    pub fn new(plan: &'a Plan) -> ClosedLoop<'a> {
+        ClosedLoop {
+            plan,
+            previous: Command::default(),
+        }
+    }
+
+    /// Configures and activates `backend` if it is not active yet.
+    pub fn start(&self, backend: &mut dyn Backend) -> Result<(), RunError> {
+        if backend.lifecycle() == Lifecycle::Unconfigured {
+            backend.configure()?;
+        }
+        if backend.lifecycle() == Lifecycle::Inactive {
+            backend.activate()?;
+        }
+        Ok(())
+    }
+
+    /// One servo tick. On a controller error nothing is written: call [`ClosedLoop::ramp_down`].
+    pub fn tick(
+        &mut self,
+        backend: &mut dyn Backend,
+        controller: &mut dyn Controller,
+    ) -> Result<Tick, RunError> {
+        let state = backend.read()?;
+        let time_s = state.time_s;
+        let reference = self
+            .plan
+            .at(time_s)
+            .map_err(|reason| RunError::Reference { time_s, reason })?;
+        let observation = Observation {
+            time_s,
+            dt_s: backend.period_s(),
+            q_m: state.q_m,
+            q_dot_m_per_s: state.q_dot_m_per_s,
+            reference,
+            previous: self.previous,
+        };
+        let command = controller.step(&observation)?;
+        check_command(controller.name(), &command, time_s)?;
+        backend.write(&command)?;
+        self.previous = command;
+        Ok(Tick {
+            phase: Phase::Control,
+            state,
+            observation,
+            command,
+        })
+    }
+
+    /// Ramps the last good command linearly to zero over `duration_s`, then deactivates the back end.
+    /// Each ramp tick goes to `record`, so the record shows what the plant did meanwhile.
+    pub fn ramp_down(
+        &mut self,
+        backend: &mut dyn Backend,
+        duration_s: f64,
+        mut record: impl FnMut(&Tick),
+    ) -> Result<(), RunError> {
+        let dt = backend.period_s();
+        let steps = (duration_s / dt).ceil().max(1.0) as usize;
+        let last = self.previous;
+        for k in 1..=steps {
+            let state = backend.read()?;
+            let scale = 1.0 - k as f64 / steps as f64;
+            let command = Command {
+                feedback_n: last.feedback_n * scale,
+                feedforward_n: last.feedforward_n * scale,
+            };
+            backend.write(&command)?;
+            let reference = self.plan.at(state.time_s).unwrap_or_default();
+            record(&Tick {
+                phase: Phase::RampDown,
+                state,
+                observation: Observation {
+                    time_s: state.time_s,
+                    dt_s: dt,
+                    q_m: state.q_m,
+                    q_dot_m_per_s: state.q_dot_m_per_s,
+                    reference,
+                    previous: self.previous,
+                },
+                command,
+            });
+            self.previous = command;
+        }
+        backend.deactivate()?;
+        Ok(())
+    }
+}
+
+/// Runs `controller` on `backend` along `plan` for `duration_s`, handing every tick to `record`.
+/// On a failure the command is ramped down over `ramp_down_s`, the back end deactivated, and the
+/// failure returned; everything recorded so far stays with the caller.
+pub fn run_closed_loop(
+    backend: &mut dyn Backend,
+    controller: &mut dyn Controller,
+    plan: &Plan,
+    duration_s: f64,
+    ramp_down_s: f64,
+    mut record: impl FnMut(&Tick),
+) -> Result<usize, RunError> {
+    let mut lp = ClosedLoop::new(plan);
+    lp.start(backend)?;
+    let steps = (duration_s / backend.period_s()).round() as usize;
+    for _ in 0..steps {
+        match lp.tick(backend, controller) {
+            Ok(tick) => record(&tick),
+            Err(e) => {
+                // The failure is the result; a second failure while ramping down is secondary.
+                let _ = lp.ramp_down(backend, ramp_down_s, &mut record);
+                return Err(e);
+            }
+        }
+    }
+    backend.deactivate()?;
+    Ok(steps)
+}
+
+/// Largest |x| of each slider over a set of samples; helper for summaries.
+pub fn peak_abs(samples: &[Vector6<f64>]) -> Vector6<f64> {
+    samples.iter().fold(Vector6::zeros(), |acc, s| {
+        acc.zip_map(s, |a, b| a.max(b.abs()))
+    })
+}
+
+/// Root mean square of each slider over a set of samples (eq. 28); zero for no samples.
+pub fn rms(samples: &[Vector6<f64>]) -> Vector6<f64> {
+    if samples.is_empty() {
+        return Vector6::zeros();
+    }
+    let sum = samples
+        .iter()
+        .fold(Vector6::zeros(), |acc, s| acc + s.component_mul(s));
+    (sum / samples.len() as f64).map(f64::sqrt)
+}

@@ -1,0 +1,90 @@
+//! Closed-loop speed: the rapier plant with each controller at 0.4 ms steps (target: 10,000 steps
+//! per second with the Rhai feedforward controller, 4x real time), and each controller's own cost
+//! per tick, Rhai against its native twin.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::Vector6;
+use sim_control::run::ClosedLoop;
+use sim_control::{Command, Observation, Plan};
+use sim_lab::{ControllerChoice, SimBackend};
+use sim_model::{Axis, Motion, Platform};
+use sim_plant::{Rig, RigConfig};
+use std::hint::black_box;
+use std::sync::Arc;
+
+const CONTROLLERS: [&str; 6] = [
+    "pid",
+    "native:pid",
+    "feedforward",
+    "native:feedforward",
+    "fuzzy_smc",
+    "computed_torque",
+];
+
+fn setup() -> (Platform, Arc<Plan>) {
+    let p = Platform::default_platform().expect("platform");
+    let motion = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
+    let plan = Arc::new(Plan::new(p.clone(), motion, 0.0));
+    (p, plan)
+}
+
+/// One servo tick of the whole loop: read, controller, write (drives, rapier, instruments).
+fn closed_loop(c: &mut Criterion) {
+    let (p, plan) = setup();
+    let mut group = c.benchmark_group("closed_loop_tick");
+    for name in ["feedforward", "native:feedforward", "pid", "native:pid"] {
+        let cfg = RigConfig::default_for(&p).expect("config");
+        let rig = Rig::new(&p, &cfg, &plan.start_pose(), &Vector6::zeros()).expect("rig");
+        let mut backend = SimBackend::new(rig, "rapier");
+        let choice = ControllerChoice::parse(name).expect("controller");
+        let params = choice.defaults().expect("defaults");
+        let mut controller = choice.build(&params, &plan, 0.4e-3).expect("build");
+        let mut lp = ClosedLoop::new(&plan);
+        lp.start(&mut backend).expect("start");
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                black_box(lp.tick(&mut backend, controller.as_mut()).expect("tick"));
+            })
+        });
+    }
+    group.finish();
+}
+
+/// The controller alone on a moving observation (built beforehand, so only the law is timed): what
+/// one tick of each law costs.
+fn controller_cost(c: &mut Criterion) {
+    let (_, plan) = setup();
+    let observations: Vec<Observation> = (0..5000)
+        .map(|k| {
+            let t = k as f64 * 0.4e-3;
+            let reference = plan.at(t).expect("reference");
+            Observation {
+                time_s: t,
+                dt_s: 0.4e-3,
+                q_m: reference.q_m + Vector6::repeat(1e-5),
+                q_dot_m_per_s: reference.q_dot_m_per_s,
+                reference,
+                previous: Command::default(),
+            }
+        })
+        .collect();
+    let mut group = c.benchmark_group("controller_step");
+    for name in CONTROLLERS {
+        let choice = ControllerChoice::parse(name).expect("controller");
+        let params = choice.defaults().expect("defaults");
+        let mut controller = choice.build(&params, &plan, 0.4e-3).expect("build");
+        let mut k = 0usize;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                // Wrapping to the start jumps back in time; the laws do not care.
+                let obs = &observations[k % observations.len()];
+                k += 1;
+                black_box(controller.step(obs).expect("step"));
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, closed_loop, controller_cost);
+criterion_main!(benches);

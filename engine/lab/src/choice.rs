@@ -1,0 +1,88 @@
+//! Which controller to run: a native twin (`native:pid`), a shipped script by name (`pid`) or a
+//! script file (`scripts/my_law.rhai`).
+
+use sim_control::native::{self, NATIVE_CONTROLLERS};
+use sim_control::{ControlError, Controller, Params, Plan};
+use sim_script::{BUILTIN_SCRIPTS, Script, ScriptController};
+use std::path::Path;
+use std::sync::Arc;
+
+/// A controller, chosen and compiled but not started.
+#[derive(Clone, Debug)]
+pub enum ControllerChoice {
+    Native(String),
+    Script(Script),
+}
+
+impl ControllerChoice {
+    /// `native:NAME`, a shipped script's name, or a path to a `.rhai` file.
+    pub fn parse(spec: &str) -> Result<ControllerChoice, ControlError> {
+        if let Some(name) = spec.strip_prefix("native:") {
+            if NATIVE_CONTROLLERS.contains(&name) {
+                return Ok(ControllerChoice::Native(name.to_string()));
+            }
+            return Err(ControlError::Script {
+                location: spec.to_string(),
+                message: format!(
+                    "no native controller `{name}`; the native ones are: {}",
+                    NATIVE_CONTROLLERS.join(", ")
+                ),
+                time_s: None,
+            });
+        }
+        if let Some(script) = Script::builtin(spec) {
+            return script.map(ControllerChoice::Script);
+        }
+        let path = Path::new(spec);
+        if !path.exists() {
+            let names: Vec<_> = BUILTIN_SCRIPTS.iter().map(|(n, _)| *n).collect();
+            return Err(ControlError::Script {
+                location: spec.to_string(),
+                message: format!(
+                    "no such file, and not a shipped controller ({}) or native:{}",
+                    names.join(", "),
+                    NATIVE_CONTROLLERS.join(", native:")
+                ),
+                time_s: None,
+            });
+        }
+        Script::load(path).map(ControllerChoice::Script)
+    }
+
+    /// The name in messages and records.
+    pub fn name(&self) -> String {
+        match self {
+            ControllerChoice::Native(n) => format!("native:{n}"),
+            ControllerChoice::Script(s) => s.name.clone(),
+        }
+    }
+
+    /// The controller's parameters with their defaults.
+    pub fn defaults(&self) -> Result<Params, ControlError> {
+        match self {
+            ControllerChoice::Native(n) => Ok(native::defaults(n).unwrap_or_default()),
+            ControllerChoice::Script(s) => s.defaults(),
+        }
+    }
+
+    /// Starts the controller along `plan` with `params` at servo period `dt_s`.
+    pub fn build(
+        &self,
+        params: &Params,
+        plan: &Arc<Plan>,
+        dt_s: f64,
+    ) -> Result<Box<dyn Controller + Send>, ControlError> {
+        match self {
+            ControllerChoice::Native(n) => {
+                native::build(n, params, plan, dt_s)?.ok_or_else(|| ControlError::Script {
+                    location: format!("native:{n}"),
+                    message: "no such native controller".into(),
+                    time_s: None,
+                })
+            }
+            ControllerChoice::Script(s) => {
+                Ok(Box::new(ScriptController::new(s, params, plan.clone())?))
+            }
+        }
+    }
+}

@@ -1,0 +1,18 @@
+//! Runs controllers on the simulated rig and keeps what happened.
+//!
+//! Owns the simulation back end ([`SimBackend`]: the plant, drives and instruments of `sim-plant`
+//! behind `sim-control`'s [`sim_control::Backend`]), choosing a controller by name or file
+//! ([`ControllerChoice`]), running one motion ([`run_motion`]) and its record: the time series, the
+//! summary (peak and RMS following error, eq. 28; current limit hits) and their files. The experiment
+//! runner (sweeps, metrics, reports) will live here too. It knows every engine crate below the
+//! command line; it parses no command line.
+
+pub mod backend;
+pub mod choice;
+pub mod record;
+pub mod run;
+
+pub use backend::SimBackend;
+pub use choice::ControllerChoice;
+pub use record::{RunRecord, Sample, SliderSummary, Summary};
+pub use run::{LabError, RunSpec, run_motion};

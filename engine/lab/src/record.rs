@@ -1,0 +1,190 @@
+//! What a run leaves behind: the time series, the summary (eq. 28's RMS and the peak following error
+//! per slider, current limit hits), and writing both to files.
+
+use nalgebra::Vector6;
+use serde::Serialize;
+use sim_control::run::{Phase, Tick, peak_abs, rms};
+use std::io::Write;
+use std::path::Path;
+
+/// Version of the summary's JSON layout; bumped when a field changes meaning or goes away.
+pub const SUMMARY_SCHEMA_VERSION: u32 = 1;
+
+/// One servo tick of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    pub time_s: f64,
+    pub phase: Phase,
+    /// Planned slider positions (m).
+    pub q_ref_m: Vector6<f64>,
+    /// Encoder positions (m).
+    pub q_m: Vector6<f64>,
+    /// The servo's velocity estimates (m/s).
+    pub q_dot_m_per_s: Vector6<f64>,
+    /// Following error q_ref - q (m), as the servo sees it.
+    pub error_m: Vector6<f64>,
+    pub feedback_n: Vector6<f64>,
+    pub feedforward_n: Vector6<f64>,
+    /// Motor currents over the period before this tick (A).
+    pub current_a: Vector6<f64>,
+    pub current_limited: [bool; 6],
+}
+
+impl Sample {
+    pub fn from_tick(t: &Tick) -> Sample {
+        let r = &t.observation.reference;
+        Sample {
+            time_s: t.state.time_s,
+            phase: t.phase,
+            q_ref_m: r.q_m,
+            q_m: t.state.q_m,
+            q_dot_m_per_s: t.state.q_dot_m_per_s,
+            error_m: r.q_m - t.state.q_m,
+            feedback_n: t.command.feedback_n,
+            feedforward_n: t.command.feedforward_n,
+            current_a: t.state.current_a,
+            current_limited: t.state.current_limited,
+        }
+    }
+}
+
+/// One slider's figures over the measurement window.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SliderSummary {
+    /// Slider number, 1-6.
+    pub slider: usize,
+    pub peak_error_m: f64,
+    /// RMS following error, eq. (28): sqrt(sum e^2 / N).
+    pub rms_error_m: f64,
+    pub peak_current_a: f64,
+    /// Ticks on which the drive limited its current (DAC, peak or continuous rating).
+    pub current_limit_ticks: usize,
+}
+
+/// The summary of one run, as written to `summary.json`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    pub schema_version: u32,
+    pub controller: String,
+    pub backend: String,
+    pub platform: String,
+    pub motion: String,
+    pub parameters: serde_json::Map<String, serde_json::Value>,
+    pub servo_period_s: f64,
+    pub hold_s: f64,
+    pub duration_s: f64,
+    /// Ticks run under control (not counting a ramp-down).
+    pub ticks: usize,
+    /// "completed" or "failed".
+    pub status: String,
+    pub error: Option<String>,
+    /// The window the figures cover: the motion, after the hold (s).
+    pub window_s: [f64; 2],
+    pub sliders: Vec<SliderSummary>,
+}
+
+/// A run's time series and summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunRecord {
+    pub samples: Vec<Sample>,
+    pub summary: Summary,
+}
+
+/// The per-slider figures over the control ticks at or after `from_s`.
+pub fn slider_figures(samples: &[Sample], from_s: f64) -> Vec<SliderSummary> {
+    let window: Vec<&Sample> = samples
+        .iter()
+        .filter(|s| s.phase == Phase::Control && s.time_s >= from_s)
+        .collect();
+    let errors: Vec<Vector6<f64>> = window.iter().map(|s| s.error_m).collect();
+    let currents: Vec<Vector6<f64>> = window.iter().map(|s| s.current_a).collect();
+    let (peak, rms_e, peak_i) = (peak_abs(&errors), rms(&errors), peak_abs(&currents));
+    (0..6)
+        .map(|i| SliderSummary {
+            slider: i + 1,
+            peak_error_m: peak[i],
+            rms_error_m: rms_e[i],
+            peak_current_a: peak_i[i],
+            current_limit_ticks: window.iter().filter(|s| s.current_limited[i]).count(),
+        })
+        .collect()
+}
+
+/// Writes `contents` to `path` atomically: a temporary file in the same folder, then a rename, so a
+/// reader never sees half a file and an interrupted write leaves the old one.
+pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
+    let tmp = path.with_extension(format!(
+        "{}.part",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(contents)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+fn push_vec(line: &mut String, v: &Vector6<f64>, digits: usize) {
+    for x in v.iter() {
+        line.push_str(&format!(",{x:.digits$}"));
+    }
+}
+
+impl RunRecord {
+    /// The time series as CSV: one row per tick, SI units in every column name.
+    pub fn csv(&self) -> String {
+        let mut out = String::with_capacity(self.samples.len() * 400 + 512);
+        out.push_str("time_s,phase");
+        for name in [
+            "q_ref",
+            "q",
+            "q_dot",
+            "error",
+            "feedback",
+            "feedforward",
+            "current",
+        ] {
+            let unit = match name {
+                "feedback" | "feedforward" => "n",
+                "current" => "a",
+                "q_dot" => "m_per_s",
+                _ => "m",
+            };
+            for i in 1..=6 {
+                out.push_str(&format!(",{name}_{i}_{unit}"));
+            }
+        }
+        for i in 1..=6 {
+            out.push_str(&format!(",current_limited_{i}"));
+        }
+        out.push('\n');
+        for s in &self.samples {
+            let phase = match s.phase {
+                Phase::Control => "control",
+                Phase::RampDown => "ramp_down",
+            };
+            let mut line = format!("{:.6},{phase}", s.time_s);
+            for v in [&s.q_ref_m, &s.q_m, &s.q_dot_m_per_s, &s.error_m] {
+                push_vec(&mut line, v, 9);
+            }
+            for v in [&s.feedback_n, &s.feedforward_n, &s.current_a] {
+                push_vec(&mut line, v, 6);
+            }
+            for l in s.current_limited {
+                line.push_str(if l { ",1" } else { ",0" });
+            }
+            line.push('\n');
+            out.push_str(&line);
+        }
+        out
+    }
+
+    /// Writes `timeseries.csv` and `summary.json` into `dir` (created if missing).
+    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
+        std::fs::create_dir_all(dir)?;
+        write_atomic(&dir.join("timeseries.csv"), self.csv().as_bytes())?;
+        let json = serde_json::to_string_pretty(&self.summary).map_err(std::io::Error::other)?;
+        write_atomic(&dir.join("summary.json"), format!("{json}\n").as_bytes())
+    }
+}

@@ -1,0 +1,137 @@
+//! One motion under one controller on the simulated rig, start to finish.
+
+use sim_control::run::{DEFAULT_RAMP_DOWN_S, run_closed_loop};
+use sim_control::{ControlError, Param, Plan};
+use sim_model::motion::check_motion;
+use sim_model::{Motion, MotionError, Platform};
+use sim_plant::{Rig, RigConfig, RigError};
+use std::sync::Arc;
+
+use crate::backend::SimBackend;
+use crate::choice::ControllerChoice;
+use crate::record::{RunRecord, SUMMARY_SCHEMA_VERSION, Sample, Summary, slider_figures};
+
+/// Everything that defines one run.
+#[derive(Clone, Debug)]
+pub struct RunSpec {
+    pub platform: Platform,
+    pub motion: Motion,
+    /// How the motion is named in records, e.g. `z 10 mm 0.5 Hz`.
+    pub motion_label: String,
+    /// Duration of the motion after the hold (s).
+    pub duration_s: f64,
+    /// Time the start pose is held before the motion starts (s), for the servo to settle.
+    pub hold_s: f64,
+    pub controller: ControllerChoice,
+    /// Parameter overrides, `name=value`.
+    pub overrides: Vec<String>,
+    pub rig: RigConfig,
+}
+
+/// A run that could not start: its controller, its parameters, its motion or its rig is wrong.
+/// (A failure while running is not an error: it is recorded in the run's summary.)
+#[derive(Debug, thiserror::Error)]
+pub enum LabError {
+    #[error(transparent)]
+    Control(#[from] ControlError),
+    #[error("the motion cannot run: {0}")]
+    Motion(#[from] MotionError),
+    #[error(transparent)]
+    Rig(#[from] RigError),
+    #[error("{what}: expected {expected}, found {found}")]
+    Invalid {
+        what: &'static str,
+        expected: &'static str,
+        found: String,
+    },
+}
+
+fn param_json(p: &Param) -> serde_json::Value {
+    match p {
+        Param::Number(x) => serde_json::json!(x),
+        Param::Bool(b) => serde_json::json!(b),
+        Param::Text(s) => serde_json::json!(s),
+    }
+}
+
+/// Runs `spec`: checks the motion (reach, limits, forces) and the controller's parameters first,
+/// then holds the start pose for `hold_s` and runs the motion for `duration_s`. A controller that
+/// fails while running stops the run after a ramp-down; the record keeps every tick up to then and
+/// the summary says what failed and when.
+pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
+    for (what, v) in [("duration", spec.duration_s), ("hold", spec.hold_s)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(LabError::Invalid {
+                what,
+                expected: "zero or a positive time in s",
+                found: v.to_string(),
+            });
+        }
+    }
+    let dt = match spec.rig.plant {
+        sim_plant::PlantKind::Rapier => spec.rig.settings.rapier.dt_s,
+        sim_plant::PlantKind::Reduced => spec.rig.settings.reduced.dt_s,
+    };
+    check_motion(&spec.platform, &spec.motion, spec.duration_s, 1.0 / dt)?;
+    let mut params = spec.controller.defaults()?;
+    params
+        .apply(&spec.overrides)
+        .map_err(|reason| ControlError::Param {
+            controller: spec.controller.name(),
+            reason,
+        })?;
+    let plan = Arc::new(Plan::new(
+        spec.platform.clone(),
+        spec.motion.clone(),
+        spec.hold_s,
+    ));
+    let start = plan.start_pose();
+    let rig = Rig::new(
+        &spec.platform,
+        &spec.rig,
+        &start,
+        &nalgebra::Vector6::zeros(),
+    )?;
+    let mut backend = SimBackend::new(rig, spec.rig.plant.name());
+    let mut controller = spec.controller.build(&params, &plan, dt)?;
+    let total_s = spec.hold_s + spec.duration_s;
+    let mut samples = Vec::with_capacity((total_s / dt) as usize + 64);
+    let outcome = run_closed_loop(
+        &mut backend,
+        controller.as_mut(),
+        &plan,
+        total_s,
+        DEFAULT_RAMP_DOWN_S,
+        |tick| samples.push(Sample::from_tick(tick)),
+    );
+    let ticks = samples
+        .iter()
+        .filter(|s| s.phase == sim_control::run::Phase::Control)
+        .count();
+    let summary = Summary {
+        schema_version: SUMMARY_SCHEMA_VERSION,
+        controller: spec.controller.name(),
+        backend: sim_control::Backend::name(&backend).to_string(),
+        platform: spec.platform.source.clone(),
+        motion: spec.motion_label.clone(),
+        parameters: params
+            .0
+            .iter()
+            .map(|(k, v)| (k.clone(), param_json(v)))
+            .collect(),
+        servo_period_s: dt,
+        hold_s: spec.hold_s,
+        duration_s: spec.duration_s,
+        ticks,
+        status: if outcome.is_ok() {
+            "completed"
+        } else {
+            "failed"
+        }
+        .into(),
+        error: outcome.err().map(|e| e.to_string()),
+        window_s: [spec.hold_s, total_s],
+        sliders: slider_figures(&samples, spec.hold_s),
+    };
+    Ok(RunRecord { samples, summary })
+}
