@@ -226,7 +226,7 @@ fn run_writes_timeseries_and_summary() {
     ]);
     assert!(ok, "{err}");
     assert!(
-        out.contains("peak |e| (mm)") && out.lines().any(|l| l.trim_start().starts_with("6 ")),
+        out.contains("peak |e| (um)") && out.lines().any(|l| l.trim_start().starts_with("6 ")),
         "{out}"
     );
     let csv = std::fs::read_to_string(dir.join("timeseries.csv")).expect("csv");
@@ -251,12 +251,12 @@ fn run_writes_timeseries_and_summary() {
     assert_eq!(json["status"], "completed");
     assert_eq!(json["parameters"]["delay_samples"], 2.0);
     assert_eq!(json["sliders"].as_array().expect("sliders").len(), 6);
-    let peak_mm = json["sliders"][0]["peak_error_m"].as_f64().expect("number") * 1e3;
+    let peak_um = json["sliders"][0]["peak_error_m"].as_f64().expect("number") * 1e6;
     let row = out
         .lines()
         .find(|l| l.trim_start().starts_with("1 "))
         .expect("slider 1 row");
-    assert!(row.contains(&format!("{peak_mm:.4}")), "{row} vs {peak_mm}");
+    assert!(row.contains(&format!("{peak_um:.3}")), "{row} vs {peak_um}");
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
 

@@ -11,7 +11,23 @@ use sim_model::kinematics::inverse_kinematics;
 use sim_plant::validate::{paper_motion, planned};
 use sim_plant::{PlantKind, PlantSettings, build_plant};
 
+use sim_control::run::ClosedLoop;
+use sim_control::{Command, Observation, Plan};
+use sim_lab::{ControllerChoice, SimBackend};
+use sim_plant::{Rig, RigConfig};
+use std::sync::Arc;
+
 use crate::options::PlatformArgs;
+
+/// The controllers measured in the closed loop, each script beside its native twin where one exists.
+const CONTROLLERS: [&str; 6] = [
+    "feedforward",
+    "native:feedforward",
+    "pid",
+    "native:pid",
+    "fuzzy_smc",
+    "computed_torque",
+];
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -96,6 +112,60 @@ pub fn run(args: Args) -> Result<()> {
             1.0 / per_step,
             per_step * 1e6,
             s.rapier.dt_s / per_step
+        );
+    }
+    closed_loop(&p, &m, args.seconds)
+}
+
+/// The whole loop on the rapier plant (read, controller, write: drives, plant, instruments) for each
+/// controller, and the controller's own cost per tick on recorded observations.
+fn closed_loop(p: &sim_model::Platform, m: &sim_model::Motion, seconds: f64) -> Result<()> {
+    let plan = Arc::new(Plan::new(p.clone(), m.clone(), 0.0));
+    let dt = PlantSettings::default().rapier.dt_s;
+    let ticks = (seconds / dt).round().max(1.0) as usize;
+    let observations: Vec<Observation> = (0..ticks.min(5000))
+        .map(|k| {
+            let reference = plan.at(k as f64 * dt)?;
+            Ok(Observation {
+                time_s: k as f64 * dt,
+                dt_s: dt,
+                q_m: reference.q_m,
+                q_dot_m_per_s: reference.q_dot_m_per_s,
+                reference,
+                previous: Command::default(),
+            })
+        })
+        .collect::<Result<_, sim_model::KinematicsError>>()?;
+    say!("closed loop on the rapier plant, z = 10 mm cos(pi t), {seconds} s each:");
+    for name in CONTROLLERS {
+        let choice = ControllerChoice::parse(name)?;
+        let params = choice.defaults()?;
+        let rig = Rig::new(
+            p,
+            &RigConfig::default_for(p)?,
+            &plan.start_pose(),
+            &Vector6::zeros(),
+        )?;
+        let mut backend = SimBackend::new(rig, "rapier");
+        let mut controller = choice.build(&params, &plan, dt)?;
+        let mut lp = ClosedLoop::new(&plan);
+        lp.start(&mut backend)?;
+        let t = Instant::now();
+        for _ in 0..ticks {
+            lp.tick(&mut backend, controller.as_mut())?;
+        }
+        let per_tick = t.elapsed().as_secs_f64() / ticks as f64;
+        let mut alone = choice.build(&params, &plan, dt)?;
+        let t = Instant::now();
+        for o in &observations {
+            black_box(alone.step(o)?);
+        }
+        let law = t.elapsed().as_secs_f64() / observations.len() as f64;
+        say!(
+            "  {name:<20} {:>8.0} steps/s ({:.1} x real time; target >= 10000 with a Rhai law); the law alone {:>7.2} us per tick",
+            1.0 / per_tick,
+            dt / per_tick,
+            law * 1e6
         );
     }
     Ok(())

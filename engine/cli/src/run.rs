@@ -89,13 +89,13 @@ pub fn run(args: Args) -> Result<()> {
         s.ticks,
         s.servo_period_s * 1e3
     );
-    say!("slider  peak |e| (mm)  RMS e (mm)  peak current (A)  current-limit ticks");
+    say!("slider  peak |e| (um)  RMS e (um)  peak current (A)  current-limit ticks");
     for sl in &s.sliders {
         say!(
-            "{:>6}  {:>13.4}  {:>10.4}  {:>16.3}  {:>19}",
+            "{:>6}  {:>13.3}  {:>10.3}  {:>16.3}  {:>19}",
             sl.slider,
-            sl.peak_error_m * 1e3,
-            sl.rms_error_m * 1e3,
+            sl.peak_error_m * 1e6,
+            sl.rms_error_m * 1e6,
             sl.peak_current_a,
             sl.current_limit_ticks
         );

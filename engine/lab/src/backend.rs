@@ -97,3 +97,53 @@ impl Backend for SimBackend {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim_model::Platform;
+    use sim_plant::RigConfig;
+
+    /// The lifecycle is ros2_control's: no reading before configure, no writing before activate,
+    /// and a deactivated rig gets zero force. Time passes only on write.
+    #[test]
+    fn lifecycle_guards_read_and_write() {
+        let p = Platform::default_platform().expect("platform");
+        let cfg = RigConfig::default_for(&p).expect("config");
+        let rig = Rig::new(&p, &cfg, &p.home, &Vector6::zeros()).expect("rig");
+        let mut b = SimBackend::new(rig, "rapier");
+        let hold = Command {
+            feedback_n: sim_model::dynamics::static_forces(&p, &p.home).expect("statics"),
+            feedforward_n: Vector6::zeros(),
+        };
+        assert!(matches!(
+            b.read(),
+            Err(BackendError::Lifecycle {
+                operation: "read",
+                state: Lifecycle::Unconfigured,
+                ..
+            })
+        ));
+        b.configure().expect("configure");
+        assert!(b.read().is_ok());
+        assert!(matches!(
+            b.write(&hold),
+            Err(BackendError::Lifecycle {
+                operation: "write",
+                state: Lifecycle::Inactive,
+                ..
+            })
+        ));
+        assert!(b.configure().is_err(), "configure twice");
+        b.activate().expect("activate");
+        let t0 = b.read().expect("read").time_s;
+        b.write(&hold).expect("write");
+        let t1 = b.read().expect("read").time_s;
+        assert!(
+            (t1 - t0 - b.period_s()).abs() < 1e-12,
+            "one period per write"
+        );
+        b.deactivate().expect("deactivate");
+        assert!(b.write(&hold).is_err(), "no writing once inactive");
+    }
+}
