@@ -1,0 +1,30 @@
+//! The metrics of a calibration run, each a function of recorded signals: sine fits, the following
+//! error, the transverse vibration ratio (eq. 29), harmonic distortion (eq. 30), sensitivity by
+//! ISO 16063-11 method 3 (sine approximation), the 3x3 sensitivity matrix, and expanded uncertainty.
+//! Every function has unit tests on synthetic signals whose answer is known.
+
+mod fit;
+mod sensitivity;
+
+pub use fit::{HarmonicFit, SineFit, harmonic_fit, sine_fit, whole_periods};
+pub use sensitivity::{
+    Sensitivity, expanded_uncertainty, harmonic_distortion_of_acceleration, iso16063_method3,
+    phasor, reduction_percent, sensitivity_matrix, transverse_ratio,
+};
+
+/// A metric that cannot be computed from the signals given.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum MetricsError {
+    #[error("{metric}: {problem}")]
+    Signal {
+        metric: &'static str,
+        problem: String,
+    },
+}
+
+pub(crate) fn signal_error(metric: &'static str, problem: impl Into<String>) -> MetricsError {
+    MetricsError::Signal {
+        metric,
+        problem: problem.into(),
+    }
+}
