@@ -26,6 +26,7 @@ pub(crate) fn say_line(line: &str) {
 
 mod bench;
 mod check;
+mod exp;
 mod invdyn;
 mod options;
 mod run;
@@ -51,6 +52,10 @@ enum Command {
     Validate(validate::Args),
     /// Run a controller along a motion on the simulated rig; CSV time series and JSON summary.
     Run(run::Args),
+    /// Run an experiment script: sweeps of controllers, motions and parameters, with metrics.
+    Exp(exp::Args),
+    /// Merge the outputs of sharded `sim exp --shard K/N` runs into one results.json.
+    Merge(exp::MergeArgs),
     /// Measure the speed of the model and of both plants on this machine.
     Bench(bench::Args),
 }
@@ -64,6 +69,8 @@ pub fn main() {
         Command::Validate(args) => validate::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Run(args) => run::run(args),
+        Command::Exp(args) => exp::run(args),
+        Command::Merge(args) => exp::merge_run(args),
     };
     if let Err(e) = result {
         // One line: the chain of contexts, outermost first.

@@ -74,6 +74,7 @@ pub fn run(args: Args) -> Result<()> {
         motion_label: label.clone(),
         duration_s,
         hold_s,
+        discard_s: 0.0,
         controller,
         overrides: args.set.clone(),
         rig,

@@ -9,6 +9,7 @@
 
 pub mod backend;
 pub mod choice;
+pub mod experiment;
 pub mod metrics;
 pub mod record;
 pub mod run;

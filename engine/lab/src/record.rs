@@ -4,6 +4,7 @@
 use nalgebra::Vector6;
 use serde::Serialize;
 use sim_control::run::{Phase, Tick, peak_abs, rms};
+use sim_plant::instruments::InstrumentsReading;
 use std::io::Write;
 use std::path::Path;
 
@@ -28,10 +29,16 @@ pub struct Sample {
     /// Motor currents over the period before this tick (A).
     pub current_a: Vector6<f64>,
     pub current_limited: [bool; 6],
+    /// The interferometer's displacement along its beam (m), read with the encoders. During a
+    /// ramp-down it is the reading of the tick before (the instruments are read once per tick).
+    pub interferometer_m: f64,
+    /// The accelerometer's channels x, y, z (V).
+    pub accelerometer_v: [f64; 3],
 }
 
 impl Sample {
-    pub fn from_tick(t: &Tick) -> Sample {
+    /// The sample of tick `t`, with the instruments `seen` at the same instant.
+    pub fn from_tick(t: &Tick, seen: &InstrumentsReading) -> Sample {
         let r = &t.observation.reference;
         Sample {
             time_s: t.state.time_s,
@@ -44,12 +51,14 @@ impl Sample {
             feedforward_n: t.command.feedforward_n,
             current_a: t.state.current_a,
             current_limited: t.state.current_limited,
+            interferometer_m: seen.interferometer.displacement_m,
+            accelerometer_v: seen.accelerometer.voltage_v.into(),
         }
     }
 }
 
 /// One slider's figures over the measurement window.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct SliderSummary {
     /// Slider number, 1-6.
     pub slider: usize,
@@ -90,11 +99,15 @@ pub struct RunRecord {
     pub summary: Summary,
 }
 
+/// Tolerance on "at or after" a window's start (s): far below a servo period, far above the
+/// rounding of a time accumulated over 10^5 periods (~1e-12 s).
+pub const WINDOW_TOLERANCE_S: f64 = 1e-9;
+
 /// The per-slider figures over the control ticks at or after `from_s`.
 pub fn slider_figures(samples: &[Sample], from_s: f64) -> Vec<SliderSummary> {
     let window: Vec<&Sample> = samples
         .iter()
-        .filter(|s| s.phase == Phase::Control && s.time_s >= from_s)
+        .filter(|s| s.phase == Phase::Control && s.time_s >= from_s - WINDOW_TOLERANCE_S)
         .collect();
     let errors: Vec<Vector6<f64>> = window.iter().map(|s| s.error_m).collect();
     let currents: Vec<Vector6<f64>> = window.iter().map(|s| s.current_a).collect();
@@ -158,7 +171,7 @@ impl RunRecord {
         for i in 1..=6 {
             out.push_str(&format!(",current_limited_{i}"));
         }
-        out.push('\n');
+        out.push_str(",interferometer_m,accelerometer_x_v,accelerometer_y_v,accelerometer_z_v\n");
         for s in &self.samples {
             let phase = match s.phase {
                 Phase::Control => "control",
@@ -173,6 +186,10 @@ impl RunRecord {
             }
             for l in s.current_limited {
                 line.push_str(if l { ",1" } else { ",0" });
+            }
+            line.push_str(&format!(",{:.12}", s.interferometer_m));
+            for v in s.accelerometer_v {
+                line.push_str(&format!(",{v:.9}"));
             }
             line.push('\n');
             out.push_str(&line);

@@ -1,6 +1,6 @@
 //! One motion under one controller on the simulated rig, start to finish.
 
-use sim_control::run::{DEFAULT_RAMP_DOWN_S, run_closed_loop};
+use sim_control::run::{ClosedLoop, DEFAULT_RAMP_DOWN_S, Phase};
 use sim_control::{ControlError, Param, Plan};
 use sim_model::motion::check_motion;
 use sim_model::{Motion, MotionError, Platform};
@@ -22,6 +22,8 @@ pub struct RunSpec {
     pub duration_s: f64,
     /// Time the start pose is held before the motion starts (s), for the servo to settle.
     pub hold_s: f64,
+    /// Time at the start of the motion left out of the figures (s): whole cycles to discard.
+    pub discard_s: f64,
     pub controller: ControllerChoice,
     /// Parameter overrides, `name=value`.
     pub overrides: Vec<String>,
@@ -59,7 +61,11 @@ fn param_json(p: &Param) -> serde_json::Value {
 /// fails while running stops the run after a ramp-down; the record keeps every tick up to then and
 /// the summary says what failed and when.
 pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
-    for (what, v) in [("duration", spec.duration_s), ("hold", spec.hold_s)] {
+    for (what, v) in [
+        ("duration", spec.duration_s),
+        ("hold", spec.hold_s),
+        ("discard", spec.discard_s),
+    ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(LabError::Invalid {
                 what,
@@ -95,19 +101,37 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
     let mut backend = SimBackend::new(rig, spec.rig.plant.name());
     let mut controller = spec.controller.build(&params, &plan, dt)?;
     let total_s = spec.hold_s + spec.duration_s;
-    let mut samples = Vec::with_capacity((total_s / dt) as usize + 64);
-    let outcome = run_closed_loop(
-        &mut backend,
-        controller.as_mut(),
-        &plan,
-        total_s,
-        DEFAULT_RAMP_DOWN_S,
-        |tick| samples.push(Sample::from_tick(tick)),
-    );
-    let ticks = samples
-        .iter()
-        .filter(|s| s.phase == sim_control::run::Phase::Control)
-        .count();
+    let steps = (total_s / dt).round() as usize;
+    let mut samples = Vec::with_capacity(steps + 64);
+    let mut lp = ClosedLoop::new(&plan);
+    // Each tick's sample carries the instruments read at the same instant as the encoders.
+    let instruments = |b: &SimBackend| b.rig().read().instruments.clone();
+    let mut outcome = lp.start(&mut backend);
+    if outcome.is_ok() {
+        for _ in 0..steps {
+            let seen = instruments(&backend);
+            match lp.tick(&mut backend, controller.as_mut()) {
+                Ok(tick) => samples.push(Sample::from_tick(&tick, &seen)),
+                Err(e) => {
+                    // The failure is the result; a second failure while ramping down is secondary.
+                    let mut ramp = Vec::new();
+                    let _ =
+                        lp.ramp_down(&mut backend, DEFAULT_RAMP_DOWN_S, |t| ramp.push(t.clone()));
+                    let mut seen = seen;
+                    for t in &ramp {
+                        samples.push(Sample::from_tick(t, &seen));
+                        seen = instruments(&backend);
+                    }
+                    outcome = Err(e);
+                    break;
+                }
+            }
+        }
+        if outcome.is_ok() {
+            outcome = sim_control::Backend::deactivate(&mut backend).map_err(Into::into);
+        }
+    }
+    let ticks = samples.iter().filter(|s| s.phase == Phase::Control).count();
     let summary = Summary {
         schema_version: SUMMARY_SCHEMA_VERSION,
         controller: spec.controller.name(),
@@ -130,8 +154,8 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
         }
         .into(),
         error: outcome.err().map(|e| e.to_string()),
-        window_s: [spec.hold_s, total_s],
-        sliders: slider_figures(&samples, spec.hold_s),
+        window_s: [spec.hold_s + spec.discard_s, total_s],
+        sliders: slider_figures(&samples, spec.hold_s + spec.discard_s),
     };
     Ok(RunRecord { samples, summary })
 }

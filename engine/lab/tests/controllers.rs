@@ -25,6 +25,7 @@ fn paper_spec(controller: &str, amplitude_m: f64, duration_s: f64, set: &[&str])
         motion,
         duration_s,
         hold_s: 1.0,
+        discard_s: 0.0,
         controller: ControllerChoice::parse(controller).expect("controller"),
         overrides: set.iter().map(|s| s.to_string()).collect(),
         rig,

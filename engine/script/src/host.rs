@@ -98,12 +98,26 @@ fn runtime_error(
     script_error(name, inner.position(), message, time_s)
 }
 
+pub(crate) fn parse_error_for(name: &str, err: &ParseError) -> ControlError {
+    parse_error(name, err)
+}
+
+/// An error about the whole script (no position).
+pub(crate) fn script_location_error(name: &str, message: String) -> ControlError {
+    script_error(name, Position::NONE, message, None)
+}
+
+/// A Rhai error from calling `called`, outside a tick.
+pub(crate) fn runtime_error_for(name: &str, called: &str, err: &EvalAltResult) -> ControlError {
+    runtime_error(name, called, err, None)
+}
+
 fn parse_error(name: &str, err: &ParseError) -> ControlError {
     script_error(name, err.1, format!("syntax error: {}", err.0), None)
 }
 
 /// A sandboxed engine with the core API (no run-specific functions).
-fn sandboxed_engine(name: &str) -> Engine {
+pub(crate) fn sandboxed_engine(name: &str) -> Engine {
     let mut engine = Engine::new();
     engine
         .set_strict_variables(true)

@@ -6,9 +6,11 @@
 //! model; never the plant, the back ends or the command line.
 
 pub mod api;
+pub mod experiment;
 pub mod host;
 pub mod types;
 
+pub use experiment::{experiment_from_source, load_experiment};
 pub use host::{BUILTIN_SCRIPTS, MAX_OPERATIONS_PER_CALL, Script, ScriptController};
 pub use types::{FuzzyTable, Mat6, Model, Vec6};
 

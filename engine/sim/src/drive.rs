@@ -17,7 +17,7 @@
 //!
 //! It knows nothing of the plant or the controller: it maps numbers to numbers.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use sim_model::Platform;
 use std::collections::VecDeque;
 use std::f64::consts::PI;
@@ -46,7 +46,7 @@ pub enum CurrentLimit {
 ///
 /// Missing fields in TOML take the [`Default`] value. Prefer [`DriveConfig::from_platform`], which
 /// takes the motor and drive figures from the platform description.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DriveConfig {
     /// Resolution of the controller's signed DAC (bits). Default 16 (paper sec. 4).

@@ -41,7 +41,8 @@ pub fn whole_periods(t_s: &[f64], freq_hz: f64) -> std::ops::Range<usize> {
     }
     let dt = t_s[1] - t_s[0];
     let span = t_s[t_s.len() - 1] - t_s[0] + dt;
-    let periods = (span * freq_hz).floor();
+    // 1e-6 of a period absorbs the rounding of sample times (k dt accumulated), never a sample.
+    let periods = (span * freq_hz + 1e-6).floor();
     let n = ((periods / freq_hz) / dt).round() as usize;
     0..n.clamp(0, t_s.len())
 }
@@ -173,9 +174,16 @@ mod tests {
                 1.0 * w.cos() + 0.02 * (2.0 * w + 0.3).cos() + 0.005 * (5.0 * w - 1.0).cos()
             })
             .collect();
-        assert_eq!(whole_periods(&t, f).end, 6000, "2.4 s: 3 whole periods of 0.8 s");
+        assert_eq!(
+            whole_periods(&t, f).end,
+            6000,
+            "2.4 s: 3 whole periods of 0.8 s"
+        );
         let r = whole_periods(&t[..5900], f);
-        assert_eq!(r.end, 4000, "2.36 s: 2 whole periods, 4000 samples of 0.4 ms");
+        assert_eq!(
+            r.end, 4000,
+            "2.36 s: 2 whole periods, 4000 samples of 0.4 ms"
+        );
         let fit = harmonic_fit(&t[r.clone()], &h[r], f, 5).expect("fit");
         for (k, want) in [1.0, 0.02, 0.0, 0.0, 0.005].iter().enumerate() {
             assert!(

@@ -16,7 +16,7 @@ use nalgebra::{Complex, Matrix3, Vector3};
 use rand::SeedableRng;
 use rand::rngs::SmallRng;
 use rand_distr::{Distribution, Normal};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, SQRT_2};
 
 use super::{
@@ -25,7 +25,7 @@ use super::{
 };
 
 /// Parameters of the triaxial accelerometer and its acquisition channel.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct AccelerometerConfig {
     /// Mounting point (the sensor's seismic centre), platform frame (m).

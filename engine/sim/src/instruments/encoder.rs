@@ -6,13 +6,13 @@
 //! noise-free apart from the quantisation, so they take no seed.
 
 use nalgebra::Vector6;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 use super::{IN_CODE_NAME, InstrumentsError, check_period, check_positive};
 
 /// Parameters shared by the six slider encoders.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct EncoderConfig {
     /// Size of one count along the rail (m). Default 0.1e-6.

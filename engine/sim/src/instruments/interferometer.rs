@@ -18,7 +18,7 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand::rngs::SmallRng;
 use rand_distr::{Distribution, Normal};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 use super::{
@@ -35,7 +35,7 @@ const MAX_SUBSTEP_PHASE_RAD: f64 = PI / 2.0;
 const MAX_SUBSTEPS_PER_SAMPLE: f64 = 1e7;
 
 /// Parameters of the interferometer.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct InterferometerConfig {
     /// Vacuum wavelength of the laser (m). Default 632.8e-9 (He-Ne).

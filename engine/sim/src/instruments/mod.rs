@@ -24,7 +24,7 @@ pub use encoder::{
 pub use interferometer::{Interferometer, InterferometerConfig, InterferometerReading};
 
 use nalgebra::{Matrix3, Vector3, Vector6};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use sim_model::DescriptionError;
 use sim_model::description::{parse_toml, read_text};
 use std::path::Path;
@@ -121,7 +121,7 @@ pub fn mount_point_in_base_m(
 }
 
 /// All instrument parameters, as in `assets/instruments.toml`; validated when loaded.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct InstrumentsConfig {
     pub encoder: EncoderConfig,

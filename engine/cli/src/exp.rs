@@ -1,0 +1,222 @@
+//! `sim exp`: run an experiment script; `sim merge`: combine shard outputs.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use sim_lab::experiment::{
+    Experiment, Progress, Results, RunOptions, Shard, describe, merge, paper_table2_report,
+    read_results,
+};
+
+/// Runs an experiment: every point checked first, then run in parallel; results.json, summary.csv
+/// and report.txt in the output folder.
+///
+/// Example: sim exp experiments/feedforward.rhai --set motion.cycles=1
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The experiment script (experiments/*.rhai).
+    pub file: PathBuf,
+    /// Override a declared value, KEY=VALUE with a dotted key (motion.cycles=1, seed=3,
+    /// sweep.motion.amplitude_mm=[10,60], params.kp_n_per_m=2e5, controllers.PID.params.ki_n_per_m_s=0).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Check every point (reach, limits, controllers and parameters) and print the plan; run nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Output folder; out/<experiment name>/ when omitted.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Run only shard K of N (points with index mod N = K - 1), e.g. 2/4; `sim merge` joins them.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// Keep the finished points of an interrupted run in the output folder and run the rest.
+    #[arg(long)]
+    pub resume: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Also write every point's time series (points/pNNNN/timeseries.csv, summary.json).
+    #[arg(long)]
+    pub series: bool,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let exp = Experiment::load(&args.file, &args.set)?;
+    let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
+    if args.dry_run {
+        say!(
+            "{}: {} points ({}), declaration {}",
+            exp.source,
+            exp.points.len(),
+            exp.base.title,
+            exp.hash
+        );
+        let mut failed = 0;
+        for (p, check) in exp.points.iter().zip(exp.check()) {
+            if shard.is_some_and(|s| !s.contains(p.index)) {
+                continue;
+            }
+            match check {
+                Ok(line) => say!("ok   {line}   [{}]", describe(&p.values)),
+                Err(e) => {
+                    failed += 1;
+                    say!("FAIL {e}");
+                }
+            }
+        }
+        if failed > 0 {
+            bail!("{failed} of {} points cannot run", exp.points.len());
+        }
+        say!("all points can run");
+        return Ok(());
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&exp.base.name));
+    let opts = RunOptions {
+        out: out.clone(),
+        shard,
+        resume: args.resume,
+        jobs: args.jobs,
+        series: args.series,
+    };
+    let bar = ProgressBar::hidden();
+    let started = std::time::Instant::now();
+    let progress = |p: Progress| match p {
+        Progress::Planned {
+            total,
+            to_run,
+            kept,
+        } => {
+            eprintln!(
+                "{}: {total} points, {to_run} to run{}",
+                exp.source,
+                if kept > 0 {
+                    format!(", {kept} kept from the previous run")
+                } else {
+                    String::new()
+                }
+            );
+            bar.set_length(to_run as u64);
+            bar.set_style(
+                ProgressStyle::with_template("{bar:30} {pos}/{len} points, ETA {eta}  {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+        Progress::Finished { result, .. } => {
+            bar.inc(1);
+            bar.set_message(format!(
+                "last: {} {}",
+                describe(&result.values),
+                result.status
+            ));
+        }
+    };
+    let results = exp.run(&opts, &progress)?;
+    bar.finish_and_clear();
+    let text = report(&exp, &results);
+    say!("{text}");
+    std::fs::write(out.join("report.txt"), &text)
+        .with_context(|| format!("writing {}", out.join("report.txt").display()))?;
+    say!(
+        "{} points in {:.1} s; wrote {}",
+        results.points.len(),
+        started.elapsed().as_secs_f64(),
+        out.display()
+    );
+    let failed: Vec<_> = results
+        .points
+        .iter()
+        .filter(|p| p.status != "completed")
+        .collect();
+    if !failed.is_empty() {
+        bail!(
+            "{} points failed (their errors are in results.json)",
+            failed.len()
+        );
+    }
+    Ok(())
+}
+
+/// The summary table of every point, then the experiment's named comparison.
+fn report(exp: &Experiment, r: &Results) -> String {
+    let mut out = format!(
+        "{} ({}), {} points{}\n{:>5}  {:<52} {:>10} {:>10} {:>10} {:>10}\n",
+        r.experiment,
+        r.title,
+        r.points.len(),
+        r.shard
+            .as_ref()
+            .map(|s| format!(", shard {s}"))
+            .unwrap_or_default(),
+        "point",
+        "values",
+        "peak (um)",
+        "RMS (um)",
+        "HD %",
+        "TR %"
+    );
+    for p in &r.points {
+        let m = |k: &str, scale: f64| {
+            p.metrics
+                .get(k)
+                .map(|v| format!("{:.4}", v * scale))
+                .unwrap_or_else(|| "-".into())
+        };
+        out.push_str(&format!(
+            "{:>5}  {:<52} {:>10} {:>10} {:>10} {:>10}{}\n",
+            p.index,
+            describe(&p.values),
+            m("peak_error_max_m", 1e6),
+            m("rms_error_max_m", 1e6),
+            m("harmonic_distortion", 100.0),
+            m("transverse_ratio", 100.0),
+            p.error
+                .as_ref()
+                .map(|e| format!("  FAILED: {e}"))
+                .unwrap_or_default()
+        ));
+    }
+    // The kind is checked when the experiment loads; paper_table2 is the only one.
+    if let Some(spec) = &exp.base.report {
+        out.push('\n');
+        out.push_str(&paper_table2_report(r, spec));
+    }
+    out
+}
+
+/// Merges the outputs of `sim exp --shard K/N` runs into one results.json, as an unsharded run.
+#[derive(clap::Args, Debug)]
+pub struct MergeArgs {
+    /// Shard output folders (each with a results.json).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Folder for the merged results.json and summary.csv.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+pub fn merge_run(args: MergeArgs) -> Result<()> {
+    let parts = args
+        .dirs
+        .iter()
+        .map(|d| read_results(&d.join("results.json")))
+        .collect::<Result<Vec<_>, _>>()?;
+    let merged = merge(&parts)?;
+    merged.write(&args.out)?;
+    let missing = merged.points_total - merged.points.len();
+    say!(
+        "merged {} shards: {} of {} points into {}",
+        parts.len(),
+        merged.points.len(),
+        merged.points_total,
+        args.out.display()
+    );
+    if missing > 0 {
+        bail!("{missing} points are missing: a shard did not finish (rerun it with --resume)");
+    }
+    Ok(())
+}

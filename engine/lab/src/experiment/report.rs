@@ -1,0 +1,227 @@
+//! Per-point metrics from a run's record, and the comparisons printed after an experiment.
+
+use nalgebra::Complex;
+use sim_control::run::Phase;
+use sim_plant::instruments::Butterworth2;
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+
+use super::results::Results;
+use super::spec::ReportSpec;
+use crate::metrics::{
+    harmonic_distortion_of_acceleration, iso16063_method3, phasor, reduction_percent,
+    transverse_ratio, whole_periods,
+};
+use crate::record::{RunRecord, WINDOW_TOLERANCE_S};
+use crate::run::RunSpec;
+
+/// The paper's Table 2 (peak following error, mm), shipped as data.
+pub const PAPER_TABLE2_CSV: &str =
+    include_str!("../../../../experiments/data/paper_table2_peak_error.csv");
+/// The paper's Fig. 7 (RMS following error of slider 1, mm), shipped as data.
+pub const PAPER_RMS_CSV: &str =
+    include_str!("../../../../experiments/data/paper_rms_error_slider1.csv");
+
+/// Scalar metrics of one run (names carry units; ratios are fractions):
+/// - `peak_error_max_m`, `rms_error_max_m`: the worst slider's;
+/// - for a translation: `transverse_ratio` (eq. 29 of the platform's motion: the accelerometer's
+///   channels at the excitation frequency by sine fit, decoupled through the sensor's nominal
+///   sensitivity matrix), `transverse_ratio_raw` (each channel over its own diagonal, the sensor's
+///   cross-axis sensitivity included), `harmonic_distortion` (eq. 30,
+///   from the interferometer), `sensitivity_v_per_m_s2` and `sensitivity_phase_rad` (ISO 16063-11
+///   method 3 on the main channel), `true_sensitivity_v_per_m_s2` and `true_phase_rad` (the
+///   configured sensor through its own frequency response), and the column of the sensitivity matrix
+///   this excitation gives, `column_<channel>_v_per_m_s2` / `column_<channel>_phase_rad` (each
+///   channel's phasor over the main acceleration's).
+pub fn point_metrics(spec: &RunSpec, record: &RunRecord) -> BTreeMap<String, f64> {
+    let mut m = BTreeMap::new();
+    let s = &record.summary;
+    let worst =
+        |f: fn(&crate::record::SliderSummary) -> f64| s.sliders.iter().map(f).fold(0.0, f64::max);
+    m.insert("peak_error_max_m".into(), worst(|x| x.peak_error_m));
+    m.insert("rms_error_max_m".into(), worst(|x| x.rms_error_m));
+    let sine = &spec.motion.sines[0];
+    if sine.axis.is_rotation() || s.status != "completed" {
+        return m;
+    }
+    let f = sine.freq_hz;
+    let window: Vec<_> = record
+        .samples
+        .iter()
+        .filter(|x| x.phase == Phase::Control && x.time_s >= s.window_s[0] - WINDOW_TOLERANCE_S)
+        .collect();
+    let t: Vec<f64> = window.iter().map(|x| x.time_s).collect();
+    let range = whole_periods(&t, f);
+    let t = &t[range.clone()];
+    let w = &window[range];
+    let d: Vec<f64> = w.iter().map(|x| x.interferometer_m).collect();
+    let main = sine.axis.index();
+    let sens = spec.rig.instruments.accelerometer.sensitivity_mv_per_m_s2;
+    let channel = |c: usize| -> Vec<f64> { w.iter().map(|x| x.accelerometer_v[c]).collect() };
+    if let Ok(hd) = harmonic_distortion_of_acceleration(t, &d, f) {
+        m.insert("harmonic_distortion".into(), hd);
+    }
+    // Transverse ratio of the platform's motion: the channels' phasors decoupled through the
+    // sensor's nominal sensitivity matrix (a = S^-1 u), so the sensor's own cross-axis sensitivity
+    // does not count as platform motion; `transverse_ratio_raw` takes each channel over its own
+    // diagonal, as a plain reading of eq. (29) off the three outputs would.
+    let u: Option<Vec<Complex<f64>>> = (0..3).map(|c| phasor(t, &channel(c), f).ok()).collect();
+    if let Some(u) = u {
+        let s_nom = nalgebra::Matrix3::from_fn(|r, c| Complex::new(sens[r][c] * 1e-3, 0.0));
+        let u_vec = nalgebra::Vector3::new(u[0], u[1], u[2]);
+        let (i1, i2) = ((main + 1) % 3, (main + 2) % 3);
+        if let Some(a) = s_nom.try_inverse().map(|inv| inv * u_vec) {
+            m.insert(
+                "transverse_ratio".into(),
+                transverse_ratio(a[main].norm(), a[i1].norm(), a[i2].norm()),
+            );
+        }
+        let raw = |c: usize| u[c].norm() / (sens[c][c] * 1e-3);
+        m.insert(
+            "transverse_ratio_raw".into(),
+            transverse_ratio(raw(main), raw(i1), raw(i2)),
+        );
+    }
+    if let Ok(r) = iso16063_method3(t, &d, &channel(main), f) {
+        m.insert("sensitivity_v_per_m_s2".into(), r.magnitude_v_per_m_s2);
+        m.insert("sensitivity_phase_rad".into(), r.phase_rad);
+        m.insert(
+            "acceleration_amplitude_m_s2".into(),
+            r.acceleration_amplitude_m_s2,
+        );
+    }
+    // The main acceleration's phasor: -w^2 times the displacement's.
+    if let Ok(ds) = phasor(t, &d, f) {
+        let a = ds * -(2.0 * PI * f).powi(2);
+        for (c, name) in ["x", "y", "z"].iter().enumerate() {
+            if let Ok(u) = phasor(t, &channel(c), f) {
+                let col: Complex<f64> = u / a;
+                m.insert(format!("column_{name}_v_per_m_s2"), col.norm());
+                m.insert(format!("column_{name}_phase_rad"), col.arg());
+            }
+        }
+    }
+    let acc = &spec.rig.instruments.accelerometer;
+    let h = Butterworth2::new(acc.cutoff_hz, spec.rig.settings.rapier.dt_s).discrete_response(f);
+    m.insert(
+        "true_sensitivity_v_per_m_s2".into(),
+        sens[main][main] * 1e-3 * h.norm(),
+    );
+    m.insert("true_phase_rad".into(), h.arg());
+    m
+}
+
+/// One row of the paper's Table 2.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PaperTable2 {
+    pub slider: usize,
+    pub amplitude_mm: f64,
+    pub peak_without_ff_mm: f64,
+    pub peak_with_ff_mm: f64,
+}
+
+fn data_rows(csv: &str) -> impl Iterator<Item = Vec<f64>> + '_ {
+    csv.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .skip(1)
+        .map(|l| l.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+}
+
+/// The paper's Table 2 from the shipped data.
+pub fn paper_table2() -> Vec<PaperTable2> {
+    data_rows(PAPER_TABLE2_CSV)
+        .filter(|r: &Vec<f64>| r.len() == 4)
+        .map(|r| PaperTable2 {
+            slider: r[0] as usize,
+            amplitude_mm: r[1],
+            peak_without_ff_mm: r[2],
+            peak_with_ff_mm: r[3],
+        })
+        .collect()
+}
+
+/// The paper's Table 2 and Fig. 7 beside ours: per amplitude and slider, the peak following error
+/// without and with feedforward and the reduction, then slider 1's RMS error.
+pub fn paper_table2_report(results: &Results, spec: &ReportSpec) -> String {
+    let find = |label: &str, amp: f64| {
+        results.points.iter().find(|p| {
+            p.status == "completed"
+                && p.values.get("controller").and_then(|v| v.as_str()) == Some(label)
+                && p.values
+                    .get("motion.amplitude_mm")
+                    .and_then(|v| v.as_f64())
+                    .is_some_and(|a| (a - amp).abs() < 1e-9)
+        })
+    };
+    let mut out = String::new();
+    out.push_str(&format!(
+        "Peak following error (um), z = A cos(pi t): the paper's prototype (Table 2) beside the simulation\n\
+         {:>6} {:>6} | {:>9} {:>9} {:>6} | {:>9}",
+        "A (mm)", "slider", "paper PID", "paper FF", "cut %", spec.baseline
+    ));
+    for c in &spec.compare {
+        out.push_str(&format!(" | {c:>22} {:>6}", "cut %"));
+    }
+    out.push('\n');
+    for row in paper_table2() {
+        let Some(base) = find(&spec.baseline, row.amplitude_mm) else {
+            continue;
+        };
+        let Some(b) = base.sliders.get(row.slider - 1) else {
+            continue;
+        };
+        out.push_str(&format!(
+            "{:>6} {:>6} | {:>9.1} {:>9.1} {:>6.1} | {:>9.3}",
+            row.amplitude_mm,
+            row.slider,
+            row.peak_without_ff_mm * 1e3,
+            row.peak_with_ff_mm * 1e3,
+            reduction_percent(row.peak_without_ff_mm, row.peak_with_ff_mm),
+            b.peak_error_m * 1e6
+        ));
+        for c in &spec.compare {
+            match find(c, row.amplitude_mm).and_then(|p| p.sliders.get(row.slider - 1)) {
+                Some(s) => out.push_str(&format!(
+                    " | {:>22.3} {:>6.1}",
+                    s.peak_error_m * 1e6,
+                    reduction_percent(b.peak_error_m, s.peak_error_m)
+                )),
+                None => out.push_str(&format!(" | {:>22} {:>6}", "-", "-")),
+            }
+        }
+        out.push('\n');
+    }
+    out.push_str(&format!(
+        "\nRMS following error of slider 1 (um, eq. 28): the paper (Fig. 7) beside the simulation\n{:>6} | {:>9} {:>9} {:>6} | {:>9}",
+        "A (mm)", "paper PID", "paper FF", "cut %", spec.baseline
+    ));
+    for c in &spec.compare {
+        out.push_str(&format!(" | {c:>22} {:>6}", "cut %"));
+    }
+    out.push('\n');
+    for r in data_rows(PAPER_RMS_CSV).filter(|r| r.len() == 4) {
+        let Some(b) = find(&spec.baseline, r[0]).and_then(|p| p.sliders.first()) else {
+            continue;
+        };
+        out.push_str(&format!(
+            "{:>6} | {:>9.1} {:>9.1} {:>6.1} | {:>9.3}",
+            r[0],
+            r[1] * 1e3,
+            r[2] * 1e3,
+            r[3],
+            b.rms_error_m * 1e6
+        ));
+        for c in &spec.compare {
+            match find(c, r[0]).and_then(|p| p.sliders.first()) {
+                Some(s) => out.push_str(&format!(
+                    " | {:>22.3} {:>6.1}",
+                    s.rms_error_m * 1e6,
+                    reduction_percent(b.rms_error_m, s.rms_error_m)
+                )),
+                None => out.push_str(&format!(" | {:>22} {:>6}", "-", "-")),
+            }
+        }
+        out.push('\n');
+    }
+    out
+}

@@ -1,0 +1,183 @@
+//! The results of an experiment as written to `results.json` and `summary.csv`, and merging shards.
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::ExperimentError;
+use crate::record::{SliderSummary, write_atomic};
+
+/// Version of `results.json`'s layout (README: "Experiment results").
+pub const RESULTS_SCHEMA_VERSION: u32 = 1;
+
+/// One point's outcome.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PointResult {
+    pub index: usize,
+    /// The swept values that made the point, by dotted key; the controller's label under "controller".
+    pub values: BTreeMap<String, Value>,
+    /// "completed" or "failed".
+    pub status: String,
+    pub error: Option<String>,
+    /// The window the figures cover (s of run time).
+    pub window_s: [f64; 2],
+    /// Following error and currents per slider over the window.
+    pub sliders: Vec<SliderSummary>,
+    /// Scalar metrics by name (SI or a fraction; the name carries the unit).
+    pub metrics: BTreeMap<String, f64>,
+}
+
+/// Everything an experiment produced; the same for a run and for its merged shards.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Results {
+    pub schema_version: u32,
+    pub experiment: String,
+    pub title: String,
+    /// The experiment file as given.
+    pub source: String,
+    /// Version of the simulator that produced it.
+    pub sim_version: String,
+    /// Hash of the declaration after `--set` (FNV-1a of its canonical JSON): shards and resumed runs
+    /// must share it.
+    pub declaration_hash: String,
+    pub points_total: usize,
+    /// `K/N` for a shard's results, absent for a whole (or merged) run.
+    pub shard: Option<String>,
+    pub points: Vec<PointResult>,
+}
+
+/// FNV-1a, 64 bits, of `bytes`, as 16 hex digits: stable across builds and machines.
+pub fn fnv1a_hex(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+fn output_error(path: &Path, problem: impl std::fmt::Display) -> ExperimentError {
+    ExperimentError::Output {
+        file: path.display().to_string(),
+        problem: problem.to_string(),
+    }
+}
+
+/// Reads a `results.json`.
+pub fn read_results(path: &Path) -> Result<Results, ExperimentError> {
+    let text = std::fs::read_to_string(path).map_err(|e| output_error(path, e))?;
+    serde_json::from_str(&text).map_err(|e| output_error(path, e))
+}
+
+impl Results {
+    /// Writes `results.json` and `summary.csv` into `dir`, each atomically.
+    pub fn write(&self, dir: &Path) -> Result<(), ExperimentError> {
+        std::fs::create_dir_all(dir).map_err(|e| output_error(dir, e))?;
+        let json = serde_json::to_string_pretty(self).map_err(|e| output_error(dir, e))?;
+        let path = dir.join("results.json");
+        write_atomic(&path, format!("{json}\n").as_bytes()).map_err(|e| output_error(&path, e))?;
+        let path = dir.join("summary.csv");
+        write_atomic(&path, self.summary_csv().as_bytes()).map_err(|e| output_error(&path, e))
+    }
+
+    /// One row per point: its swept values, status, and each slider's peak and RMS error (m).
+    pub fn summary_csv(&self) -> String {
+        let keys: Vec<String> = {
+            let mut k: Vec<String> = self
+                .points
+                .iter()
+                .flat_map(|p| p.values.keys().cloned())
+                .collect();
+            k.sort();
+            k.dedup();
+            k
+        };
+        let metrics: Vec<String> = {
+            let mut m: Vec<String> = self
+                .points
+                .iter()
+                .flat_map(|p| p.metrics.keys().cloned())
+                .collect();
+            m.sort();
+            m.dedup();
+            m
+        };
+        let mut out = String::from("index");
+        for k in &keys {
+            out.push_str(&format!(",{k}"));
+        }
+        out.push_str(",status");
+        for i in 1..=6 {
+            out.push_str(&format!(",peak_error_{i}_m,rms_error_{i}_m"));
+        }
+        for m in &metrics {
+            out.push_str(&format!(",{m}"));
+        }
+        out.push_str(",error\n");
+        for p in &self.points {
+            out.push_str(&p.index.to_string());
+            for k in &keys {
+                let v = match p.values.get(k) {
+                    Some(Value::String(s)) => s.clone(),
+                    Some(v) => v.to_string(),
+                    None => String::new(),
+                };
+                out.push_str(&format!(",{}", v.replace(',', ";")));
+            }
+            out.push_str(&format!(",{}", p.status));
+            for s in &p.sliders {
+                out.push_str(&format!(",{:.6e},{:.6e}", s.peak_error_m, s.rms_error_m));
+            }
+            for _ in p.sliders.len()..6 {
+                out.push_str(",,");
+            }
+            for m in &metrics {
+                match p.metrics.get(m) {
+                    Some(v) => out.push_str(&format!(",{v:.9e}")),
+                    None => out.push(','),
+                }
+            }
+            let err = p
+                .error
+                .clone()
+                .unwrap_or_default()
+                .replace([',', '\n'], ";");
+            out.push_str(&format!(",{err}\n"));
+        }
+        out
+    }
+}
+
+/// Merges shard results into the results of the whole run: same declaration, every point once
+/// (a point in two shards must agree), sorted by index, no shard mark.
+pub fn merge(parts: &[Results]) -> Result<Results, ExperimentError> {
+    let Some(first) = parts.first() else {
+        return Err(ExperimentError::Options {
+            problem: "merge: no results given".into(),
+        });
+    };
+    let mut points: BTreeMap<usize, PointResult> = BTreeMap::new();
+    for r in parts {
+        if r.declaration_hash != first.declaration_hash || r.experiment != first.experiment {
+            return Err(ExperimentError::Options {
+                problem: format!(
+                    "merge: `{}` (declaration {}) and `{}` (declaration {}) are not the same experiment",
+                    first.experiment, first.declaration_hash, r.experiment, r.declaration_hash
+                ),
+            });
+        }
+        for p in &r.points {
+            if points.get(&p.index).is_some_and(|old| old != p) {
+                return Err(ExperimentError::Options {
+                    problem: format!("merge: point {} differs between shards", p.index),
+                });
+            }
+            points.insert(p.index, p.clone());
+        }
+    }
+    let mut merged = first.clone();
+    merged.shard = None;
+    merged.points = points.into_values().collect();
+    Ok(merged)
+}

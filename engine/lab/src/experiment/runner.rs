@@ -1,0 +1,479 @@
+//! Checking and running an experiment's points.
+
+use rayon::prelude::*;
+use serde_json::{Map, Value};
+use sim_model::motion::check_motion;
+use sim_model::{Axis, Motion, Platform};
+use sim_plant::drive::DriveConfig;
+use sim_plant::instruments::InstrumentsConfig;
+use sim_plant::{PlantKind, RigConfig};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use super::results::{PointResult, RESULTS_SCHEMA_VERSION, Results, fnv1a_hex, read_results};
+use super::spec::{Point, PointDecl, check_decl, describe, expand, parse_value, set_path};
+use super::{ExperimentError, report};
+use crate::choice::ControllerChoice;
+use crate::run::{RunSpec, run_motion};
+
+/// `K/N`: the K-th of N shards (1-based); a point belongs to shard (index mod N) + 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+impl Shard {
+    pub fn parse(text: &str) -> Result<Shard, ExperimentError> {
+        let bad = || ExperimentError::Options {
+            problem: format!("--shard: expected K/N with 1 <= K <= N, found `{text}`"),
+        };
+        let (k, n) = text.split_once('/').ok_or_else(bad)?;
+        let (k, n) = (
+            k.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if k == 0 || n == 0 || k > n {
+            return Err(bad());
+        }
+        Ok(Shard { k, n })
+    }
+
+    pub fn contains(&self, index: usize) -> bool {
+        index % self.n == self.k - 1
+    }
+}
+
+/// How to run.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub shard: Option<Shard>,
+    /// Keep the finished points of a previous run of the same declaration in `out` and skip them.
+    pub resume: bool,
+    /// Worker threads; all cores when None.
+    pub jobs: Option<usize>,
+    /// Also write each point's time series to `out/points/pNNNN/`.
+    pub series: bool,
+}
+
+/// What the runner tells its caller as it goes.
+pub enum Progress<'a> {
+    Planned {
+        total: usize,
+        to_run: usize,
+        kept: usize,
+    },
+    Finished {
+        done: usize,
+        to_run: usize,
+        result: &'a PointResult,
+    },
+}
+
+/// A loaded experiment: its declaration (after `--set`), its points, its controllers compiled once.
+pub struct Experiment {
+    pub source: String,
+    pub declaration: Value,
+    pub base: PointDecl,
+    pub points: Vec<Point>,
+    pub hash: String,
+    controllers: BTreeMap<String, ControllerChoice>,
+}
+
+fn point_error(p: &Point, problem: impl std::fmt::Display) -> ExperimentError {
+    ExperimentError::Point {
+        context: format!("point {} ({})", p.index, describe(&p.values)),
+        problem: problem.to_string(),
+    }
+}
+
+fn param_text(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// `base` with `overrides` merged in, recursively (maps merge, anything else replaces).
+fn merge_json(base: &mut Value, overrides: &Map<String, Value>) {
+    if let Value::Object(b) = base {
+        for (k, v) in overrides {
+            match (b.get_mut(k), v) {
+                (Some(old @ Value::Object(_)), Value::Object(o)) => merge_json(old, o),
+                _ => {
+                    b.insert(k.clone(), v.clone());
+                }
+            }
+        }
+    }
+}
+
+fn merged<T: serde::Serialize + serde::de::DeserializeOwned>(
+    base: &T,
+    overrides: &Map<String, Value>,
+    what: &str,
+) -> Result<T, String> {
+    let mut v = serde_json::to_value(base).map_err(|e| e.to_string())?;
+    merge_json(&mut v, overrides);
+    serde_path_to_error::deserialize(v).map_err(|e| format!("{what}.{}: {}", e.path(), e.inner()))
+}
+
+impl Experiment {
+    /// Loads an experiment script and applies `--set key=value` edits.
+    pub fn load(path: &Path, sets: &[String]) -> Result<Experiment, ExperimentError> {
+        let json = sim_script::load_experiment(path)?;
+        Experiment::from_declaration(&path.display().to_string(), json, sets)
+    }
+
+    /// An experiment from its declaration (the JSON of `experiment()`).
+    pub fn from_declaration(
+        source: &str,
+        mut declaration: Value,
+        sets: &[String],
+    ) -> Result<Experiment, ExperimentError> {
+        for s in sets {
+            let (k, v) = s.split_once('=').ok_or_else(|| ExperimentError::Set {
+                key: s.clone(),
+                problem: "expected key=value".into(),
+            })?;
+            set_path(&mut declaration, k.trim(), parse_value(v.trim()))?;
+        }
+        let base = check_decl(&declaration, source)?;
+        if let Some(r) = &base.report {
+            let field = |path: &str, problem: String| ExperimentError::Field {
+                context: source.to_string(),
+                path: path.to_string(),
+                problem,
+            };
+            if r.kind != "paper_table2" {
+                return Err(field(
+                    "report.kind",
+                    format!("expected \"paper_table2\", found \"{}\"", r.kind),
+                ));
+            }
+            let labels: Vec<&str> = base.controllers.iter().map(|c| c.label.as_str()).collect();
+            for l in std::iter::once(&r.baseline).chain(&r.compare) {
+                if !labels.contains(&l.as_str()) {
+                    return Err(field(
+                        "report",
+                        format!(
+                            "no controller labelled `{l}`; the labels are: {}",
+                            labels.join(", ")
+                        ),
+                    ));
+                }
+            }
+        }
+        let points = expand(&declaration)?;
+        let mut controllers = BTreeMap::new();
+        for c in &base.controllers {
+            if !controllers.contains_key(&c.script) {
+                controllers.insert(c.script.clone(), ControllerChoice::parse(&c.script)?);
+            }
+        }
+        let hash = fnv1a_hex(declaration.to_string().as_bytes());
+        Ok(Experiment {
+            source: source.to_string(),
+            declaration,
+            base,
+            points,
+            hash,
+            controllers,
+        })
+    }
+
+    /// The complete run of point `p`, checked: platform, motion (reach and limits), controller and
+    /// parameters, drive and instruments.
+    pub fn run_spec(&self, p: &Point) -> Result<RunSpec, ExperimentError> {
+        let d = &p.decl;
+        let err = |e: &dyn std::fmt::Display| point_error(p, e);
+        let mut platform = match &d.platform {
+            Some(path) => Platform::load(Path::new(path)).map_err(|e| err(&e))?,
+            None => Platform::default_platform().map_err(|e| err(&e))?,
+        };
+        if let Some(kg) = d.payload_kg {
+            platform = platform
+                .with_payload(platform.rated_payload_scaled(kg))
+                .map_err(|e| err(&e))?;
+        }
+        let m = &d.motion;
+        let axis = Axis::parse(&m.axis).ok_or_else(|| {
+            err(&format!(
+                "motion.axis: expected x, y, z, alpha, beta or gamma, found `{}`",
+                m.axis
+            ))
+        })?;
+        let amplitude = match (axis.is_rotation(), m.amplitude_mm, m.amplitude_deg) {
+            (false, Some(mm), None) => mm * 1e-3,
+            (true, None, Some(deg)) => deg.to_radians(),
+            (false, _, _) => {
+                return Err(err(
+                    &"motion: a translation takes amplitude_mm (and no amplitude_deg)",
+                ));
+            }
+            (true, _, _) => {
+                return Err(err(
+                    &"motion: a rotation takes amplitude_deg (and no amplitude_mm)",
+                ));
+            }
+        };
+        if !(m.frequency_hz > 0.0 && m.cycles > 0.0 && m.discard_cycles >= 0.0) {
+            return Err(err(
+                &"motion: expected frequency_hz > 0, cycles > 0 and discard_cycles >= 0",
+            ));
+        }
+        let motion = Motion::sine(
+            platform.home,
+            axis,
+            amplitude,
+            m.frequency_hz,
+            m.phase_deg.to_radians(),
+        );
+        let duration_s = (m.cycles + m.discard_cycles) / m.frequency_hz;
+        let mut rig = RigConfig::default_for(&platform).map_err(|e| err(&e))?;
+        rig.plant = PlantKind::parse(&d.plant).ok_or_else(|| {
+            err(&format!(
+                "plant: expected rapier or reduced, found `{}`",
+                d.plant
+            ))
+        })?;
+        rig.seed = d.seed;
+        rig.drive = merged(&DriveConfig::from_platform(&platform), &d.drive, "drive")
+            .map_err(|e| err(&e))?;
+        rig.drive.validate().map_err(|e| err(&e))?;
+        rig.instruments = instruments_for(&rig.instruments, d, axis).map_err(|e| err(&e))?;
+        let choice = self
+            .controllers
+            .get(&p.controller.script)
+            .cloned()
+            .ok_or_else(|| err(&"controller not compiled"))?;
+        let declared = choice.defaults().map_err(|e| err(&e))?;
+        let mut overrides = Vec::new();
+        for (k, v) in &p.controller.params {
+            match k.strip_prefix('?') {
+                // `params.NAME` from a sweep or --set: for the controllers that declare it.
+                Some(name) if !declared.0.contains_key(name) => {}
+                Some(name) => overrides.push(format!("{name}={}", param_text(v))),
+                None => overrides.push(format!("{k}={}", param_text(v))),
+            }
+        }
+        let spec = RunSpec {
+            motion_label: format!("{} {} {} Hz", m.axis, amplitude_label(m), m.frequency_hz),
+            platform,
+            motion,
+            duration_s,
+            hold_s: d.hold_s,
+            discard_s: m.discard_cycles / m.frequency_hz,
+            controller: choice,
+            overrides,
+            rig,
+        };
+        Ok(spec)
+    }
+
+    /// Checks every point without running it: the run's spec, the motion against the platform's
+    /// limits, the controller with its parameters (compiled and initialised). One line per point.
+    pub fn check(&self) -> Vec<Result<String, ExperimentError>> {
+        self.points
+            .par_iter()
+            .map(|p| {
+                let spec = self.run_spec(p)?;
+                let dt = spec.rig.settings.rapier.dt_s;
+                check_motion(&spec.platform, &spec.motion, spec.duration_s, 1.0 / dt)
+                    .map_err(|e| point_error(p, e))?;
+                let mut params = spec.controller.defaults().map_err(|e| point_error(p, e))?;
+                params
+                    .apply(&spec.overrides)
+                    .map_err(|e| point_error(p, e))?;
+                let plan = Arc::new(sim_control::Plan::new(
+                    spec.platform.clone(),
+                    spec.motion.clone(),
+                    spec.hold_s,
+                ));
+                spec.controller
+                    .build(&params, &plan, dt)
+                    .map_err(|e| point_error(p, e))?;
+                Ok(format!(
+                    "{:>4}  {:<24} {:<28} {} s (hold {} s, discard {:.3} s)",
+                    p.index,
+                    p.controller.label,
+                    spec.motion_label,
+                    spec.hold_s + spec.duration_s,
+                    spec.hold_s,
+                    spec.discard_s
+                ))
+            })
+            .collect()
+    }
+
+    /// Runs the points (of the shard, if any; not those kept from a previous run with `resume`),
+    /// in parallel, writing `results.json` and `summary.csv` after every point.
+    pub fn run(
+        &self,
+        opts: &RunOptions,
+        progress: &(dyn Fn(Progress) + Sync),
+    ) -> Result<Results, ExperimentError> {
+        let failures: Vec<String> = self
+            .check()
+            .into_iter()
+            .filter_map(|r| r.err().map(|e| e.to_string()))
+            .collect();
+        if !failures.is_empty() {
+            return Err(ExperimentError::Options {
+                problem: format!(
+                    "{} of {} points cannot run, nothing was run:\n  {}",
+                    failures.len(),
+                    self.points.len(),
+                    failures.join("\n  ")
+                ),
+            });
+        }
+        let mut kept = Vec::new();
+        let previous = opts.out.join("results.json");
+        if opts.resume && previous.exists() {
+            let old = read_results(&previous)?;
+            if old.declaration_hash != self.hash {
+                return Err(ExperimentError::Options {
+                    problem: format!(
+                        "--resume: {} is from another declaration ({} here, {} there); drop --resume or use another --out",
+                        previous.display(),
+                        self.hash,
+                        old.declaration_hash
+                    ),
+                });
+            }
+            kept = old
+                .points
+                .into_iter()
+                .filter(|p| p.status == "completed")
+                .collect();
+        }
+        let selected: Vec<&Point> = self
+            .points
+            .iter()
+            .filter(|p| opts.shard.is_none_or(|s| s.contains(p.index)))
+            .filter(|p| !kept.iter().any(|k| k.index == p.index))
+            .collect();
+        kept.retain(|k| opts.shard.is_none_or(|s| s.contains(k.index)));
+        progress(Progress::Planned {
+            total: self.points.len(),
+            to_run: selected.len(),
+            kept: kept.len(),
+        });
+        let results = Mutex::new(Results {
+            schema_version: RESULTS_SCHEMA_VERSION,
+            experiment: self.base.name.clone(),
+            title: self.base.title.clone(),
+            source: self.source.clone(),
+            sim_version: env!("CARGO_PKG_VERSION").to_string(),
+            declaration_hash: self.hash.clone(),
+            points_total: self.points.len(),
+            shard: opts.shard.map(|s| format!("{}/{}", s.k, s.n)),
+            points: kept,
+        });
+        results.lock().map_err(|_| poisoned())?.write(&opts.out)?;
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(opts.jobs.unwrap_or(0))
+            .build()
+            .map_err(|e| ExperimentError::Options {
+                problem: e.to_string(),
+            })?;
+        let outcome: Result<(), ExperimentError> = pool.install(|| {
+            selected.par_iter().try_for_each(|p| {
+                let result = self.run_point(p, opts)?;
+                let mut r = results.lock().map_err(|_| poisoned())?;
+                r.points.push(result.clone());
+                r.points.sort_by_key(|x| x.index);
+                r.write(&opts.out)?;
+                let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+                progress(Progress::Finished {
+                    done: n,
+                    to_run: selected.len(),
+                    result: &result,
+                });
+                Ok(())
+            })
+        });
+        outcome?;
+        results.into_inner().map_err(|_| poisoned())
+    }
+
+    /// Runs one point; a point that fails while running is a failed result, not an error.
+    fn run_point(&self, p: &Point, opts: &RunOptions) -> Result<PointResult, ExperimentError> {
+        let failed = |e: String| PointResult {
+            index: p.index,
+            values: p.values.clone(),
+            status: "failed".into(),
+            error: Some(e),
+            window_s: [0.0, 0.0],
+            sliders: Vec::new(),
+            metrics: BTreeMap::new(),
+        };
+        let spec = match self.run_spec(p) {
+            Ok(s) => s,
+            Err(e) => return Ok(failed(e.to_string())),
+        };
+        let record = match run_motion(&spec) {
+            Ok(r) => r,
+            Err(e) => return Ok(failed(e.to_string())),
+        };
+        if opts.series {
+            let dir = opts.out.join("points").join(format!("p{:04}", p.index));
+            record.write(&dir).map_err(|e| ExperimentError::Output {
+                file: dir.display().to_string(),
+                problem: e.to_string(),
+            })?;
+        }
+        let s = &record.summary;
+        Ok(PointResult {
+            index: p.index,
+            values: p.values.clone(),
+            status: s.status.clone(),
+            error: s.error.clone(),
+            window_s: s.window_s,
+            sliders: s.sliders.clone(),
+            metrics: report::point_metrics(&spec, &record),
+        })
+    }
+}
+
+fn poisoned() -> ExperimentError {
+    ExperimentError::Options {
+        problem: "a worker panicked while recording a result".into(),
+    }
+}
+
+fn amplitude_label(m: &super::spec::MotionSpec) -> String {
+    match (m.amplitude_mm, m.amplitude_deg) {
+        (Some(mm), _) => format!("{mm} mm"),
+        (_, Some(deg)) => format!("{deg} deg"),
+        _ => "?".into(),
+    }
+}
+
+/// The instruments of a point: the file's, with the declaration's overrides, the noise switched off
+/// when asked, and the interferometer's beam along the excitation axis for a translation (a
+/// calibration lab aims its laser along the axis it calibrates).
+fn instruments_for(
+    base: &InstrumentsConfig,
+    d: &PointDecl,
+    axis: Axis,
+) -> Result<InstrumentsConfig, String> {
+    let mut cfg = base.clone();
+    if !axis.is_rotation() {
+        let mut beam = [0.0; 3];
+        beam[axis.index()] = 1.0;
+        cfg.interferometer.axis_in_base = beam;
+    }
+    let mut cfg: InstrumentsConfig = merged(&cfg, &d.instruments, "instruments")?;
+    if !d.noise {
+        cfg.accelerometer.noise_std_v = 0.0;
+        cfg.interferometer.quadrature_noise_std = 0.0;
+    }
+    cfg.validate("experiment instruments")
+        .map_err(|e| e.to_string())?;
+    Ok(cfg)
+}

@@ -1,0 +1,372 @@
+//! An experiment's declaration, checked field by field, and its expansion into points.
+//!
+//! The declaration is the JSON of an experiment script's `experiment()` map. `--set key=value` edits
+//! it at a dotted path before it is checked; the sweep and the explicit point list edit a copy of it
+//! per point. Every point is then a complete declaration without sweep, checked again, so a point's
+//! error names the point and the field.
+
+use serde::Deserialize;
+use serde_json::{Map, Value};
+use std::collections::BTreeMap;
+
+use super::ExperimentError;
+
+/// Version of the declaration's fields (experiments/README.md).
+pub const EXPERIMENT_SCHEMA_VERSION: u32 = 1;
+
+/// The motion of one point: a sinusoid on one axis about home, `home + A cos(2 pi f t + phase)`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionSpec {
+    /// x, y, z, alpha, beta or gamma.
+    pub axis: String,
+    /// Amplitude for x, y, z (mm).
+    #[serde(default)]
+    pub amplitude_mm: Option<f64>,
+    /// Amplitude for alpha, beta, gamma (deg).
+    #[serde(default)]
+    pub amplitude_deg: Option<f64>,
+    pub frequency_hz: f64,
+    #[serde(default)]
+    pub phase_deg: f64,
+    /// Cycles measured.
+    pub cycles: f64,
+    /// Cycles run first and left out of the figures (transients).
+    #[serde(default)]
+    pub discard_cycles: f64,
+}
+
+/// One controller of the experiment.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// Its name in tables and results, e.g. "PID + FF (paper)".
+    pub label: String,
+    /// A shipped script by name, a .rhai file, or native:NAME.
+    pub script: String,
+    /// Parameter overrides.
+    #[serde(default)]
+    pub params: BTreeMap<String, Value>,
+}
+
+/// A named comparison printed after the run.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReportSpec {
+    /// "paper_table2": peak and RMS following error beside the paper's Table 2 and Fig. 7.
+    pub kind: String,
+    /// The label of the baseline controller.
+    pub baseline: String,
+    /// The labels compared against it.
+    pub compare: Vec<String>,
+}
+
+/// Fields every point has (the declaration without its sweep).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointDecl {
+    pub name: String,
+    #[serde(default)]
+    pub title: String,
+    /// A platform description file; the built-in one when absent.
+    #[serde(default)]
+    pub platform: Option<String>,
+    /// Payload mass (kg), the rated block scaled (as --payload-mass); the file's payload when absent.
+    #[serde(default)]
+    pub payload_kg: Option<f64>,
+    /// "rapier" or "reduced".
+    #[serde(default = "default_plant")]
+    pub plant: String,
+    /// Seed of the instruments' noise.
+    #[serde(default)]
+    pub seed: u64,
+    /// Time the start pose is held before the motion (s).
+    #[serde(default = "default_hold")]
+    pub hold_s: f64,
+    pub motion: MotionSpec,
+    pub controllers: Vec<ControllerSpec>,
+    /// Drive settings that differ from the platform's (fields of the drive model, SI).
+    #[serde(default)]
+    pub drive: Map<String, Value>,
+    /// Instrument settings that differ from assets/instruments.toml, as its tables
+    /// (e.g. `#{ accelerometer: #{ noise_std_v: 0.0 } }`).
+    #[serde(default)]
+    pub instruments: Map<String, Value>,
+    /// false switches every noise source off (accelerometer and interferometer noise).
+    #[serde(default = "default_noise")]
+    pub noise: bool,
+    /// Repeats of every point with seeds seed, seed + 1, ... (for type-A uncertainties).
+    #[serde(default = "default_repeats")]
+    pub repeats: u64,
+    #[serde(default)]
+    pub report: Option<ReportSpec>,
+    /// Declared for the whole experiment, ignored per point.
+    #[serde(default)]
+    pub sweep: BTreeMap<String, Vec<Value>>,
+    #[serde(default)]
+    pub points: Vec<BTreeMap<String, Value>>,
+}
+
+fn default_plant() -> String {
+    "rapier".into()
+}
+
+fn default_hold() -> f64 {
+    1.0
+}
+
+fn default_noise() -> bool {
+    true
+}
+
+fn default_repeats() -> u64 {
+    1
+}
+
+/// One run of the experiment: a controller on a complete declaration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Point {
+    /// Position in the experiment's deterministic order (0-based).
+    pub index: usize,
+    /// The swept values that made this point, by dotted key (the controller's label under
+    /// "controller").
+    pub values: BTreeMap<String, Value>,
+    pub decl: PointDecl,
+    pub controller: ControllerSpec,
+}
+
+/// Parses `text` as JSON if it can (numbers, true/false, arrays, quoted strings), else as a string.
+pub fn parse_value(text: &str) -> Value {
+    serde_json::from_str(text).unwrap_or_else(|_| Value::String(text.to_string()))
+}
+
+/// Sets `path` (dotted) in `root` to `value`. `sweep.<key>` addresses a sweep entry whose key itself
+/// has dots; `controllers.<label>.params.<name>` one controller's parameter; `params.<name>` the
+/// parameter of every controller that declares it (checked when the point is built).
+pub fn set_path(root: &mut Value, path: &str, value: Value) -> Result<(), ExperimentError> {
+    let bad = |problem: &str| ExperimentError::Set {
+        key: path.to_string(),
+        problem: problem.to_string(),
+    };
+    if let Some(key) = path.strip_prefix("sweep.") {
+        let sweep = root
+            .as_object_mut()
+            .ok_or_else(|| bad("the experiment is not a map"))?
+            .entry("sweep")
+            .or_insert_with(|| Value::Object(Map::new()));
+        let Value::Array(_) = value else {
+            return Err(bad("a sweep takes a list, e.g. [10, 20, 40]"));
+        };
+        sweep
+            .as_object_mut()
+            .ok_or_else(|| bad("`sweep` is not a map"))?
+            .insert(key.to_string(), value);
+        return Ok(());
+    }
+    if let Some(name) = path.strip_prefix("params.") {
+        let controllers = root
+            .get_mut("controllers")
+            .and_then(Value::as_array_mut)
+            .ok_or_else(|| bad("the experiment has no controllers list"))?;
+        for c in controllers {
+            if let Some(obj) = c.as_object_mut() {
+                let params = obj
+                    .entry("params")
+                    .or_insert_with(|| Value::Object(Map::new()));
+                if let Some(p) = params.as_object_mut() {
+                    p.insert(format!("?{name}"), value.clone());
+                }
+            }
+        }
+        return Ok(());
+    }
+    if let Some(rest) = path.strip_prefix("controllers.") {
+        let (label, param) = rest
+            .split_once(".params.")
+            .ok_or_else(|| bad("expected controllers.<label>.params.<name>"))?;
+        let controllers = root
+            .get_mut("controllers")
+            .and_then(Value::as_array_mut)
+            .ok_or_else(|| bad("the experiment has no controllers list"))?;
+        let c = controllers
+            .iter_mut()
+            .find(|c| c.get("label").and_then(Value::as_str) == Some(label))
+            .ok_or_else(|| bad(&format!("no controller labelled `{label}`")))?;
+        let obj = c
+            .as_object_mut()
+            .ok_or_else(|| bad("a controller is not a map"))?;
+        let params = obj
+            .entry("params")
+            .or_insert_with(|| Value::Object(Map::new()));
+        params
+            .as_object_mut()
+            .ok_or_else(|| bad("`params` is not a map"))?
+            .insert(param.to_string(), value);
+        return Ok(());
+    }
+    let mut at = root;
+    let parts: Vec<&str> = path.split('.').collect();
+    for (i, part) in parts.iter().enumerate() {
+        let obj = at
+            .as_object_mut()
+            .ok_or_else(|| bad(&format!("`{}` is not a map", parts[..i].join("."))))?;
+        if i + 1 == parts.len() {
+            obj.insert(part.to_string(), value);
+            return Ok(());
+        }
+        at = obj
+            .entry(part.to_string())
+            .or_insert_with(|| Value::Object(Map::new()));
+    }
+    Err(bad("empty key"))
+}
+
+/// Checks a declaration's fields, naming the path of the first wrong one.
+pub fn check_decl(value: &Value, context: &str) -> Result<PointDecl, ExperimentError> {
+    serde_path_to_error::deserialize::<_, PointDecl>(value.clone()).map_err(|e| {
+        ExperimentError::Field {
+            context: context.to_string(),
+            path: e.path().to_string(),
+            problem: e.inner().to_string(),
+        }
+    })
+}
+
+/// All points of the experiment in a deterministic order: the sweep grid (keys in name order, the
+/// last key varying fastest), then the explicit points, then the controllers.
+pub fn expand(decl_json: &Value) -> Result<Vec<Point>, ExperimentError> {
+    let base = check_decl(decl_json, "experiment")?;
+    if base.controllers.is_empty() {
+        return Err(ExperimentError::Field {
+            context: "experiment".into(),
+            path: "controllers".into(),
+            problem: "expected at least one controller".into(),
+        });
+    }
+    let mut grid: Vec<BTreeMap<String, Value>> = vec![BTreeMap::new()];
+    for (key, values) in &base.sweep {
+        if values.is_empty() {
+            return Err(ExperimentError::Field {
+                context: "experiment".into(),
+                path: format!("sweep.{key}"),
+                problem: "expected a non-empty list".into(),
+            });
+        }
+        grid = grid
+            .into_iter()
+            .flat_map(|g| {
+                values.iter().map(move |v| {
+                    let mut g = g.clone();
+                    g.insert(key.clone(), v.clone());
+                    g
+                })
+            })
+            .collect();
+    }
+    if !base.points.is_empty() {
+        grid = grid
+            .into_iter()
+            .flat_map(|g| {
+                base.points.iter().map(move |p| {
+                    let mut g = g.clone();
+                    g.extend(p.clone());
+                    g
+                })
+            })
+            .collect();
+    }
+    let mut points = Vec::new();
+    for g in &grid {
+        let mut json = decl_json.clone();
+        for (k, v) in g {
+            set_path(&mut json, k, v.clone())?;
+        }
+        let context = if g.is_empty() {
+            "experiment".to_string()
+        } else {
+            format!("point {}", describe(g))
+        };
+        let decl = check_decl(&json, &context)?;
+        for c in &decl.controllers {
+            for r in 0..decl.repeats.max(1) {
+                let mut values = g.clone();
+                values.insert("controller".into(), Value::String(c.label.clone()));
+                let mut d = decl.clone();
+                if decl.repeats > 1 {
+                    values.insert("repeat".into(), Value::from(r));
+                    d.seed = decl.seed.wrapping_add(r);
+                }
+                points.push(Point {
+                    index: points.len(),
+                    values,
+                    decl: d,
+                    controller: c.clone(),
+                });
+            }
+        }
+    }
+    Ok(points)
+}
+
+/// `key=value, key=value` of a point's swept values.
+pub fn describe(values: &BTreeMap<String, Value>) -> String {
+    values
+        .iter()
+        .map(|(k, v)| match v {
+            Value::String(s) => format!("{k}={s}"),
+            other => format!("{k}={other}"),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn decl() -> Value {
+        json!({
+            "name": "t",
+            "motion": { "axis": "z", "amplitude_mm": 10.0, "frequency_hz": 0.5, "cycles": 1.0 },
+            "controllers": [ { "label": "PID", "script": "pid" }, { "label": "FF", "script": "feedforward" } ],
+            "sweep": { "motion.amplitude_mm": [10, 20, 40] },
+        })
+    }
+
+    #[test]
+    fn a_sweep_of_three_amplitudes_and_two_controllers_is_six_points_in_order() {
+        let points = expand(&decl()).expect("valid");
+        assert_eq!(points.len(), 6);
+        let amps: Vec<_> = points.iter().map(|p| p.decl.motion.amplitude_mm).collect();
+        assert_eq!(amps, [10.0, 10.0, 20.0, 20.0, 40.0, 40.0].map(Some));
+        assert_eq!(points[3].controller.label, "FF");
+        assert_eq!(points[3].values["controller"], json!("FF"));
+        assert_eq!(points[5].index, 5);
+    }
+
+    #[test]
+    fn set_edits_a_dotted_path_and_a_typo_names_the_field() {
+        let mut d = decl();
+        set_path(&mut d, "motion.cycles", parse_value("3")).expect("set");
+        set_path(&mut d, "sweep.motion.amplitude_mm", parse_value("[60]")).expect("set");
+        set_path(
+            &mut d,
+            "controllers.FF.params.mode",
+            parse_value("full_rate"),
+        )
+        .expect("set");
+        let points = expand(&d).expect("valid");
+        assert_eq!(points.len(), 2);
+        assert_eq!(points[0].decl.motion.cycles, 3.0);
+        assert_eq!(points[1].controller.params["mode"], json!("full_rate"));
+        set_path(&mut d, "motion.amplitud_mm", parse_value("1")).expect("set");
+        let e = expand(&d).expect_err("typo");
+        let text = e.to_string();
+        assert!(
+            text.contains("motion") && text.contains("amplitud_mm"),
+            "{text}"
+        );
+        assert!(set_path(&mut decl(), "sweep.seed", parse_value("3")).is_err());
+    }
+}

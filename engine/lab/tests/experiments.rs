@@ -1,0 +1,231 @@
+//! The experiment runner: points expand deterministically, every bad point is refused before
+//! anything runs, shards merge into exactly the unsharded results, an interrupted run resumes, a
+//! point that fails while running is recorded while the others finish, and the shipped feedforward
+//! experiment shows the paper's effect.
+
+use serde_json::{Value, json};
+use sim_lab::experiment::{Experiment, Progress, Results, RunOptions, Shard, merge};
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sim-exp-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Two controllers x two amplitudes on the reduced plant, half a cycle each: quick.
+fn small() -> Value {
+    json!({
+        "name": "small",
+        "plant": "reduced",
+        "hold_s": 0.2,
+        "motion": { "axis": "z", "amplitude_mm": 5.0, "frequency_hz": 1.0, "cycles": 0.5 },
+        "controllers": [
+            { "label": "PID", "script": "native:pid" },
+            { "label": "FF", "script": "native:feedforward", "params": { "mode": "full_rate" } }
+        ],
+        "sweep": { "motion.amplitude_mm": [5.0, 10.0] },
+    })
+}
+
+fn run(
+    exp: &Experiment,
+    out: &std::path::Path,
+    shard: Option<&str>,
+    resume: bool,
+    jobs: usize,
+) -> (Results, usize) {
+    let opts = RunOptions {
+        out: out.to_path_buf(),
+        shard: shard.map(|s| Shard::parse(s).expect("shard")),
+        resume,
+        jobs: Some(jobs),
+        series: false,
+    };
+    let ran = Mutex::new(0);
+    let results = exp
+        .run(&opts, &|p| {
+            if let Progress::Finished { .. } = p {
+                *ran.lock().expect("lock") += 1;
+            }
+        })
+        .expect("runs");
+    let n = *ran.lock().expect("lock");
+    (results, n)
+}
+
+#[test]
+fn shards_merge_into_the_unsharded_results_and_resume_skips_finished_points() {
+    let exp = Experiment::from_declaration("small", small(), &[]).expect("valid");
+    assert_eq!(exp.points.len(), 4);
+    let whole_dir = temp("whole");
+    let (whole, n) = run(&exp, &whole_dir, None, false, 2);
+    assert_eq!(n, 4);
+    assert!(
+        whole.points.iter().all(|p| p.status == "completed"),
+        "{:?}",
+        whole.points
+    );
+    // Three shards (uneven: 2, 1, 1 points) merged give the same results, byte for byte on disk.
+    let mut parts = Vec::new();
+    for k in 1..=3 {
+        let (r, _) = run(
+            &exp,
+            &temp(&format!("shard{k}")),
+            Some(&format!("{k}/3")),
+            false,
+            1,
+        );
+        parts.push(r);
+    }
+    let merged = merge(&parts).expect("same experiment");
+    assert_eq!(merged, whole);
+    let merged_dir = temp("merged");
+    merged.write(&merged_dir).expect("write");
+    for f in ["results.json", "summary.csv"] {
+        let a = std::fs::read_to_string(whole_dir.join(f)).expect("whole");
+        let b = std::fs::read_to_string(merged_dir.join(f)).expect("merged");
+        assert_eq!(a, b, "{f}");
+    }
+    // An interrupted run: shard 1/2 finished in the folder, then the whole run resumes there and
+    // runs only the other two points; one thread or two, the result is the same. The kept points
+    // are read back from results.json: this failed by one ulp until serde_json's float_roundtrip.
+    let resume_dir = temp("resume");
+    run(&exp, &resume_dir, Some("1/2"), false, 1);
+    let (resumed, n) = run(&exp, &resume_dir, None, true, 1);
+    assert_eq!(n, 2, "the two finished points are kept");
+    assert_eq!(resumed, whole);
+    // A changed declaration refuses to resume into the old folder.
+    let other = Experiment::from_declaration("small", small(), &["seed=7".into()]).expect("valid");
+    let opts = RunOptions {
+        out: resume_dir.clone(),
+        resume: true,
+        ..RunOptions::default()
+    };
+    let e = other.run(&opts, &|_| {}).expect_err("another declaration");
+    assert!(e.to_string().contains("another declaration"), "{e}");
+    for d in [whole_dir, merged_dir, resume_dir] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+    for k in 1..=3 {
+        let _ = std::fs::remove_dir_all(temp(&format!("shard{k}")));
+    }
+}
+
+/// Each kind of bad point is named, with the reason, before anything runs.
+#[test]
+fn bad_points_fail_the_check_with_the_point_and_the_reason() {
+    let cases: [(&str, Vec<String>, &str); 5] = [
+        (
+            "unknown parameter",
+            vec!["controllers.PID.params.kpp=1".into()],
+            "unknown parameter `kpp`",
+        ),
+        (
+            "unreachable",
+            vec!["sweep.motion.amplitude_mm=[5, 400]".into()],
+            "point 2",
+        ),
+        (
+            "missing platform",
+            vec!["platform=\"no/such.toml\"".into()],
+            "no/such.toml",
+        ),
+        (
+            "typo in a field",
+            vec!["motion.frequency=1".into()],
+            "frequency",
+        ),
+        ("bad axis", vec!["motion.axis=\"w\"".into()], "motion.axis"),
+    ];
+    for (what, sets, expect) in cases {
+        let text = match Experiment::from_declaration("small", small(), &sets) {
+            Err(e) => e.to_string(),
+            Ok(exp) => {
+                let errors: Vec<String> = exp
+                    .check()
+                    .into_iter()
+                    .filter_map(|r| r.err().map(|e| e.to_string()))
+                    .collect();
+                assert!(!errors.is_empty(), "{what}: no error");
+                let out = temp("bad");
+                let opts = RunOptions {
+                    out: out.clone(),
+                    ..RunOptions::default()
+                };
+                let e = exp.run(&opts, &|_| {}).expect_err("refused before running");
+                assert!(e.to_string().contains("nothing was run"), "{e}");
+                assert!(!out.join("results.json").exists(), "{what}: wrote results");
+                errors.join("\n")
+            }
+        };
+        assert!(text.contains(expect), "{what}: {text}");
+    }
+}
+
+/// A controller that fails mid-run fails its own points; the others finish.
+#[test]
+fn a_point_that_fails_while_running_is_recorded_and_the_rest_finish() {
+    let dir = temp("failing");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let script = dir.join("late_nan.rhai");
+    std::fs::write(
+        &script,
+        "fn params() { #{} }\nfn init(p) { #{} }\nfn step(obs, p) {\n  if obs.time_s > 0.3 { fill(0.0 / 0.0) } else { model().static_forces(obs.reference.pose) }\n}\n",
+    )
+    .expect("write");
+    let mut decl = small();
+    decl["controllers"][1] = json!({ "label": "NaN", "script": script.display().to_string() });
+    let exp = Experiment::from_declaration("small", decl, &[]).expect("valid");
+    let (r, _) = run(&exp, &dir.join("out"), None, false, 2);
+    let status: Vec<&str> = r.points.iter().map(|p| p.status.as_str()).collect();
+    assert_eq!(status, ["completed", "failed", "completed", "failed"]);
+    let e = r.points[1].error.clone().expect("error");
+    assert!(
+        e.contains("late_nan.rhai") && e.contains("not finite"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The shipped experiment, shortened to one measured cycle after one discarded: torque feedforward
+/// lowers the peak and the RMS error of every slider at every amplitude, and the report sets the
+/// paper's Table 2 beside ours.
+#[test]
+fn the_feedforward_experiment_shows_the_papers_effect() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../experiments/feedforward.rhai"
+    );
+    let exp =
+        Experiment::load(std::path::Path::new(path), &["motion.cycles=1".into()]).expect("loads");
+    assert_eq!(exp.points.len(), 12);
+    let (r, _) = run(&exp, &temp("ff"), None, false, 2);
+    for amp in [10.0, 20.0, 40.0, 60.0] {
+        let get = |label: &str| {
+            r.points
+                .iter()
+                .find(|p| p.values["controller"] == label && p.values["motion.amplitude_mm"] == amp)
+                .expect("point")
+        };
+        let (pid, ff) = (get("PID"), get("PID + FF (paper)"));
+        for (a, b) in pid.sliders.iter().zip(&ff.sliders) {
+            assert!(
+                b.peak_error_m < a.peak_error_m && b.rms_error_m < a.rms_error_m,
+                "{amp} mm, slider {}: PID {a:?} FF {b:?}",
+                a.slider
+            );
+        }
+        // Harmonic distortion well below the paper's 2 %, and the transverse ratio reported.
+        assert!(pid.metrics["harmonic_distortion"] < 0.02);
+        assert!(pid.metrics.contains_key("transverse_ratio"));
+    }
+    let report =
+        sim_lab::experiment::paper_table2_report(&r, exp.base.report.as_ref().expect("report"));
+    assert!(
+        report.contains("1069.0") && report.contains("40.3"),
+        "{report}"
+    );
+    let _ = std::fs::remove_dir_all(temp("ff"));
+}
