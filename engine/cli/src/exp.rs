@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use sim_lab::experiment::{
-    Experiment, Progress, Results, RunOptions, Shard, describe, merge, paper_table2_report,
-    read_results,
+    Experiment, Progress, Results, RunOptions, Shard, calibration_report, describe, merge,
+    paper_table2_report, read_results,
 };
 
 /// Runs an experiment: every point checked first, then run in parallel; results.json, summary.csv
@@ -180,10 +180,14 @@ fn report(exp: &Experiment, r: &Results) -> String {
                 .unwrap_or_default()
         ));
     }
-    // The kind is checked when the experiment loads; paper_table2 is the only one.
+    // The kind is checked when the experiment loads.
     if let Some(spec) = &exp.base.report {
         out.push('\n');
-        out.push_str(&paper_table2_report(r, spec));
+        if spec.kind == "calibration" {
+            out.push_str(&calibration_report(r));
+        } else {
+            out.push_str(&paper_table2_report(r, spec));
+        }
     }
     out
 }

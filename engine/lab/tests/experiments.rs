@@ -229,3 +229,85 @@ fn the_feedforward_experiment_shows_the_papers_effect() {
     );
     let _ = std::fs::remove_dir_all(temp("ff"));
 }
+
+fn calibration(sets: &[&str]) -> Vec<sim_lab::experiment::CalibrationRow> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../experiments/calibration.rhai"
+    );
+    let mut sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    // Three of Table 3's frequencies, each with its paper amplitude and the script's record rule.
+    sets.push(
+        r#"points=[{"motion.frequency_hz":1.0,"motion.amplitude_mm":50.0,"motion.cycles":4.0,"motion.discard_cycles":1.0},
+                  {"motion.frequency_hz":2.5,"motion.amplitude_mm":10.0,"motion.cycles":5.0,"motion.discard_cycles":3.0},
+                  {"motion.frequency_hz":5.0,"motion.amplitude_mm":1.0,"motion.cycles":10.0,"motion.discard_cycles":5.0}]"#
+            .replace(char::is_whitespace, ""),
+    );
+    let exp = Experiment::load(std::path::Path::new(path), &sets).expect("loads");
+    assert_eq!(exp.points.len(), 9);
+    let out = temp(&format!("cal{}", sets.len() * 7 + sets[0].len()));
+    let (r, _) = run(&exp, &out, None, false, 2);
+    let _ = std::fs::remove_dir_all(&out);
+    let rows = sim_lab::experiment::calibration_rows(&r);
+    assert_eq!(
+        rows.len(),
+        9,
+        "{:?}",
+        r.points.iter().map(|p| &p.error).collect::<Vec<_>>()
+    );
+    rows
+}
+
+/// Noise off, ISO 16063-11 method 3 recovers every axis's sensitivity within 0.01 % of the
+/// configured sensor's true response (magnitude, and phase to 1e-4 rad), and the cross-axis terms
+/// of the 3x3 matrix within 0.01 % of full scale (1e-5 V/(m/s^2) on a 0.1 V/(m/s^2) sensor), for a
+/// sensor given on the command line with a 200 Hz bandwidth (35 mrad of lag at 5 Hz) and cross-axis
+/// terms of both signs. This failed at 1.9 mrad of phase while the accelerometer saw rapier's
+/// velocity-difference acceleration instead of the positions' (sim_plant::rig::sensed_kinematics).
+#[test]
+fn calibration_without_noise_recovers_the_configured_sensor() {
+    let sensor = r#"instruments={"accelerometer":{"cutoff_hz":200.0,"sensitivity_mv_per_m_s2":[[100.0,1.0,-0.5],[0.2,95.0,0.0],[0.0,0.8,110.0]]}}"#;
+    for r in calibration(&["noise=false", sensor]) {
+        let rel = r.sensitivity_v_per_m_s2 / r.true_sensitivity_v_per_m_s2 - 1.0;
+        let dphase = r.phase_rad - r.true_phase_rad;
+        assert!(rel.abs() < 1e-4, "{} {} Hz: {rel:e}", r.axis, r.freq_hz);
+        assert!(
+            dphase.abs() < 1e-4,
+            "{} {} Hz: phase off by {dphase:e} rad",
+            r.axis,
+            r.freq_hz
+        );
+        for (c, (m, t, _)) in r.column.iter().enumerate() {
+            assert!(
+                (m - t).norm() < 1e-5,
+                "{} {} Hz channel {c}: {m} vs {t}",
+                r.axis,
+                r.freq_hz
+            );
+        }
+    }
+}
+
+/// With the default noise, every true value lies inside its expanded uncertainty (k = 2): the
+/// sensitivity, its phase and each cross-axis term.
+#[test]
+fn calibration_with_noise_brackets_every_true_value() {
+    for r in calibration(&[]) {
+        let at = format!("{} {} Hz", r.axis, r.freq_hz);
+        assert!(
+            (r.sensitivity_v_per_m_s2 - r.true_sensitivity_v_per_m_s2).abs()
+                <= r.expanded_uncertainty_v_per_m_s2,
+            "{at}: {r:?}"
+        );
+        assert!(
+            (r.phase_rad - r.true_phase_rad).abs() <= r.phase_expanded_uncertainty_rad,
+            "{at}: {r:?}"
+        );
+        for (m, t, u) in r.column {
+            assert!(
+                (m.re - t.re).abs() <= u && (m.im - t.im).abs() <= u,
+                "{at}: {m} vs {t} +- {u}"
+            );
+        }
+    }
+}

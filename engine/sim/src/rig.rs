@@ -71,6 +71,8 @@ pub struct Rig {
     instruments: Instruments,
     commands_n: Vector6<f64>,
     reading: RigReading,
+    /// The platform's last poses (newest last), for the acceleration the instruments see.
+    poses: std::collections::VecDeque<Vector6<f64>>,
 }
 
 fn kinematics_of(state: &PlantState) -> PlatformKinematics {
@@ -83,6 +85,44 @@ fn kinematics_of(state: &PlantState) -> PlatformKinematics {
         acceleration_m_per_s2: v(&state.accel, 0),
         angular_acceleration_rad_s2: v(&state.accel, 3),
     }
+}
+
+/// Poses kept for the instruments' acceleration estimate.
+const POSE_HISTORY: usize = 6;
+
+/// The platform's motion as the instruments see it at the end of a step.
+///
+/// The interferometer reads positions; the accelerometer must see the acceleration of the same
+/// motion at the same instant. The plants' own accelerations do not quite do that: each force is
+/// held for a servo period, and rapier's first-order integrator puts its positions half a substep
+/// away from its velocities, so its acceleration (the mean over the step) lags the positions by
+/// 0.3 ms, -1.9 mrad of phase at 1 Hz, twenty times the 0.01 % a calibration must resolve. So the
+/// instruments get the acceleration of the pose trajectory itself at the sample instant: fourth-order
+/// backward differences of the last six poses (second derivative (45 p0 - 154 p1 + 214 p2 - 156 p3 +
+/// 61 p4 - 10 p5) / 12 dt^2, first derivative from the last five), mapped to [a; omega_dot] with the
+/// Euler-rate matrices. The truncation is ~(2 pi f dt)^4: 3e-8 of the acceleration at 5 Hz, where a
+/// second-order formula would be off by 1.4e-4. Differences are taken from the newest pose, so
+/// rounding stays near 1e-16 m. Until six poses exist the plant's own acceleration is used.
+fn sensed_kinematics(
+    state: &PlantState,
+    poses: &std::collections::VecDeque<Vector6<f64>>,
+    dt_s: f64,
+) -> PlatformKinematics {
+    let mut k = kinematics_of(state);
+    if poses.len() == POSE_HISTORY {
+        let p0 = poses[POSE_HISTORY - 1];
+        // d[j] = p_(n-j) - p_n: small numbers, so the weights do not amplify rounding.
+        let d: Vec<Vector6<f64>> = (0..POSE_HISTORY)
+            .map(|j| poses[POSE_HISTORY - 1 - j] - p0)
+            .collect();
+        let rate = (d[1] * -48.0 + d[2] * 36.0 - d[3] * 16.0 + d[4] * 3.0) / (12.0 * dt_s);
+        let acc = (d[1] * -154.0 + d[2] * 214.0 - d[3] * 156.0 + d[4] * 61.0 - d[5] * 10.0)
+            / (12.0 * dt_s * dt_s);
+        let a = sim_model::kinematics::accel_from_pose_rates(&p0, &rate, &acc);
+        k.acceleration_m_per_s2 = Vector3::new(a[0], a[1], a[2]);
+        k.angular_acceleration_rad_s2 = Vector3::new(a[3], a[4], a[5]);
+    }
+    k
 }
 
 impl Rig {
@@ -113,6 +153,7 @@ impl Rig {
             drives,
             instruments,
             commands_n: Vector6::zeros(),
+            poses: std::collections::VecDeque::from([state.pose]),
             reading: RigReading {
                 time_s: 0.0,
                 instruments: first,
@@ -153,9 +194,14 @@ impl Rig {
         self.plant.set_forces(&forces)?;
         self.plant.step()?;
         let state = self.plant.state();
+        if self.poses.len() == POSE_HISTORY {
+            self.poses.pop_front();
+        }
+        self.poses.push_back(state.pose);
+        let sensed = sensed_kinematics(&state, &self.poses, self.plant.dt_s());
         self.reading = RigReading {
             time_s: state.time_s,
-            instruments: self.instruments.sample(&state.q_m, &kinematics_of(&state)),
+            instruments: self.instruments.sample(&state.q_m, &sensed),
             drives: outputs,
         };
         Ok(&self.reading)

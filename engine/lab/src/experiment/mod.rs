@@ -8,7 +8,9 @@ mod results;
 mod runner;
 mod spec;
 
-pub use report::{PaperTable2, paper_table2_report};
+pub use report::{
+    CalibrationRow, PaperTable2, calibration_report, calibration_rows, paper_table2_report,
+};
 pub use results::{PointResult, Results, merge, read_results};
 pub use runner::{Experiment, Progress, RunOptions, Shard};
 pub use spec::{

@@ -9,7 +9,7 @@ use std::f64::consts::PI;
 use super::results::Results;
 use super::spec::ReportSpec;
 use crate::metrics::{
-    harmonic_distortion_of_acceleration, iso16063_method3, phasor, reduction_percent,
+    harmonic_distortion_of_acceleration, iso16063_method3, phasor, reduction_percent, sine_fit,
     transverse_ratio, whole_periods,
 };
 use crate::record::{RunRecord, WINDOW_TOLERANCE_S};
@@ -31,8 +31,8 @@ pub const PAPER_RMS_CSV: &str =
 ///   from the interferometer), `sensitivity_v_per_m_s2` and `sensitivity_phase_rad` (ISO 16063-11
 ///   method 3 on the main channel), `true_sensitivity_v_per_m_s2` and `true_phase_rad` (the
 ///   configured sensor through its own frequency response), and the column of the sensitivity matrix
-///   this excitation gives, `column_<channel>_v_per_m_s2` / `column_<channel>_phase_rad` (each
-///   channel's phasor over the main acceleration's).
+///   this excitation gives, `column_<channel>_re_v_per_m_s2` and `_im_` (each channel's phasor over
+///   the main acceleration's), with the configured sensor's `true_column_...` beside it.
 pub fn point_metrics(spec: &RunSpec, record: &RunRecord) -> BTreeMap<String, f64> {
     let mut m = BTreeMap::new();
     let s = &record.summary;
@@ -85,24 +85,47 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord) -> BTreeMap<String, f64
     if let Ok(r) = iso16063_method3(t, &d, &channel(main), f) {
         m.insert("sensitivity_v_per_m_s2".into(), r.magnitude_v_per_m_s2);
         m.insert("sensitivity_phase_rad".into(), r.phase_rad);
+        // Expanded uncertainties (k = 2) from the fits' residuals.
+        m.insert(
+            "sensitivity_expanded_uncertainty_v_per_m_s2".into(),
+            2.0 * r.magnitude_std_v_per_m_s2,
+        );
+        m.insert(
+            "sensitivity_phase_expanded_uncertainty_rad".into(),
+            2.0 * r.phase_std_rad,
+        );
         m.insert(
             "acceleration_amplitude_m_s2".into(),
             r.acceleration_amplitude_m_s2,
         );
     }
-    // The main acceleration's phasor: -w^2 times the displacement's.
-    if let Ok(ds) = phasor(t, &d, f) {
-        let a = ds * -(2.0 * PI * f).powi(2);
+    // The column of the sensitivity matrix this excitation gives: each channel's phasor over the
+    // main acceleration's (-w^2 times the displacement's), beside the configured sensor's column
+    // through its own frequency response.
+    let acc = &spec.rig.instruments.accelerometer;
+    let h = Butterworth2::new(acc.cutoff_hz, spec.rig.settings.rapier.dt_s).discrete_response(f);
+    if let Ok(sf) = sine_fit(t, &d, f) {
+        let a = Complex::new(sf.a, sf.b) * -(2.0 * PI * f).powi(2);
+        let a_rel = sf.amplitude_std / sf.amplitude;
         for (c, name) in ["x", "y", "z"].iter().enumerate() {
-            if let Ok(u) = phasor(t, &channel(c), f) {
+            if let Ok(uf) = sine_fit(t, &channel(c), f) {
+                let u = Complex::new(uf.a, uf.b);
                 let col: Complex<f64> = u / a;
-                m.insert(format!("column_{name}_v_per_m_s2"), col.norm());
-                m.insert(format!("column_{name}_phase_rad"), col.arg());
+                // Per component (re, im): the channel's amplitude uncertainty over |a|, and the
+                // column's share of the acceleration's relative uncertainty; k = 2.
+                let std = (uf.amplitude_std / a.norm()).hypot(col.norm() * a_rel);
+                m.insert(
+                    format!("column_{name}_expanded_uncertainty_v_per_m_s2"),
+                    2.0 * std,
+                );
+                let truth = h * (sens[c][main] * 1e-3);
+                m.insert(format!("column_{name}_re_v_per_m_s2"), col.re);
+                m.insert(format!("column_{name}_im_v_per_m_s2"), col.im);
+                m.insert(format!("true_column_{name}_re_v_per_m_s2"), truth.re);
+                m.insert(format!("true_column_{name}_im_v_per_m_s2"), truth.im);
             }
         }
     }
-    let acc = &spec.rig.instruments.accelerometer;
-    let h = Butterworth2::new(acc.cutoff_hz, spec.rig.settings.rapier.dt_s).discrete_response(f);
     m.insert(
         "true_sensitivity_v_per_m_s2".into(),
         sens[main][main] * 1e-3 * h.norm(),
@@ -222,6 +245,120 @@ pub fn paper_table2_report(results: &Results, spec: &ReportSpec) -> String {
             }
         }
         out.push('\n');
+    }
+    out
+}
+
+/// The paper's Table 3 (sensitivity, mV/(m/s^2), per frequency and axis), shipped as data.
+pub const PAPER_TABLE3_CSV: &str =
+    include_str!("../../../../experiments/data/paper_table3_calibration.csv");
+
+/// One sensitivity of a calibration: axis, frequency, measured and true, with the uncertainty.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CalibrationRow {
+    pub axis: String,
+    pub freq_hz: f64,
+    pub sensitivity_v_per_m_s2: f64,
+    pub expanded_uncertainty_v_per_m_s2: f64,
+    pub true_sensitivity_v_per_m_s2: f64,
+    pub phase_rad: f64,
+    pub phase_expanded_uncertainty_rad: f64,
+    pub true_phase_rad: f64,
+    /// Column of the 3x3 matrix from this excitation: (measured, true, expanded uncertainty per
+    /// component) for channels x, y, z (V/(m/s^2)).
+    pub column: [(Complex<f64>, Complex<f64>, f64); 3],
+}
+
+/// The calibration results by axis and frequency (completed points with the sensitivity metrics).
+pub fn calibration_rows(results: &Results) -> Vec<CalibrationRow> {
+    let mut rows: Vec<CalibrationRow> = results
+        .points
+        .iter()
+        .filter(|p| p.status == "completed")
+        .filter_map(|p| {
+            let m = &p.metrics;
+            let g = |k: &str| m.get(k).copied();
+            let axis = p.values.get("motion.axis")?.as_str()?.to_string();
+            let freq_hz = p.values.get("motion.frequency_hz")?.as_f64()?;
+            let col = |c: &str| -> Option<(Complex<f64>, Complex<f64>, f64)> {
+                Some((
+                    Complex::new(
+                        g(&format!("column_{c}_re_v_per_m_s2"))?,
+                        g(&format!("column_{c}_im_v_per_m_s2"))?,
+                    ),
+                    Complex::new(
+                        g(&format!("true_column_{c}_re_v_per_m_s2"))?,
+                        g(&format!("true_column_{c}_im_v_per_m_s2"))?,
+                    ),
+                    g(&format!("column_{c}_expanded_uncertainty_v_per_m_s2"))?,
+                ))
+            };
+            Some(CalibrationRow {
+                axis,
+                freq_hz,
+                sensitivity_v_per_m_s2: g("sensitivity_v_per_m_s2")?,
+                expanded_uncertainty_v_per_m_s2: g("sensitivity_expanded_uncertainty_v_per_m_s2")?,
+                true_sensitivity_v_per_m_s2: g("true_sensitivity_v_per_m_s2")?,
+                phase_rad: g("sensitivity_phase_rad")?,
+                phase_expanded_uncertainty_rad: g("sensitivity_phase_expanded_uncertainty_rad")?,
+                true_phase_rad: g("true_phase_rad")?,
+                column: [col("x")?, col("y")?, col("z")?],
+            })
+        })
+        .collect();
+    rows.sort_by(|a, b| a.freq_hz.total_cmp(&b.freq_hz).then(a.axis.cmp(&b.axis)));
+    rows
+}
+
+/// Table 3 beside ours: per frequency and axis the sensitivity with its expanded uncertainty
+/// (k = 2), the configured sensor's true value, the phase, and the cross-axis terms of the matrix.
+pub fn calibration_report(results: &Results) -> String {
+    let paper: Vec<Vec<f64>> = data_rows(PAPER_TABLE3_CSV)
+        .filter(|r| r.len() == 5)
+        .collect();
+    let mut out = String::from(
+        "Sensitivity by ISO 16063-11 method 3, mV/(m/s^2), expanded uncertainty k = 2; the true value is the\n\
+         configured sensor through its own frequency response; the paper's prototype sensor (Table 3) beside\n\
+         f (Hz) axis |  measured +- U (k=2)       true   dev (ppm) | phase (mrad) +- U     true | cross terms |S_ij| (mV/(m/s^2)), measured / true | paper\n",
+    );
+    for r in calibration_rows(results) {
+        let i = match r.axis.as_str() {
+            "x" => 0,
+            "y" => 1,
+            _ => 2,
+        };
+        let paper_value = paper
+            .iter()
+            .find(|p| (p[0] - r.freq_hz).abs() < 1e-6)
+            .map(|p| format!("{:.3}", p[2 + i]))
+            .unwrap_or_else(|| "-".into());
+        let cross: Vec<String> = (0..3)
+            .filter(|c| *c != i)
+            .map(|c| {
+                let (m, t, _) = r.column[c];
+                format!(
+                    "{}{}: {:.4}/{:.4}",
+                    ["x", "y", "z"][c],
+                    r.axis,
+                    m.norm() * 1e3,
+                    t.norm() * 1e3
+                )
+            })
+            .collect();
+        out.push_str(&format!(
+            "{:>6} {:>4} | {:>9.4} +- {:<8.4} {:>9.4} {:>9.1} | {:>7.4} +- {:<7.4} {:>7.4} | {} | {}\n",
+            r.freq_hz,
+            r.axis,
+            r.sensitivity_v_per_m_s2 * 1e3,
+            r.expanded_uncertainty_v_per_m_s2 * 1e3,
+            r.true_sensitivity_v_per_m_s2 * 1e3,
+            1e6 * (r.sensitivity_v_per_m_s2 / r.true_sensitivity_v_per_m_s2 - 1.0),
+            r.phase_rad * 1e3,
+            r.phase_expanded_uncertainty_rad * 1e3,
+            r.true_phase_rad * 1e3,
+            cross.join(", "),
+            paper_value
+        ));
     }
     out
 }

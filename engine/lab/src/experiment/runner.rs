@@ -147,14 +147,22 @@ impl Experiment {
                 path: path.to_string(),
                 problem,
             };
-            if r.kind != "paper_table2" {
+            if r.kind != "paper_table2" && r.kind != "calibration" {
                 return Err(field(
                     "report.kind",
-                    format!("expected \"paper_table2\", found \"{}\"", r.kind),
+                    format!(
+                        "expected \"paper_table2\" or \"calibration\", found \"{}\"",
+                        r.kind
+                    ),
                 ));
             }
             let labels: Vec<&str> = base.controllers.iter().map(|c| c.label.as_str()).collect();
-            for l in std::iter::once(&r.baseline).chain(&r.compare) {
+            let named: Vec<&String> = if r.kind == "paper_table2" {
+                std::iter::once(&r.baseline).chain(&r.compare).collect()
+            } else {
+                Vec::new()
+            };
+            for l in named {
                 if !labels.contains(&l.as_str()) {
                     return Err(field(
                         "report",

@@ -53,11 +53,15 @@ pub struct ControllerSpec {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReportSpec {
-    /// "paper_table2": peak and RMS following error beside the paper's Table 2 and Fig. 7.
+    /// "paper_table2": peak and RMS following error beside the paper's Table 2 and Fig. 7;
+    /// "calibration": sensitivity per axis and frequency with its uncertainty, the 3x3 matrix, the
+    /// configured sensor's true values and the paper's Table 3 beside them.
     pub kind: String,
-    /// The label of the baseline controller.
+    /// The label of the baseline controller (paper_table2).
+    #[serde(default)]
     pub baseline: String,
-    /// The labels compared against it.
+    /// The labels compared against it (paper_table2).
+    #[serde(default)]
     pub compare: Vec<String>,
 }
 

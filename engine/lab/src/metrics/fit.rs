@@ -19,6 +19,11 @@ pub struct SineFit {
     pub phase_rad: f64,
     /// RMS of what the fit leaves (same unit as y).
     pub residual_rms: f64,
+    /// Standard uncertainty of the amplitude from the residual (type A): the covariance
+    /// s^2 (X^T X)^-1 of the least-squares estimate, s^2 = RSS / (N - 3), propagated to sqrt(A^2 + B^2).
+    pub amplitude_std: f64,
+    /// Standard uncertainty of the phase (rad), likewise.
+    pub phase_std_rad: f64,
 }
 
 /// y(t) ~ C + sum_k (A_k cos(k w t) - B_k sin(k w t)), k = 1..n.
@@ -77,12 +82,19 @@ fn check(
 /// Linear least squares of y on the columns [1, cos(k w t), -sin(k w t)] for k = 1..n, by the normal
 /// equations: the columns are near-orthogonal over a record of a few periods or more (condition
 /// number near 2), so squaring it costs nothing measurable.
+/// The coefficients, the residual RMS and the coefficients' variances s^2 diag((X^T X)^-1).
+///
+/// s^2 is taken from the residual averaged in blocks of a sixteenth of a period (L samples):
+/// s^2 = L sum(block means^2) / (blocks - unknowns). For white noise that is the plain
+/// RSS / (N - unknowns); for residual power far above the fitted frequency (a servo's dither at
+/// kHz, which does not bias a fit at a few Hz) it is what is left near the frequency, so the
+/// uncertainty is not inflated a hundredfold by power the fit cannot see.
 fn fit_series(
     t_s: &[f64],
     y: &[f64],
     freq_hz: f64,
     n: usize,
-) -> Result<(DVector<f64>, f64), MetricsError> {
+) -> Result<(DVector<f64>, f64, DVector<f64>), MetricsError> {
     let w = 2.0 * PI * freq_hz;
     let t0 = t_s[0];
     let m = DMatrix::from_fn(t_s.len(), 1 + 2 * n, |i, j| {
@@ -95,32 +107,54 @@ fn fit_series(
     });
     let rhs = DVector::from_column_slice(y);
     let normal = m.transpose() * &m;
-    let x = normal
-        .cholesky()
-        .map(|c| c.solve(&(m.transpose() * &rhs)))
-        .ok_or_else(|| {
-            signal_error(
-                "sine fit",
-                "the fit is singular: the record is too short for the frequency",
-            )
-        })?;
+    let chol = normal.cholesky().ok_or_else(|| {
+        signal_error(
+            "sine fit",
+            "the fit is singular: the record is too short for the frequency",
+        )
+    })?;
+    let x = chol.solve(&(m.transpose() * &rhs));
     let residual = &rhs - &m * &x;
-    Ok((x, (residual.norm_squared() / y.len() as f64).sqrt()))
+    let rss = residual.norm_squared();
+    let dt = if t_s.len() > 1 { t_s[1] - t_s[0] } else { 1.0 };
+    let block =
+        ((1.0 / (16.0 * freq_hz * dt)).floor() as usize).clamp(1, (y.len() / (4 + 4 * n)).max(1));
+    let means: Vec<f64> = residual
+        .as_slice()
+        .chunks_exact(block)
+        .map(|c| c.iter().sum::<f64>() / block as f64)
+        .collect();
+    let dof = means.len().saturating_sub(1 + 2 * n).max(1) as f64;
+    let s2 = block as f64 * means.iter().map(|b| b * b).sum::<f64>() / dof;
+    let variances = chol.inverse().diagonal() * s2;
+    Ok((x, (rss / y.len() as f64).sqrt(), variances))
 }
 
 /// Fits y = A cos(w t) - B sin(w t) + C at `freq_hz` (t measured from `t_s[0]`).
 pub fn sine_fit(t_s: &[f64], y: &[f64], freq_hz: f64) -> Result<SineFit, MetricsError> {
     check("sine fit", t_s, y, 3)?;
-    let (x, residual_rms) = fit_series(t_s, y, freq_hz, 1)?;
+    let (x, residual_rms, var) = fit_series(t_s, y, freq_hz, 1)?;
     let (a, b) = (x[1], x[2]);
+    let amplitude = a.hypot(b);
+    let (va, vb) = (var[1], var[2]);
+    let (amplitude_std, phase_std_rad) = if amplitude > 0.0 {
+        (
+            ((a * a * va + b * b * vb) / (amplitude * amplitude)).sqrt(),
+            (b * b * va + a * a * vb).sqrt() / (amplitude * amplitude),
+        )
+    } else {
+        (va.max(vb).sqrt(), f64::INFINITY)
+    };
     Ok(SineFit {
         freq_hz,
         a,
         b,
         offset: x[0],
-        amplitude: a.hypot(b),
+        amplitude,
         phase_rad: b.atan2(a),
         residual_rms,
+        amplitude_std,
+        phase_std_rad,
     })
 }
 
@@ -132,7 +166,7 @@ pub fn harmonic_fit(
     n: usize,
 ) -> Result<HarmonicFit, MetricsError> {
     check("harmonic fit", t_s, y, 1 + 2 * n)?;
-    let (x, residual_rms) = fit_series(t_s, y, freq_hz, n)?;
+    let (x, residual_rms, _) = fit_series(t_s, y, freq_hz, n)?;
     let amplitudes = (0..n).map(|k| x[1 + 2 * k].hypot(x[2 + 2 * k])).collect();
     let phases_rad = (0..n).map(|k| x[2 + 2 * k].atan2(x[1 + 2 * k])).collect();
     Ok(HarmonicFit {
@@ -194,6 +228,34 @@ mod tests {
             );
         }
         assert!((fit.phases_rad[1] - 0.3).abs() < 1e-9 && (fit.phases_rad[4] + 1.0).abs() < 1e-9);
+    }
+
+    /// White noise of 1e-3 on a unit sine, N = 5000 over whole periods: the amplitude's standard
+    /// uncertainty is 1e-3 sqrt(2 / N) = 2.0e-5, and over 200 seeds the errors scatter by that much
+    /// (the estimate within 10 %: the scatter of 200 samples is known to +-5 %).
+    #[test]
+    fn the_fit_uncertainty_is_the_scatter_it_predicts() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let t = times(5000, 0.4e-3);
+        let noise = Normal::new(0.0, 1e-3).expect("normal");
+        let (mut sq, mut predicted) = (0.0, 0.0);
+        for seed in 0..200 {
+            let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
+            let y: Vec<f64> = t
+                .iter()
+                .map(|t| (2.0 * PI * t + 0.3).cos() + noise.sample(&mut rng))
+                .collect();
+            let f = sine_fit(&t, &y, 1.0).expect("fit");
+            sq += (f.amplitude - 1.0).powi(2);
+            predicted += f.amplitude_std;
+        }
+        let (scatter, predicted) = ((sq / 200.0).sqrt(), predicted / 200.0);
+        assert!((predicted - 2.0e-5).abs() < 0.02 * 2.0e-5, "{predicted}");
+        assert!(
+            (scatter / predicted - 1.0).abs() < 0.1,
+            "{scatter} vs {predicted}"
+        );
     }
 
     #[test]

@@ -19,6 +19,10 @@ pub struct Sensitivity {
     pub acceleration_amplitude_m_s2: f64,
     /// u^ (V).
     pub voltage_amplitude_v: f64,
+    /// Standard uncertainty of |S| from both fits' residuals (type A).
+    pub magnitude_std_v_per_m_s2: f64,
+    /// Standard uncertainty of the phase (rad).
+    pub phase_std_rad: f64,
 }
 
 fn wrap(phase_rad: f64) -> f64 {
@@ -45,9 +49,13 @@ pub fn iso16063_method3(
             "the displacement has no component at the excitation frequency",
         ));
     }
+    let magnitude = u.amplitude / a_hat;
+    let rel = (u.amplitude_std / u.amplitude).hypot(s.amplitude_std / s.amplitude);
     Ok(Sensitivity {
         freq_hz,
-        magnitude_v_per_m_s2: u.amplitude / a_hat,
+        magnitude_std_v_per_m_s2: magnitude * rel,
+        phase_std_rad: u.phase_std_rad.hypot(s.phase_std_rad),
+        magnitude_v_per_m_s2: magnitude,
         phase_rad: wrap(u.phase_rad - (s.phase_rad + PI)),
         acceleration_amplitude_m_s2: a_hat,
         voltage_amplitude_v: u.amplitude,
