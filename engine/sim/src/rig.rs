@@ -251,8 +251,6 @@ mod tests {
                 d.force_n
             );
         }
-        let uz = r.instruments.accelerometer.voltage_v.z;
-        assert!((uz - 0.098 * 9.81).abs() < 2e-3, "z channel {uz} V");
         // The beam is vertical at the plate's centre: it sees the platform's fall (the plate does not
         // tilt at home by symmetry), to the interferometer's picometre noise.
         let fall = rig.true_state().pose.z - p.home.z;
@@ -261,6 +259,14 @@ mod tests {
             fall < -1e-7 && (seen - fall).abs() < 1e-9,
             "interferometer {seen:e} m, true {fall:e} m"
         );
+        // The accelerometer sees the start-up jolt too (the acceleration of the positions: a fall,
+        // then the catch at 1-2 ms) and its 1 kHz filter rings for a few periods after it; 4 ms
+        // later it reads the platform at rest.
+        for _ in 0..10 {
+            rig.step().expect("step");
+        }
+        let uz = rig.read().instruments.accelerometer.voltage_v.z;
+        assert!((uz - 0.098 * 9.81).abs() < 2e-3, "z channel {uz} V");
         let bad = Vector6::new(0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0);
         assert!(matches!(
             rig.write(&bad),
