@@ -295,3 +295,64 @@ fn run_reports_script_mistakes_clearly() {
     );
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
+
+/// The main job, shortened: `sim exp experiments/feedforward.rhai` prints the paper's Table 2 beside
+/// ours and writes results.json, summary.csv and report.txt; two shards merged with `sim merge` give
+/// the unsharded results.json byte for byte.
+#[test]
+fn exp_prints_table2_and_shards_merge_into_the_whole_run() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-exp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = |s: &str| dir.join(s).to_str().expect("utf-8").to_string();
+    let short = [
+        "--set",
+        "motion.cycles=1",
+        "--set",
+        "sweep.motion.amplitude_mm=[10,60]",
+    ];
+    let mut args = vec!["exp", "experiments/feedforward.rhai"];
+    args.extend(short);
+    let whole = d("whole");
+    args.extend(["--out", &whole]);
+    let (ok, out, err) = sim(&args);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("Table 2") && out.contains("1069.0") && out.contains("PID + FF (paper)"),
+        "{out}"
+    );
+    for f in ["results.json", "summary.csv", "report.txt"] {
+        assert!(dir.join("whole").join(f).exists(), "{f}");
+    }
+    let mut shard_dirs = Vec::new();
+    for k in ["1/2", "2/2"] {
+        let out_dir = d(&format!("shard{}", &k[..1]));
+        let mut a = vec![
+            "exp",
+            "experiments/feedforward.rhai",
+            "--shard",
+            k,
+            "--out",
+            &out_dir,
+        ];
+        a.extend(short);
+        let (ok, _, err) = sim(&a);
+        assert!(ok, "{err}");
+        shard_dirs.push(out_dir);
+    }
+    let merged = d("merged");
+    let (ok, out, err) = sim(&["merge", &shard_dirs[0], &shard_dirs[1], "--out", &merged]);
+    assert!(ok && out.contains("6 of 6 points"), "{out}{err}");
+    let a = std::fs::read_to_string(dir.join("whole/results.json")).expect("whole");
+    let b = std::fs::read_to_string(dir.join("merged/results.json")).expect("merged");
+    assert_eq!(a, b);
+    // A typo in --set is refused before anything runs, naming the field.
+    let (ok, _, err) = sim(&[
+        "exp",
+        "experiments/feedforward.rhai",
+        "--dry-run",
+        "--set",
+        "motion.cycels=1",
+    ]);
+    assert!(!ok && err.contains("cycels"), "{err}");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}

@@ -144,7 +144,7 @@ pub fn run(args: Args) -> Result<()> {
 /// The summary table of every point, then the experiment's named comparison.
 fn report(exp: &Experiment, r: &Results) -> String {
     let mut out = format!(
-        "{} ({}), {} points{}\n{:>5}  {:<52} {:>10} {:>10} {:>10} {:>10}\n",
+        "{} ({}), {} points{}\n{:>5} {:>10} {:>10} {:>9} {:>9}  {}\n",
         r.experiment,
         r.title,
         r.points.len(),
@@ -153,11 +153,11 @@ fn report(exp: &Experiment, r: &Results) -> String {
             .map(|s| format!(", shard {s}"))
             .unwrap_or_default(),
         "point",
-        "values",
         "peak (um)",
         "RMS (um)",
         "HD %",
-        "TR %"
+        "TR %",
+        "values"
     );
     for p in &r.points {
         let m = |k: &str, scale: f64| {
@@ -167,13 +167,13 @@ fn report(exp: &Experiment, r: &Results) -> String {
                 .unwrap_or_else(|| "-".into())
         };
         out.push_str(&format!(
-            "{:>5}  {:<52} {:>10} {:>10} {:>10} {:>10}{}\n",
+            "{:>5} {:>10} {:>10} {:>9} {:>9}  {}{}\n",
             p.index,
-            describe(&p.values),
             m("peak_error_max_m", 1e6),
             m("rms_error_max_m", 1e6),
             m("harmonic_distortion", 100.0),
             m("transverse_ratio", 100.0),
+            describe(&p.values),
             p.error
                 .as_ref()
                 .map(|e| format!("  FAILED: {e}"))

@@ -311,3 +311,73 @@ fn calibration_with_noise_brackets_every_true_value() {
         }
     }
 }
+
+/// Every shipped experiment checks and runs, shortened to a few points: the transverse and
+/// distortion figures at their hardest point (5 Hz, 1 mm), every controller at 10 Hz with the rated
+/// 5 kg, and the feedforward with its model 20 % light.
+#[test]
+fn every_shipped_experiment_runs_shortened() {
+    let one = |f: f64, a: f64, cycles: f64| {
+        format!(
+            r#"points=[{{"motion.frequency_hz":{f},"motion.amplitude_mm":{a},"motion.cycles":{cycles},"motion.discard_cycles":1.0}}]"#
+        )
+    };
+    let cases: [(&str, Vec<String>, usize); 4] = [
+        (
+            "transverse",
+            vec![one(5.0, 1.0, 4.0), "sweep.motion.axis=[\"y\"]".into()],
+            1,
+        ),
+        (
+            "distortion",
+            vec![one(5.0, 1.0, 4.0), "sweep.motion.axis=[\"x\"]".into()],
+            2,
+        ),
+        (
+            "controllers",
+            vec![one(10.0, 0.5, 4.0), "sweep.payload_kg=[5.0]".into()],
+            5,
+        ),
+        (
+            "robustness",
+            vec![
+                "sweep.params.model_mass_error=[-0.2]".into(),
+                "motion.cycles=1".into(),
+            ],
+            3,
+        ),
+    ];
+    for (name, sets, points) in cases {
+        let path = format!(
+            "{}/../../experiments/{name}.rhai",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let exp = Experiment::load(std::path::Path::new(&path), &sets).expect("loads");
+        assert_eq!(exp.points.len(), points, "{name}");
+        let out = temp(name);
+        let (r, _) = run(&exp, &out, None, false, 2);
+        let _ = std::fs::remove_dir_all(&out);
+        for p in &r.points {
+            assert_eq!(
+                p.status, "completed",
+                "{name} point {}: {:?}",
+                p.index, p.error
+            );
+            assert!(
+                p.metrics.contains_key("transverse_ratio")
+                    && p.metrics.contains_key("harmonic_distortion")
+            );
+            // Below the paper's 2 %, except the paper-mode feedforward at 5 Hz and above: its force,
+            // interpolated linearly between 50 ms segments (4 per period at 5 Hz), carries
+            // harmonics of its own (1.3-2.0 % at 5 Hz, 2.1-2.8 % at 10 Hz; README).
+            let label = p.values["controller"].as_str().unwrap_or_default();
+            if !label.contains("paper") {
+                assert!(
+                    p.metrics["harmonic_distortion"] < 0.02,
+                    "{name} {label}: {:?}",
+                    p.metrics
+                );
+            }
+        }
+    }
+}
