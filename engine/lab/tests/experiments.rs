@@ -116,7 +116,7 @@ fn shards_merge_into_the_unsharded_results_and_resume_skips_finished_points() {
 /// Each kind of bad point is named, with the reason, before anything runs.
 #[test]
 fn bad_points_fail_the_check_with_the_point_and_the_reason() {
-    let cases: [(&str, Vec<String>, &str); 5] = [
+    let cases: [(&str, Vec<String>, &str); 6] = [
         (
             "unknown parameter",
             vec!["controllers.PID.params.kpp=1".into()],
@@ -131,6 +131,11 @@ fn bad_points_fail_the_check_with_the_point_and_the_reason() {
             "missing platform",
             vec!["platform=\"no/such.toml\"".into()],
             "no/such.toml",
+        ),
+        (
+            "missing instruments",
+            vec!["instruments_file=\"no/instr.toml\"".into()],
+            "no/instr.toml",
         ),
         (
             "typo in a field",

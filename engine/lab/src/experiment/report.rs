@@ -310,6 +310,25 @@ pub fn calibration_rows(results: &Results) -> Vec<CalibrationRow> {
     rows
 }
 
+/// Repeated points (the declaration's `repeats`, independent noise seeds) pooled per axis and
+/// frequency: (axis, frequency, repeats, mean sensitivity, its expanded uncertainty 2 s / sqrt(n)).
+pub fn calibration_repeats(rows: &[CalibrationRow]) -> Vec<(String, f64, usize, f64, f64)> {
+    let mut out: Vec<(String, f64, usize, f64, f64)> = Vec::new();
+    let mut i = 0;
+    while i < rows.len() {
+        let same: Vec<f64> = rows[i..]
+            .iter()
+            .take_while(|r| r.axis == rows[i].axis && r.freq_hz == rows[i].freq_hz)
+            .map(|r| r.sensitivity_v_per_m_s2)
+            .collect();
+        if let Ok((mean, u)) = crate::metrics::expanded_uncertainty(&same) {
+            out.push((rows[i].axis.clone(), rows[i].freq_hz, same.len(), mean, u));
+        }
+        i += same.len();
+    }
+    out
+}
+
 /// Table 3 beside ours: per frequency and axis the sensitivity with its expanded uncertainty
 /// (k = 2), the configured sensor's true value, the phase, and the cross-axis terms of the matrix.
 pub fn calibration_report(results: &Results) -> String {
@@ -359,6 +378,25 @@ pub fn calibration_report(results: &Results) -> String {
             cross.join(", "),
             paper_value
         ));
+    }
+    let rows = calibration_rows(results);
+    let pooled = calibration_repeats(&rows);
+    if !pooled.is_empty() {
+        out.push_str(
+            "\nRepeats pooled (independent noise seeds): mean sensitivity, mV/(m/s^2), U = 2 s / sqrt(n)\n",
+        );
+        for (axis, f, n, mean, u) in pooled {
+            let truth = rows
+                .iter()
+                .find(|r| r.axis == axis && r.freq_hz == f)
+                .map_or(f64::NAN, |r| r.true_sensitivity_v_per_m_s2);
+            out.push_str(&format!(
+                "{f:>6} {axis:>4} | n = {n:<3} {:>9.4} +- {:<8.4} true {:>9.4}\n",
+                mean * 1e3,
+                u * 1e3,
+                truth * 1e3
+            ));
+        }
     }
     out
 }

@@ -251,6 +251,9 @@ impl Experiment {
         rig.drive = merged(&DriveConfig::from_platform(&platform), &d.drive, "drive")
             .map_err(|e| err(&e))?;
         rig.drive.validate().map_err(|e| err(&e))?;
+        if let Some(file) = &d.instruments_file {
+            rig.instruments = InstrumentsConfig::load(Path::new(file)).map_err(|e| err(&e))?;
+        }
         rig.instruments = instruments_for(&rig.instruments, d, axis).map_err(|e| err(&e))?;
         let choice = self
             .controllers

@@ -92,7 +92,10 @@ pub struct PointDecl {
     /// Drive settings that differ from the platform's (fields of the drive model, SI).
     #[serde(default)]
     pub drive: Map<String, Value>,
-    /// Instrument settings that differ from assets/instruments.toml, as its tables
+    /// An instrument configuration file like assets/instruments.toml; the built-in one when absent.
+    #[serde(default)]
+    pub instruments_file: Option<String>,
+    /// Instrument settings that differ from the instrument file, as its tables
     /// (e.g. `#{ accelerometer: #{ noise_std_v: 0.0 } }`).
     #[serde(default)]
     pub instruments: Map<String, Value>,
