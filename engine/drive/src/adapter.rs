@@ -1,0 +1,236 @@
+//! The drive adapter: six CiA 402 drives behind the controller API's [`Backend`], over any
+//! [`ProcessImage`] (EtherCAT on a rig, the emulated segment in tests). The feedback part of a
+//! command goes to the target torque (0x6071), the feedforward part to the torque offset (0x60B2),
+//! both in per mille of the rated current.
+
+use nalgebra::Vector6;
+use sim_control::backend::LifecycleMachine;
+use sim_control::{Backend, BackendError, BackendState, Command, Lifecycle};
+
+use crate::cia402::{DriveState, Goal, TorqueMode, next_controlword};
+use crate::process::{ProcessImage, RxPdo, TxPdo};
+use crate::scaling::Scaling;
+
+/// Cycles the drives get to reach "operation enabled" (or "switch on disabled") before the adapter
+/// reports which one did not follow: 4 transitions need 4 cycles; 50 allows for slow drives.
+pub const STATE_CHANGE_CYCLES: usize = 50;
+
+/// The adapter's configuration, logged at start.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdapterConfig {
+    pub scaling: Scaling,
+    /// Servo period (s): the distributed-clock cycle, a multiple of 62.5 us and at least 250 us.
+    pub period_s: f64,
+    /// What the drives report in 0x6502.
+    pub supported_modes: u32,
+}
+
+/// Six drives as a [`Backend`].
+pub struct DriveBackend<P: ProcessImage> {
+    name: String,
+    process: P,
+    cfg: AdapterConfig,
+    mode: Option<TorqueMode>,
+    lifecycle: LifecycleMachine,
+    inputs: [TxPdo; 6],
+    cycles: u64,
+    /// Forces that saturated the per-mille range on the last write.
+    pub saturated: [bool; 6],
+}
+
+impl<P: ProcessImage> DriveBackend<P> {
+    pub fn new(process: P, cfg: AdapterConfig, name: &str) -> Self {
+        DriveBackend {
+            name: name.to_string(),
+            lifecycle: LifecycleMachine::new(name),
+            process,
+            cfg,
+            mode: None,
+            inputs: [TxPdo::default(); 6],
+            cycles: 0,
+            saturated: [false; 6],
+        }
+    }
+
+    pub fn process(&mut self) -> &mut P {
+        &mut self.process
+    }
+
+    fn time_s(&self) -> f64 {
+        self.cycles as f64 * self.cfg.period_s
+    }
+
+    fn failed(&self, message: String) -> BackendError {
+        BackendError::Failed {
+            backend: self.name.clone(),
+            message,
+            time_s: self.time_s(),
+        }
+    }
+
+    fn states(&self) -> [DriveState; 6] {
+        std::array::from_fn(|i| DriveState::from_statusword(self.inputs[i].statusword))
+    }
+
+    /// The first drive in fault, with its error code.
+    fn fault(&self) -> Option<String> {
+        self.states().iter().enumerate().find_map(|(i, s)| {
+            matches!(s, DriveState::Fault | DriveState::FaultReactionActive).then(|| {
+                format!(
+                    "drive {} is in fault, error code 0x{:04X}",
+                    i + 1,
+                    self.inputs[i].error_code
+                )
+            })
+        })
+    }
+
+    fn cycle(&mut self, rx: &[RxPdo; 6]) -> Result<(), BackendError> {
+        let tx = self
+            .process
+            .exchange(rx)
+            .map_err(|e| self.failed(e.to_string()))?;
+        self.cycles += 1;
+        self.inputs = tx;
+        Ok(())
+    }
+
+    /// Walks every drive towards `goal`, zero torque meanwhile, until `done` holds for all.
+    fn drive_to(
+        &mut self,
+        goal: Goal,
+        done: impl Fn(DriveState, &TxPdo) -> bool,
+    ) -> Result<(), BackendError> {
+        let mode = self.mode.map_or(0, TorqueMode::code);
+        for _ in 0..STATE_CHANGE_CYCLES {
+            let states = self.states();
+            if (0..6).all(|i| done(states[i], &self.inputs[i])) {
+                return Ok(());
+            }
+            let rx = std::array::from_fn(|i| RxPdo {
+                controlword: next_controlword(states[i], goal, false),
+                mode,
+                ..RxPdo::default()
+            });
+            self.cycle(&rx)?;
+        }
+        let states = self.states();
+        let i = (0..6)
+            .find(|&i| !done(states[i], &self.inputs[i]))
+            .unwrap_or(0);
+        Err(self.failed(format!(
+            "drive {} did not follow the controlword towards {goal:?} in {STATE_CHANGE_CYCLES} cycles: statusword 0x{:04X} ({:?}), mode display {}",
+            i + 1,
+            self.inputs[i].statusword,
+            states[i],
+            self.inputs[i].mode_display
+        )))
+    }
+}
+
+impl<P: ProcessImage> Backend for DriveBackend<P> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn period_s(&self) -> f64 {
+        self.cfg.period_s
+    }
+
+    fn lifecycle(&self) -> Lifecycle {
+        self.lifecycle.state()
+    }
+
+    /// Checks the segment (six drives, a cycle the drives accept, a torque mode they support).
+    fn configure(&mut self) -> Result<(), BackendError> {
+        self.lifecycle
+            .require("configure", &[Lifecycle::Unconfigured])?;
+        if self.process.slaves() != 6 {
+            return Err(self.failed(format!(
+                "expected 6 drives on the segment, found {}",
+                self.process.slaves()
+            )));
+        }
+        let us = self.cfg.period_s * 1e6;
+        if us < 250.0 - 1e-6 || ((us / 62.5) - (us / 62.5).round()).abs() > 1e-6 {
+            return Err(self.failed(format!(
+                "servo period {us} us: expected a multiple of 62.5 us of at least 250 us"
+            )));
+        }
+        self.mode = Some(TorqueMode::choose(self.cfg.supported_modes).ok_or_else(|| {
+            self.failed(format!(
+                "the drives support neither cyclic synchronous nor profile torque (0x6502 = 0x{:08X})",
+                self.cfg.supported_modes
+            ))
+        })?);
+        self.inputs = self.process.read_only();
+        self.lifecycle
+            .transition("configure", Lifecycle::Unconfigured, Lifecycle::Inactive)
+    }
+
+    /// Enables every drive and checks the mode it reports is the one set.
+    fn activate(&mut self) -> Result<(), BackendError> {
+        self.lifecycle.require("activate", &[Lifecycle::Inactive])?;
+        let code = self.mode.map_or(0, TorqueMode::code);
+        self.drive_to(Goal::Enabled, |s, tx| {
+            s == DriveState::OperationEnabled && tx.mode_display == code
+        })?;
+        self.lifecycle
+            .transition("activate", Lifecycle::Inactive, Lifecycle::Active)
+    }
+
+    fn deactivate(&mut self) -> Result<(), BackendError> {
+        self.lifecycle.require("deactivate", &[Lifecycle::Active])?;
+        self.drive_to(Goal::Disabled, |s, _| {
+            !matches!(
+                s,
+                DriveState::OperationEnabled | DriveState::SwitchedOn | DriveState::QuickStopActive
+            )
+        })?;
+        self.lifecycle
+            .transition("deactivate", Lifecycle::Active, Lifecycle::Inactive)
+    }
+
+    fn read(&mut self) -> Result<BackendState, BackendError> {
+        self.lifecycle
+            .require("read", &[Lifecycle::Inactive, Lifecycle::Active])?;
+        if let Some(f) = self.fault() {
+            return Err(self.failed(f));
+        }
+        let s = &self.cfg.scaling;
+        Ok(BackendState {
+            time_s: self.time_s(),
+            q_m: Vector6::from_fn(|i, _| s.position_m(self.inputs[i].position_counts)),
+            q_dot_m_per_s: Vector6::from_fn(|i, _| {
+                f64::from(self.inputs[i].velocity_units) * s.m_per_s_per_unit
+            }),
+            current_a: Vector6::from_fn(|i, _| {
+                f64::from(self.inputs[i].torque_actual_pm) * s.rated_current_a / 1000.0
+            }),
+            current_limited: self.saturated,
+        })
+    }
+
+    fn write(&mut self, command: &Command) -> Result<(), BackendError> {
+        self.lifecycle.require("write", &[Lifecycle::Active])?;
+        let s = self.cfg.scaling;
+        let mode = self.mode.map_or(0, TorqueMode::code);
+        let mut rx = [RxPdo::default(); 6];
+        for (i, pdo) in rx.iter_mut().enumerate() {
+            let (fb, sat_fb) = s.per_mille(command.feedback_n[i]);
+            let (ff, sat_ff) = s.per_mille(command.feedforward_n[i]);
+            self.saturated[i] = sat_fb || sat_ff;
+            *pdo = RxPdo {
+                controlword: next_controlword(DriveState::OperationEnabled, Goal::Enabled, false),
+                mode,
+                target_torque_pm: fb,
+                torque_offset_pm: ff,
+            };
+        }
+        self.cycle(&rx)?;
+        if let Some(f) = self.fault() {
+            return Err(self.failed(f));
+        }
+        Ok(())
+    }
+}

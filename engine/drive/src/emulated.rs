@@ -1,0 +1,209 @@
+//! Six emulated AKD drives on an emulated segment, for testing the adapter without hardware: the
+//! CiA 402 state machine, the PDO layout, and fault behaviour (watchdog when process data stops, safe
+//! torque off, a stuck statusword, an error code). Their motion comes from the simulated rig: the
+//! torque commands of enabled drives become the rig's force commands, its encoders their positions.
+
+use crate::cia402::{DriveState, controlword};
+use crate::process::{ProcessImage, RxPdo, TransportError, TxPdo};
+use crate::scaling::Scaling;
+
+/// Error codes (0x603F) the emulator raises; from CiA 301/402 where one fits.
+pub mod error_code {
+    /// Process data stopped for longer than the watchdog (sync manager watchdog).
+    pub const WATCHDOG: u16 = 0x8130;
+    /// Safe torque off was opened while enabled.
+    pub const SAFE_TORQUE_OFF: u16 = 0x5441;
+}
+
+/// One emulated drive's state machine.
+#[derive(Clone, Debug)]
+pub struct EmulatedDrive {
+    pub state: DriveState,
+    pub error_code: u16,
+    mode: i8,
+    last_controlword: u16,
+    /// Safe torque off: while set, the drive cannot be enabled, and opening it while enabled faults.
+    pub safe_torque_off: bool,
+    /// A stuck statusword: the drive stops reporting its state (frozen at the current word).
+    pub stuck_statusword: Option<u16>,
+}
+
+impl Default for EmulatedDrive {
+    fn default() -> Self {
+        EmulatedDrive {
+            state: DriveState::SwitchOnDisabled,
+            error_code: 0,
+            mode: 0,
+            last_controlword: 0,
+            safe_torque_off: false,
+            stuck_statusword: None,
+        }
+    }
+}
+
+impl EmulatedDrive {
+    /// Raises a fault with `code` (a drive fault mid-run).
+    pub fn fault(&mut self, code: u16) {
+        self.state = DriveState::Fault;
+        self.error_code = code;
+    }
+
+    /// Applies one cycle's controlword (CiA 402 transitions 2-12 and 15).
+    pub fn command(&mut self, cw: u16, mode: i8) {
+        use DriveState::*;
+        let rising_reset = cw & controlword::FAULT_RESET != 0
+            && self.last_controlword & controlword::FAULT_RESET == 0;
+        self.last_controlword = cw;
+        self.mode = mode;
+        if self.safe_torque_off && self.state == OperationEnabled {
+            self.fault(error_code::SAFE_TORQUE_OFF);
+            return;
+        }
+        let low = cw & 0x0F;
+        self.state = match self.state {
+            Fault if rising_reset => {
+                self.error_code = 0;
+                SwitchOnDisabled
+            }
+            Fault | FaultReactionActive => Fault,
+            _ if low & 0x02 == 0 => SwitchOnDisabled,
+            QuickStopActive => {
+                if low == controlword::QUICK_STOP {
+                    SwitchOnDisabled
+                } else {
+                    QuickStopActive
+                }
+            }
+            OperationEnabled if low & 0x04 == 0 => QuickStopActive,
+            ReadyToSwitchOn | SwitchedOn if low & 0x04 == 0 => SwitchOnDisabled,
+            SwitchOnDisabled | NotReadyToSwitchOn if low & 0x07 == controlword::SHUTDOWN => {
+                ReadyToSwitchOn
+            }
+            ReadyToSwitchOn if low & 0x07 == controlword::SWITCH_ON && !self.safe_torque_off => {
+                SwitchedOn
+            }
+            SwitchedOn if low == controlword::ENABLE_OPERATION && !self.safe_torque_off => {
+                OperationEnabled
+            }
+            OperationEnabled if low == controlword::SWITCH_ON => SwitchedOn,
+            SwitchedOn | OperationEnabled if low & 0x07 == controlword::SHUTDOWN => ReadyToSwitchOn,
+            s => s,
+        };
+    }
+
+    pub fn statusword(&self) -> u16 {
+        self.stuck_statusword
+            .unwrap_or(self.state.statusword() | 0x0200)
+    }
+
+    pub fn mode_display(&self) -> i8 {
+        self.mode
+    }
+
+    pub fn torque_enabled(&self) -> bool {
+        self.state == DriveState::OperationEnabled
+    }
+}
+
+/// The plant behind the emulated drives: six forces in, encoder readings out, one period per call.
+pub trait EmulatedPlant {
+    /// Applies the six forces (N) for one servo period and returns the encoder positions (m) and
+    /// velocity estimates (m/s) after it.
+    fn step(&mut self, forces_n: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), String>;
+    /// The encoder positions and velocities now, without stepping.
+    fn read(&self) -> ([f64; 6], [f64; 6]);
+}
+
+/// Six emulated drives and the plant they move, as a process image.
+pub struct EmulatedSegment<P: EmulatedPlant> {
+    pub drives: [EmulatedDrive; 6],
+    pub plant: P,
+    pub scaling: Scaling,
+    /// Cycles without process data after which every drive faults.
+    pub watchdog_cycles: u32,
+    /// The transport drops the next `n` exchanges (no frame comes back): process data stop.
+    pub drop_frames: u32,
+    /// Cycles the emulator counted without a process-data exchange.
+    missed: u32,
+    /// Forces (N) of the last cycle, for tests.
+    pub last_forces_n: [f64; 6],
+}
+
+impl<P: EmulatedPlant> EmulatedSegment<P> {
+    pub fn new(plant: P, scaling: Scaling) -> Self {
+        EmulatedSegment {
+            drives: Default::default(),
+            plant,
+            scaling,
+            watchdog_cycles: 10,
+            drop_frames: 0,
+            missed: 0,
+            last_forces_n: [0.0; 6],
+        }
+    }
+
+    fn tx(&self, q: &[f64; 6], v: &[f64; 6], torque_pm: &[i16; 6]) -> [TxPdo; 6] {
+        std::array::from_fn(|i| TxPdo {
+            statusword: self.drives[i].statusword(),
+            mode_display: self.drives[i].mode_display(),
+            position_counts: self.scaling.counts(q[i]),
+            velocity_units: (v[i] / self.scaling.m_per_s_per_unit).round() as i32,
+            torque_actual_pm: torque_pm[i],
+            error_code: self.drives[i].error_code,
+        })
+    }
+}
+
+impl<P: EmulatedPlant> ProcessImage for EmulatedSegment<P> {
+    fn slaves(&self) -> usize {
+        6
+    }
+
+    fn exchange(&mut self, rx: &[RxPdo; 6]) -> Result<[TxPdo; 6], TransportError> {
+        // The plant's time goes on whether or not the frame arrives.
+        let arrived = self.drop_frames == 0;
+        if !arrived {
+            self.drop_frames -= 1;
+            self.missed += 1;
+            if self.missed > self.watchdog_cycles {
+                for d in &mut self.drives {
+                    if d.state != DriveState::Fault {
+                        d.fault(error_code::WATCHDOG);
+                    }
+                }
+            }
+        } else {
+            self.missed = 0;
+            for (d, r) in self.drives.iter_mut().zip(rx) {
+                d.command(r.controlword, r.mode);
+            }
+        }
+        let mut forces = [0.0; 6];
+        let mut torque = [0i16; 6];
+        for i in 0..6 {
+            if self.drives[i].torque_enabled() {
+                let pm = rx[i]
+                    .target_torque_pm
+                    .saturating_add(rx[i].torque_offset_pm);
+                torque[i] = pm;
+                forces[i] = self.scaling.force_n(pm);
+            }
+        }
+        self.last_forces_n = forces;
+        let (q, v) = self
+            .plant
+            .step(&forces)
+            .map_err(|message| TransportError::Segment { message })?;
+        if !arrived {
+            return Err(TransportError::NoFrame {
+                missed: self.missed,
+            });
+        }
+        Ok(self.tx(&q, &v, &torque))
+    }
+
+    fn read_only(&mut self) -> [TxPdo; 6] {
+        let (q, v) = self.plant.read();
+        self.tx(&q, &v, &[0; 6])
+    }
+}

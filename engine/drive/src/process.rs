@@ -1,0 +1,48 @@
+//! The cyclic process data of six CiA 402 drives in cyclic synchronous torque mode, and the
+//! transport that exchanges it once per servo period (EtherCAT on a rig, the emulated segment in
+//! tests). The PDO mapping the adapter expects, for SM2 (0x1C12, outputs) and SM3 (0x1C13, inputs):
+//! RxPDO 0x1600 = 0x6040 controlword, 0x6060 mode, 0x6071 target torque, 0x60B2 torque offset;
+//! TxPDO 0x1A00 = 0x6041 statusword, 0x6061 mode display, 0x6064 position, 0x606C velocity,
+//! 0x6077 torque actual, 0x603F error code.
+
+/// Outputs to one drive, one cycle.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct RxPdo {
+    pub controlword: u16,
+    pub mode: i8,
+    /// 0x6071, per mille of rated current: the feedback part of the command.
+    pub target_torque_pm: i16,
+    /// 0x60B2, per mille: the feedforward part.
+    pub torque_offset_pm: i16,
+}
+
+/// Inputs from one drive, one cycle.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct TxPdo {
+    pub statusword: u16,
+    pub mode_display: i8,
+    pub position_counts: i32,
+    pub velocity_units: i32,
+    pub torque_actual_pm: i16,
+    pub error_code: u16,
+}
+
+/// A cyclic exchange that did not complete.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum TransportError {
+    /// The frame did not come back, or came back with a wrong working counter.
+    #[error("no process data for {missed} cycles (working counter 0)")]
+    NoFrame { missed: u32 },
+    #[error("segment: {message}")]
+    Segment { message: String },
+}
+
+/// One exchange of outputs and inputs per servo period.
+pub trait ProcessImage {
+    /// Number of drives on the segment.
+    fn slaves(&self) -> usize;
+    /// Sends the outputs and returns the inputs of the same cycle; the period passes.
+    fn exchange(&mut self, rx: &[RxPdo; 6]) -> Result<[TxPdo; 6], TransportError>;
+    /// The inputs as they are, without a cycle (at configuration).
+    fn read_only(&mut self) -> [TxPdo; 6];
+}
