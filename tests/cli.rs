@@ -356,3 +356,29 @@ fn exp_prints_table2_and_shards_merge_into_the_whole_run() {
     assert!(!ok && err.contains("cycels"), "{err}");
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
+
+/// The same controller script through the drive adapter: six emulated CiA 402 drives behind the
+/// safety supervisor; the EtherCAT cycle must be a multiple of 62.5 us, which 0.4 ms is not.
+#[test]
+fn run_through_the_emulated_drives() {
+    let (ok, out, err) = sim(&[
+        "run",
+        "--controller",
+        "feedforward",
+        "--backend",
+        "emulated",
+        "--period",
+        "0.5ms",
+        "--duration",
+        "0.5s",
+        "--hold",
+        "0.2s",
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("emulated EtherCAT drives (supervised)") && out.contains("of 0.5 ms"),
+        "{out}"
+    );
+    let (ok, _, err) = sim(&["run", "--backend", "emulated", "--duration", "0.5s"]);
+    assert!(!ok && err.contains("multiple of 62.5 us"), "{err}");
+}

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use sim_lab::{ControllerChoice, RunSpec, run_motion};
+use sim_lab::{BackendChoice, ControllerChoice, RunSpec, run_motion};
 use sim_plant::{PlantKind, RigConfig};
 
 use crate::options::{MotionArgs, PlatformArgs};
@@ -38,9 +38,21 @@ pub struct Args {
     /// Seed of the instruments' noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// What the controller drives: sim (the rig directly) or emulated (the drive adapter over six
+    /// emulated CiA 402 drives moving the rig, behind the safety supervisor; EtherCAT needs a period
+    /// that is a multiple of 62.5 us, e.g. --period 0.5ms).
+    #[arg(long, default_value = "sim", value_parser = parse_backend)]
+    pub backend: BackendChoice,
+    /// Servo period with unit, e.g. 0.4ms (the paper's) or 0.5ms.
+    #[arg(long, default_value = "0.4ms")]
+    pub period: Measure,
     /// Folder for timeseries.csv and summary.json; nothing is written when omitted.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+}
+
+fn parse_backend(s: &str) -> Result<BackendChoice, String> {
+    BackendChoice::parse(s).ok_or_else(|| format!("expected sim or emulated, found `{s}`"))
 }
 
 fn parse_plant(s: &str) -> Result<PlantKind, String> {
@@ -67,6 +79,14 @@ pub fn run(args: Args) -> Result<()> {
     let mut rig = RigConfig::default_for(&platform)?;
     rig.plant = args.plant;
     rig.seed = args.seed;
+    let period_s = args
+        .period
+        .expect(Kind::Time, "--period")
+        .map_err(anyhow::Error::msg)?;
+    if !(period_s > 0.0 && period_s <= 0.01) {
+        bail!("--period: expected a servo period up to 10 ms, found {period_s} s");
+    }
+    rig.settings = sim_plant::PlantSettings::with_dt(period_s);
     let label = args.motion.label();
     let spec = RunSpec {
         platform,
@@ -78,12 +98,14 @@ pub fn run(args: Args) -> Result<()> {
         controller,
         overrides: args.set.clone(),
         rig,
+        backend: args.backend,
     };
     let record = run_motion(&spec)?;
     let s = &record.summary;
     say!(
-        "{} on the {} plant, {label}, {} s after a {} s hold ({} ticks of {} ms)",
+        "{} on {}, {} plant, {label}, {} s after a {} s hold ({} ticks of {} ms)",
         s.controller,
+        s.backend,
         args.plant.name(),
         duration_s,
         hold_s,

@@ -56,6 +56,10 @@ impl<P: ProcessImage> DriveBackend<P> {
         &mut self.process
     }
 
+    pub fn process_ref(&self) -> &P {
+        &self.process
+    }
+
     fn time_s(&self) -> f64 {
         self.cycles as f64 * self.cfg.period_s
     }

@@ -166,6 +166,10 @@ impl<B: Backend> Supervisor<B> {
         &mut self.inner
     }
 
+    pub fn inner_ref(&self) -> &B {
+        &self.inner
+    }
+
     pub fn is_latched(&self) -> bool {
         self.latched
     }

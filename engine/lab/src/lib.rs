@@ -9,6 +9,7 @@
 
 pub mod backend;
 pub mod choice;
+pub mod emulated;
 pub mod experiment;
 pub mod metrics;
 pub mod record;
@@ -17,4 +18,4 @@ pub mod run;
 pub use backend::SimBackend;
 pub use choice::ControllerChoice;
 pub use record::{RunRecord, Sample, SliderSummary, Summary};
-pub use run::{LabError, RunSpec, run_motion};
+pub use run::{BackendChoice, LabError, RunSpec, run_motion};

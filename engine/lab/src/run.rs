@@ -1,14 +1,18 @@
 //! One motion under one controller on the simulated rig, start to finish.
 
-use sim_control::run::{ClosedLoop, DEFAULT_RAMP_DOWN_S, Phase};
+use sim_control::Backend;
+use sim_control::run::{ClosedLoop, DEFAULT_RAMP_DOWN_S, Phase, RunError};
 use sim_control::{ControlError, Param, Plan};
+use sim_drive::{Limits, Supervisor};
 use sim_model::motion::check_motion;
 use sim_model::{Motion, MotionError, Platform};
+use sim_plant::instruments::InstrumentsReading;
 use sim_plant::{Rig, RigConfig, RigError};
 use std::sync::Arc;
 
 use crate::backend::SimBackend;
 use crate::choice::ControllerChoice;
+use crate::emulated::emulated_drives;
 use crate::record::{RunRecord, SUMMARY_SCHEMA_VERSION, Sample, Summary, slider_figures};
 
 /// Everything that defines one run.
@@ -28,6 +32,27 @@ pub struct RunSpec {
     /// Parameter overrides, `name=value`.
     pub overrides: Vec<String>,
     pub rig: RigConfig,
+    /// What the controller drives: the simulated rig directly, or the drive adapter over six
+    /// emulated CiA 402 drives moving the same rig (behind the safety supervisor).
+    pub backend: BackendChoice,
+}
+
+/// The back end of a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum BackendChoice {
+    #[default]
+    Sim,
+    EmulatedDrives,
+}
+
+impl BackendChoice {
+    pub fn parse(s: &str) -> Option<BackendChoice> {
+        match s {
+            "sim" => Some(BackendChoice::Sim),
+            "emulated" => Some(BackendChoice::EmulatedDrives),
+            _ => None,
+        }
+    }
 }
 
 /// A run that could not start: its controller, its parameters, its motion or its rig is wrong.
@@ -98,44 +123,41 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
         &start,
         &nalgebra::Vector6::zeros(),
     )?;
-    let mut backend = SimBackend::new(rig, spec.rig.plant.name());
     let mut controller = spec.controller.build(&params, &plan, dt)?;
-    let total_s = spec.hold_s + spec.duration_s;
-    let steps = (total_s / dt).round() as usize;
-    let mut samples = Vec::with_capacity(steps + 64);
-    let mut lp = ClosedLoop::new(&plan);
-    // Each tick's sample carries the instruments read at the same instant as the encoders.
-    let instruments = |b: &SimBackend| b.rig().read().instruments.clone();
-    let mut outcome = lp.start(&mut backend);
-    if outcome.is_ok() {
-        for _ in 0..steps {
-            let seen = instruments(&backend);
-            match lp.tick(&mut backend, controller.as_mut()) {
-                Ok(tick) => samples.push(Sample::from_tick(&tick, &seen)),
-                Err(e) => {
-                    // The failure is the result; a second failure while ramping down is secondary.
-                    let mut ramp = Vec::new();
-                    let _ =
-                        lp.ramp_down(&mut backend, DEFAULT_RAMP_DOWN_S, |t| ramp.push(t.clone()));
-                    let mut seen = seen;
-                    for t in &ramp {
-                        samples.push(Sample::from_tick(t, &seen));
-                        seen = instruments(&backend);
-                    }
-                    outcome = Err(e);
-                    break;
-                }
-            }
+    let steps = ((spec.hold_s + spec.duration_s) / dt).round() as usize;
+    let (samples, outcome, backend_name) = match spec.backend {
+        BackendChoice::Sim => {
+            let mut b = SimBackend::new(rig, spec.rig.plant.name());
+            let (s, o) = drive_loop(&mut b, controller.as_mut(), &plan, steps, |b| {
+                b.rig().read().instruments.clone()
+            });
+            (s, o, sim_control::Backend::name(&b).to_string())
         }
-        if outcome.is_ok() {
-            outcome = sim_control::Backend::deactivate(&mut backend).map_err(Into::into);
+        BackendChoice::EmulatedDrives => {
+            let drives = emulated_drives(
+                rig,
+                &spec.platform,
+                spec.rig.instruments.encoder.resolution_m,
+            );
+            let limits = Limits::for_platform(&spec.platform);
+            let mut b = Supervisor::new(drives, limits, Some(plan.clone()));
+            let (s, o) = drive_loop(&mut b, controller.as_mut(), &plan, steps, |b| {
+                b.inner_ref()
+                    .process_ref()
+                    .plant
+                    .0
+                    .read()
+                    .instruments
+                    .clone()
+            });
+            (s, o, sim_control::Backend::name(&b).to_string())
         }
-    }
+    };
     let ticks = samples.iter().filter(|s| s.phase == Phase::Control).count();
     let summary = Summary {
         schema_version: SUMMARY_SCHEMA_VERSION,
         controller: spec.controller.name(),
-        backend: sim_control::Backend::name(&backend).to_string(),
+        backend: backend_name,
         platform: spec.platform.source.clone(),
         motion: spec.motion_label.clone(),
         parameters: params
@@ -154,8 +176,43 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
         }
         .into(),
         error: outcome.err().map(|e| e.to_string()),
-        window_s: [spec.hold_s + spec.discard_s, total_s],
+        window_s: [spec.hold_s + spec.discard_s, spec.hold_s + spec.duration_s],
         sliders: slider_figures(&samples, spec.hold_s + spec.discard_s),
     };
     Ok(RunRecord { samples, summary })
+}
+
+/// Runs `steps` ticks of `controller` on `backend`, recording each with the instruments `seen` at the
+/// same instant; on a failure, ramps down (recorded too) and returns the failure.
+fn drive_loop<B: Backend>(
+    backend: &mut B,
+    controller: &mut dyn sim_control::Controller,
+    plan: &Plan,
+    steps: usize,
+    instruments: impl Fn(&B) -> InstrumentsReading,
+) -> (Vec<Sample>, Result<(), RunError>) {
+    let mut samples = Vec::with_capacity(steps + 64);
+    let mut lp = ClosedLoop::new(plan);
+    if let Err(e) = lp.start(backend) {
+        return (samples, Err(e));
+    }
+    for _ in 0..steps {
+        let seen = instruments(backend);
+        match lp.tick(backend, controller) {
+            Ok(tick) => samples.push(Sample::from_tick(&tick, &seen)),
+            Err(e) => {
+                // The failure is the result; a second failure while ramping down is secondary.
+                let mut ramp = Vec::new();
+                let _ = lp.ramp_down(backend, DEFAULT_RAMP_DOWN_S, |t| ramp.push(t.clone()));
+                let mut seen = seen;
+                for t in &ramp {
+                    samples.push(Sample::from_tick(t, &seen));
+                    seen = instruments(backend);
+                }
+                return (samples, Err(e));
+            }
+        }
+    }
+    let done = backend.deactivate().map_err(Into::into);
+    (samples, done)
 }

@@ -29,6 +29,7 @@ fn paper_spec(controller: &str, amplitude_m: f64, duration_s: f64, set: &[&str])
         controller: ControllerChoice::parse(controller).expect("controller"),
         overrides: set.iter().map(|s| s.to_string()).collect(),
         rig,
+        backend: sim_lab::BackendChoice::Sim,
     }
 }
 

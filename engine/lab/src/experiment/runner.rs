@@ -248,6 +248,19 @@ impl Experiment {
             ))
         })?;
         rig.seed = d.seed;
+        if !(d.servo_period_s > 0.0 && d.servo_period_s <= 0.01) {
+            return Err(err(&format!(
+                "servo_period_s: expected a period up to 10 ms, found {} s",
+                d.servo_period_s
+            )));
+        }
+        rig.settings = sim_plant::PlantSettings::with_dt(d.servo_period_s);
+        let backend = crate::run::BackendChoice::parse(&d.backend).ok_or_else(|| {
+            err(&format!(
+                "backend: expected \"sim\" or \"emulated\", found \"{}\"",
+                d.backend
+            ))
+        })?;
         rig.drive = merged(&DriveConfig::from_platform(&platform), &d.drive, "drive")
             .map_err(|e| err(&e))?;
         rig.drive.validate().map_err(|e| err(&e))?;
@@ -280,6 +293,7 @@ impl Experiment {
             controller: choice,
             overrides,
             rig,
+            backend,
         };
         Ok(spec)
     }

@@ -84,6 +84,13 @@ pub struct PointDecl {
     /// Seed of the instruments' noise.
     #[serde(default)]
     pub seed: u64,
+    /// "sim" (the rig directly) or "emulated" (the drive adapter over six emulated CiA 402 drives,
+    /// behind the safety supervisor; needs a servo period of a multiple of 62.5 us).
+    #[serde(default = "default_backend")]
+    pub backend: String,
+    /// Servo period (s).
+    #[serde(default = "default_period")]
+    pub servo_period_s: f64,
     /// Time the start pose is held before the motion (s).
     #[serde(default = "default_hold")]
     pub hold_s: f64,
@@ -120,6 +127,14 @@ fn default_plant() -> String {
 
 fn default_hold() -> f64 {
     1.0
+}
+
+fn default_backend() -> String {
+    "sim".into()
+}
+
+fn default_period() -> f64 {
+    0.4e-3
 }
 
 fn default_noise() -> bool {

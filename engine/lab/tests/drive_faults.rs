@@ -1,4 +1,4 @@
-//! The drive adapter and the supervisor without hardware: six emulated CiA 402 drives whose motion
+//! The drive adapter (sim-drive) and the supervisor without hardware: six emulated CiA 402 drives whose motion
 //! comes from the simulated rig. Each fault trips the supervisor, ramps the forces down, and leaves a
 //! record of what happened and when; a run through the emulated drives matches the direct simulation
 //! within the per-mille quantisation.
@@ -9,31 +9,14 @@ use sim_control::{Backend, Command, Controller, Plan};
 use sim_drive::cia402::{DriveState, Goal, next_controlword};
 use sim_drive::emulated::error_code;
 use sim_drive::{
-    AdapterConfig, Clock, DriveBackend, EmulatedDrive, EmulatedPlant, EmulatedSegment, Limits,
-    Scaling, Supervisor, TripReason,
+    AdapterConfig, Clock, DriveBackend, EmulatedDrive, EmulatedSegment, Limits, Scaling,
+    Supervisor, TripReason,
 };
+use sim_lab::emulated::{RigPlant, akd_scaling, emulated_drives};
 use sim_lab::{ControllerChoice, SimBackend};
 use sim_model::{Axis, Motion, Platform};
 use sim_plant::{Rig, RigConfig};
 use std::sync::{Arc, Mutex};
-
-/// The simulated rig as the emulated drives' plant.
-struct RigPlant(Rig);
-
-impl EmulatedPlant for RigPlant {
-    fn step(&mut self, forces_n: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), String> {
-        self.0
-            .write(&Vector6::from_row_slice(forces_n))
-            .map_err(|e| e.to_string())?;
-        self.0.step().map_err(|e| e.to_string())?;
-        Ok(self.read())
-    }
-
-    fn read(&self) -> ([f64; 6], [f64; 6]) {
-        let e = &self.0.read().instruments.encoders;
-        (e.position_m.into(), e.velocity_m_per_s.into())
-    }
-}
 
 fn platform() -> Platform {
     Platform::default_platform().expect("platform")
@@ -58,29 +41,12 @@ fn rig(plan: &Plan) -> Rig {
 
 /// The AKD scaling of the default platform: 2 A rated, 75 N/A, 0.1 um counts.
 fn scaling(p: &Platform) -> Scaling {
-    Scaling {
-        force_constant_n_per_a: p.actuation.force_constant_n_per_a,
-        rated_current_a: p
-            .actuation
-            .drive_current_continuous_a
-            .min(p.actuation.motor_current_continuous_a),
-        m_per_count: 1e-7,
-        m_per_s_per_unit: 1e-7,
-    }
+    akd_scaling(p, 1e-7)
 }
 
+/// The drives sim_lab builds for `--backend emulated`, moving a rig at the test's period.
 fn emulated(plan: &Plan) -> DriveBackend<EmulatedSegment<RigPlant>> {
-    let s = scaling(&plan.platform);
-    let segment = EmulatedSegment::new(RigPlant(rig(plan)), s);
-    DriveBackend::new(
-        segment,
-        AdapterConfig {
-            scaling: s,
-            period_s: PERIOD_S,
-            supported_modes: 1 << 9,
-        },
-        "emulated EtherCAT",
-    )
+    emulated_drives(rig(plan), &plan.platform, 1e-7)
 }
 
 fn pid(plan: &Arc<Plan>) -> Box<dyn Controller + Send> {

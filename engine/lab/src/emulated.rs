@@ -1,0 +1,60 @@
+//! The simulated rig behind six emulated CiA 402 drives: the hardware path (`sim_drive`) run
+//! against the simulation, so a controller goes through the same adapter, per-mille scaling and
+//! supervisor it will meet on the rig.
+
+use nalgebra::Vector6;
+use sim_drive::{AdapterConfig, DriveBackend, EmulatedPlant, EmulatedSegment, Scaling};
+use sim_model::Platform;
+use sim_plant::Rig;
+
+/// The rig as the emulated drives' plant: their forces in, its encoders out.
+pub struct RigPlant(pub Rig);
+
+impl EmulatedPlant for RigPlant {
+    fn step(&mut self, forces_n: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), String> {
+        self.0
+            .write(&Vector6::from_row_slice(forces_n))
+            .map_err(|e| e.to_string())?;
+        self.0.step().map_err(|e| e.to_string())?;
+        Ok(self.read())
+    }
+
+    fn read(&self) -> ([f64; 6], [f64; 6]) {
+        let e = &self.0.read().instruments.encoders;
+        (e.position_m.into(), e.velocity_m_per_s.into())
+    }
+}
+
+/// The AKD scaling of a platform: 1000 per mille = the lower of the drive's and the motor's
+/// continuous current, the motor's force constant, 0.1 um encoder counts and counts per second.
+pub fn akd_scaling(p: &Platform, m_per_count: f64) -> Scaling {
+    let a = &p.actuation;
+    Scaling {
+        force_constant_n_per_a: a.force_constant_n_per_a,
+        rated_current_a: a
+            .drive_current_continuous_a
+            .min(a.motor_current_continuous_a),
+        m_per_count,
+        m_per_s_per_unit: m_per_count,
+    }
+}
+
+/// Six emulated AKDs (cyclic synchronous torque) moving `rig`, behind the drive adapter.
+pub fn emulated_drives(
+    rig: Rig,
+    p: &Platform,
+    m_per_count: f64,
+) -> DriveBackend<EmulatedSegment<RigPlant>> {
+    let period_s = rig.dt_s();
+    let scaling = akd_scaling(p, m_per_count);
+    DriveBackend::new(
+        EmulatedSegment::new(RigPlant(rig), scaling),
+        AdapterConfig {
+            scaling,
+            period_s,
+            // 0x6502: cyclic synchronous torque (bit 9) and profile torque (bit 2), as an AKD reports.
+            supported_modes: (1 << 9) | (1 << 2),
+        },
+        "emulated EtherCAT drives",
+    )
+}
