@@ -7,7 +7,7 @@
 //! loop that ties them together ([`run`]). It knows the model crate; it never sees rapier, rhai or the
 //! command line.
 //!
-//! One servo tick, as [`run::run_closed_loop`] runs it:
+//! One servo tick, as [`run::ClosedLoop::tick`] runs it (and [`run::run_closed_loop`] for a whole run):
 //! `backend.read()` -> observation (encoders + reference at that time + previous command) ->
 //! `controller.step()` -> command checked (six finite forces) -> `backend.write()` (the period passes).
 

@@ -104,17 +104,20 @@ impl<'a> ClosedLoop<'a> {
     }
 
     /// Ramps the last good command linearly to zero over `duration_s`, then deactivates the back end.
-    /// Each ramp tick goes to `record`, so the record shows what the plant did meanwhile.
-    pub fn ramp_down(
+    /// Each ramp tick goes to `record` with what `observe` saw of the back end just before it, so the
+    /// record shows what the plant did meanwhile.
+    pub fn ramp_down<B: Backend, X>(
         &mut self,
-        backend: &mut dyn Backend,
+        backend: &mut B,
         duration_s: f64,
-        mut record: impl FnMut(&Tick),
+        mut observe: impl FnMut(&B) -> X,
+        mut record: impl FnMut(&Tick, &X),
     ) -> Result<(), RunError> {
         let dt = backend.period_s();
         let steps = (duration_s / dt).ceil().max(1.0) as usize;
         let last = self.previous;
         for k in 1..=steps {
+            let seen = observe(backend);
             let state = backend.read()?;
             let scale = 1.0 - k as f64 / steps as f64;
             let command = Command {
@@ -123,7 +126,7 @@ impl<'a> ClosedLoop<'a> {
             };
             backend.write(&command)?;
             let reference = self.plan.at(state.time_s).unwrap_or_default();
-            record(&Tick {
+            let tick = Tick {
                 phase: Phase::RampDown,
                 state,
                 observation: Observation {
@@ -135,7 +138,8 @@ impl<'a> ClosedLoop<'a> {
                     previous: self.previous,
                 },
                 command,
-            });
+            };
+            record(&tick, &seen);
             self.previous = command;
         }
         backend.deactivate()?;
@@ -143,26 +147,29 @@ impl<'a> ClosedLoop<'a> {
     }
 }
 
-/// Runs `controller` on `backend` along `plan` for `duration_s`, handing every tick to `record`.
-/// On a failure the command is ramped down over `ramp_down_s`, the back end deactivated, and the
-/// failure returned; everything recorded so far stays with the caller.
-pub fn run_closed_loop(
-    backend: &mut dyn Backend,
+/// Runs `controller` on `backend` along `plan` for `steps` servo periods. Before each tick
+/// `observe` looks at the back end (the instruments of a simulated rig, say) and `record` gets the
+/// tick with what was seen. On a failure the command is ramped down over `ramp_down_s` (those ticks
+/// recorded too), the back end deactivated, and the failure returned; everything recorded so far
+/// stays with the caller.
+pub fn run_closed_loop<B: Backend, X>(
+    backend: &mut B,
     controller: &mut dyn Controller,
     plan: &Plan,
-    duration_s: f64,
+    steps: usize,
     ramp_down_s: f64,
-    mut record: impl FnMut(&Tick),
+    mut observe: impl FnMut(&B) -> X,
+    mut record: impl FnMut(&Tick, &X),
 ) -> Result<usize, RunError> {
     let mut lp = ClosedLoop::new(plan);
     lp.start(backend)?;
-    let steps = (duration_s / backend.period_s()).round() as usize;
     for _ in 0..steps {
+        let seen = observe(backend);
         match lp.tick(backend, controller) {
-            Ok(tick) => record(&tick),
+            Ok(tick) => record(&tick, &seen),
             Err(e) => {
                 // The failure is the result; a second failure while ramping down is secondary.
-                let _ = lp.ramp_down(backend, ramp_down_s, &mut record);
+                let _ = lp.ramp_down(backend, ramp_down_s, &mut observe, &mut record);
                 return Err(e);
             }
         }

@@ -1,7 +1,7 @@
 //! One motion under one controller on the simulated rig, start to finish.
 
 use sim_control::Backend;
-use sim_control::run::{ClosedLoop, DEFAULT_RAMP_DOWN_S, Phase, RunError};
+use sim_control::run::{DEFAULT_RAMP_DOWN_S, Phase, RunError, run_closed_loop};
 use sim_control::{ControlError, Param, Plan};
 use sim_drive::{Limits, Supervisor};
 use sim_model::motion::check_motion;
@@ -182,8 +182,8 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
     Ok(RunRecord { samples, summary })
 }
 
-/// Runs `steps` ticks of `controller` on `backend`, recording each with the instruments `seen` at the
-/// same instant; on a failure, ramps down (recorded too) and returns the failure.
+/// Runs `steps` ticks of `controller` on `backend`, recording each with the instruments seen at the
+/// same instant as the encoders.
 fn drive_loop<B: Backend>(
     backend: &mut B,
     controller: &mut dyn sim_control::Controller,
@@ -192,27 +192,14 @@ fn drive_loop<B: Backend>(
     instruments: impl Fn(&B) -> InstrumentsReading,
 ) -> (Vec<Sample>, Result<(), RunError>) {
     let mut samples = Vec::with_capacity(steps + 64);
-    let mut lp = ClosedLoop::new(plan);
-    if let Err(e) = lp.start(backend) {
-        return (samples, Err(e));
-    }
-    for _ in 0..steps {
-        let seen = instruments(backend);
-        match lp.tick(backend, controller) {
-            Ok(tick) => samples.push(Sample::from_tick(&tick, &seen)),
-            Err(e) => {
-                // The failure is the result; a second failure while ramping down is secondary.
-                let mut ramp = Vec::new();
-                let _ = lp.ramp_down(backend, DEFAULT_RAMP_DOWN_S, |t| ramp.push(t.clone()));
-                let mut seen = seen;
-                for t in &ramp {
-                    samples.push(Sample::from_tick(t, &seen));
-                    seen = instruments(backend);
-                }
-                return (samples, Err(e));
-            }
-        }
-    }
-    let done = backend.deactivate().map_err(Into::into);
-    (samples, done)
+    let outcome = run_closed_loop(
+        backend,
+        controller,
+        plan,
+        steps,
+        DEFAULT_RAMP_DOWN_S,
+        instruments,
+        |tick, seen| samples.push(Sample::from_tick(tick, seen)),
+    );
+    (samples, outcome.map(|_| ()))
 }
