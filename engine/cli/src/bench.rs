@@ -20,13 +20,15 @@ use std::sync::Arc;
 use crate::options::PlatformArgs;
 
 /// The controllers measured in the closed loop, each script beside its native twin where one exists.
-const CONTROLLERS: [&str; 6] = [
+const CONTROLLERS: [&str; 8] = [
     "feedforward",
     "native:feedforward",
     "pid",
     "native:pid",
     "fuzzy_smc",
+    "native:fuzzy_smc",
     "computed_torque",
+    "native:computed_torque",
 ];
 
 #[derive(clap::Args, Debug)]

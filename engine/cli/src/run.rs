@@ -20,7 +20,8 @@ pub struct Args {
     #[command(flatten)]
     pub motion: MotionArgs,
     /// The controller: a shipped script by name (pid, feedforward, fuzzy_smc, computed_torque), a
-    /// .rhai file, or a native twin (native:pid, native:feedforward).
+    /// .rhai file, or a native twin (native:pid, native:feedforward, native:fuzzy_smc,
+    /// native:computed_torque).
     #[arg(long, default_value = "pid")]
     pub controller: String,
     /// Override a controller parameter, NAME=VALUE (repeatable); `--list-params` shows them.

@@ -13,6 +13,7 @@
 
 pub mod backend;
 pub mod command;
+pub mod fuzzy;
 pub mod model_errors;
 pub mod native;
 pub mod params;

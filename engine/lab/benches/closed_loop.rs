@@ -12,13 +12,15 @@ use sim_plant::{Rig, RigConfig};
 use std::hint::black_box;
 use std::sync::Arc;
 
-const CONTROLLERS: [&str; 6] = [
+const CONTROLLERS: [&str; 8] = [
     "pid",
     "native:pid",
     "feedforward",
     "native:feedforward",
     "fuzzy_smc",
+    "native:fuzzy_smc",
     "computed_torque",
+    "native:computed_torque",
 ];
 
 fn setup() -> (Platform, Arc<Plan>) {

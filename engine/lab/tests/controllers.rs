@@ -294,3 +294,19 @@ fn a_failing_script_stops_the_run_safely_and_keeps_the_record() {
     assert!(csv.lines().last().expect("rows").contains(",ramp_down,"));
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
+
+#[test]
+fn fuzzy_smc_and_computed_torque_scripts_and_native_twins_agree() {
+    assert_twins("fuzzy_smc", "native:fuzzy_smc", &[]);
+    assert_twins(
+        "fuzzy_smc",
+        "native:fuzzy_smc",
+        &["switching=sign", "model_mass_error=0.1"],
+    );
+    assert_twins("computed_torque", "native:computed_torque", &[]);
+    assert_twins(
+        "computed_torque",
+        "native:computed_torque",
+        &["model_mass_error=-0.2", "kp_per_s2=1e4"],
+    );
+}

@@ -1,11 +1,15 @@
-//! Native Rust twins of the shipped Rhai controllers `scripts/pid.rhai` and
-//! `scripts/feedforward.rhai`: the same law, the same parameter names and defaults, so a test can
-//! hold a script to its twin (1e-9 N) and a benchmark can show what the interpreter costs.
+//! Native Rust twins of the shipped Rhai controllers in `scripts/`: the same law, the same parameter
+//! names and defaults, so a test can hold a script to its twin (1e-9 N) and a benchmark can show
+//! what the interpreter costs.
 
+mod computed_torque;
 mod feedforward;
+mod fuzzy_smc;
 mod pid;
 
+pub use computed_torque::{ComputedTorque, computed_torque_defaults};
 pub use feedforward::{Feedforward, FeedforwardMode, feedforward_defaults};
+pub use fuzzy_smc::{FuzzySmc, fuzzy_smc_defaults};
 pub use pid::{Pid, PidGains, pid_defaults};
 
 use crate::command::{ControlError, Controller};
@@ -13,13 +17,15 @@ use crate::params::Params;
 use crate::plan::Plan;
 
 /// Names of the native controllers, as `native:<name>` on the command line.
-pub const NATIVE_CONTROLLERS: [&str; 2] = ["pid", "feedforward"];
+pub const NATIVE_CONTROLLERS: [&str; 4] = ["pid", "feedforward", "fuzzy_smc", "computed_torque"];
 
 /// The default parameters of native controller `name`.
 pub fn defaults(name: &str) -> Option<Params> {
     match name {
         "pid" => Some(pid_defaults()),
         "feedforward" => Some(feedforward_defaults()),
+        "fuzzy_smc" => Some(fuzzy_smc_defaults()),
+        "computed_torque" => Some(computed_torque_defaults()),
         _ => None,
     }
 }
@@ -34,6 +40,8 @@ pub fn build(
     Ok(match name {
         "pid" => Some(Box::new(Pid::new(params)?)),
         "feedforward" => Some(Box::new(Feedforward::new(params, plan, dt_s)?)),
+        "fuzzy_smc" => Some(Box::new(FuzzySmc::new(params, plan)?)),
+        "computed_torque" => Some(Box::new(ComputedTorque::new(params, plan)?)),
         _ => None,
     })
 }
