@@ -106,13 +106,22 @@ pub fn run(args: Args) -> Result<()> {
             );
             bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
         }
+        Progress::Started { point } => {
+            bar.set_message(format!(
+                "running point {}: {}",
+                point.index,
+                describe(&point.values)
+            ));
+        }
         Progress::Finished { result, .. } => {
             bar.inc(1);
-            bar.set_message(format!(
-                "last: {} {}",
-                describe(&result.values),
-                result.status
-            ));
+            if result.status != "completed" {
+                bar.println(format!(
+                    "point {} failed: {}",
+                    result.index,
+                    result.error.clone().unwrap_or_default()
+                ));
+            }
         }
     };
     let results = exp.run(&opts, &progress)?;

@@ -65,6 +65,8 @@ pub enum Progress<'a> {
         to_run: usize,
         kept: usize,
     },
+    /// A worker starts a point.
+    Started { point: &'a Point },
     Finished {
         done: usize,
         to_run: usize,
@@ -408,6 +410,7 @@ impl Experiment {
             })?;
         let outcome: Result<(), ExperimentError> = pool.install(|| {
             selected.par_iter().try_for_each(|p| {
+                progress(Progress::Started { point: p });
                 let result = self.run_point(p, opts)?;
                 let mut r = results.lock().map_err(|_| poisoned())?;
                 r.points.push(result.clone());
