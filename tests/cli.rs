@@ -297,7 +297,7 @@ fn run_reports_script_mistakes_clearly() {
 }
 
 /// The main job, shortened: `sim exp experiments/feedforward.rhai` prints the paper's Table 2 beside
-/// ours and writes results.json, summary.csv and report.txt; two shards merged with `sim merge` give
+/// ours and writes results.json, summary.csv and report.md; two shards merged with `sim merge` give
 /// the unsharded results.json byte for byte.
 #[test]
 fn exp_prints_table2_and_shards_merge_into_the_whole_run() {
@@ -320,7 +320,7 @@ fn exp_prints_table2_and_shards_merge_into_the_whole_run() {
         out.contains("Table 2") && out.contains("1069.0") && out.contains("PID + FF (paper)"),
         "{out}"
     );
-    for f in ["results.json", "summary.csv", "report.txt"] {
+    for f in ["results.json", "summary.csv", "report.md"] {
         assert!(dir.join("whole").join(f).exists(), "{f}");
     }
     let mut shard_dirs = Vec::new();

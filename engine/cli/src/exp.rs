@@ -10,7 +10,7 @@ use sim_lab::experiment::{
 };
 
 /// Runs an experiment: every point checked first, then run in parallel; results.json, summary.csv
-/// and report.txt in the output folder.
+/// and report.md in the output folder.
 ///
 /// Example: sim exp experiments/feedforward.rhai --set motion.cycles=1
 #[derive(clap::Args, Debug)]
@@ -128,8 +128,9 @@ pub fn run(args: Args) -> Result<()> {
     bar.finish_and_clear();
     let text = report(&exp, &results);
     say!("{text}");
-    std::fs::write(out.join("report.txt"), &text)
-        .with_context(|| format!("writing {}", out.join("report.txt").display()))?;
+    let md = report_md(&exp, &results, &args.set, &text)?;
+    std::fs::write(out.join("report.md"), md)
+        .with_context(|| format!("writing {}", out.join("report.md").display()))?;
     say!(
         "{} points in {:.1} s; wrote {}",
         results.points.len(),
@@ -148,6 +149,41 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// `report.md`: what was run and how to run it again (version, file, `--set`, declaration hash and
+/// the declaration itself, seeds), then the tables.
+fn report_md(exp: &Experiment, r: &Results, sets: &[String], text: &str) -> Result<String> {
+    let mut seeds: Vec<u64> = exp.points.iter().map(|p| p.decl.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let rerun = std::iter::once(format!("sim exp {}", exp.source))
+        .chain(sets.iter().map(|s| format!("--set '{s}'")))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let declaration = serde_json::to_string_pretty(&exp.declaration)?;
+    Ok(format!(
+        "# {}: {}\n\n\
+         - simulator: sim {}\n\
+         - experiment file: `{}`; declaration hash `{}`\n\
+         - noise seeds: {:?}\n\
+         - points: {} of {}{}\n\
+         - to reproduce: `{rerun}`\n\n\
+         ## Results\n\n```text\n{text}\n```\n\n\
+         ## Declaration (after --set)\n\n```json\n{declaration}\n```\n",
+        r.experiment,
+        r.title,
+        r.sim_version,
+        r.source,
+        r.declaration_hash,
+        seeds,
+        r.points.len(),
+        r.points_total,
+        r.shard
+            .as_ref()
+            .map(|s| format!(" (shard {s})"))
+            .unwrap_or_default(),
+    ))
 }
 
 /// The summary table of every point, then the experiment's named comparison.
