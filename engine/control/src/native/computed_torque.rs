@@ -43,15 +43,7 @@ fn param_error(reason: ParamError) -> ControlError {
 impl ComputedTorque {
     pub fn new(params: &Params, plan: &Plan) -> Result<ComputedTorque, ControlError> {
         let n = |k: &str| params.number(k).map_err(param_error);
-        let model = ModelErrors::uniform(n("model_mass_error")?)
-            .apply(&plan.platform)
-            .map_err(|found| {
-                param_error(ParamError::WrongKind {
-                    name: "model_mass_error".into(),
-                    expected: "a relative error above -1",
-                    found,
-                })
-            })?;
+        let model = super::model_with(NAME, ModelErrors::uniform(n("model_mass_error")?), plan)?;
         let start = plan.at(0.0).map_err(|reason| ControlError::Model {
             controller: NAME.into(),
             reason,

@@ -83,13 +83,7 @@ impl Feedforward {
         let (a, b) = (number("model_mass_error")?, number("model_payload_error")?);
         let mut errors = ModelErrors::uniform(a);
         errors.payload = (1.0 + a) * (1.0 + b) - 1.0;
-        let model = errors.apply(&plan.platform).map_err(|problem| {
-            param_error(ParamError::WrongKind {
-                name: "model_mass_error".into(),
-                expected: "a relative error above -1",
-                found: problem,
-            })
-        })?;
+        let model = super::model_with(NAME, errors, plan)?;
         let segment_s = number("segment_s")?;
         if segment_s <= 0.0 {
             return Err(param_error(ParamError::WrongKind {

@@ -72,15 +72,7 @@ impl FuzzySmc {
                 }));
             }
         };
-        let model = ModelErrors::uniform(n("model_mass_error")?)
-            .apply(&plan.platform)
-            .map_err(|found| {
-                param_error(ParamError::WrongKind {
-                    name: "model_mass_error".into(),
-                    expected: "a relative error above -1",
-                    found,
-                })
-            })?;
+        let model = super::model_with(NAME, ModelErrors::uniform(n("model_mass_error")?), plan)?;
         Ok(FuzzySmc {
             p: [
                 n("lambda_per_s")?,

@@ -12,9 +12,31 @@ pub use feedforward::{Feedforward, FeedforwardMode, feedforward_defaults};
 pub use fuzzy_smc::{FuzzySmc, fuzzy_smc_defaults};
 pub use pid::{Pid, PidGains, pid_defaults};
 
+use sim_model::Platform;
+
 use crate::command::{ControlError, Controller};
-use crate::params::Params;
+use crate::model_errors::ModelErrors;
+use crate::params::{ParamError, Params};
 use crate::plan::Plan;
+
+/// The model a native controller uses: the plan's platform with `errors` applied. An error of -1 or
+/// below is refused as controller's parameter `model_mass_error`.
+fn model_with(
+    controller: &str,
+    errors: ModelErrors,
+    plan: &Plan,
+) -> Result<Platform, ControlError> {
+    errors
+        .apply(&plan.platform)
+        .map_err(|found| ControlError::Param {
+            controller: controller.into(),
+            reason: ParamError::WrongKind {
+                name: "model_mass_error".into(),
+                expected: "a relative error above -1",
+                found,
+            },
+        })
+}
 
 /// Names of the native controllers, as `native:<name>` on the command line.
 pub const NATIVE_CONTROLLERS: [&str; 4] = ["pid", "feedforward", "fuzzy_smc", "computed_torque"];
