@@ -84,10 +84,8 @@ pub fn run(args: Args) -> Result<()> {
         .period
         .expect(Kind::Time, "--period")
         .map_err(anyhow::Error::msg)?;
-    if !(period_s > 0.0 && period_s <= 0.01) {
-        bail!("--period: expected a servo period up to 10 ms, found {period_s} s");
-    }
-    rig.settings = sim_plant::PlantSettings::with_dt(period_s);
+    rig.settings =
+        sim_lab::run::servo_settings(period_s).map_err(|e| anyhow::anyhow!("--period: {e}"))?;
     let label = args.motion.label();
     let spec = RunSpec {
         platform,

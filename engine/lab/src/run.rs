@@ -37,6 +37,18 @@ pub struct RunSpec {
     pub backend: BackendChoice,
 }
 
+/// Plant settings for a servo period (s): above zero and at most 10 ms (a servo slower than that
+/// is not what a plant step of this size was made for).
+pub fn servo_settings(period_s: f64) -> Result<sim_plant::PlantSettings, String> {
+    if period_s > 0.0 && period_s <= 0.01 {
+        Ok(sim_plant::PlantSettings::with_dt(period_s))
+    } else {
+        Err(format!(
+            "expected a servo period up to 10 ms, found {period_s} s"
+        ))
+    }
+}
+
 /// The back end of a run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum BackendChoice {

@@ -250,13 +250,8 @@ impl Experiment {
             ))
         })?;
         rig.seed = d.seed;
-        if !(d.servo_period_s > 0.0 && d.servo_period_s <= 0.01) {
-            return Err(err(&format!(
-                "servo_period_s: expected a period up to 10 ms, found {} s",
-                d.servo_period_s
-            )));
-        }
-        rig.settings = sim_plant::PlantSettings::with_dt(d.servo_period_s);
+        rig.settings = crate::run::servo_settings(d.servo_period_s)
+            .map_err(|e| err(&format!("servo_period_s: {e}")))?;
         let backend = crate::run::BackendChoice::parse(&d.backend).ok_or_else(|| {
             err(&format!(
                 "backend: expected \"sim\" or \"emulated\", found \"{}\"",
