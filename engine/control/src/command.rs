@@ -114,6 +114,16 @@ pub trait Controller {
     fn name(&self) -> &str;
     /// The command for this tick.
     fn step(&mut self, obs: &Observation) -> Result<Command, ControlError>;
+    /// Takes new parameter values while running, keeping the controller's state (the viewer's
+    /// sliders). A controller that reads its parameters only at start refuses; the caller then
+    /// builds a new one.
+    fn set_params(&mut self, params: &crate::Params) -> Result<(), ControlError> {
+        let _ = params;
+        Err(ControlError::Param {
+            controller: self.name().to_string(),
+            reason: crate::params::ParamError::AtStartOnly,
+        })
+    }
 }
 
 /// Checks that every force of `cmd` is finite; the error names the slider and the part.

@@ -23,7 +23,8 @@ impl fmt::Display for Param {
 }
 
 impl Param {
-    fn kind(&self) -> &'static str {
+    /// "a number", "true or false" or "text": what a value of this kind is, for messages.
+    pub fn kind(&self) -> &'static str {
         match self {
             Param::Number(_) => "a number",
             Param::Bool(_) => "true or false",
@@ -47,6 +48,8 @@ pub enum ParamError {
     Syntax { text: String },
     #[error("parameter `{name}` is missing")]
     Missing { name: String },
+    #[error("this controller takes its parameters at start only")]
+    AtStartOnly,
 }
 
 /// A controller's parameters by name, in name order.

@@ -60,6 +60,17 @@ impl<'a> ClosedLoop<'a> {
         }
     }
 
+    /// A loop that goes on from a command written before (a run advanced in pieces, as the
+    /// viewer does frame by frame).
+    pub fn resume(plan: &'a Plan, previous: Command) -> ClosedLoop<'a> {
+        ClosedLoop { plan, previous }
+    }
+
+    /// The last command written.
+    pub fn previous(&self) -> Command {
+        self.previous
+    }
+
     /// Configures and activates `backend` if it is not active yet.
     pub fn start(&self, backend: &mut dyn Backend) -> Result<(), RunError> {
         if backend.lifecycle() == Lifecycle::Unconfigured {

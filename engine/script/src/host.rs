@@ -221,6 +221,27 @@ impl Script {
     }
 }
 
+/// Every name of `params` is one `declared` has, with the kind it was declared with.
+fn check_declared(declared: &Params, params: &Params) -> Result<(), sim_control::ParamError> {
+    for (k, v) in &params.0 {
+        match declared.0.get(k) {
+            None => {
+                let mut check = declared.clone();
+                return Err(check.set(k, "").expect_err("an undeclared name is refused"));
+            }
+            Some(d) if std::mem::discriminant(d) != std::mem::discriminant(v) => {
+                return Err(sim_control::ParamError::WrongKind {
+                    name: k.clone(),
+                    expected: d.kind(),
+                    found: v.to_string(),
+                });
+            }
+            Some(_) => {}
+        }
+    }
+    Ok(())
+}
+
 fn params_to_map(params: &Params) -> Map {
     params
         .0
@@ -244,6 +265,10 @@ pub struct ScriptController {
     ast: Arc<AST>,
     scope: Scope<'static>,
     params: Dynamic,
+    /// The parameters the script declares, with their kinds (for [`Controller::set_params`]).
+    declared: Params,
+    /// The values `params` holds now.
+    current: Params,
     state: Dynamic,
 }
 
@@ -256,17 +281,13 @@ impl ScriptController {
         plan: Arc<Plan>,
     ) -> Result<ScriptController, ControlError> {
         let declared = script.defaults()?;
-        if let Some(unknown) = params.0.keys().find(|k| !declared.0.contains_key(*k)) {
-            let mut check = declared.clone();
-            return Err(ControlError::Param {
-                controller: script.name.clone(),
-                reason: check
-                    .set(unknown, "")
-                    .expect_err("an undeclared name is refused"),
-            });
-        }
+        check_declared(&declared, params).map_err(|reason| ControlError::Param {
+            controller: script.name.clone(),
+            reason,
+        })?;
         let mut engine = sandboxed_engine(&script.name);
         register_run(&mut engine, plan);
+        let current_params = params.clone();
         let params = Dynamic::from_map(params_to_map(params));
         let mut scope = Scope::new();
         // The top level runs once, here (an `import` fails here, for one); never per tick.
@@ -283,6 +304,8 @@ impl ScriptController {
             ast: script.ast.clone(),
             scope,
             params,
+            declared,
+            current: current_params,
             state,
         })
     }
@@ -357,6 +380,21 @@ impl ScriptController {
 impl Controller for ScriptController {
     fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Scripts read `p` on every `step`, so new values take effect at the next tick with the
+    /// state kept; names not given keep their values. Every name must be declared, with the kind
+    /// it was declared with.
+    fn set_params(&mut self, params: &Params) -> Result<(), ControlError> {
+        check_declared(&self.declared, params).map_err(|reason| ControlError::Param {
+            controller: self.name.clone(),
+            reason,
+        })?;
+        for (k, v) in &params.0 {
+            self.current.0.insert(k.clone(), v.clone());
+        }
+        self.params = Dynamic::from_map(params_to_map(&self.current));
+        Ok(())
     }
 
     fn step(&mut self, obs: &Observation) -> Result<Command, ControlError> {

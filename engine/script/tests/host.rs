@@ -198,3 +198,51 @@ fn state_persists_between_ticks() {
     let cmd = c.step(&observation(&plan, 0.0)).expect("step");
     assert_eq!(cmd.feedback_n, Vector6::repeat(5.0));
 }
+
+#[test]
+fn parameters_change_while_running_with_the_state_kept() {
+    let plan = plan();
+    // The command is gain times the number of ticks so far: the state counts on across a change.
+    let src = "fn params() { #{ gain: 1.0, on: true } }\nfn init(p) { #{ n: 0 } }\n\
+               fn step(obs, p) {\n  this.n += 1;\n  let f = if p.on { p.gain * this.n } else { 0.0 };\n  \
+               command(fill(f), zeros())\n}\n";
+    let mut c = start("law.rhai", src).expect("starts");
+    let obs = observation(&plan, 0.0);
+    assert_eq!(c.step(&obs).expect("step").feedback_n[0], 1.0);
+    let mut p = Params::default();
+    p.0.insert("gain".into(), sim_control::Param::Number(10.0));
+    c.set_params(&p).expect("accepted");
+    assert_eq!(
+        c.step(&obs).expect("step").feedback_n[0],
+        20.0,
+        "tick 2 at gain 10"
+    );
+    // Names not given keep their values; a wrong kind or an unknown name is refused.
+    let mut off = Params::default();
+    off.0.insert("on".into(), sim_control::Param::Bool(false));
+    c.set_params(&off).expect("accepted");
+    assert_eq!(c.step(&obs).expect("step").feedback_n[0], 0.0);
+    let mut bad = Params::default();
+    bad.0
+        .insert("gain".into(), sim_control::Param::Text("high".into()));
+    let e = c
+        .set_params(&bad)
+        .expect_err("a text for a number")
+        .to_string();
+    assert!(e.contains("gain") && e.contains("a number"), "{e}");
+    let mut unknown = Params::default();
+    unknown
+        .0
+        .insert("gian".into(), sim_control::Param::Number(1.0));
+    let e = c.set_params(&unknown).expect_err("undeclared").to_string();
+    assert!(e.contains("gian"), "{e}");
+    // The refused changes left the values as they were.
+    let mut on = Params::default();
+    on.0.insert("on".into(), sim_control::Param::Bool(true));
+    c.set_params(&on).expect("accepted");
+    assert_eq!(
+        c.step(&obs).expect("step").feedback_n[0],
+        40.0,
+        "tick 4 at gain 10"
+    );
+}
