@@ -37,5 +37,14 @@ fn experiment() {
             point(3.15, 5.0), point(4.0, 3.0), point(5.0, 1.0),
         ],
         report: #{ kind: "calibration" },
+        figures: [
+            #{ kind: "metric", title: "Table 3: sensitivity magnitude against frequency",
+               x: "motion.frequency_hz", y: "sensitivity_v_per_m_s2", panel: "motion.axis", log_x: true,
+               error: "sensitivity_expanded_uncertainty_v_per_m_s2",
+               reference: "true_sensitivity_v_per_m_s2" },
+            #{ kind: "metric", title: "Table 3: sensitivity phase against frequency",
+               x: "motion.frequency_hz", y: "sensitivity_phase_rad", panel: "motion.axis", log_x: true,
+               error: "sensitivity_phase_expanded_uncertainty_rad", reference: "true_phase_rad" },
+        ],
     }
 }

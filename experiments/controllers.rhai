@@ -25,5 +25,11 @@ fn experiment() {
         ],
         sweep: #{ payload_kg: [0.0, 5.0] },
         points: [ at(0.5, 10.0), at(1.0, 10.0), at(2.0, 5.0), at(5.0, 2.0), at(10.0, 0.5) ],
+        figures: [
+            #{ kind: "metric", title: "RMS following error of every controller against frequency",
+               x: "motion.frequency_hz", y: "rms_error_max_m", panel: "payload_kg", log_x: true },
+            #{ kind: "metric", title: "Peak following error of every controller against frequency",
+               x: "motion.frequency_hz", y: "peak_error_max_m", panel: "payload_kg", log_x: true },
+        ],
     }
 }

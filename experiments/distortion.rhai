@@ -26,5 +26,13 @@ fn experiment() {
             at(1.0, 5.0), at(1.0, 10.0), at(1.0, 20.0), at(1.0, 40.0),
             at(2.0, 1.0), at(3.15, 1.0), at(5.0, 1.0),
         ],
+        figures: [
+            #{ kind: "metric", title: "Fig. 9: harmonic distortion against amplitude at 1 Hz",
+               x: "motion.amplitude_mm", y: "harmonic_distortion", panel: "motion.axis",
+               where: #{ "motion.frequency_hz": 1.0 } },
+            #{ kind: "metric", title: "Fig. 9: harmonic distortion against frequency at 1 mm",
+               x: "motion.frequency_hz", y: "harmonic_distortion", panel: "motion.axis", log_x: true,
+               where: #{ "motion.amplitude_mm": 1.0 } },
+        ],
     }
 }

@@ -15,5 +15,9 @@ fn experiment() {
         // Only the feedforward controllers declare model_mass_error; PID runs once per value,
         // unchanged, as the reference at each row.
         sweep: #{ "params.model_mass_error": [-0.2, -0.1, 0.0, 0.1, 0.2] },
+        figures: [
+            #{ kind: "metric", title: "RMS following error against the model's mass error",
+               x: "params.model_mass_error", y: "rms_error_max_m" },
+        ],
     }
 }

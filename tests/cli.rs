@@ -159,6 +159,7 @@ fn payload_override_changes_the_forces_and_bad_values_are_refused() {
     ]);
     assert!(ok, "{err}");
     let csv = std::fs::read_to_string(&path).expect("csv");
+    std::fs::remove_file(&path).expect("clean up");
     let first: Vec<f64> = csv
         .lines()
         .nth(1)
@@ -373,6 +374,12 @@ fn run_through_the_emulated_drives() {
         "0.5s",
         "--hold",
         "0.2s",
+        // A simulated run at an EtherCAT cycle writes its gate record; keep it out of the tree.
+        "--gate",
+        &std::env::temp_dir()
+            .join(format!("sim-cli-gate-emulated-{}", std::process::id()))
+            .display()
+            .to_string(),
     ]);
     assert!(ok, "{err}");
     assert!(
@@ -381,4 +388,224 @@ fn run_through_the_emulated_drives() {
     );
     let (ok, _, err) = sim(&["run", "--backend", "emulated", "--duration", "0.5s"]);
     assert!(!ok && err.contains("multiple of 62.5 us"), "{err}");
+}
+
+/// `--backend ethercat`: without --interface, or with one that does not exist, it stops with one
+/// line that says what to do; without a passed simulation of the identical run it refuses (naming
+/// the hash and the command to run first), with --arm or without; once the emulated run has passed,
+/// the dry run says what --arm would do, and a changed parameter closes the gate again.
+#[test]
+fn the_rig_backend_needs_a_passed_simulation_of_the_identical_run() {
+    let gate = std::env::temp_dir().join(format!("sim-cli-gate-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&gate);
+    let gate_s = gate.display().to_string();
+    let base = [
+        "run",
+        "--backend",
+        "ethercat",
+        "--period",
+        "0.5ms",
+        "--duration",
+        "0.5s",
+        "--hold",
+        "0.2s",
+        "--gate",
+        &gate_s,
+    ];
+    let with = |extra: &[&str]| {
+        let mut a: Vec<&str> = base.to_vec();
+        a.extend_from_slice(extra);
+        sim(&a)
+    };
+    let (ok, _, err) = with(&[]);
+    assert!(!ok && err.contains("needs --interface IFACE"), "{err}");
+    let (ok, _, err) = with(&["--interface", "sim-no-such-if0", "--arm"]);
+    assert!(
+        !ok && err.contains("no network interface sim-no-such-if0") && err.lines().count() == 1,
+        "{err}"
+    );
+    if !std::path::Path::new("/sys/class/net/lo").exists() {
+        return;
+    }
+    for arm in [false, true] {
+        let extra: &[&str] = if arm {
+            &["--interface", "lo", "--arm"]
+        } else {
+            &["--interface", "lo"]
+        };
+        let (ok, out, err) = with(extra);
+        assert!(!ok, "{out}");
+        let rehearse = err
+            .split("run it in simulation first: ")
+            .nth(1)
+            .unwrap_or_default();
+        assert!(
+            err.contains("has not passed in simulation")
+                && rehearse.starts_with("sim run --period 0.5ms")
+                && rehearse.trim_end().ends_with("--backend emulated")
+                && !rehearse.contains("--arm")
+                && !rehearse.contains("--interface"),
+            "{err}"
+        );
+        assert!(
+            err.contains(if arm {
+                "refused to arm"
+            } else {
+                "--arm would be refused"
+            }),
+            "{err}"
+        );
+    }
+    let (ok, out, err) = sim(&[
+        "run",
+        "--period",
+        "0.5ms",
+        "--duration",
+        "0.5s",
+        "--hold",
+        "0.2s",
+        "--gate",
+        &gate_s,
+        "--backend",
+        "emulated",
+    ]);
+    assert!(ok && out.contains("(passed)"), "{out}{err}");
+    let (ok, out, err) = with(&["--interface", "lo"]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("dry run, nothing sent")
+            && out.contains("with --arm: open a raw socket on lo"),
+        "{out}"
+    );
+    let (ok, _, err) = with(&["--interface", "lo", "--set", "kp_n_per_m=1e5"]);
+    assert!(!ok && err.contains("has not passed in simulation"), "{err}");
+    std::fs::remove_dir_all(&gate).expect("clean up");
+}
+
+/// Width and height of a PNG file, from its IHDR chunk.
+fn png_size(path: &std::path::Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(
+        &bytes[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{} is not a PNG",
+        path.display()
+    );
+    let be = |i: usize| u32::from_be_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+    (be(16), be(20))
+}
+
+#[test]
+fn run_draws_figures_and_writes_a_recording_that_reads_back() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-pictures-{}", std::process::id()));
+    let out = dir.to_str().expect("utf-8 path");
+    let rrd = dir.join("run.rrd");
+    let (ok, stdout, err) = sim(&[
+        "run",
+        "--controller",
+        "native:pid",
+        "--hold",
+        "0.2s",
+        "--duration",
+        "0.6s",
+        "--out",
+        out,
+        "--rerun",
+        rrd.to_str().expect("utf-8"),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("wrote 2 figures"), "{stdout}\n{err}");
+    for name in [
+        "01-following-error-per-slider.png",
+        "02-force-command-and-its-feedforward-part.png",
+    ] {
+        let (w, h) = png_size(&dir.join("figures").join(name));
+        assert_eq!(w, 1600, "{name}");
+        assert!(h > 1000, "{name}: six panels need the height, found {h}");
+    }
+    let contents = sim_rerun::read_back(&rrd).expect("a recording");
+    // 0.8 s of poses at 50 Hz: 41 rows (0, 0.02, ..., 0.8 s), whatever the servo rate.
+    assert_eq!(contents.time_rows("run/world/base/platform"), 41);
+    assert!(contents.time_rows("run/series/slider_1/following_error_um") > 300);
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+#[test]
+fn exp_draws_the_declared_figures_into_the_report_and_says_why_when_it_cannot() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-expfig-{}", std::process::id()));
+    let out = dir.to_str().expect("utf-8 path");
+    let sets = [
+        "--set",
+        "motion.cycles=1",
+        "--set",
+        "hold_s=0.2",
+        "--set",
+        "sweep.motion.amplitude_mm=[10,60]",
+    ];
+    let mut args = vec!["exp", "experiments/feedforward.rhai", "--out", out];
+    args.extend(sets);
+    let (ok, stdout, err) = sim(&args);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("wrote 4 figures"), "{stdout}\n{err}");
+    let report = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
+    let pictures: Vec<&str> = report.lines().filter(|l| l.starts_with("![")).collect();
+    assert_eq!(pictures.len(), 4, "{report}");
+    for line in pictures {
+        let file = line
+            .rsplit('(')
+            .next()
+            .expect("(path)")
+            .trim_end_matches(')');
+        let (w, _) = png_size(&dir.join(file));
+        assert_eq!(w, 1600, "{file}");
+    }
+    // No adapter (a backend this build has none of): every number still written, and the reason
+    // said on the console and in the report.
+    std::fs::remove_dir_all(&dir).expect("clean up");
+    let out_cmd = Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(&args)
+        .env("WGPU_BACKEND", "metal")
+        .output()
+        .expect("run sim");
+    let err = String::from_utf8_lossy(&out_cmd.stderr);
+    assert!(out_cmd.status.success(), "{err}");
+    assert!(
+        err.contains("figures skipped: no graphics adapter"),
+        "{err}"
+    );
+    assert!(dir.join("results.json").exists() && !dir.join("figures").exists());
+    let report = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
+    assert!(
+        report.contains("Figures were skipped: no graphics adapter"),
+        "{report}"
+    );
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+#[test]
+fn view_renders_a_screenshot_without_a_display() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-view-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let png = dir.join("viewer.png");
+    let (ok, stdout, err) = sim(&[
+        "view",
+        "--controller",
+        "pid",
+        "--run-for",
+        "0.5s",
+        "--screenshot",
+        png.to_str().expect("utf-8"),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("1280x800"), "{stdout}");
+    assert_eq!(png_size(&png), (1280, 800));
+    let (ok, _, err) = sim(&[
+        "view",
+        "--results",
+        "nope/results.json",
+        "--screenshot",
+        png.to_str().expect("utf-8"),
+    ]);
+    assert!(!ok && err.contains("nope/results.json"), "{err}");
+    std::fs::remove_dir_all(&dir).expect("clean up");
 }

@@ -6,7 +6,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use sim_lab::experiment::{
     Experiment, Progress, Results, RunOptions, Shard, calibration_report, describe, merge,
-    paper_table2_report, read_results,
+    paper_table2_report, parse_value, read_results, values_match,
 };
 
 /// Runs an experiment: every point checked first, then run in parallel; results.json, summary.csv
@@ -39,6 +39,15 @@ pub struct Args {
     /// Also write every point's time series (points/pNNNN/timeseries.csv, summary.json).
     #[arg(long)]
     pub series: bool,
+    /// Draw no figures (they go to DIR/figures/ otherwise).
+    #[arg(long)]
+    pub no_figures: bool,
+    /// Also write a rerun recording of the points (each under points/pNNNN), e.g. out/ff.rrd.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun: Option<PathBuf>,
+    /// Record only the points with this value, KEY=VALUE (repeatable), e.g. motion.amplitude_mm=60.
+    #[arg(long = "rerun-where", value_name = "KEY=VALUE", requires = "rerun")]
+    pub rerun_where: Vec<String>,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -124,11 +133,83 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
     };
-    let results = exp.run(&opts, &progress)?;
+    let kept: crate::figures::Kept = Default::default();
+    let mut rerun_filter = std::collections::BTreeMap::new();
+    for w in &args.rerun_where {
+        let (k, v) = w
+            .split_once('=')
+            .with_context(|| format!("--rerun-where {w}: expected KEY=VALUE"))?;
+        rerun_filter.insert(k.trim().to_string(), parse_value(v.trim()));
+    }
+    if !rerun_filter.is_empty()
+        && !exp
+            .points
+            .iter()
+            .any(|p| values_match(&p.values, &rerun_filter))
+    {
+        bail!("--rerun-where: no point has {}", describe(&rerun_filter));
+    }
+    let recording = match &args.rerun {
+        Some(path) => Some(sim_rerun::create_recording(path, &exp.base.name)?),
+        None => None,
+    };
+    let recorded = std::sync::atomic::AtomicUsize::new(0);
+    let sink = |p: &sim_lab::experiment::Point,
+                spec: &sim_lab::RunSpec,
+                record: &sim_lab::RunRecord|
+     -> Result<(), String> {
+        if !args.no_figures && crate::figures::wants_record(&exp, p) {
+            kept.lock()
+                .map_err(|_| "a worker panicked".to_string())?
+                .insert(p.index, record.clone());
+        }
+        if let Some(rec) = &recording
+            && values_match(&p.values, &rerun_filter)
+        {
+            let opts = sim_rerun::RecordingOptions {
+                instruments: Some(spec.rig.instruments.clone()),
+                ..Default::default()
+            };
+            sim_rerun::log_run(
+                rec,
+                &format!("points/p{:04}", p.index),
+                &spec.platform,
+                record,
+                &opts,
+            )
+            .map_err(|e| e.to_string())?;
+            recorded.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        }
+        Ok(())
+    };
+    let results = exp.run_with(&opts, &progress, &sink)?;
     bar.finish_and_clear();
+    if let (Some(rec), Some(path)) = (recording, &args.rerun) {
+        sim_rerun::finish_recording(rec, path)?;
+        say!(
+            "wrote {} ({} points; open it with `rerun {}`)",
+            path.display(),
+            recorded.load(std::sync::atomic::Ordering::SeqCst),
+            path.display()
+        );
+    }
     let text = report(&exp, &results);
     say!("{text}");
-    let md = report_md(&exp, &results, &args.set, &text)?;
+    let figures = if args.no_figures {
+        crate::figures::Written::default()
+    } else {
+        let records = kept.into_inner().unwrap_or_default();
+        let (figures, notes) = crate::figures::experiment_figures(&exp, &results, &records);
+        let mut w = crate::figures::write(&figures, &out);
+        w.notes = notes;
+        w
+    };
+    crate::figures::report(&figures);
+    let mut md = report_md(&exp, &results, &args.set, &text)?;
+    if !args.no_figures {
+        md.push('\n');
+        md.push_str(&crate::figures::markdown(&figures, &out));
+    }
     std::fs::write(out.join("report.md"), md)
         .with_context(|| format!("writing {}", out.join("report.md").display()))?;
     say!(

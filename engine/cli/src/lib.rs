@@ -27,11 +27,14 @@ pub(crate) fn say_line(line: &str) {
 mod bench;
 mod check;
 mod exp;
+mod figures;
+mod hardware;
 mod invdyn;
 mod options;
 mod run;
 mod units;
 mod validate;
+mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -58,6 +61,8 @@ enum Command {
     Merge(exp::MergeArgs),
     /// Measure the speed of the model and of both plants on this machine.
     Bench(bench::Args),
+    /// The interactive viewer: run and steer the platform live, browse an experiment's results.
+    View(view::Args),
 }
 
 /// Entry point of the `sim` binary (the root package's `src/main.rs` calls it).
@@ -71,6 +76,7 @@ pub fn main() {
         Command::Run(args) => run::run(args),
         Command::Exp(args) => exp::run(args),
         Command::Merge(args) => exp::merge_run(args),
+        Command::View(args) => view::run(args),
     };
     if let Err(e) = result {
         // One line: the chain of contexts, outermost first.

@@ -4,9 +4,10 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use sim_lab::{BackendChoice, ControllerChoice, RunSpec, run_motion};
+use sim_lab::{ControllerChoice, RunRecord, RunSpec, run_motion};
 use sim_plant::{PlantKind, RigConfig};
 
+use crate::hardware::BackendArg;
 use crate::options::{MotionArgs, PlatformArgs};
 use crate::units::{Kind, Measure};
 
@@ -39,21 +40,30 @@ pub struct Args {
     /// Seed of the instruments' noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// What the controller drives: sim (the rig directly) or emulated (the drive adapter over six
-    /// emulated CiA 402 drives moving the rig, behind the safety supervisor; EtherCAT needs a period
-    /// that is a multiple of 62.5 us, e.g. --period 0.5ms).
+    /// What the controller drives: sim (the rig directly), emulated (the drive adapter over six
+    /// emulated CiA 402 drives moving the rig, behind the safety supervisor) or ethercat (the real
+    /// drives, with --interface; a dry run unless --arm). EtherCAT needs a period that is a multiple
+    /// of 62.5 us, e.g. --period 0.5ms.
     #[arg(long, default_value = "sim", value_parser = parse_backend)]
-    pub backend: BackendChoice,
+    pub backend: BackendArg,
     /// Servo period with unit, e.g. 0.4ms (the paper's) or 0.5ms.
     #[arg(long, default_value = "0.4ms")]
     pub period: Measure,
-    /// Folder for timeseries.csv and summary.json; nothing is written when omitted.
+    /// Folder for timeseries.csv, summary.json and figures/; nothing is written when omitted.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Draw no figures into DIR/figures/.
+    #[arg(long)]
+    pub no_figures: bool,
+    /// Also write a rerun recording of the run (the mechanism in 3D, the time series), e.g. run.rrd.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun: Option<PathBuf>,
+    #[command(flatten)]
+    pub rig_args: crate::hardware::RigArgs,
 }
 
-fn parse_backend(s: &str) -> Result<BackendChoice, String> {
-    BackendChoice::parse(s).ok_or_else(|| format!("expected sim or emulated, found `{s}`"))
+fn parse_backend(s: &str) -> Result<BackendArg, String> {
+    BackendArg::parse(s)
 }
 
 fn parse_plant(s: &str) -> Result<PlantKind, String> {
@@ -97,8 +107,16 @@ pub fn run(args: Args) -> Result<()> {
         controller,
         overrides: args.set.clone(),
         rig,
-        backend: args.backend,
+        backend: args.backend.lab(),
     };
+    let outputs = Outputs {
+        out: args.out.clone(),
+        no_figures: args.no_figures,
+        rerun: args.rerun.clone(),
+    };
+    if args.backend == BackendArg::Ethercat {
+        return crate::hardware::run(&spec, &args.controller, &args.rig_args, &outputs);
+    }
     let record = run_motion(&spec)?;
     let s = &record.summary;
     say!(
@@ -111,8 +129,65 @@ pub fn run(args: Args) -> Result<()> {
         s.ticks,
         s.servo_period_s * 1e3
     );
+    print_sliders(&s.sliders);
+    write_outputs(&record, &spec, &outputs)?;
+    crate::hardware::write_gate_record(&spec, &args.controller, &record, &args.rig_args)?;
+    if let Some(e) = &s.error {
+        bail!(
+            "the run stopped: {e} (the commands were ramped to zero; the record up to then is kept)"
+        );
+    }
+    Ok(())
+}
+
+/// Where a run's record goes: files in a folder, figures, a recording.
+#[derive(Clone, Debug, Default)]
+pub struct Outputs {
+    pub out: Option<PathBuf>,
+    pub no_figures: bool,
+    pub rerun: Option<PathBuf>,
+}
+
+/// Writes `record` as `outputs` asks: timeseries.csv, summary.json and figures/ into the folder, and
+/// the recording. The same for a simulated run and a rig run.
+pub fn write_outputs(record: &RunRecord, spec: &RunSpec, outputs: &Outputs) -> Result<()> {
+    if let Some(dir) = &outputs.out {
+        record
+            .write(dir)
+            .with_context(|| format!("writing {}", dir.display()))?;
+        say!(
+            "wrote {} and {}",
+            dir.join("timeseries.csv").display(),
+            dir.join("summary.json").display()
+        );
+        if !outputs.no_figures {
+            let w = crate::figures::write(&crate::figures::run_figures(record), dir);
+            crate::figures::report(&w);
+        }
+    }
+    if let Some(path) = &outputs.rerun {
+        let rec = sim_rerun::create_recording(path, "sim run")?;
+        let opts = sim_rerun::RecordingOptions {
+            instruments: Some(spec.rig.instruments.clone()),
+            ..Default::default()
+        };
+        let logged = sim_rerun::log_run(&rec, "run", &spec.platform, record, &opts)?;
+        sim_rerun::finish_recording(rec, path)?;
+        say!(
+            "wrote {} ({} poses, {} series rows; open it with `rerun {}`)",
+            path.display(),
+            logged.pose_rows,
+            logged.series_rows,
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// The per-slider table of a run (µm and A), as `sim run` prints it for a simulation and a rig.
+pub fn print_sliders(sliders: &[sim_lab::SliderSummary]) {
     say!("slider  peak |e| (um)  RMS e (um)  peak current (A)  current-limit ticks");
-    for sl in &s.sliders {
+    for sl in sliders {
         say!(
             "{:>6}  {:>13.3}  {:>10.3}  {:>16.3}  {:>19}",
             sl.slider,
@@ -122,20 +197,4 @@ pub fn run(args: Args) -> Result<()> {
             sl.current_limit_ticks
         );
     }
-    if let Some(dir) = &args.out {
-        record
-            .write(dir)
-            .with_context(|| format!("writing {}", dir.display()))?;
-        say!(
-            "wrote {} and {}",
-            dir.join("timeseries.csv").display(),
-            dir.join("summary.json").display()
-        );
-    }
-    if let Some(e) = &s.error {
-        bail!(
-            "the run stopped: {e} (the commands were ramped to zero; the record up to then is kept)"
-        );
-    }
-    Ok(())
 }

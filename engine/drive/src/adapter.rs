@@ -145,7 +145,8 @@ impl<P: ProcessImage> Backend for DriveBackend<P> {
         self.lifecycle.state()
     }
 
-    /// Checks the segment (six drives, a cycle the drives accept, a torque mode they support).
+    /// Checks the segment (six drives, a cycle the drives accept, their watchdog on, a torque mode
+    /// they support).
     fn configure(&mut self) -> Result<(), BackendError> {
         self.lifecycle
             .require("configure", &[Lifecycle::Unconfigured])?;
@@ -160,6 +161,12 @@ impl<P: ProcessImage> Backend for DriveBackend<P> {
             return Err(self.failed(format!(
                 "servo period {us} us: expected a multiple of 62.5 us of at least 250 us"
             )));
+        }
+        // A hung host must not leave the drives at their last torque: their own watchdog stops them.
+        if self.process.watchdog_cycles().is_none() {
+            return Err(self.failed(
+                "the drives' process-data watchdog is off: a host that stops would leave them at their last torque; enable it (0x0420 on EtherCAT, EmulatedSegment::watchdog_cycles)".into(),
+            ));
         }
         self.mode = Some(TorqueMode::choose(self.cfg.supported_modes).ok_or_else(|| {
             self.failed(format!(

@@ -119,10 +119,14 @@ pub struct EmulatedSegment<P: EmulatedPlant> {
     pub drives: [EmulatedDrive; 6],
     pub plant: P,
     pub scaling: Scaling,
-    /// Cycles without process data after which every drive faults.
+    /// Cycles without process data after which every drive faults; 0 turns the watchdog off (the
+    /// adapter then refuses to configure).
     pub watchdog_cycles: u32,
     /// The transport drops the next `n` exchanges (no frame comes back): process data stop.
     pub drop_frames: u32,
+    /// The next `n` frames come back with drive 6 not counted in the working counter (it neither
+    /// read nor wrote its process data): the data are not fresh.
+    pub short_wkc: u32,
     /// Cycles the emulator counted without a process-data exchange.
     missed: u32,
     /// Forces (N) of the last cycle, for tests.
@@ -137,6 +141,7 @@ impl<P: EmulatedPlant> EmulatedSegment<P> {
             scaling,
             watchdog_cycles: 10,
             drop_frames: 0,
+            short_wkc: 0,
             missed: 0,
             last_forces_n: [0.0; 6],
         }
@@ -160,13 +165,25 @@ impl<P: EmulatedPlant> ProcessImage for EmulatedSegment<P> {
     }
 
     fn exchange(&mut self, rx: &[RxPdo; 6]) -> Result<[TxPdo; 6], TransportError> {
-        // The plant's time goes on whether or not the frame arrives.
-        let arrived = self.drop_frames == 0;
-        if !arrived {
+        // The plant's time goes on whether or not the frame arrives. A short working counter: five
+        // drives take their outputs, drive 6 misses the cycle as if the frame had not reached it.
+        let (lost, short) = (
+            self.drop_frames > 0,
+            self.drop_frames == 0 && self.short_wkc > 0,
+        );
+        let reached = if lost {
             self.drop_frames -= 1;
+            0
+        } else if short {
+            self.short_wkc -= 1;
+            5
+        } else {
+            6
+        };
+        if reached < 6 {
             self.missed += 1;
             if self.missed > self.watchdog_cycles {
-                for d in &mut self.drives {
+                for d in &mut self.drives[reached..] {
                     if d.state != DriveState::Fault {
                         d.fault(error_code::WATCHDOG);
                     }
@@ -174,9 +191,9 @@ impl<P: EmulatedPlant> ProcessImage for EmulatedSegment<P> {
             }
         } else {
             self.missed = 0;
-            for (d, r) in self.drives.iter_mut().zip(rx) {
-                d.command(r.controlword, r.mode);
-            }
+        }
+        for (d, r) in self.drives.iter_mut().zip(rx).take(reached) {
+            d.command(r.controlword, r.mode);
         }
         let mut forces = [0.0; 6];
         let mut torque = [0i16; 6];
@@ -194,8 +211,16 @@ impl<P: EmulatedPlant> ProcessImage for EmulatedSegment<P> {
             .plant
             .step(&forces)
             .map_err(|message| TransportError::Segment { message })?;
-        if !arrived {
+        if lost {
             return Err(TransportError::NoFrame {
+                missed: self.missed,
+            });
+        }
+        if short {
+            // Each drive counts 1 for its inputs and 2 for its outputs: 6 x 3 = 18 expected.
+            return Err(TransportError::WorkingCounter {
+                expected: 18,
+                found: 15,
                 missed: self.missed,
             });
         }
@@ -205,5 +230,9 @@ impl<P: EmulatedPlant> ProcessImage for EmulatedSegment<P> {
     fn read_only(&mut self) -> [TxPdo; 6] {
         let (q, v) = self.plant.read();
         self.tx(&q, &v, &[0; 6])
+    }
+
+    fn watchdog_cycles(&self) -> Option<u32> {
+        (self.watchdog_cycles > 0).then_some(self.watchdog_cycles)
     }
 }

@@ -5,7 +5,7 @@
 //! that puts six drives behind the controller API's `Backend` ([`adapter`]), the supervisor that
 //! wraps every back end ([`supervisor`]), and six emulated drives for tests without hardware
 //! ([`emulated`]). It knows the controller API and the model; not rapier, rhai or the command line.
-//! The EtherCAT transport (ethercrab) is not here yet: see the drive-adapter issue's note.
+//! The EtherCAT transport (ethercrab) is its own crate, `sim-ethercat`, a [`ProcessImage`] for the rig.
 
 pub mod adapter;
 pub mod cia402;

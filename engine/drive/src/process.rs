@@ -33,6 +33,13 @@ pub enum TransportError {
     /// The frame did not come back, or came back with a wrong working counter.
     #[error("no process data for {missed} cycles (working counter 0)")]
     NoFrame { missed: u32 },
+    /// The frame came back, but not every drive read and wrote its part: the data are not fresh.
+    #[error("no process data for {missed} cycles (working counter {found}, expected {expected})")]
+    WorkingCounter {
+        expected: u16,
+        found: u16,
+        missed: u32,
+    },
     #[error("segment: {message}")]
     Segment { message: String },
 }
@@ -45,4 +52,7 @@ pub trait ProcessImage {
     fn exchange(&mut self, rx: &[RxPdo; 6]) -> Result<[TxPdo; 6], TransportError>;
     /// The inputs as they are, without a cycle (at configuration).
     fn read_only(&mut self) -> [TxPdo; 6];
+    /// The drives' process-data watchdog in cycles: without process data for that long they fault
+    /// and stop their output stage. `None` when it is off; the adapter refuses to configure then.
+    fn watchdog_cycles(&self) -> Option<u32>;
 }

@@ -6,8 +6,12 @@
 //! What it guards: soft stroke limits with a braking margin (the slider must be able to stop inside
 //! them at the braking deceleration), slider speed, command force, following error and deviation from
 //! the model's force (both against the plan), a per-cycle deadline, and the back end's own failures
-//! (a drive fault, lost process data). What it cannot guard: anything once the computer or the
-//! transport is dead. A hardware e-stop chain to the drives' safe torque off is still required.
+//! (a drive fault, lost process data). Two checks watch the loop itself: the back end's time must
+//! advance between the reads around a write (process data that stop arriving, or come back stale,
+//! trip it), and on a real-time back end the reads must follow each other within a heartbeat bound.
+//! What it cannot guard: anything once the computer or the transport is dead; the drives' own
+//! process-data watchdog, which the drive adapter requires at configure, stops the motors then. A
+//! hardware e-stop chain to the drives' safe torque off is still required.
 
 use nalgebra::Vector6;
 use sim_control::{Backend, BackendError, BackendState, Command, Lifecycle, Plan};
@@ -32,6 +36,9 @@ pub struct Limits {
     pub model_deviation_n: f64,
     /// Longest time between a reading and the command that answers it (s), if enforced.
     pub deadline_s: Option<f64>,
+    /// Longest wall-clock time between two readings while active (s), if enforced: the heartbeat
+    /// of the loop, a stalled controller or a skipped cycle.
+    pub heartbeat_s: Option<f64>,
     /// Time the forces are ramped to zero over after a trip (s).
     pub ramp_down_s: f64,
 }
@@ -53,8 +60,17 @@ impl Limits {
             following_error_m: 1e-3,
             model_deviation_n: 50.0,
             deadline_s: None,
+            heartbeat_s: None,
             ramp_down_s: 0.02,
         }
+    }
+
+    /// The same limits with the real-time checks a rig needs at `period_s`: the command within half
+    /// a period of its reading, and readings no more than two periods apart (one skipped cycle).
+    pub fn real_time(mut self, period_s: f64) -> Limits {
+        self.deadline_s = Some(0.5 * period_s);
+        self.heartbeat_s = Some(2.0 * period_s);
+        self
     }
 }
 
@@ -87,6 +103,16 @@ pub enum TripReason {
     },
     Deadline {
         elapsed_s: f64,
+    },
+    /// The loop's readings came further apart than the heartbeat bound (wall clock).
+    Heartbeat {
+        gap_s: f64,
+        limit_s: f64,
+    },
+    /// A reading after a write did not advance the back end's time: no fresh process data.
+    Stale {
+        time_s: f64,
+        previous_s: f64,
     },
     /// The back end failed (a drive fault, lost process data, a plant failure).
     Backend {
@@ -133,6 +159,8 @@ pub struct Supervisor<B: Backend> {
     last_state: Option<BackendState>,
     last_good: Command,
     read_at_s: Option<f64>,
+    /// A command went out since the last reading: the next reading must be newer.
+    written: bool,
     latched: bool,
     /// Every trip so far, oldest first.
     pub trips: Vec<Trip>,
@@ -152,6 +180,7 @@ impl<B: Backend> Supervisor<B> {
             last_state: None,
             last_good: Command::default(),
             read_at_s: None,
+            written: false,
             latched: false,
             trips: Vec::new(),
         }
@@ -243,6 +272,28 @@ impl<B: Backend> Supervisor<B> {
         None
     }
 
+    /// The loop's own health at a reading: fresh data after a write (the back end's time advanced
+    /// by at least half a period), and the heartbeat (wall clock since the previous reading).
+    fn check_loop(&self, s: &BackendState, now_s: f64) -> Option<TripReason> {
+        if let (true, Some(prev)) = (self.written, &self.last_state)
+            && s.time_s < prev.time_s + 0.5 * self.inner.period_s()
+        {
+            return Some(TripReason::Stale {
+                time_s: s.time_s,
+                previous_s: prev.time_s,
+            });
+        }
+        if let (Some(limit_s), Some(at)) = (self.limits.heartbeat_s, self.read_at_s)
+            && now_s - at > limit_s
+        {
+            return Some(TripReason::Heartbeat {
+                gap_s: now_s - at,
+                limit_s,
+            });
+        }
+        None
+    }
+
     fn check_command(&self, cmd: &Command) -> Option<TripReason> {
         let l = &self.limits;
         if let Some((slider, _, _)) = cmd.first_non_finite() {
@@ -306,6 +357,9 @@ impl<B: Backend> Backend for Supervisor<B> {
             return Err(self.latched_error());
         }
         self.last_good = Command::default();
+        // The heartbeat and freshness count from the first reading after activation.
+        self.read_at_s = None;
+        self.written = false;
         self.inner.activate()
     }
 
@@ -325,11 +379,13 @@ impl<B: Backend> Backend for Supervisor<B> {
                 }));
             }
         };
+        let now_s = self.clock.now_s();
+        let active = self.inner.lifecycle() == Lifecycle::Active;
+        let loop_fault = active.then(|| self.check_loop(&s, now_s)).flatten();
         self.last_state = Some(s);
-        self.read_at_s = Some(self.clock.now_s());
-        if let Some(reason) = (self.inner.lifecycle() == Lifecycle::Active)
-            .then(|| self.check_state(&s))
-            .flatten()
+        self.read_at_s = Some(now_s);
+        self.written = false;
+        if let Some(reason) = loop_fault.or_else(|| active.then(|| self.check_state(&s)).flatten())
         {
             return Err(self.trip(reason));
         }
@@ -355,6 +411,7 @@ impl<B: Backend> Backend for Supervisor<B> {
             }));
         }
         self.last_good = *command;
+        self.written = true;
         Ok(())
     }
 }

@@ -11,11 +11,12 @@ pub mod backend;
 pub mod choice;
 pub mod emulated;
 pub mod experiment;
+pub mod gate;
 pub mod metrics;
 pub mod record;
 pub mod run;
 
 pub use backend::SimBackend;
 pub use choice::ControllerChoice;
-pub use record::{RunRecord, Sample, SliderSummary, Summary};
-pub use run::{BackendChoice, LabError, RunSpec, run_motion};
+pub use record::{RunRecord, Sample, Seen, SliderSummary, Summary};
+pub use run::{BackendChoice, LabError, RunSpec, run_motion, run_on_backend};

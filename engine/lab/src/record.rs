@@ -4,7 +4,6 @@
 use nalgebra::Vector6;
 use serde::Serialize;
 use sim_control::run::{Phase, Tick, peak_abs, rms};
-use sim_plant::instruments::InstrumentsReading;
 use std::io::Write;
 use std::path::Path;
 
@@ -34,11 +33,36 @@ pub struct Sample {
     pub interferometer_m: f64,
     /// The accelerometer's channels x, y, z (V).
     pub accelerometer_v: [f64; 3],
+    /// The platform's true pose [x, y, z (m), alpha, beta, gamma (rad)] at this tick, from the
+    /// plant (for pictures of the motion; the controller never sees it).
+    pub pose: Vector6<f64>,
+}
+
+/// What the instruments and the plant show at a tick's instant, beside the encoders.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Seen {
+    /// The interferometer's displacement along its beam (m).
+    pub interferometer_m: f64,
+    /// The accelerometer's channels x, y, z (V).
+    pub accelerometer_v: [f64; 3],
+    /// The platform's true pose (m, rad).
+    pub pose: Vector6<f64>,
+}
+
+impl Seen {
+    /// A back end with no instruments and no true pose (a rig's drives): NaN throughout.
+    pub fn unmeasured() -> Seen {
+        Seen {
+            interferometer_m: f64::NAN,
+            accelerometer_v: [f64::NAN; 3],
+            pose: Vector6::repeat(f64::NAN),
+        }
+    }
 }
 
 impl Sample {
-    /// The sample of tick `t`, with the instruments `seen` at the same instant.
-    pub fn from_tick(t: &Tick, seen: &InstrumentsReading) -> Sample {
+    /// The sample of tick `t`, with the instruments and the pose `seen` at the same instant.
+    pub fn from_tick(t: &Tick, seen: &Seen) -> Sample {
         let r = &t.observation.reference;
         Sample {
             time_s: t.state.time_s,
@@ -51,8 +75,9 @@ impl Sample {
             feedforward_n: t.command.feedforward_n,
             current_a: t.state.current_a,
             current_limited: t.state.current_limited,
-            interferometer_m: seen.interferometer.displacement_m,
-            accelerometer_v: seen.accelerometer.voltage_v.into(),
+            interferometer_m: seen.interferometer_m,
+            accelerometer_v: seen.accelerometer_v,
+            pose: seen.pose,
         }
     }
 }

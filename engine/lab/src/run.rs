@@ -6,14 +6,13 @@ use sim_control::{ControlError, Param, Plan};
 use sim_drive::{Limits, Supervisor};
 use sim_model::motion::check_motion;
 use sim_model::{Motion, MotionError, Platform};
-use sim_plant::instruments::InstrumentsReading;
 use sim_plant::{Rig, RigConfig, RigError};
 use std::sync::Arc;
 
 use crate::backend::SimBackend;
 use crate::choice::ControllerChoice;
 use crate::emulated::emulated_drives;
-use crate::record::{RunRecord, SUMMARY_SCHEMA_VERSION, Sample, Summary, slider_figures};
+use crate::record::{RunRecord, SUMMARY_SCHEMA_VERSION, Sample, Seen, Summary, slider_figures};
 
 /// Everything that defines one run.
 #[derive(Clone, Debug)]
@@ -98,31 +97,11 @@ fn param_json(p: &Param) -> serde_json::Value {
 /// fails while running stops the run after a ramp-down; the record keeps every tick up to then and
 /// the summary says what failed and when.
 pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
-    for (what, v) in [
-        ("duration", spec.duration_s),
-        ("hold", spec.hold_s),
-        ("discard", spec.discard_s),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(LabError::Invalid {
-                what,
-                expected: "zero or a positive time in s",
-                found: v.to_string(),
-            });
-        }
-    }
     let dt = match spec.rig.plant {
         sim_plant::PlantKind::Rapier => spec.rig.settings.rapier.dt_s,
         sim_plant::PlantKind::Reduced => spec.rig.settings.reduced.dt_s,
     };
-    check_motion(&spec.platform, &spec.motion, spec.duration_s, 1.0 / dt)?;
-    let mut params = spec.controller.defaults()?;
-    params
-        .apply(&spec.overrides)
-        .map_err(|reason| ControlError::Param {
-            controller: spec.controller.name(),
-            reason,
-        })?;
+    let params = checked(spec, dt)?;
     let plan = Arc::new(Plan::new(
         spec.platform.clone(),
         spec.motion.clone(),
@@ -140,9 +119,7 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
     let (samples, outcome, backend_name) = match spec.backend {
         BackendChoice::Sim => {
             let mut b = SimBackend::new(rig, spec.rig.plant.name());
-            let (s, o) = drive_loop(&mut b, controller.as_mut(), &plan, steps, |b| {
-                b.rig().read().instruments.clone()
-            });
+            let (s, o) = drive_loop(&mut b, controller.as_mut(), &plan, steps, |b| seen(b.rig()));
             (s, o, sim_control::Backend::name(&b).to_string())
         }
         BackendChoice::EmulatedDrives => {
@@ -154,22 +131,77 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
             let limits = Limits::for_platform(&spec.platform);
             let mut b = Supervisor::new(drives, limits, Some(plan.clone()));
             let (s, o) = drive_loop(&mut b, controller.as_mut(), &plan, steps, |b| {
-                b.inner_ref()
-                    .process_ref()
-                    .plant
-                    .0
-                    .read()
-                    .instruments
-                    .clone()
+                seen(&b.inner_ref().process_ref().plant.0)
             });
             (s, o, sim_control::Backend::name(&b).to_string())
         }
     };
+    Ok(record(spec, &params, dt, backend_name, samples, outcome))
+}
+
+/// Runs `spec`'s controller along its motion on a back end that is not the simulated rig (the
+/// EtherCAT drives), configured and activated here: the same checks, plan, controller and closed
+/// loop as [`run_motion`], and the same record. A rig has no instruments in the drives' data and no
+/// true pose: those columns are NaN (the interferometer and accelerometer are read by the lab's own
+/// acquisition).
+pub fn run_on_backend<B: Backend>(spec: &RunSpec, backend: &mut B) -> Result<RunRecord, LabError> {
+    let dt = backend.period_s();
+    let params = checked(spec, dt)?;
+    let plan = Arc::new(Plan::new(
+        spec.platform.clone(),
+        spec.motion.clone(),
+        spec.hold_s,
+    ));
+    let mut controller = spec.controller.build(&params, &plan, dt)?;
+    let steps = ((spec.hold_s + spec.duration_s) / dt).round() as usize;
+    let (samples, outcome) = drive_loop(backend, controller.as_mut(), &plan, steps, |_| {
+        Seen::unmeasured()
+    });
+    let name = backend.name().to_string();
+    Ok(record(spec, &params, dt, name, samples, outcome))
+}
+
+/// The times, the motion at servo period `dt` and the controller's parameters (defaults with the
+/// overrides), checked before anything runs.
+fn checked(spec: &RunSpec, dt: f64) -> Result<sim_control::Params, LabError> {
+    for (what, v) in [
+        ("duration", spec.duration_s),
+        ("hold", spec.hold_s),
+        ("discard", spec.discard_s),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(LabError::Invalid {
+                what,
+                expected: "zero or a positive time in s",
+                found: v.to_string(),
+            });
+        }
+    }
+    check_motion(&spec.platform, &spec.motion, spec.duration_s, 1.0 / dt)?;
+    let mut params = spec.controller.defaults()?;
+    params
+        .apply(&spec.overrides)
+        .map_err(|reason| ControlError::Param {
+            controller: spec.controller.name(),
+            reason,
+        })?;
+    Ok(params)
+}
+
+/// The record of a run: its samples and their summary.
+fn record(
+    spec: &RunSpec,
+    params: &sim_control::Params,
+    dt: f64,
+    backend: String,
+    samples: Vec<Sample>,
+    outcome: Result<(), RunError>,
+) -> RunRecord {
     let ticks = samples.iter().filter(|s| s.phase == Phase::Control).count();
     let summary = Summary {
         schema_version: SUMMARY_SCHEMA_VERSION,
         controller: spec.controller.name(),
-        backend: backend_name,
+        backend,
         platform: spec.platform.source.clone(),
         motion: spec.motion_label.clone(),
         parameters: params
@@ -191,7 +223,17 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
         window_s: [spec.hold_s + spec.discard_s, spec.hold_s + spec.duration_s],
         sliders: slider_figures(&samples, spec.hold_s + spec.discard_s),
     };
-    Ok(RunRecord { samples, summary })
+    RunRecord { samples, summary }
+}
+
+/// The instruments' reading and the platform's true pose at the rig's present instant.
+fn seen(rig: &Rig) -> Seen {
+    let i = &rig.read().instruments;
+    Seen {
+        interferometer_m: i.interferometer.displacement_m,
+        accelerometer_v: i.accelerometer.voltage_v.into(),
+        pose: rig.true_state().pose,
+    }
 }
 
 /// Runs `steps` ticks of `controller` on `backend`, recording each with the instruments seen at the
@@ -201,7 +243,7 @@ fn drive_loop<B: Backend>(
     controller: &mut dyn sim_control::Controller,
     plan: &Plan,
     steps: usize,
-    instruments: impl Fn(&B) -> InstrumentsReading,
+    instruments: impl Fn(&B) -> Seen,
 ) -> (Vec<Sample>, Result<(), RunError>) {
     let mut samples = Vec::with_capacity(steps + 64);
     let outcome = run_closed_loop(

@@ -360,3 +360,169 @@ fn a_deadline_miss_trips() {
         matches!(s.trips[0].reason, TripReason::Deadline { elapsed_s } if (elapsed_s - 0.5e-3).abs() < 1e-12)
     );
 }
+
+/// A frame comes back with drive 6 missing from the working counter (it neither read nor wrote its
+/// process data): the cycle's data are not fresh, the supervisor trips at once, ramps down and keeps
+/// the record, naming the counter found and expected.
+#[test]
+fn a_short_working_counter_trips_as_stale_process_data() {
+    let p = plan(0.01);
+    let mut s = Supervisor::new(
+        emulated(&p),
+        Limits::for_platform(&p.platform),
+        Some(p.clone()),
+    );
+    let (errors, stopped) = run(&mut s, &p, 3000, |k, s| {
+        if k == 1200 {
+            s.inner().process().short_wkc = 1;
+        }
+    });
+    assert_eq!(errors.len(), 1200, "stopped on the first short counter");
+    let msg = stopped.expect("stopped");
+    assert!(msg.contains("working counter 15, expected 18"), "{msg}");
+    let trip = s.trips.last().expect("a trip");
+    assert!(
+        matches!(&trip.reason, TripReason::Backend { message } if message.contains("working counter 15")),
+        "{:?}",
+        trip.reason
+    );
+    assert!(
+        (trip.time_s - (0.6 + 3.0 * PERIOD_S)).abs() < 1e-9,
+        "at t = {}",
+        trip.time_s
+    );
+    assert_eq!(trip.ramp.len(), 40, "20 ms of ramp at 0.5 ms");
+    assert!(trip.ramp.last().expect("ramp").1.total_n().amax() < 1e-12);
+    assert!(s.is_latched());
+    assert_eq!(s.lifecycle(), sim_control::Lifecycle::Inactive, "disabled");
+}
+
+/// A back end whose readings stop advancing after `freeze_at` writes: the data it returns are old.
+struct Freezing {
+    inner: SimBackend,
+    writes: usize,
+    freeze_at: usize,
+    frozen: Option<sim_control::BackendState>,
+}
+
+impl Backend for Freezing {
+    fn name(&self) -> &str {
+        "freezing"
+    }
+    fn period_s(&self) -> f64 {
+        self.inner.period_s()
+    }
+    fn lifecycle(&self) -> sim_control::Lifecycle {
+        self.inner.lifecycle()
+    }
+    fn configure(&mut self) -> Result<(), sim_control::BackendError> {
+        self.inner.configure()
+    }
+    fn activate(&mut self) -> Result<(), sim_control::BackendError> {
+        self.inner.activate()
+    }
+    fn deactivate(&mut self) -> Result<(), sim_control::BackendError> {
+        self.inner.deactivate()
+    }
+    fn read(&mut self) -> Result<sim_control::BackendState, sim_control::BackendError> {
+        let s = self.inner.read()?;
+        if self.writes >= self.freeze_at {
+            return Ok(*self.frozen.get_or_insert(s));
+        }
+        Ok(s)
+    }
+    fn write(&mut self, c: &Command) -> Result<(), sim_control::BackendError> {
+        self.writes += 1;
+        self.inner.write(c)
+    }
+}
+
+/// Readings that stop advancing after a write (process data that no longer arrive, silently) trip
+/// the supervisor's freshness check on the second frozen reading: the first is the last fresh one.
+#[test]
+fn a_reading_that_does_not_advance_after_a_write_trips_as_stale() {
+    let p = plan(0.01);
+    let backend = Freezing {
+        inner: SimBackend::new(rig(&p), "rapier"),
+        writes: 0,
+        freeze_at: 1000,
+        frozen: None,
+    };
+    let mut s = Supervisor::new(backend, Limits::for_platform(&p.platform), Some(p.clone()));
+    let (errors, stopped) = run(&mut s, &p, 3000, |_, _| {});
+    assert!(stopped.is_some());
+    assert_eq!(
+        errors.len(),
+        1001,
+        "the frozen reading is caught at the next tick"
+    );
+    let trip = s.trips.last().expect("a trip");
+    let TripReason::Stale { time_s, previous_s } = trip.reason else {
+        panic!("{:?}", trip.reason);
+    };
+    assert_eq!(time_s, previous_s, "the time did not advance");
+    assert!(
+        (time_s - 1000.0 * PERIOD_S).abs() < 1e-9,
+        "frozen at t = {time_s}"
+    );
+    assert!(s.is_latched());
+}
+
+/// The heartbeat: readings more than the bound apart (a stalled controller, a skipped cycle) trip
+/// the supervisor, which ramps down and disables; readings within it do not.
+#[test]
+fn a_loop_that_misses_its_heartbeat_trips() {
+    let p = plan(0.0);
+    let now = Arc::new(Mutex::new(0.0));
+    let limits = Limits::for_platform(&p.platform).real_time(PERIOD_S);
+    assert_eq!(limits.heartbeat_s, Some(2.0 * PERIOD_S));
+    let mut s = Supervisor::new(SimBackend::new(rig(&p), "rapier"), limits, None)
+        .with_clock(Box::new(FakeClock(now.clone())));
+    s.configure().expect("configure");
+    s.activate().expect("activate");
+    let statics =
+        sim_model::dynamics::static_forces(&p.platform, &p.platform.home).expect("statics");
+    let hold = Command {
+        feedback_n: statics,
+        feedforward_n: Vector6::zeros(),
+    };
+    for _ in 0..10 {
+        s.read().expect("in time");
+        *now.lock().expect("clock") += 0.1e-3;
+        s.write(&hold).expect("within the deadline");
+        *now.lock().expect("clock") += 0.4e-3;
+    }
+    // The controller stalls for 2.5 ms: the next reading is 2.6 ms after the last.
+    *now.lock().expect("clock") += 2.5e-3;
+    let e = s.read().expect_err("heartbeat missed").to_string();
+    assert!(e.contains("Heartbeat"), "{e}");
+    let trip = s.trips.last().expect("a trip");
+    let TripReason::Heartbeat { gap_s, limit_s } = trip.reason else {
+        panic!("{:?}", trip.reason);
+    };
+    assert!(
+        (gap_s - 3.0e-3).abs() < 1e-12 && limit_s == 1e-3,
+        "{gap_s} {limit_s}"
+    );
+    assert_eq!(trip.ramp.len(), 40);
+    assert!((trip.ramp[0].1.feedback_n - statics * (1.0 - 1.0 / 40.0)).amax() < 1e-12);
+    assert_eq!(s.lifecycle(), sim_control::Lifecycle::Inactive, "disabled");
+    assert!(s.is_latched());
+}
+
+/// Drives whose own process-data watchdog is off would keep their last torque if the host hung:
+/// the adapter refuses to configure them, naming the watchdog.
+#[test]
+fn the_adapter_refuses_drives_without_a_watchdog() {
+    let p = plan(0.0);
+    let mut b = emulated(&p);
+    b.process().watchdog_cycles = 0;
+    let e = b.configure().expect_err("no watchdog").to_string();
+    assert!(e.contains("watchdog is off"), "{e}");
+    let mut b = emulated(&p);
+    assert_eq!(
+        sim_drive::ProcessImage::watchdog_cycles(b.process_ref()),
+        Some(10)
+    );
+    b.configure().expect("with the watchdog");
+}

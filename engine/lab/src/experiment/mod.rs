@@ -9,12 +9,16 @@ mod runner;
 mod spec;
 
 pub use report::{
-    CalibrationRow, PaperTable2, calibration_report, calibration_rows, paper_table2_report,
+    CalibrationRow, METRIC_NAMES, PaperTable2, calibration_report, calibration_rows,
+    paper_table2_report,
 };
+/// The content hash the results and the dry-run gate (`crate::gate`) use.
+pub(crate) use results::fnv1a_hex;
 pub use results::{PointResult, Results, merge, read_results};
-pub use runner::{Experiment, Progress, RunOptions, Shard};
+pub use runner::{Experiment, Progress, RecordSink, RunOptions, Shard};
 pub use spec::{
-    EXPERIMENT_SCHEMA_VERSION, Point, PointDecl, describe, expand, parse_value, set_path,
+    EXPERIMENT_SCHEMA_VERSION, FigureSpec, Point, PointDecl, describe, expand, parse_value,
+    set_path, values_match,
 };
 
 /// What is wrong with an experiment, its points, its options or its outputs.

@@ -22,6 +22,37 @@ pub const PAPER_TABLE2_CSV: &str =
 pub const PAPER_RMS_CSV: &str =
     include_str!("../../../../experiments/data/paper_rms_error_slider1.csv");
 
+/// The metric names [`point_metrics`] can give (`<c>` in `column_<c>_...` is x, y or z).
+pub const METRIC_NAMES: &[&str] = &[
+    "peak_error_max_m",
+    "rms_error_max_m",
+    "harmonic_distortion",
+    "transverse_ratio",
+    "transverse_ratio_raw",
+    "sensitivity_v_per_m_s2",
+    "sensitivity_phase_rad",
+    "sensitivity_expanded_uncertainty_v_per_m_s2",
+    "sensitivity_phase_expanded_uncertainty_rad",
+    "acceleration_amplitude_m_s2",
+    "true_sensitivity_v_per_m_s2",
+    "true_phase_rad",
+    "column_<c>_re_v_per_m_s2",
+    "column_<c>_im_v_per_m_s2",
+    "column_<c>_expanded_uncertainty_v_per_m_s2",
+    "true_column_<c>_re_v_per_m_s2",
+    "true_column_<c>_im_v_per_m_s2",
+];
+
+/// Whether `name` is one of [`METRIC_NAMES`].
+pub fn is_metric_name(name: &str) -> bool {
+    METRIC_NAMES.iter().any(|m| match m.split_once("<c>") {
+        Some((head, tail)) => ["x", "y", "z"]
+            .iter()
+            .any(|c| name == format!("{head}{c}{tail}")),
+        None => *m == name,
+    })
+}
+
 /// Scalar metrics of one run (names carry units; ratios are fractions):
 /// - `peak_error_max_m`, `rms_error_max_m`: the worst slider's;
 /// - for a translation: `transverse_ratio` (eq. 29 of the platform's motion: the accelerometer's

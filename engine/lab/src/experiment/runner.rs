@@ -13,8 +13,9 @@ use std::sync::{Arc, Mutex};
 
 use super::results::{PointResult, RESULTS_SCHEMA_VERSION, Results, fnv1a_hex, read_results};
 use super::spec::{Point, PointDecl, check_decl, describe, expand, parse_value, set_path};
-use super::{ExperimentError, report};
+use super::{ExperimentError, METRIC_NAMES, report};
 use crate::choice::ControllerChoice;
+use crate::record::RunRecord;
 use crate::run::{RunSpec, run_motion};
 
 /// `K/N`: the K-th of N shards (1-based); a point belongs to shard (index mod N) + 1.
@@ -75,6 +76,9 @@ pub enum Progress<'a> {
 }
 
 /// A loaded experiment: its declaration (after `--set`), its points, its controllers compiled once.
+/// What [`Experiment::run_with`] hands each point's record to.
+pub type RecordSink<'a> = dyn Fn(&Point, &RunSpec, &RunRecord) -> Result<(), String> + Sync + 'a;
+
 pub struct Experiment {
     pub source: String,
     pub declaration: Value,
@@ -177,6 +181,7 @@ impl Experiment {
             }
         }
         let points = expand(&declaration)?;
+        check_figures(&base.figures, &points, source)?;
         let mut controllers = BTreeMap::new();
         for c in &base.controllers {
             if !controllers.contains_key(&c.script) {
@@ -337,6 +342,18 @@ impl Experiment {
         opts: &RunOptions,
         progress: &(dyn Fn(Progress) + Sync),
     ) -> Result<Results, ExperimentError> {
+        self.run_with(opts, progress, &|_, _, _| Ok(()))
+    }
+
+    /// As [`Experiment::run`], handing each point's whole record to `on_record` as soon as the
+    /// point has run (from the worker thread that ran it), for outputs that need the time series:
+    /// recordings, time-series figures. An error from `on_record` stops the run like a failed write.
+    pub fn run_with(
+        &self,
+        opts: &RunOptions,
+        progress: &(dyn Fn(Progress) + Sync),
+        on_record: &RecordSink<'_>,
+    ) -> Result<Results, ExperimentError> {
         let failures: Vec<String> = self
             .check()
             .into_iter()
@@ -406,7 +423,7 @@ impl Experiment {
         let outcome: Result<(), ExperimentError> = pool.install(|| {
             selected.par_iter().try_for_each(|p| {
                 progress(Progress::Started { point: p });
-                let result = self.run_point(p, opts)?;
+                let result = self.run_point(p, opts, on_record)?;
                 let mut r = results.lock().map_err(|_| poisoned())?;
                 r.points.push(result.clone());
                 r.points.sort_by_key(|x| x.index);
@@ -425,7 +442,12 @@ impl Experiment {
     }
 
     /// Runs one point; a point that fails while running is a failed result, not an error.
-    fn run_point(&self, p: &Point, opts: &RunOptions) -> Result<PointResult, ExperimentError> {
+    fn run_point(
+        &self,
+        p: &Point,
+        opts: &RunOptions,
+        on_record: &RecordSink<'_>,
+    ) -> Result<PointResult, ExperimentError> {
         let failed = |e: String| PointResult {
             index: p.index,
             values: p.values.clone(),
@@ -450,6 +472,10 @@ impl Experiment {
                 problem: e.to_string(),
             })?;
         }
+        on_record(p, &spec, &record).map_err(|problem| ExperimentError::Output {
+            file: format!("the outputs of point {}", p.index),
+            problem,
+        })?;
         let s = &record.summary;
         Ok(PointResult {
             index: p.index,
@@ -461,6 +487,89 @@ impl Experiment {
             metrics: report::point_metrics(&spec, &record),
         })
     }
+}
+
+/// Checks the declared figures against the points: known kinds and metrics, keys that the points
+/// have. A figure whose `where` selects no point is not an error (a `--set` may have narrowed the
+/// sweep): `sim exp` skips it and says so.
+fn check_figures(
+    figures: &[super::spec::FigureSpec],
+    points: &[Point],
+    source: &str,
+) -> Result<(), ExperimentError> {
+    let keys: std::collections::BTreeSet<&str> = points
+        .iter()
+        .flat_map(|p| p.values.keys().map(String::as_str))
+        .collect();
+    let known = keys.iter().copied().collect::<Vec<_>>().join(", ");
+    for (i, f) in figures.iter().enumerate() {
+        let field = |name: &str, problem: String| ExperimentError::Field {
+            context: source.to_string(),
+            path: format!("figures[{i}].{name}"),
+            problem,
+        };
+        let key = |name: &str, k: &str| {
+            if keys.contains(k) {
+                Ok(())
+            } else {
+                Err(field(
+                    name,
+                    format!("no point has a value `{k}`; the swept keys are: {known}"),
+                ))
+            }
+        };
+        let metric = |name: &str, m: &str| {
+            if report::is_metric_name(m) {
+                Ok(())
+            } else {
+                Err(field(
+                    name,
+                    format!(
+                        "expected a metric name ({}), found `{m}`",
+                        METRIC_NAMES.join(", ")
+                    ),
+                ))
+            }
+        };
+        match f.kind.as_str() {
+            "metric" => {
+                key("x", &f.x)?;
+                metric("y", &f.y)?;
+                for (name, m) in [("error", &f.error), ("reference", &f.reference)] {
+                    if let Some(m) = m {
+                        metric(name, m)?;
+                    }
+                }
+            }
+            "series" => {
+                if f.y != "following_error" && f.y != "command" {
+                    return Err(field(
+                        "y",
+                        format!(
+                            "expected \"following_error\" or \"command\", found \"{}\"",
+                            f.y
+                        ),
+                    ));
+                }
+            }
+            other => {
+                return Err(field(
+                    "kind",
+                    format!("expected \"metric\" or \"series\", found \"{other}\""),
+                ));
+            }
+        }
+        for k in &f.series {
+            key("series", k)?;
+        }
+        if let Some(k) = &f.panel {
+            key("panel", k)?;
+        }
+        for k in f.filter.keys() {
+            key("where", k)?;
+        }
+    }
+    Ok(())
 }
 
 fn poisoned() -> ExperimentError {

@@ -65,6 +65,65 @@ pub struct ReportSpec {
     pub compare: Vec<String>,
 }
 
+/// A figure `sim exp` draws into `DIR/figures/` after the run.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FigureSpec {
+    /// "metric": a metric of every point against a swept value (one line per series);
+    /// "series": the time series of the points `where` selects, per slider ("following_error" or
+    /// "command" as `y`).
+    pub kind: String,
+    /// The figure's title; also names its file.
+    pub title: String,
+    /// metric: the swept key on the x axis, e.g. "motion.amplitude_mm".
+    #[serde(default)]
+    pub x: String,
+    /// metric: a metric name of results.json (e.g. "transverse_ratio"); series: "following_error"
+    /// or "command".
+    pub y: String,
+    /// Keys whose values split the points into series; the controller's label by default.
+    #[serde(default = "default_figure_series")]
+    pub series: Vec<String>,
+    /// A key whose every value gets a panel of its own, e.g. "motion.axis".
+    #[serde(default)]
+    pub panel: Option<String>,
+    /// Only the points with these values, by dotted key.
+    #[serde(default, rename = "where")]
+    pub filter: BTreeMap<String, Value>,
+    /// A logarithmic x axis (frequencies).
+    #[serde(default)]
+    pub log_x: bool,
+    /// metric: the metric giving each point's error bar (its half-width, e.g. an expanded
+    /// uncertainty in the y metric's unit).
+    #[serde(default)]
+    pub error: Option<String>,
+    /// metric: a metric drawn as a dashed line beside the measured points (e.g. the configured
+    /// sensor's true value).
+    #[serde(default)]
+    pub reference: Option<String>,
+}
+
+fn default_figure_series() -> Vec<String> {
+    vec!["controller".into()]
+}
+
+impl FigureSpec {
+    /// Whether a point with these values is one this figure shows.
+    pub fn selects(&self, values: &BTreeMap<String, Value>) -> bool {
+        values_match(values, &self.filter)
+    }
+}
+
+/// Whether a point's `values` have every value of `filter` (numbers compared as numbers, so 1 and
+/// 1.0 match).
+pub fn values_match(values: &BTreeMap<String, Value>, filter: &BTreeMap<String, Value>) -> bool {
+    filter.iter().all(|(k, v)| match (values.get(k), v) {
+        (Some(Value::Number(a)), Value::Number(b)) => a.as_f64() == b.as_f64(),
+        (Some(a), b) => a == b,
+        (None, _) => false,
+    })
+}
+
 /// Fields every point has (the declaration without its sweep).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -114,6 +173,9 @@ pub struct PointDecl {
     pub repeats: u64,
     #[serde(default)]
     pub report: Option<ReportSpec>,
+    /// Figures drawn after the run (experiments/README.md); a default one when none is declared.
+    #[serde(default)]
+    pub figures: Vec<FigureSpec>,
     /// Declared for the whole experiment, ignored per point.
     #[serde(default)]
     pub sweep: BTreeMap<String, Vec<Value>>,

@@ -1,0 +1,191 @@
+//! Figures written by `sim run` and `sim exp` into `DIR/figures/`. Without a graphics adapter the
+//! numbers are still all written, and the run says plainly that figures were skipped and why.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use sim_figures::{
+    Figure, Offscreen, SeriesKind, default_figure_spec, metric_figure, series_figure, slug,
+};
+use sim_lab::RunRecord;
+use sim_lab::experiment::{Experiment, FigureSpec, Point, Results, describe};
+
+/// What became of the figures.
+#[derive(Debug, Default)]
+pub struct Written {
+    /// (title, file) of every figure written.
+    pub files: Vec<(String, PathBuf)>,
+    /// Why figures were not drawn (no adapter, a write failing), if they were not.
+    pub skipped: Option<String>,
+    /// The adapter that drew them.
+    pub adapter: Option<String>,
+    /// Figures left out, and why (no point selected, no time series kept).
+    pub notes: Vec<String>,
+}
+
+/// Renders `figures` into `dir/figures/NN-<slug>.png`.
+pub fn write(figures: &[Figure], dir: &Path) -> Written {
+    let mut out = Written::default();
+    if figures.is_empty() {
+        return out;
+    }
+    let mut off = match Offscreen::new() {
+        Ok(o) => o,
+        Err(e) => {
+            out.skipped = Some(e.to_string());
+            return out;
+        }
+    };
+    out.adapter = Some(off.adapter.clone());
+    let folder = dir.join("figures");
+    if let Err(e) = std::fs::create_dir_all(&folder) {
+        out.skipped = Some(format!("{}: {e}", folder.display()));
+        return out;
+    }
+    for (i, fig) in figures.iter().enumerate() {
+        let file = folder.join(format!("{:02}-{}.png", i + 1, slug(&fig.title)));
+        match sim_figures::save_figure(&mut off, fig, &file) {
+            Ok(_) => out.files.push((fig.title.clone(), file)),
+            Err(e) => {
+                out.skipped = Some(e.to_string());
+                return out;
+            }
+        }
+    }
+    out
+}
+
+/// The figures an experiment declares (or its default one), with the series figures' records
+/// taken from `records`; and a note for each figure left out.
+pub fn experiment_figures(
+    exp: &Experiment,
+    results: &Results,
+    records: &BTreeMap<usize, RunRecord>,
+) -> (Vec<Figure>, Vec<String>) {
+    let specs: Vec<FigureSpec> = if exp.base.figures.is_empty() {
+        default_figure_spec(results).into_iter().collect()
+    } else {
+        exp.base.figures.clone()
+    };
+    let mut notes = Vec::new();
+    let figures = specs
+        .iter()
+        .filter_map(|spec| match SeriesKind::parse(&spec.y) {
+            Some(kind) if spec.kind == "series" => {
+                let runs: Vec<(String, &RunRecord)> = results
+                    .points
+                    .iter()
+                    .filter(|p| spec.selects(&p.values))
+                    .filter_map(|p| {
+                        let label = spec
+                            .series
+                            .iter()
+                            .map(|k| p.values.get(k).map(sim_figures::build::value_text).unwrap_or_default())
+                            .collect::<Vec<_>>()
+                            .join(", ");
+                        Some((label, records.get(&p.index)?))
+                    })
+                    .collect();
+                // Points kept by --resume have no time series in memory.
+                (!runs.is_empty()).then(|| {
+                    let subtitle = format!(
+                        "{}: {}",
+                        results.experiment,
+                        describe(&spec.filter)
+                    );
+                    series_figure(&spec.title, &subtitle, kind, &runs)
+                })
+            }
+            _ => Some(metric_figure(spec, results)),
+        }
+        .filter(Figure::has_data)
+        .or_else(|| {
+            notes.push(format!(
+                "\"{}\": no point with {} (completed, with its time series in memory for a series figure)",
+                spec.title,
+                if spec.filter.is_empty() { "data".to_string() } else { describe(&spec.filter) }
+            ));
+            None
+        }))
+        .collect();
+    (figures, notes)
+}
+
+/// Whether any series figure of `exp` shows point `p` (its record is then kept for drawing).
+pub fn wants_record(exp: &Experiment, p: &Point) -> bool {
+    exp.base
+        .figures
+        .iter()
+        .any(|f| f.kind == "series" && f.selects(&p.values))
+}
+
+/// The records kept for series figures, by point index.
+pub type Kept = Mutex<BTreeMap<usize, RunRecord>>;
+
+/// The figures of one `sim run`: following error and commands per slider.
+pub fn run_figures(record: &RunRecord) -> Vec<Figure> {
+    let s = &record.summary;
+    let subtitle = format!(
+        "{} on {}, {}, period {} ms{}",
+        s.controller,
+        s.backend,
+        s.motion,
+        s.servo_period_s * 1e3,
+        if s.status == "completed" {
+            String::new()
+        } else {
+            format!("; FAILED: {}", s.error.clone().unwrap_or_default())
+        }
+    );
+    let runs = [(s.controller.clone(), record)];
+    vec![
+        series_figure(
+            "Following error per slider",
+            &subtitle,
+            SeriesKind::FollowingError,
+            &runs,
+        ),
+        series_figure(
+            "Force command and its feedforward part",
+            &subtitle,
+            SeriesKind::Command,
+            &runs,
+        ),
+    ]
+}
+
+/// The markdown that shows written figures (paths relative to `dir`).
+pub fn markdown(w: &Written, dir: &Path) -> String {
+    let mut md = String::from("## Figures\n\n");
+    if let Some(why) = &w.skipped {
+        md.push_str(&format!("Figures were skipped: {why}.\n\n"));
+    }
+    for n in &w.notes {
+        md.push_str(&format!("Left out: {n}.\n\n"));
+    }
+    for (title, file) in &w.files {
+        let rel = file.strip_prefix(dir).unwrap_or(file);
+        md.push_str(&format!("![{title}]({})\n\n", rel.display()));
+    }
+    if let Some(a) = &w.adapter {
+        md.push_str(&format!("Rendered offscreen with wgpu on {a}.\n"));
+    }
+    md
+}
+
+/// Prints what became of the figures.
+pub fn report(w: &Written) {
+    for n in &w.notes {
+        eprintln!("figure left out: {n}");
+    }
+    if let Some(why) = &w.skipped {
+        eprintln!("figures skipped: {why}; the numbers are all written");
+    } else if !w.files.is_empty() {
+        say!(
+            "wrote {} figures ({})",
+            w.files.len(),
+            w.adapter.clone().unwrap_or_default()
+        );
+    }
+}

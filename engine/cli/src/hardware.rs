@@ -1,0 +1,280 @@
+//! `sim run --backend ethercat`: the same run on the rig, over six EtherCAT drives, behind the
+//! supervisor and the dry-run gate. Without `--arm` it checks everything it can without sending a
+//! frame and says what it would do; with `--arm` it refuses unless the identical run has passed in
+//! simulation (`sim_lab::gate`), then brings the drives up and runs. A simulated `sim run` writes
+//! the gate record that opens it.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use sim_drive::{AdapterConfig, DriveBackend, Supervisor};
+use sim_lab::gate::{GateRecord, SpecGate, check_gate, gate_hash, gate_record, write_gate};
+use sim_lab::{BackendChoice, RunRecord, RunSpec};
+
+/// What `--backend` names: a simulated back end, or the rig.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BackendArg {
+    Lab(BackendChoice),
+    Ethercat,
+}
+
+impl BackendArg {
+    pub fn parse(s: &str) -> Result<BackendArg, String> {
+        match s {
+            "ethercat" => Ok(BackendArg::Ethercat),
+            _ => BackendChoice::parse(s)
+                .map(BackendArg::Lab)
+                .ok_or_else(|| format!("expected sim, emulated or ethercat, found `{s}`")),
+        }
+    }
+
+    /// The simulated back end of the run's spec; the rig's rehearsal is the emulated drives.
+    pub fn lab(self) -> BackendChoice {
+        match self {
+            BackendArg::Lab(b) => b,
+            BackendArg::Ethercat => BackendChoice::EmulatedDrives,
+        }
+    }
+}
+
+/// The rig's options of `sim run`.
+#[derive(clap::Args, Debug)]
+pub struct RigArgs {
+    /// With --backend ethercat: the network interface the drives hang off, e.g. eth0.
+    #[arg(long, value_name = "IFACE")]
+    pub interface: Option<String>,
+    /// With --backend ethercat: enable the drives and run. Without it the run stops after its
+    /// checks and says what it would do (a dry run).
+    #[arg(long)]
+    pub arm: bool,
+    /// Folder of the dry-run gate's records: a simulated run writes DIR/<hash>.json; the rig runs
+    /// only with a passed record of the same hash.
+    #[arg(long, value_name = "DIR", default_value = "gate")]
+    pub gate: PathBuf,
+}
+
+/// The command that rehearses a rig command line in simulation: the same arguments with
+/// `--backend emulated`, without `--arm` and `--interface`.
+pub fn simulation_command(args: &[String]) -> String {
+    let mut out = vec!["sim".to_string()];
+    let mut it = args.iter().skip(1);
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--arm" => {}
+            "--interface" | "--backend" => {
+                it.next();
+            }
+            _ if a.starts_with("--interface=") || a.starts_with("--backend=") => {}
+            _ => out.push(a.clone()),
+        }
+    }
+    out.push("--backend".into());
+    out.push("emulated".into());
+    out.join(" ")
+}
+
+/// Writes the gate record of a simulated run and says where. Only at a cycle the EtherCAT drives
+/// run (a multiple of 62.5 us, at least 250 us): any other run can never be repeated on the rig.
+pub fn write_gate_record(
+    spec: &RunSpec,
+    controller: &str,
+    record: &RunRecord,
+    rig: &RigArgs,
+) -> Result<()> {
+    let gate = SpecGate::of(spec, controller)?;
+    let cycle = sim_ethercat::cycle::sync0_cycle(gate.servo_period_s);
+    if cycle
+        .and_then(sim_ethercat::cycle::interpolation_time)
+        .is_err()
+    {
+        return Ok(());
+    }
+    let r = gate_record(&gate.inputs(spec), record);
+    let path = write_gate(&rig.gate, &r)?;
+    say!(
+        "gate record {} ({}): {}",
+        path.display(),
+        verdict(&r),
+        margins_line(&r)
+    );
+    Ok(())
+}
+
+fn verdict(r: &GateRecord) -> String {
+    match &r.reason {
+        None => "passed".into(),
+        Some(why) => format!("failed: {why}"),
+    }
+}
+
+fn margins_line(r: &GateRecord) -> String {
+    let m = &r.margins;
+    let pc = |x: &sim_lab::gate::Margin| format!("{:.0} %", x.ratio * 100.0);
+    format!(
+        "stroke clearance {:.1} mm (slider {}), of the limits: speed {}, force {}, following error {}, model deviation {}",
+        m.stroke_clearance_mm,
+        m.stroke_slider,
+        pc(&m.speed_m_per_s),
+        pc(&m.force_n),
+        pc(&m.following_error_m),
+        pc(&m.model_deviation_n)
+    )
+}
+
+/// The rig run: checks, the gate, and with `--arm` the run itself.
+pub fn run(
+    spec: &RunSpec,
+    controller: &str,
+    rig: &RigArgs,
+    out: &crate::run::Outputs,
+) -> Result<()> {
+    let Some(interface) = rig.interface.as_deref() else {
+        bail!(
+            "--backend ethercat needs --interface IFACE, the port the drives hang off (e.g. eth0)"
+        );
+    };
+    let gate = SpecGate::of(spec, controller)?;
+    let period_s = gate.servo_period_s;
+    let cycle = sim_ethercat::cycle::sync0_cycle(period_s)?;
+    sim_ethercat::cycle::interpolation_time(cycle)?;
+    sim_model::motion::check_motion(
+        &spec.platform,
+        &spec.motion,
+        spec.duration_s,
+        1.0 / period_s,
+    )?;
+    sim_ethercat::check_interface(interface)?;
+    let inputs = gate.inputs(spec);
+    let hash = gate_hash(&inputs);
+    let segment_cfg = sim_ethercat::SegmentConfig::new(interface, period_s);
+    let mode = if rig.arm {
+        "armed"
+    } else {
+        "dry run, nothing sent"
+    };
+    say!(
+        "rig run ({mode}): {} on EtherCAT {interface}, {}, {} s after a {} s hold, servo period {} us",
+        spec.controller.name(),
+        spec.motion_label,
+        spec.duration_s,
+        spec.hold_s,
+        period_s * 1e6
+    );
+    let refused = |e: sim_lab::gate::GateError| {
+        let rehearse = simulation_command(&std::env::args().collect::<Vec<_>>());
+        let what = if rig.arm {
+            "refused to arm"
+        } else {
+            "--arm would be refused"
+        };
+        anyhow::anyhow!("{what}: {e}; run it in simulation first: {rehearse}")
+    };
+    let passed = check_gate(&rig.gate, &hash).map_err(refused)?;
+    say!(
+        "gate {hash}: passed in simulation on {} ({})",
+        passed.simulated_on,
+        margins_line(&passed)
+    );
+    if !rig.arm {
+        say!(
+            "with --arm: open a raw socket on {interface}, bring six drives to OP (PDOs 0x1600/0x1A00, SYNC0 every {} us, drive watchdog {} ms), enable them in torque mode and run {} ticks behind the supervisor (soft stroke, speed {:.3} m/s, force {:.2} N, following error {} mm, model deviation {} N, deadline {} us, heartbeat {} us)",
+            period_s * 1e6,
+            segment_cfg.watchdog_s * 1e3,
+            ((spec.hold_s + spec.duration_s) / period_s).round(),
+            gate.limits.speed_m_per_s,
+            gate.limits.force_n,
+            gate.limits.following_error_m * 1e3,
+            gate.limits.model_deviation_n,
+            gate.limits.deadline_s.unwrap_or(0.0) * 1e6,
+            gate.limits.heartbeat_s.unwrap_or(0.0) * 1e6,
+        );
+        return Ok(());
+    }
+    armed(spec, &gate, &segment_cfg, out)
+}
+
+/// Brings the segment up, checks the drives' rated current against the platform's scaling, and
+/// runs behind the supervisor.
+fn armed(
+    spec: &RunSpec,
+    gate: &SpecGate,
+    segment_cfg: &sim_ethercat::SegmentConfig,
+    out: &crate::run::Outputs,
+) -> Result<()> {
+    let segment = sim_ethercat::EthercatSegment::open(segment_cfg)?;
+    let scaling =
+        sim_lab::emulated::akd_scaling(&spec.platform, spec.rig.instruments.encoder.resolution_m);
+    for (i, d) in segment.drives.iter().enumerate() {
+        // 1 mA of 0x6075 against the platform's rated current: the per-mille scaling must agree.
+        if (d.rated_current_a - scaling.rated_current_a).abs() > 1e-3 {
+            bail!(
+                "drive {} ({}): motor rated current 0x6075 is {} A, the platform's scaling expects {} A; set the drive's motor data or the platform's currents",
+                i + 1,
+                d.name,
+                d.rated_current_a,
+                scaling.rated_current_a
+            );
+        }
+    }
+    let supported_modes = segment.supported_modes();
+    let name = format!("EtherCAT {}", segment.interface);
+    let drives = DriveBackend::new(
+        segment,
+        AdapterConfig {
+            scaling,
+            period_s: gate.servo_period_s,
+            supported_modes,
+        },
+        &name,
+    );
+    let plan = std::sync::Arc::new(sim_control::Plan::new(
+        spec.platform.clone(),
+        spec.motion.clone(),
+        spec.hold_s,
+    ));
+    let mut b = Supervisor::new(drives, gate.limits.clone(), Some(plan));
+    let record = sim_lab::run_on_backend(spec, &mut b)?;
+    crate::run::print_sliders(&record.summary.sliders);
+    for t in &b.trips {
+        say!("trip at t = {:.4} s: {:?}", t.time_s, t.reason);
+    }
+    crate::run::write_outputs(&record, spec, out)?;
+    if let Some(e) = &record.summary.error {
+        bail!(
+            "the rig run stopped: {e} (the commands were ramped to zero and the drives disabled)"
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_rehearsal_is_the_same_command_on_the_emulated_drives() {
+        let args: Vec<String> = "sim run --controller pid --backend ethercat --interface eth0 --arm --period 0.5ms --set kp_n_per_m=1e5"
+            .split(' ')
+            .map(String::from)
+            .collect();
+        assert_eq!(
+            simulation_command(&args),
+            "sim run --controller pid --period 0.5ms --set kp_n_per_m=1e5 --backend emulated"
+        );
+        let args: Vec<String> = ["sim", "run", "--backend=ethercat", "--interface=eth1"]
+            .map(String::from)
+            .to_vec();
+        assert_eq!(simulation_command(&args), "sim run --backend emulated");
+    }
+
+    #[test]
+    fn the_backend_names_the_three_choices() {
+        assert_eq!(BackendArg::parse("ethercat"), Ok(BackendArg::Ethercat));
+        assert_eq!(
+            BackendArg::parse("emulated").map(BackendArg::lab),
+            Ok(BackendChoice::EmulatedDrives)
+        );
+        let e = BackendArg::parse("can").expect_err("no such back end");
+        assert!(e.contains("ethercat") && e.contains("`can`"), "{e}");
+    }
+}

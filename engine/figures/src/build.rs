@@ -1,0 +1,527 @@
+//! Figures from what runs leave: an experiment's results (a metric against a swept value) and runs'
+//! time series (following error and commands per slider, the paper's Figs. 6-7). Units are chosen
+//! here, at the edge: micrometres, per cent, degrees, mV/(m/s^2).
+
+use std::collections::BTreeMap;
+
+use serde_json::Value;
+use sim_control::run::Phase;
+use sim_lab::RunRecord;
+use sim_lab::experiment::{FigureSpec, PointResult, Results};
+
+use crate::figure::{Figure, Panel, Series, Style};
+
+/// Most points a time series is drawn with; longer ones keep each bucket's minimum and maximum,
+/// so peaks survive.
+pub const MAX_SERIES_POINTS: usize = 4000;
+
+/// How a metric is shown: its axis label (with the unit) and the factor from its SI value.
+pub fn metric_axis(name: &str) -> (String, f64) {
+    let named = |label: &str, unit: &str, scale: f64| (format!("{label} ({unit})"), scale);
+    match name {
+        "peak_error_max_m" => named("peak following error, worst slider", "µm", 1e6),
+        "rms_error_max_m" => named("RMS following error, worst slider", "µm", 1e6),
+        "harmonic_distortion" => named("harmonic distortion", "%", 100.0),
+        "transverse_ratio" => named("transverse vibration ratio", "%", 100.0),
+        "transverse_ratio_raw" => named("transverse ratio of the raw channels", "%", 100.0),
+        "sensitivity_v_per_m_s2" => named("sensitivity", "mV/(m/s²)", 1e3),
+        "sensitivity_phase_rad" => {
+            named("sensitivity phase", "degrees", 180.0 / std::f64::consts::PI)
+        }
+        _ => {
+            let (stem, unit, scale) = if let Some(s) = name.strip_suffix("_v_per_m_s2") {
+                (s, "mV/(m/s²)", 1e3)
+            } else if let Some(s) = name.strip_suffix("_m_s2") {
+                (s, "m/s²", 1.0)
+            } else if let Some(s) = name.strip_suffix("_rad") {
+                (s, "degrees", 180.0 / std::f64::consts::PI)
+            } else if let Some(s) = name.strip_suffix("_m") {
+                (s, "µm", 1e6)
+            } else {
+                (name, "", 1.0)
+            };
+            let label = stem.replace('_', " ");
+            if unit.is_empty() {
+                (label, scale)
+            } else {
+                named(&label, unit, scale)
+            }
+        }
+    }
+}
+
+/// How a swept key is shown on an axis: its label (with the unit) and the factor from its value
+/// as declared.
+pub fn key_axis(key: &str) -> (String, f64) {
+    let stem = key.rsplit('.').next().unwrap_or(key);
+    let (stem, unit, scale) = [
+        ("_mm", "mm", 1.0),
+        ("_deg", "degrees", 1.0),
+        ("_hz", "Hz", 1.0),
+        ("_kg", "kg", 1.0),
+        ("_s", "s", 1.0),
+    ]
+    .iter()
+    .find_map(|(suffix, unit, scale)| stem.strip_suffix(suffix).map(|s| (s, *unit, *scale)))
+    .unwrap_or(if stem.ends_with("error") {
+        // Fractions (a model's relative error) in per cent.
+        (stem, "%", 100.0)
+    } else {
+        (stem, "", 1.0)
+    });
+    let label = stem.replace('_', " ");
+    if unit.is_empty() {
+        (label, scale)
+    } else {
+        (format!("{label} ({unit})"), scale)
+    }
+}
+
+/// A value as a label shows it.
+pub fn value_text(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        Value::Number(n) => n
+            .as_f64()
+            .map(crate::figure::tick_label)
+            .unwrap_or_default(),
+        other => other.to_string(),
+    }
+}
+
+fn series_label(keys: &[String], values: &BTreeMap<String, Value>) -> String {
+    keys.iter()
+        .map(|k| {
+            let v = values.get(k).map(value_text).unwrap_or_default();
+            if k == "controller" {
+                v
+            } else {
+                format!("{} {v}", key_axis(k).0)
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Colours by series label, in the order of first appearance, the same in every panel.
+#[derive(Default)]
+struct Colors(Vec<String>);
+
+impl Colors {
+    fn of(&mut self, label: &str) -> usize {
+        match self.0.iter().position(|l| l == label) {
+            Some(i) => i,
+            None => {
+                self.0.push(label.to_string());
+                self.0.len() - 1
+            }
+        }
+    }
+}
+
+/// The figure `spec` (kind "metric") of `results`: one panel per value of `spec.panel`, one series
+/// per combination of `spec.series`, the points sorted by x. Failed points are left out and
+/// counted in the subtitle.
+pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
+    let (y_label, y_scale) = metric_axis(&spec.y);
+    let (x_label, x_scale) = key_axis(&spec.x);
+    let selected: Vec<&PointResult> = results
+        .points
+        .iter()
+        .filter(|p| spec.selects(&p.values))
+        .collect();
+    let failed = selected.iter().filter(|p| p.status != "completed").count();
+    let mut panels: Vec<(String, Vec<&PointResult>)> = Vec::new();
+    for p in selected.iter().filter(|p| p.status == "completed") {
+        let title = match &spec.panel {
+            Some(k) => format!(
+                "{} {}",
+                key_axis(k).0,
+                p.values.get(k).map(value_text).unwrap_or_default()
+            ),
+            None => String::new(),
+        };
+        match panels.iter_mut().find(|(t, _)| *t == title) {
+            Some((_, ps)) => ps.push(p),
+            None => panels.push((title, vec![p])),
+        }
+    }
+    let mut colors = Colors::default();
+    let x_of = |p: &PointResult| {
+        p.values
+            .get(&spec.x)
+            .and_then(Value::as_f64)
+            .map(|x| x * x_scale)
+    };
+    let panels = panels
+        .into_iter()
+        .map(|(title, points)| {
+            let mut groups: Vec<(String, Vec<&PointResult>)> = Vec::new();
+            for p in points.iter().copied() {
+                let label = series_label(&spec.series, &p.values);
+                match groups.iter_mut().find(|(l, _)| *l == label) {
+                    Some((_, ps)) => ps.push(p),
+                    None => groups.push((label, vec![p])),
+                }
+            }
+            let mut series: Vec<Series> = groups
+                .into_iter()
+                .map(|(name, mut ps)| {
+                    ps.sort_by(|a, b| {
+                        x_of(a)
+                            .partial_cmp(&x_of(b))
+                            .unwrap_or(std::cmp::Ordering::Equal)
+                    });
+                    let mut points = Vec::new();
+                    let mut error = Vec::new();
+                    for p in ps {
+                        if let (Some(x), Some(y)) = (x_of(p), p.metrics.get(&spec.y)) {
+                            points.push([x, y * y_scale]);
+                            let e = spec
+                                .error
+                                .as_ref()
+                                .and_then(|e| p.metrics.get(e))
+                                .map_or(0.0, |e| e * y_scale);
+                            error.push(e);
+                        }
+                    }
+                    if spec.error.is_none() {
+                        error.clear();
+                    }
+                    Series {
+                        color: colors.of(&name),
+                        name,
+                        points,
+                        error,
+                        style: Style::LineMarkers,
+                    }
+                })
+                .collect();
+            if let Some(r) = &spec.reference {
+                let mut pts: Vec<[f64; 2]> = points
+                    .iter()
+                    .filter_map(|p| Some([x_of(p)?, p.metrics.get(r)? * y_scale]))
+                    .collect();
+                pts.sort_by(|a, b| a[0].partial_cmp(&b[0]).unwrap_or(std::cmp::Ordering::Equal));
+                pts.dedup_by(|a, b| a[0] == b[0]);
+                let name = reference_name(r);
+                series.push(Series {
+                    color: 6,
+                    name,
+                    points: pts,
+                    error: Vec::new(),
+                    style: Style::Dashed,
+                });
+            }
+            Panel {
+                title,
+                x_label: x_label.clone(),
+                y_label: y_label.clone(),
+                log_x: spec.log_x,
+                series,
+            }
+        })
+        .collect::<Vec<_>>();
+    let mut subtitle = format!("{}: {}", results.experiment, results.title);
+    if let Some(e) = &spec.error {
+        subtitle.push_str(&format!("; bars: {}", metric_axis(e).0));
+    }
+    if failed > 0 {
+        subtitle.push_str(&format!("; {failed} failed points not shown"));
+    }
+    let columns = if panels.len() > 3 {
+        2
+    } else {
+        panels.len().max(1)
+    };
+    Figure {
+        title: spec.title.clone(),
+        subtitle,
+        panels,
+        columns,
+    }
+}
+
+fn reference_name(metric: &str) -> String {
+    if metric.starts_with("true_") {
+        "configured sensor".into()
+    } else {
+        metric_axis(metric).0
+    }
+}
+
+/// Keeps at most about `max` points of a series: each bucket's minimum and maximum, in time order.
+pub fn decimate_min_max(points: &[[f64; 2]], max: usize) -> Vec<[f64; 2]> {
+    if points.len() <= max || max < 4 {
+        return points.to_vec();
+    }
+    let bucket = points.len().div_ceil(max / 2);
+    let mut out = Vec::with_capacity(max + 2);
+    for chunk in points.chunks(bucket) {
+        let lo = chunk.iter().min_by(|a, b| a[1].total_cmp(&b[1]));
+        let hi = chunk.iter().max_by(|a, b| a[1].total_cmp(&b[1]));
+        if let (Some(lo), Some(hi)) = (lo, hi) {
+            if lo[0] <= hi[0] {
+                out.extend([*lo, *hi]);
+            } else {
+                out.extend([*hi, *lo]);
+            }
+        }
+    }
+    out
+}
+
+/// What a time-series figure shows per slider.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SeriesKind {
+    /// q_ref - q (µm).
+    FollowingError,
+    /// The whole command and its feedforward part (N).
+    Command,
+}
+
+impl SeriesKind {
+    pub fn parse(s: &str) -> Option<SeriesKind> {
+        match s {
+            "following_error" => Some(SeriesKind::FollowingError),
+            "command" => Some(SeriesKind::Command),
+            _ => None,
+        }
+    }
+}
+
+/// Six panels, one per slider, of `kind` over time for each labelled run: the measurement window
+/// (the hold and the discarded cycles left out), with time from the start of the motion, and the
+/// ramp-down of a failed run included.
+pub fn series_figure(
+    title: &str,
+    subtitle: &str,
+    kind: SeriesKind,
+    runs: &[(String, &RunRecord)],
+) -> Figure {
+    let mut colors = Colors::default();
+    let panels = (0..6)
+        .map(|i| {
+            let mut series = Vec::new();
+            for (label, record) in runs {
+                // The measurement window (the discarded start transient left out), and a failed
+                // run's ramp-down after it.
+                let t0 = record.summary.hold_s;
+                let from = record.summary.window_s[0];
+                let shown = record
+                    .samples
+                    .iter()
+                    .filter(|s| s.time_s >= from - sim_lab::record::WINDOW_TOLERANCE_S);
+                match kind {
+                    SeriesKind::FollowingError => {
+                        let pts: Vec<[f64; 2]> =
+                            shown.map(|s| [s.time_s - t0, s.error_m[i] * 1e6]).collect();
+                        series.push(Series {
+                            color: colors.of(label),
+                            name: label.clone(),
+                            points: decimate_min_max(&pts, MAX_SERIES_POINTS),
+                            error: Vec::new(),
+                            style: Style::Line,
+                        });
+                    }
+                    SeriesKind::Command => {
+                        let samples: Vec<_> = shown
+                            .filter(|s| s.phase == Phase::Control || s.phase == Phase::RampDown)
+                            .collect();
+                        let total: Vec<[f64; 2]> = samples
+                            .iter()
+                            .map(|s| [s.time_s - t0, s.feedback_n[i] + s.feedforward_n[i]])
+                            .collect();
+                        let ff: Vec<[f64; 2]> = samples
+                            .iter()
+                            .map(|s| [s.time_s - t0, s.feedforward_n[i]])
+                            .collect();
+                        let c = colors.of(label);
+                        series.push(Series {
+                            color: c,
+                            name: format!("{label}: command"),
+                            points: decimate_min_max(&total, MAX_SERIES_POINTS),
+                            error: Vec::new(),
+                            style: Style::Line,
+                        });
+                        if ff.iter().any(|p| p[1] != 0.0) {
+                            series.push(Series {
+                                color: c,
+                                name: format!("{label}: feedforward part"),
+                                points: decimate_min_max(&ff, MAX_SERIES_POINTS),
+                                error: Vec::new(),
+                                style: Style::Dashed,
+                            });
+                        }
+                    }
+                }
+            }
+            let y_label = match kind {
+                SeriesKind::FollowingError => "following error (µm)",
+                SeriesKind::Command => "slider force command (N)",
+            };
+            Panel {
+                title: format!("slider {}", i + 1),
+                x_label: "time since the motion started (s)".into(),
+                y_label: y_label.into(),
+                log_x: false,
+                series,
+            }
+        })
+        .collect();
+    Figure {
+        title: title.into(),
+        subtitle: subtitle.into(),
+        panels,
+        columns: 2,
+    }
+}
+
+/// The figure an experiment gets when it declares none: the worst slider's RMS following error
+/// against the first numeric swept value, per controller; none without such a value.
+pub fn default_figure_spec(results: &Results) -> Option<FigureSpec> {
+    let keys: std::collections::BTreeSet<&String> = results
+        .points
+        .iter()
+        .flat_map(|p| {
+            p.values
+                .iter()
+                .filter(|(_, v)| v.is_number())
+                .map(|(k, _)| k)
+        })
+        .collect();
+    let x = keys
+        .iter()
+        .find(|k| !k.ends_with("cycles"))
+        .map(|k| (*k).clone())?;
+    Some(FigureSpec {
+        kind: "metric".into(),
+        title: format!("RMS following error against {}", key_axis(&x).0),
+        x: x.clone(),
+        y: "rms_error_max_m".into(),
+        series: vec!["controller".into()],
+        panel: None,
+        filter: BTreeMap::new(),
+        log_x: x.ends_with("frequency_hz"),
+        error: None,
+        reference: None,
+    })
+}
+
+/// A file name for a figure: its title in lower case, letters and digits, words joined by `-`.
+pub fn slug(title: &str) -> String {
+    let mut out = String::new();
+    for c in title.chars() {
+        if c.is_ascii_alphanumeric() {
+            out.push(c.to_ascii_lowercase());
+        } else if !out.ends_with('-') && !out.is_empty() {
+            out.push('-');
+        }
+    }
+    let out = out.trim_end_matches('-').to_string();
+    if out.is_empty() { "figure".into() } else { out }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn point(index: usize, ctrl: &str, amp: f64, y: f64) -> PointResult {
+        PointResult {
+            index,
+            values: [
+                ("controller".to_string(), json!(ctrl)),
+                ("motion.amplitude_mm".to_string(), json!(amp)),
+            ]
+            .into_iter()
+            .collect(),
+            status: "completed".into(),
+            error: None,
+            window_s: [0.0, 1.0],
+            sliders: Vec::new(),
+            metrics: [("rms_error_max_m".to_string(), y)].into_iter().collect(),
+        }
+    }
+
+    fn results(points: Vec<PointResult>) -> Results {
+        Results {
+            schema_version: 1,
+            experiment: "e".into(),
+            title: "t".into(),
+            source: "s".into(),
+            sim_version: "0".into(),
+            declaration_hash: "h".into(),
+            points_total: points.len(),
+            shard: None,
+            points,
+        }
+    }
+
+    #[test]
+    fn a_metric_figure_groups_by_controller_sorts_by_x_and_converts_units() {
+        let r = results(vec![
+            point(0, "PID", 20.0, 2e-6),
+            point(1, "FF", 20.0, 1e-6),
+            point(2, "PID", 10.0, 1e-6),
+            point(3, "FF", 10.0, 0.5e-6),
+        ]);
+        let spec = default_figure_spec(&r).expect("a numeric key");
+        let fig = metric_figure(&spec, &r);
+        assert_eq!(fig.panels.len(), 1);
+        let s = &fig.panels[0].series;
+        assert_eq!(s.len(), 2);
+        assert_eq!(s[0].name, "PID");
+        assert_eq!(s[0].points, vec![[10.0, 1.0], [20.0, 2.0]]);
+        assert_eq!(s[1].points, vec![[10.0, 0.5], [20.0, 1.0]]);
+        assert_eq!(fig.panels[0].x_label, "amplitude (mm)");
+        assert_eq!(
+            fig.panels[0].y_label,
+            "RMS following error, worst slider (µm)"
+        );
+    }
+
+    #[test]
+    fn failed_points_are_left_out_and_counted() {
+        let mut bad = point(1, "PID", 20.0, 0.0);
+        bad.status = "failed".into();
+        bad.metrics.clear();
+        let r = results(vec![point(0, "PID", 10.0, 1e-6), bad]);
+        let spec = default_figure_spec(&r).expect("a numeric key");
+        let fig = metric_figure(&spec, &r);
+        assert_eq!(fig.panels[0].series[0].points.len(), 1);
+        assert!(fig.subtitle.contains("1 failed"), "{}", fig.subtitle);
+    }
+
+    #[test]
+    fn min_max_decimation_keeps_the_extremes() {
+        let pts: Vec<[f64; 2]> = (0..100_000)
+            .map(|i| {
+                let t = f64::from(i) * 1e-4;
+                [t, if i == 53_211 { 9.0 } else { (t * 7.0).sin() }]
+            })
+            .collect();
+        let d = decimate_min_max(&pts, 1000);
+        assert!(d.len() <= 1002, "{}", d.len());
+        assert!(d.iter().any(|p| p[1] == 9.0));
+        assert!(d.windows(2).all(|w| w[0][0] <= w[1][0]), "time order kept");
+    }
+
+    #[test]
+    fn axis_labels_carry_units() {
+        assert_eq!(key_axis("motion.frequency_hz").0, "frequency (Hz)");
+        assert_eq!(
+            key_axis("params.model_mass_error"),
+            ("model mass error (%)".into(), 100.0)
+        );
+        assert_eq!(
+            metric_axis("transverse_ratio"),
+            ("transverse vibration ratio (%)".into(), 100.0)
+        );
+        assert_eq!(
+            metric_axis("sensitivity_expanded_uncertainty_v_per_m_s2").0,
+            "sensitivity expanded uncertainty (mV/(m/s²))"
+        );
+        assert_eq!(slug("Fig. 8: transverse ratio"), "fig-8-transverse-ratio");
+    }
+}

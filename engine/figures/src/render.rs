@@ -1,0 +1,284 @@
+//! Offscreen rendering of egui drawing code through wgpu into an RGBA image, and PNG files.
+//!
+//! No window and no display: wgpu picks an adapter without a surface. On a machine with no GPU that
+//! is a software rasteriser: Mesa's lavapipe (Vulkan, package mesa-vulkan-drivers) or llvmpipe
+//! (GL through EGL). `WGPU_BACKEND` (vulkan, gl) picks one, `WGPU_ADAPTER_NAME` an adapter by name.
+//! egui_plot sizes its axes from the previous pass, so every frame is run twice before it is drawn.
+
+use std::path::Path;
+
+/// Why nothing could be rendered or written.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// No wgpu adapter: no GPU and no software rasteriser reachable.
+    #[error(
+        "no graphics adapter ({reason}); figures need a GPU or Mesa's software rasterisers \
+         (apt-get install mesa-vulkan-drivers libegl-mesa0), and WGPU_BACKEND=vulkan or gl to pick one"
+    )]
+    NoAdapter { reason: String },
+    #[error("the graphics device failed: {0}")]
+    Device(String),
+    #[error("{file}: {problem}")]
+    Write { file: String, problem: String },
+}
+
+/// An RGBA8 image, rows top to bottom, sRGB.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<u8>,
+}
+
+impl Image {
+    /// The pixel at (x, y).
+    pub fn pixel(&self, x: u32, y: u32) -> [u8; 4] {
+        let i = ((y * self.width + x) * 4) as usize;
+        [
+            self.rgba[i],
+            self.rgba[i + 1],
+            self.rgba[i + 2],
+            self.rgba[i + 3],
+        ]
+    }
+
+    /// Writes the image as a PNG file.
+    pub fn save_png(&self, path: &Path) -> Result<(), RenderError> {
+        let err = |problem: String| RenderError::Write {
+            file: path.display().to_string(),
+            problem,
+        };
+        let file = std::fs::File::create(path).map_err(|e| err(e.to_string()))?;
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
+        enc.set_color(png::ColorType::Rgba);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        let mut w = enc.write_header().map_err(|e| err(e.to_string()))?;
+        w.write_image_data(&self.rgba)
+            .map_err(|e| err(e.to_string()))?;
+        w.finish().map_err(|e| err(e.to_string()))
+    }
+}
+
+/// A wgpu device with egui's renderer, drawing into textures it reads back.
+pub struct Offscreen {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    renderer: egui_wgpu::Renderer,
+    /// The adapter used, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Gl)".
+    pub adapter: String,
+}
+
+const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+
+impl Offscreen {
+    /// Finds an adapter (no surface needed) and opens a device on it: the backends `WGPU_BACKEND`
+    /// names, else Vulkan, then GL (asking GL first would have EGL probe for a Wayland display
+    /// and complain on the console that there is none).
+    pub fn new() -> Result<Offscreen, RenderError> {
+        let tries = match wgpu::Backends::from_env() {
+            Some(b) => vec![b],
+            None => vec![wgpu::Backends::VULKAN, wgpu::Backends::GL],
+        };
+        let mut reasons = Vec::new();
+        let mut found = None;
+        for backends in tries {
+            let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+            desc.backends = backends;
+            let instance = wgpu::Instance::new(desc);
+            match pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+                power_preference: wgpu::PowerPreference::from_env().unwrap_or_default(),
+                ..Default::default()
+            })) {
+                Ok(a) => {
+                    found = Some(a);
+                    break;
+                }
+                Err(e) => reasons.push(format!("{backends:?}: {e}")),
+            }
+        }
+        let adapter = found.ok_or_else(|| RenderError::NoAdapter {
+            reason: reasons.join("; "),
+        })?;
+        let info = adapter.get_info();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("sim figures"),
+            required_limits:
+                wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .map_err(|e| RenderError::Device(e.to_string()))?;
+        let renderer = egui_wgpu::Renderer::new(
+            &device,
+            FORMAT,
+            egui_wgpu::RendererOptions {
+                // Antialiased by egui's feathering; no dithering, so images compare exactly.
+                dithering: false,
+                ..Default::default()
+            },
+        );
+        Ok(Offscreen {
+            device,
+            queue,
+            renderer,
+            adapter: format!("{} ({:?})", info.name, info.backend),
+        })
+    }
+
+    /// Runs `draw` (twice: egui_plot lays its axes out from the pass before) in a light theme on a
+    /// `width` x `height` pixel canvas at `pixels_per_point`, and returns the second pass drawn.
+    pub fn render(
+        &mut self,
+        width: u32,
+        height: u32,
+        pixels_per_point: f32,
+        mut draw: impl FnMut(&mut egui::Ui),
+    ) -> Result<Image, RenderError> {
+        let ctx = egui::Context::default();
+        ctx.set_visuals(egui::Visuals::light());
+        ctx.set_pixels_per_point(pixels_per_point);
+        let input = || egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(
+                egui::Pos2::ZERO,
+                egui::vec2(
+                    width as f32 / pixels_per_point,
+                    height as f32 / pixels_per_point,
+                ),
+            )),
+            max_texture_side: Some(self.device.limits().max_texture_dimension_2d as usize),
+            ..Default::default()
+        };
+        let frame = |ui: &mut egui::Ui| {
+            egui::CentralPanel::default()
+                .frame(egui::Frame::central_panel(ui.style()).fill(egui::Color32::WHITE))
+                .show(ui, |ui| draw(ui));
+        };
+        let mut frame = frame;
+        let mut out = ctx.run_ui(input(), &mut frame);
+        out.append(ctx.run_ui(input(), &mut frame));
+        let ppp = out.pixels_per_point;
+        let primitives = ctx.tessellate(std::mem::take(&mut out.shapes), ppp);
+        let delta = std::mem::take(&mut out.textures_delta);
+        // Each texture's deltas in order (the whole atlas first, then patches).
+        for (id, deltas) in &delta.set {
+            for d in deltas {
+                self.renderer
+                    .update_texture(&self.device, &self.queue, *id, d);
+            }
+        }
+        let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("figure"),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [width, height],
+            pixels_per_point: ppp,
+        };
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("figure"),
+            });
+        let mut buffers = self.renderer.update_buffers(
+            &self.device,
+            &self.queue,
+            &mut encoder,
+            &primitives,
+            &screen,
+        );
+        {
+            let mut pass = encoder
+                .begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("figure"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::WHITE),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                })
+                .forget_lifetime();
+            self.renderer.render(&mut pass, &primitives, &screen);
+        }
+        // Rows of the copy are padded to wgpu's alignment.
+        let row = width * 4;
+        let padded =
+            row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("figure readback"),
+            size: u64::from(padded) * u64::from(height),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded),
+                    rows_per_image: Some(height),
+                },
+            },
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+        );
+        buffers.push(encoder.finish());
+        self.queue.submit(buffers);
+        let slice = readback.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Device(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| RenderError::Device(e.to_string()))?
+            .map_err(|e| RenderError::Device(e.to_string()))?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| RenderError::Device(e.to_string()))?;
+        let mut rgba = Vec::with_capacity((row * height) as usize);
+        for r in 0..height as usize {
+            let start = r * padded as usize;
+            rgba.extend_from_slice(&data[start..start + row as usize]);
+        }
+        drop(data);
+        readback.unmap();
+        for id in &delta.free {
+            self.renderer.free_texture(id);
+        }
+        Ok(Image {
+            width,
+            height,
+            rgba,
+        })
+    }
+}

@@ -1,0 +1,418 @@
+//! The dry-run gate: the rig back end refuses to arm unless the identical run has passed in
+//! simulation. "Identical" is a content hash ([`gate_hash`]) of the controller's source text, its
+//! parameters after overrides, the motion (with its hold and duration), the platform description,
+//! the supervisor's limits and the servo period. A simulated run writes a [`GateRecord`]: the hash,
+//! what it covers, the margins it kept to every supervisor limit, and the verdict. The rig path
+//! reads it back with [`check_gate`].
+//!
+//! Records live in one folder, one file per hash: `DIR/<hash>.json` (`sim run --gate DIR`, default
+//! `gate/`). A later simulated run of the same inputs overwrites the record, so a run that fails
+//! after one that passed closes the gate again.
+
+use nalgebra::Vector6;
+use serde::{Deserialize, Serialize};
+use sim_control::run::Phase;
+use sim_control::{Param, Plan};
+use sim_drive::Limits;
+use sim_model::dynamics::inverse_dynamics;
+use sim_model::{Motion, Platform};
+use sim_script::BUILTIN_SCRIPTS;
+use std::path::{Path, PathBuf};
+
+use crate::experiment::fnv1a_hex;
+use crate::record::{RunRecord, write_atomic};
+use crate::run::RunSpec;
+
+/// Version of the gate record's layout and of the hashed text; a change closes every gate.
+pub const GATE_SCHEMA_VERSION: u32 = 1;
+
+/// A gate that does not open, or a record that cannot be written.
+#[derive(Debug, thiserror::Error)]
+pub enum GateError {
+    #[error("no gate record {path} for hash {hash}: this run has not passed in simulation")]
+    Missing { hash: String, path: String },
+    #[error("gate record {path} for hash {hash} says the simulated run failed: {reason}")]
+    Failed {
+        hash: String,
+        path: String,
+        reason: String,
+    },
+    #[error("gate record {path}: {problem}")]
+    Unreadable { path: String, problem: String },
+    #[error("controller {controller}: {problem}")]
+    Controller { controller: String, problem: String },
+}
+
+/// Everything that makes two runs the same run, as far as the gate is concerned.
+#[derive(Clone, Debug)]
+pub struct GateInputs<'a> {
+    /// The controller as given (`pid`, `native:pid`, a file).
+    pub controller: &'a str,
+    /// Its source text: the script, or the native controller's name.
+    pub controller_source: &'a str,
+    /// Its parameters after overrides.
+    pub parameters: &'a sim_control::Params,
+    pub motion: &'a Motion,
+    pub hold_s: f64,
+    pub duration_s: f64,
+    pub platform: &'a Platform,
+    pub limits: &'a Limits,
+    pub servo_period_s: f64,
+}
+
+/// The limits the rig runs under at `period_s` and the simulation is judged against: the
+/// platform's, with the real-time checks.
+pub fn rig_limits(p: &Platform, period_s: f64) -> Limits {
+    Limits::for_platform(p).real_time(period_s)
+}
+
+/// The source text of a controller as `sim run --controller` resolves it: a native controller's
+/// name, a shipped script's text, or a file's.
+pub fn controller_source(controller: &str) -> Result<String, GateError> {
+    if controller.starts_with("native:") {
+        return Ok(controller.to_string());
+    }
+    if let Some((_, src)) = BUILTIN_SCRIPTS.iter().find(|(n, _)| *n == controller) {
+        return Ok(src.to_string());
+    }
+    std::fs::read_to_string(controller).map_err(|e| GateError::Controller {
+        controller: controller.to_string(),
+        problem: format!("cannot read its source for the gate hash: {e}"),
+    })
+}
+
+/// The text the hash is taken of: one line per input, numbers in Rust's shortest round-trip form,
+/// so equal inputs give equal text and any change shows. The platform's source path is left out
+/// (the same description from another folder is the same platform).
+pub fn gate_text(g: &GateInputs) -> String {
+    let params: Vec<String> = g
+        .parameters
+        .0
+        .iter()
+        .map(|(k, v)| match v {
+            Param::Number(x) => format!("{k}={x:?}"),
+            Param::Bool(b) => format!("{k}={b}"),
+            Param::Text(t) => format!("{k}={t:?}"),
+        })
+        .collect();
+    let mut platform = g.platform.clone();
+    platform.source = String::new();
+    format!(
+        "sim gate v{GATE_SCHEMA_VERSION}\ncontroller: {}\nsource: {:?}\nparameters: {}\nmotion: {:?}\nhold_s: {:?}\nduration_s: {:?}\nplatform: {:?}\nlimits: {:?}\nservo_period_s: {:?}\n",
+        g.controller,
+        g.controller_source,
+        params.join("; "),
+        g.motion,
+        g.hold_s,
+        g.duration_s,
+        platform,
+        g.limits,
+        g.servo_period_s
+    )
+}
+
+/// The content hash of a run (FNV-1a, 16 hex digits).
+pub fn gate_hash(g: &GateInputs) -> String {
+    fnv1a_hex(gate_text(g).as_bytes())
+}
+
+/// The gate inputs of a run that its spec does not hold as such: the controller's source, its
+/// parameters after overrides, the rig limits and the servo period.
+#[derive(Clone, Debug)]
+pub struct SpecGate {
+    pub controller: String,
+    pub source: String,
+    pub parameters: sim_control::Params,
+    pub limits: Limits,
+    pub servo_period_s: f64,
+}
+
+impl SpecGate {
+    /// The gate of `spec`, whose controller was given as `controller` (`pid`, a file, `native:pid`).
+    pub fn of(spec: &RunSpec, controller: &str) -> Result<SpecGate, GateError> {
+        let refuse = |problem: String| GateError::Controller {
+            controller: controller.to_string(),
+            problem,
+        };
+        let mut parameters = spec
+            .controller
+            .defaults()
+            .map_err(|e| refuse(e.to_string()))?;
+        parameters
+            .apply(&spec.overrides)
+            .map_err(|e| refuse(e.to_string()))?;
+        let servo_period_s = match spec.rig.plant {
+            sim_plant::PlantKind::Rapier => spec.rig.settings.rapier.dt_s,
+            sim_plant::PlantKind::Reduced => spec.rig.settings.reduced.dt_s,
+        };
+        Ok(SpecGate {
+            controller: controller.to_string(),
+            source: controller_source(controller)?,
+            parameters,
+            limits: rig_limits(&spec.platform, servo_period_s),
+            servo_period_s,
+        })
+    }
+
+    /// The inputs to hash, borrowing `spec` for the motion and the platform.
+    pub fn inputs<'a>(&'a self, spec: &'a RunSpec) -> GateInputs<'a> {
+        GateInputs {
+            controller: &self.controller,
+            controller_source: &self.source,
+            parameters: &self.parameters,
+            motion: &spec.motion,
+            hold_s: spec.hold_s,
+            duration_s: spec.duration_s,
+            platform: &spec.platform,
+            limits: &self.limits,
+            servo_period_s: self.servo_period_s,
+        }
+    }
+}
+
+/// What a record covers, readable.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Covered {
+    pub controller: String,
+    /// FNV-1a of the controller's source text.
+    pub controller_source_hash: String,
+    pub parameters: Vec<String>,
+    pub motion: String,
+    pub hold_s: f64,
+    pub duration_s: f64,
+    pub platform: String,
+    pub servo_period_s: f64,
+    /// The supervisor limits, as the rig enforces them.
+    pub limits: String,
+}
+
+/// How close a run came to one limit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Margin {
+    /// The peak reached (SI unit of the limit).
+    pub peak: f64,
+    pub limit: f64,
+    /// peak / limit: below 1 keeps clear of the trip.
+    pub ratio: f64,
+    /// The slider (1-6) where the peak was.
+    pub slider: usize,
+}
+
+impl Margin {
+    fn new(peak: f64, limit: f64, slider: usize) -> Margin {
+        Margin {
+            peak,
+            limit,
+            ratio: peak / limit,
+            slider,
+        }
+    }
+}
+
+/// The margins to every supervisor limit over a simulated run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Margins {
+    /// Closest approach of a slider to its soft stroke limit (mm); negative past it.
+    pub stroke_clearance_mm: f64,
+    /// The slider of the closest approach (1-6).
+    pub stroke_slider: usize,
+    /// Peak slider speed (m/s) against the limit.
+    pub speed_m_per_s: Margin,
+    /// Peak command force (N) against the limit.
+    pub force_n: Margin,
+    /// Peak following error (m) against the limit, under control.
+    pub following_error_m: Margin,
+    /// Peak difference between the command and the model's force for the plan (N).
+    pub model_deviation_n: Margin,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    Passed,
+    Failed,
+}
+
+/// A simulated run's record for the gate: written as `DIR/<hash>.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GateRecord {
+    pub schema_version: u32,
+    pub hash: String,
+    pub covers: Covered,
+    /// The back end the simulation ran on.
+    pub simulated_on: String,
+    pub margins: Margins,
+    pub verdict: Verdict,
+    /// Why it failed: the run's error, or the limits it came to.
+    pub reason: Option<String>,
+}
+
+/// The margins of `record` to `limits`, with the model's force along `plan`.
+pub fn margins(record: &RunRecord, plan: &Plan, limits: &Limits) -> Margins {
+    let mut stroke = (f64::INFINITY, 1);
+    let (mut speed, mut force, mut error, mut deviation) = ((0.0, 1), (0.0, 1), (0.0, 1), (0.0, 1));
+    let peak = |acc: &mut (f64, usize), v: &Vector6<f64>| {
+        let i = v.iamax();
+        if v[i].abs() > acc.0 {
+            *acc = (v[i].abs(), i + 1);
+        }
+    };
+    for s in &record.samples {
+        for i in 0..6 {
+            let [lo, hi] = limits.stroke_m[i];
+            let clearance = (s.q_m[i] - lo).min(hi - s.q_m[i]);
+            if clearance < stroke.0 {
+                stroke = (clearance, i + 1);
+            }
+        }
+        peak(&mut speed, &s.q_dot_m_per_s);
+        let total = s.feedback_n + s.feedforward_n;
+        peak(&mut force, &total);
+        if s.phase != Phase::Control {
+            continue;
+        }
+        peak(&mut error, &s.error_m);
+        if let Ok(r) = plan.at(s.time_s)
+            && let Ok(model) = inverse_dynamics(&plan.platform, &r.pose, &r.twist, &r.accel)
+        {
+            peak(&mut deviation, &(total - model));
+        }
+    }
+    Margins {
+        stroke_clearance_mm: stroke.0 * 1e3,
+        stroke_slider: stroke.1,
+        speed_m_per_s: Margin::new(speed.0, limits.speed_m_per_s, speed.1),
+        force_n: Margin::new(force.0, limits.force_n, force.1),
+        following_error_m: Margin::new(error.0, limits.following_error_m, error.1),
+        model_deviation_n: Margin::new(deviation.0, limits.model_deviation_n, deviation.1),
+    }
+}
+
+/// The gate record of a simulated run: passed when the run completed and kept inside every limit.
+pub fn gate_record(g: &GateInputs, record: &RunRecord) -> GateRecord {
+    let plan = Plan::new(g.platform.clone(), g.motion.clone(), g.hold_s);
+    let m = margins(record, &plan, g.limits);
+    let mut over: Vec<String> = Vec::new();
+    if m.stroke_clearance_mm <= 0.0 {
+        over.push(format!(
+            "slider {} reached {:.3} mm past its soft stroke limit",
+            m.stroke_slider, -m.stroke_clearance_mm
+        ));
+    }
+    for (name, x) in [
+        ("speed", &m.speed_m_per_s),
+        ("force", &m.force_n),
+        ("following error", &m.following_error_m),
+        ("model deviation", &m.model_deviation_n),
+    ] {
+        if x.ratio.is_nan() || x.ratio >= 1.0 {
+            over.push(format!(
+                "{name} {:.4e} at slider {} against the limit {:.4e}",
+                x.peak, x.slider, x.limit
+            ));
+        }
+    }
+    let reason = match &record.summary.error {
+        Some(e) => Some(format!("the run stopped: {e}")),
+        None if record.summary.status != "completed" => {
+            Some(format!("the run ended {}", record.summary.status))
+        }
+        None if !over.is_empty() => Some(over.join("; ")),
+        None => None,
+    };
+    GateRecord {
+        schema_version: GATE_SCHEMA_VERSION,
+        hash: gate_hash(g),
+        covers: covered(g),
+        simulated_on: record.summary.backend.clone(),
+        margins: m,
+        verdict: if reason.is_none() {
+            Verdict::Passed
+        } else {
+            Verdict::Failed
+        },
+        reason,
+    }
+}
+
+fn covered(g: &GateInputs) -> Covered {
+    Covered {
+        controller: g.controller.to_string(),
+        controller_source_hash: fnv1a_hex(g.controller_source.as_bytes()),
+        parameters: g
+            .parameters
+            .0
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect(),
+        motion: format!("{:?}", g.motion),
+        hold_s: g.hold_s,
+        duration_s: g.duration_s,
+        platform: g.platform.source.clone(),
+        servo_period_s: g.servo_period_s,
+        limits: format!("{:?}", g.limits),
+    }
+}
+
+/// Where the record of `hash` lives in `dir`.
+pub fn gate_path(dir: &Path, hash: &str) -> PathBuf {
+    dir.join(format!("{hash}.json"))
+}
+
+/// Writes `record` to `dir/<hash>.json` (atomically), creating `dir`.
+pub fn write_gate(dir: &Path, record: &GateRecord) -> Result<PathBuf, GateError> {
+    let path = gate_path(dir, &record.hash);
+    let unwritable = |problem: String| GateError::Unreadable {
+        path: path.display().to_string(),
+        problem,
+    };
+    std::fs::create_dir_all(dir).map_err(|e| unwritable(e.to_string()))?;
+    let json = serde_json::to_string_pretty(record).map_err(|e| unwritable(e.to_string()))?;
+    write_atomic(&path, json.as_bytes()).map_err(|e| unwritable(e.to_string()))?;
+    Ok(path)
+}
+
+/// Opens the gate for `hash`: the record in `dir` must exist, be for this hash and have passed.
+pub fn check_gate(dir: &Path, hash: &str) -> Result<GateRecord, GateError> {
+    let path = gate_path(dir, hash);
+    let shown = path.display().to_string();
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(GateError::Missing {
+                hash: hash.to_string(),
+                path: shown,
+            });
+        }
+        Err(e) => {
+            return Err(GateError::Unreadable {
+                path: shown,
+                problem: e.to_string(),
+            });
+        }
+    };
+    let record: GateRecord = serde_json::from_str(&text).map_err(|e| GateError::Unreadable {
+        path: shown.clone(),
+        problem: format!("not a gate record: {e}"),
+    })?;
+    if record.schema_version != GATE_SCHEMA_VERSION || record.hash != hash {
+        return Err(GateError::Unreadable {
+            path: shown,
+            problem: format!(
+                "expected schema {GATE_SCHEMA_VERSION} and hash {hash}, found schema {} and hash {}",
+                record.schema_version, record.hash
+            ),
+        });
+    }
+    if record.verdict != Verdict::Passed {
+        return Err(GateError::Failed {
+            hash: hash.to_string(),
+            path: shown,
+            reason: record
+                .reason
+                .clone()
+                .unwrap_or_else(|| "no reason recorded".into()),
+        });
+    }
+    Ok(record)
+}
