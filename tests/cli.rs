@@ -609,3 +609,87 @@ fn view_renders_a_screenshot_without_a_display() {
     assert!(!ok && err.contains("nope/results.json"), "{err}");
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
+
+#[test]
+fn an_experiment_reaches_the_rig_only_through_the_gate_of_every_point() {
+    if !std::path::Path::new("/sys/class/net/lo").exists() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("sim-e2e-expgate-{}", std::process::id()));
+    let gate = dir.join("gate");
+    let (out, gate_s) = (
+        dir.join("out").display().to_string(),
+        gate.display().to_string(),
+    );
+    let sets = [
+        "--set",
+        "motion.cycles=1",
+        "--set",
+        "hold_s=0.2",
+        "--set",
+        "servo_period_s=0.5e-3",
+        "--set",
+        "sweep.motion.amplitude_mm=[10,20]",
+        "--set",
+        r#"controllers=[{"label":"PID","script":"pid"}]"#,
+        "--set",
+        "report=null",
+    ];
+    let with = |extra: &[&str]| {
+        let mut a = vec![
+            "exp",
+            "experiments/feedforward.rhai",
+            "--out",
+            &out,
+            "--gate",
+            &gate_s,
+            "--no-figures",
+        ];
+        a.extend(sets);
+        a.extend_from_slice(extra);
+        sim(&a)
+    };
+    // Not rehearsed: both points refused, and the command that rehearses them named.
+    let (ok, stdout, err) = with(&["--backend", "ethercat", "--interface", "lo"]);
+    assert!(!ok, "{stdout}");
+    assert!(
+        err.contains("2 points have not passed in simulation"),
+        "{err}"
+    );
+    assert!(
+        err.contains("--backend emulated") && err.contains("--arm would be refused"),
+        "{err}"
+    );
+    // The rehearsal on the emulated drives writes a gate record per point ...
+    let (ok, stdout, err) = with(&["--backend", "emulated"]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("wrote 2 gate records"), "{stdout}");
+    // ... which opens the gate: the dry run passes every point and sends nothing.
+    let (ok, stdout, err) = with(&["--backend", "ethercat", "--interface", "lo"]);
+    assert!(ok, "{err}");
+    assert_eq!(stdout.matches("gate ok").count(), 2, "{stdout}");
+    assert!(stdout.contains("with --arm"), "{stdout}");
+    // Armed, the points go to the segment one by one; on the loopback no drive answers, and each
+    // point fails with that, and the run with them.
+    let (ok, stdout, err) = with(&["--backend", "ethercat", "--interface", "lo", "--arm"]);
+    assert!(!ok, "{stdout}");
+    assert!(
+        err.contains("no EtherCAT device answered on lo")
+            || err.contains("cannot open a raw socket on lo"),
+        "{err}"
+    );
+    // Another parameter is another run: refused again.
+    let (ok, _, err) = with(&[
+        "--backend",
+        "ethercat",
+        "--interface",
+        "lo",
+        "--set",
+        "params.kp_n_per_m=1e5",
+    ]);
+    assert!(
+        !ok && err.contains("have not passed in simulation"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}

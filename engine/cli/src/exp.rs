@@ -48,11 +48,42 @@ pub struct Args {
     /// Record only the points with this value, KEY=VALUE (repeatable), e.g. motion.amplitude_mm=60.
     #[arg(long = "rerun-where", value_name = "KEY=VALUE", requires = "rerun")]
     pub rerun_where: Vec<String>,
+    /// What the points run on, replacing the declaration's `backend`: sim, emulated, or ethercat
+    /// (the rig, with --interface; every point must have passed in simulation, and nothing moves
+    /// without --arm). A simulated run at a cycle the drives accept writes the gate records.
+    #[arg(long, value_parser = crate::hardware::BackendArg::parse)]
+    pub backend: Option<crate::hardware::BackendArg>,
+    #[command(flatten)]
+    pub rig: crate::hardware::RigArgs,
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let exp = Experiment::load(&args.file, &args.set)?;
+    use crate::hardware::BackendArg;
+    // The rig's points are rehearsed on the emulated drives: the declaration is loaded as that.
+    let mut sets = args.set.clone();
+    if let Some(b) = args.backend {
+        let name = match b.lab() {
+            sim_lab::BackendChoice::Sim => "sim",
+            sim_lab::BackendChoice::EmulatedDrives => "emulated",
+        };
+        sets.push(format!("backend={name}"));
+    }
+    let exp = Experiment::load(&args.file, &sets)?;
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
+    let rig_runner = if args.backend == Some(BackendArg::Ethercat) {
+        let rehearse = std::iter::once(format!("sim exp {}", args.file.display()))
+            .chain(args.set.iter().map(|s| format!("--set '{s}'")))
+            .chain(std::iter::once("--backend emulated".to_string()))
+            .collect::<Vec<_>>()
+            .join(" ");
+        match crate::hardware::experiment(&exp, shard, &args.rig, &rehearse)? {
+            Some(r) => Some(r),
+            // The dry run ends at the gate.
+            None => return Ok(()),
+        }
+    } else {
+        None
+    };
     if args.dry_run {
         say!(
             "{}: {} points ({}), declaration {}",
@@ -88,9 +119,16 @@ pub fn run(args: Args) -> Result<()> {
         out: out.clone(),
         shard,
         resume: args.resume,
-        jobs: args.jobs,
+        // The rig runs one point at a time.
+        jobs: if rig_runner.is_some() {
+            Some(1)
+        } else {
+            args.jobs
+        },
         series: args.series,
     };
+    let on_rig = rig_runner.is_some();
+    let gates = std::sync::atomic::AtomicUsize::new(0);
     let bar = ProgressBar::hidden();
     let started = std::time::Instant::now();
     let progress = |p: Progress| match p {
@@ -125,11 +163,18 @@ pub fn run(args: Args) -> Result<()> {
         Progress::Finished { result, .. } => {
             bar.inc(1);
             if result.status != "completed" {
-                bar.println(format!(
+                let line = format!(
                     "point {} failed: {}",
                     result.index,
                     result.error.clone().unwrap_or_default()
-                ));
+                );
+                // A bar on a terminal prints above itself; without a terminal it draws nothing,
+                // and the line goes straight to stderr.
+                if bar.is_hidden() {
+                    eprintln!("{line}");
+                } else {
+                    bar.println(line);
+                }
             }
         }
     };
@@ -163,6 +208,17 @@ pub fn run(args: Args) -> Result<()> {
                 .map_err(|_| "a worker panicked".to_string())?
                 .insert(p.index, record.clone());
         }
+        if !on_rig
+            && record.summary.status == "completed"
+            && crate::hardware::write_point_gate(
+                spec,
+                &p.controller.script,
+                record,
+                &args.rig.gate,
+            )?
+        {
+            gates.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        }
         if let Some(rec) = &recording
             && values_match(&p.values, &rerun_filter)
         {
@@ -182,8 +238,18 @@ pub fn run(args: Args) -> Result<()> {
         }
         Ok(())
     };
-    let results = exp.run_with(&opts, &progress, &sink)?;
+    let results = match &rig_runner {
+        Some(runner) => exp.run_on(&opts, &progress, &sink, runner.as_ref())?,
+        None => exp.run_with(&opts, &progress, &sink)?,
+    };
     bar.finish_and_clear();
+    let gates = gates.load(std::sync::atomic::Ordering::SeqCst);
+    if gates > 0 {
+        say!(
+            "wrote {gates} gate records to {} (the same points can then run on the rig: --backend ethercat)",
+            args.rig.gate.display()
+        );
+    }
     if let (Some(rec), Some(path)) = (recording, &args.rerun) {
         sim_rerun::finish_recording(rec, path)?;
         say!(
@@ -205,7 +271,7 @@ pub fn run(args: Args) -> Result<()> {
         w
     };
     crate::figures::report(&figures);
-    let mut md = report_md(&exp, &results, &args.set, &text)?;
+    let mut md = report_md(&exp, &results, &sets, &text)?;
     if !args.no_figures {
         md.push('\n');
         md.push_str(&crate::figures::markdown(&figures, &out));

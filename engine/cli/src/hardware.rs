@@ -194,13 +194,32 @@ pub fn run(
 }
 
 /// Brings the segment up, checks the drives' rated current against the platform's scaling, and
-/// runs behind the supervisor.
+/// runs behind the supervisor; prints the table and any trips.
 fn armed(
     spec: &RunSpec,
     gate: &SpecGate,
     segment_cfg: &sim_ethercat::SegmentConfig,
     out: &crate::run::Outputs,
 ) -> Result<()> {
+    let record = armed_record(spec, &gate.limits, gate.servo_period_s, segment_cfg)?;
+    crate::run::print_sliders(&record.summary.sliders);
+    crate::run::write_outputs(&record, spec, out)?;
+    if let Some(e) = &record.summary.error {
+        bail!(
+            "the rig run stopped: {e} (the commands were ramped to zero and the drives disabled)"
+        );
+    }
+    Ok(())
+}
+
+/// The rig run of `spec`: the segment brought up, the drives checked, the run behind the
+/// supervisor; a failure while running is in the record, trips are printed.
+fn armed_record(
+    spec: &RunSpec,
+    limits: &sim_drive::Limits,
+    period_s: f64,
+    segment_cfg: &sim_ethercat::SegmentConfig,
+) -> Result<RunRecord> {
     let segment = sim_ethercat::EthercatSegment::open(segment_cfg)?;
     let scaling =
         sim_lab::emulated::akd_scaling(&spec.platform, spec.rig.instruments.encoder.resolution_m);
@@ -222,7 +241,7 @@ fn armed(
         segment,
         AdapterConfig {
             scaling,
-            period_s: gate.servo_period_s,
+            period_s,
             supported_modes,
         },
         &name,
@@ -232,19 +251,101 @@ fn armed(
         spec.motion.clone(),
         spec.hold_s,
     ));
-    let mut b = Supervisor::new(drives, gate.limits.clone(), Some(plan));
+    let mut b = Supervisor::new(drives, limits.clone(), Some(plan));
     let record = sim_lab::run_on_backend(spec, &mut b)?;
-    crate::run::print_sliders(&record.summary.sliders);
     for t in &b.trips {
         say!("trip at t = {:.4} s: {:?}", t.time_s, t.reason);
     }
-    crate::run::write_outputs(&record, spec, out)?;
-    if let Some(e) = &record.summary.error {
+    Ok(record)
+}
+
+/// Writes the gate record of a simulated experiment point, quietly; whether one was written (only
+/// at a cycle the drives accept).
+pub fn write_point_gate(
+    spec: &RunSpec,
+    controller: &str,
+    record: &RunRecord,
+    dir: &std::path::Path,
+) -> Result<bool, String> {
+    let gate = SpecGate::of(spec, controller).map_err(|e| e.to_string())?;
+    let cycle = sim_ethercat::cycle::sync0_cycle(gate.servo_period_s);
+    if cycle
+        .and_then(sim_ethercat::cycle::interpolation_time)
+        .is_err()
+    {
+        return Ok(false);
+    }
+    write_gate(dir, &gate_record(&gate.inputs(spec), record)).map_err(|e| e.to_string())?;
+    Ok(true)
+}
+
+/// `sim exp --backend ethercat`: every point of the experiment (of the shard) through the gate
+/// first; without `--arm` that is all (a dry run); with it, the points run on the rig one after
+/// the other, each brought up and run as `sim run --backend ethercat --arm` would.
+pub fn experiment(
+    exp: &sim_lab::experiment::Experiment,
+    shard: Option<sim_lab::experiment::Shard>,
+    rig: &RigArgs,
+    rehearse: &str,
+) -> Result<Option<Box<sim_lab::experiment::PointRunner<'static>>>> {
+    let Some(interface) = rig.interface.clone() else {
         bail!(
-            "the rig run stopped: {e} (the commands were ramped to zero and the drives disabled)"
+            "--backend ethercat needs --interface IFACE, the port the drives hang off (e.g. eth0)"
+        );
+    };
+    sim_ethercat::check_interface(&interface)?;
+    let mut refused = Vec::new();
+    let mut period = None;
+    for p in exp
+        .points
+        .iter()
+        .filter(|p| shard.is_none_or(|s| s.contains(p.index)))
+    {
+        let spec = exp.run_spec(p)?;
+        let gate = SpecGate::of(&spec, &p.controller.script)?;
+        sim_ethercat::cycle::interpolation_time(sim_ethercat::cycle::sync0_cycle(
+            gate.servo_period_s,
+        )?)?;
+        period = Some(gate.servo_period_s);
+        let hash = gate_hash(&gate.inputs(&spec));
+        match check_gate(&rig.gate, &hash) {
+            Ok(r) => say!(
+                "gate ok   point {:>4}: {hash} ({})",
+                p.index,
+                margins_line(&r)
+            ),
+            Err(e) => {
+                say!("gate FAIL point {:>4}: {e}", p.index);
+                refused.push(p.index);
+            }
+        }
+    }
+    let what = if rig.arm {
+        "refused to arm"
+    } else {
+        "--arm would be refused"
+    };
+    if !refused.is_empty() {
+        bail!(
+            "{what}: {} points have not passed in simulation (points {:?}); run the experiment in simulation first: {rehearse}",
+            refused.len(),
+            refused
         );
     }
-    Ok(())
+    let period_s = period.unwrap_or_default();
+    if !rig.arm {
+        say!(
+            "every point passed in simulation; with --arm: open a raw socket on {interface}, and for each point bring six drives to OP (SYNC0 every {} us), enable them in torque mode and run it behind the supervisor",
+            period_s * 1e6
+        );
+        return Ok(None);
+    }
+    let cfg = sim_ethercat::SegmentConfig::new(&interface, period_s);
+    let runner = move |spec: &RunSpec| -> Result<RunRecord, String> {
+        let limits = sim_lab::gate::rig_limits(&spec.platform, period_s);
+        armed_record(spec, &limits, period_s, &cfg).map_err(|e| format!("{e:#}"))
+    };
+    Ok(Some(Box::new(runner)))
 }
 
 #[cfg(test)]

@@ -49,6 +49,8 @@ pub struct Viewer {
     pub results_path: String,
     pub results: Option<Results>,
     pub selected_point: Option<usize>,
+    /// The platform file path as typed (empty: the built-in platform).
+    pub platform_path: String,
 }
 
 impl Viewer {
@@ -75,6 +77,7 @@ impl Viewer {
             results_path: results.map(|p| p.display().to_string()).unwrap_or_default(),
             results: None,
             selected_point: None,
+            platform_path: String::new(),
         };
         if results.is_some() {
             v.open_results();
@@ -102,6 +105,26 @@ impl Viewer {
         }
         if let Some(l) = &mut self.live {
             l.advance(wall_s * self.speed, Duration::from_millis(30));
+        }
+    }
+
+    /// Loads `platform_path` (the built-in platform when empty) for the next start; its payload
+    /// becomes the setup's. A bad file goes to `message` with its field or line.
+    pub fn load_platform(&mut self) {
+        let path = self.platform_path.trim();
+        let loaded = if path.is_empty() {
+            Platform::default_platform()
+        } else {
+            Platform::load(Path::new(path))
+        };
+        match loaded {
+            Ok(p) => {
+                self.setup.payload_kg = p.payload.mass_kg;
+                self.setup.platform = p;
+                self.message =
+                    Some("platform loaded: press Start (or Restart) to run on it".into());
+            }
+            Err(e) => self.message = Some(e.to_string()),
         }
     }
 
@@ -144,6 +167,13 @@ impl Viewer {
     fn setup_ui(&mut self, ui: &mut Ui) {
         ui.heading("Setup");
         ui.label(format!("platform: {}", self.setup.platform.source));
+        ui.horizontal(|ui| {
+            ui.text_edit_singleline(&mut self.platform_path)
+                .on_hover_text("a platform description (.toml); empty for the built-in one");
+            if ui.button("Load").clicked() {
+                self.load_platform();
+            }
+        });
         egui::ComboBox::from_label("controller")
             .selected_text(self.setup.controller.clone())
             .show_ui(ui, |ui| {

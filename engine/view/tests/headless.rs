@@ -199,6 +199,24 @@ fn a_results_file_is_browsed_and_a_missing_one_is_named() {
 }
 
 #[test]
+fn a_platform_file_is_loaded_for_the_next_run_and_a_bad_one_is_named() {
+    let mut v = viewer();
+    v.platform_path = format!("{}/../../assets/platform.toml", env!("CARGO_MANIFEST_DIR"));
+    v.load_platform();
+    assert!(
+        v.setup.platform.source.ends_with("platform.toml"),
+        "{}",
+        v.setup.platform.source
+    );
+    v.start();
+    assert!(v.live.is_some(), "{:?}", v.message);
+    v.platform_path = "no/such/platform.toml".into();
+    v.load_platform();
+    let m = v.message.clone().unwrap_or_default();
+    assert!(m.contains("no/such/platform.toml"), "{m}");
+}
+
+#[test]
 fn a_screenshot_renders_the_running_viewer() {
     let mut v = viewer();
     v.camera.exaggeration = 5.0;

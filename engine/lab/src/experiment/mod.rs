@@ -15,7 +15,7 @@ pub use report::{
 /// The content hash the results and the dry-run gate (`crate::gate`) use.
 pub(crate) use results::fnv1a_hex;
 pub use results::{PointResult, Results, merge, read_results};
-pub use runner::{Experiment, Progress, RecordSink, RunOptions, Shard};
+pub use runner::{Experiment, PointRunner, Progress, RecordSink, RunOptions, Shard};
 pub use spec::{
     EXPERIMENT_SCHEMA_VERSION, FigureSpec, Point, PointDecl, describe, expand, parse_value,
     set_path, values_match,

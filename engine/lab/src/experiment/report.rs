@@ -81,6 +81,12 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord) -> BTreeMap<String, f64
         .iter()
         .filter(|x| x.phase == Phase::Control && x.time_s >= s.window_s[0] - WINDOW_TOLERANCE_S)
         .collect();
+    // A rig's record has no instruments (NaN): only the following-error metrics apply.
+    if window.iter().any(|x| {
+        !x.interferometer_m.is_finite() || x.accelerometer_v.iter().any(|v| !v.is_finite())
+    }) {
+        return m;
+    }
     let t: Vec<f64> = window.iter().map(|x| x.time_s).collect();
     let range = whole_periods(&t, f);
     let t = &t[range.clone()];

@@ -75,10 +75,13 @@ pub enum Progress<'a> {
     },
 }
 
-/// A loaded experiment: its declaration (after `--set`), its points, its controllers compiled once.
+/// What makes a point's run from its spec in [`Experiment::run_on`].
+pub type PointRunner<'a> = dyn Fn(&RunSpec) -> Result<RunRecord, String> + Sync + 'a;
+
 /// What [`Experiment::run_with`] hands each point's record to.
 pub type RecordSink<'a> = dyn Fn(&Point, &RunSpec, &RunRecord) -> Result<(), String> + Sync + 'a;
 
+/// A loaded experiment: its declaration (after `--set`), its points, its controllers compiled once.
 pub struct Experiment {
     pub source: String,
     pub declaration: Value,
@@ -354,6 +357,21 @@ impl Experiment {
         progress: &(dyn Fn(Progress) + Sync),
         on_record: &RecordSink<'_>,
     ) -> Result<Results, ExperimentError> {
+        self.run_on(opts, progress, on_record, &|spec| {
+            run_motion(spec).map_err(|e| e.to_string())
+        })
+    }
+
+    /// As [`Experiment::run_with`], with each point's run made by `runner` instead of the
+    /// simulated rig: the EtherCAT rig's runs (`sim exp --backend ethercat --arm`), one at a time
+    /// (`jobs` 1). An error from `runner` is the point's failure.
+    pub fn run_on(
+        &self,
+        opts: &RunOptions,
+        progress: &(dyn Fn(Progress) + Sync),
+        on_record: &RecordSink<'_>,
+        runner: &PointRunner<'_>,
+    ) -> Result<Results, ExperimentError> {
         let failures: Vec<String> = self
             .check()
             .into_iter()
@@ -423,7 +441,7 @@ impl Experiment {
         let outcome: Result<(), ExperimentError> = pool.install(|| {
             selected.par_iter().try_for_each(|p| {
                 progress(Progress::Started { point: p });
-                let result = self.run_point(p, opts, on_record)?;
+                let result = self.run_point(p, opts, on_record, runner)?;
                 let mut r = results.lock().map_err(|_| poisoned())?;
                 r.points.push(result.clone());
                 r.points.sort_by_key(|x| x.index);
@@ -447,6 +465,7 @@ impl Experiment {
         p: &Point,
         opts: &RunOptions,
         on_record: &RecordSink<'_>,
+        runner: &PointRunner<'_>,
     ) -> Result<PointResult, ExperimentError> {
         let failed = |e: String| PointResult {
             index: p.index,
@@ -461,9 +480,9 @@ impl Experiment {
             Ok(s) => s,
             Err(e) => return Ok(failed(e.to_string())),
         };
-        let record = match run_motion(&spec) {
+        let record = match runner(&spec) {
             Ok(r) => r,
-            Err(e) => return Ok(failed(e.to_string())),
+            Err(e) => return Ok(failed(e)),
         };
         if opts.series {
             let dir = opts.out.join("points").join(format!("p{:04}", p.index));
