@@ -78,12 +78,7 @@ pub fn experiment_figures(
                     .iter()
                     .filter(|p| spec.selects(&p.values))
                     .filter_map(|p| {
-                        let label = spec
-                            .series
-                            .iter()
-                            .map(|k| p.values.get(k).map(sim_figures::build::value_text).unwrap_or_default())
-                            .collect::<Vec<_>>()
-                            .join(", ");
+                        let label = sim_figures::build::series_label(&spec.series, &p.values);
                         Some((label, records.get(&p.index)?))
                     })
                     .collect();

@@ -89,7 +89,9 @@ pub fn value_text(v: &Value) -> String {
     }
 }
 
-fn series_label(keys: &[String], values: &BTreeMap<String, Value>) -> String {
+/// The label of a point's series: the values of `keys`, the controller's label as it is and any
+/// other key with its name (`amplitude (mm) 10`).
+pub fn series_label(keys: &[String], values: &BTreeMap<String, Value>) -> String {
     keys.iter()
         .map(|k| {
             let v = values.get(k).map(value_text).unwrap_or_default();

@@ -28,16 +28,19 @@
 //! 0.6 m), the series as f64.
 //!
 //! ```no_run
-//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
-//! # let (platform, record): (sim_model::Platform, sim_lab::RunRecord) = todo!();
-//! let path = std::path::Path::new("out/run.rrd");
-//! let rec = sim_rerun::create_recording(path, "sim run")?;
-//! let opts = sim_rerun::RecordingOptions::default();
-//! let logged = sim_rerun::log_run(&rec, "run", &platform, &record, &opts)?;
-//! sim_rerun::finish_recording(rec, path)?;
-//! println!("{} poses, {} series rows", logged.pose_rows, logged.series_rows);
-//! # Ok(())
-//! # }
+//! /// Writes the run `record` made on `platform` to `out/run.rrd`.
+//! fn record_run(
+//!     platform: &sim_model::Platform,
+//!     record: &sim_lab::RunRecord,
+//! ) -> Result<(), sim_rerun::RerunError> {
+//!     let path = std::path::Path::new("out/run.rrd");
+//!     let rec = sim_rerun::create_recording(path, "sim run")?;
+//!     let opts = sim_rerun::RecordingOptions::default();
+//!     let logged = sim_rerun::log_run(&rec, "run", platform, record, &opts)?;
+//!     sim_rerun::finish_recording(rec, path)?;
+//!     println!("{} poses, {} series rows", logged.pose_rows, logged.series_rows);
+//!     Ok(())
+//! }
 //! ```
 
 #![warn(missing_docs)]
