@@ -210,22 +210,16 @@ pub fn run(args: Args) -> Result<()> {
         }
         if !on_rig
             && record.summary.status == "completed"
-            && crate::hardware::write_point_gate(
-                spec,
-                &p.controller.script,
-                record,
-                &args.rig.gate,
-            )?
+            && crate::hardware::write_point_gate(spec, &p.controller.script, record, &args.rig.gate)
+                .map_err(|e| e.to_string())?
+                .is_some()
         {
             gates.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         }
         if let Some(rec) = &recording
             && values_match(&p.values, &rerun_filter)
         {
-            let opts = sim_rerun::RecordingOptions {
-                instruments: Some(spec.rig.instruments.clone()),
-                ..Default::default()
-            };
+            let opts = crate::run::recording_options(spec);
             sim_rerun::log_run(
                 rec,
                 &format!("points/p{:04}", p.index),

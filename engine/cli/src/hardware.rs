@@ -81,22 +81,14 @@ pub fn write_gate_record(
     record: &RunRecord,
     rig: &RigArgs,
 ) -> Result<()> {
-    let gate = SpecGate::of(spec, controller)?;
-    let cycle = sim_ethercat::cycle::sync0_cycle(gate.servo_period_s);
-    if cycle
-        .and_then(sim_ethercat::cycle::interpolation_time)
-        .is_err()
-    {
-        return Ok(());
+    if let Some((path, r)) = write_point_gate(spec, controller, record, &rig.gate)? {
+        say!(
+            "gate record {} ({}): {}",
+            path.display(),
+            verdict(&r),
+            margins_line(&r)
+        );
     }
-    let r = gate_record(&gate.inputs(spec), record);
-    let path = write_gate(&rig.gate, &r)?;
-    say!(
-        "gate record {} ({}): {}",
-        path.display(),
-        verdict(&r),
-        margins_line(&r)
-    );
     Ok(())
 }
 
@@ -259,24 +251,25 @@ fn armed_record(
     Ok(record)
 }
 
-/// Writes the gate record of a simulated experiment point, quietly; whether one was written (only
-/// at a cycle the drives accept).
+/// Writes the gate record of a simulated run, quietly: the file and the record, or `None` at a
+/// cycle the drives do not accept.
 pub fn write_point_gate(
     spec: &RunSpec,
     controller: &str,
     record: &RunRecord,
     dir: &std::path::Path,
-) -> Result<bool, String> {
-    let gate = SpecGate::of(spec, controller).map_err(|e| e.to_string())?;
+) -> Result<Option<(PathBuf, GateRecord)>, sim_lab::gate::GateError> {
+    let gate = SpecGate::of(spec, controller)?;
     let cycle = sim_ethercat::cycle::sync0_cycle(gate.servo_period_s);
     if cycle
         .and_then(sim_ethercat::cycle::interpolation_time)
         .is_err()
     {
-        return Ok(false);
+        return Ok(None);
     }
-    write_gate(dir, &gate_record(&gate.inputs(spec), record)).map_err(|e| e.to_string())?;
-    Ok(true)
+    let r = gate_record(&gate.inputs(spec), record);
+    let path = write_gate(dir, &r)?;
+    Ok(Some((path, r)))
 }
 
 /// `sim exp --backend ethercat`: every point of the experiment (of the shard) through the gate

@@ -148,6 +148,15 @@ pub struct Outputs {
     pub rerun: Option<PathBuf>,
 }
 
+/// The recording's options for a run of `spec`: the default rates, the instruments where its rig
+/// has them.
+pub fn recording_options(spec: &RunSpec) -> sim_rerun::RecordingOptions {
+    sim_rerun::RecordingOptions {
+        instruments: Some(spec.rig.instruments.clone()),
+        ..Default::default()
+    }
+}
+
 /// Writes `record` as `outputs` asks: timeseries.csv, summary.json and figures/ into the folder, and
 /// the recording. The same for a simulated run and a rig run.
 pub fn write_outputs(record: &RunRecord, spec: &RunSpec, outputs: &Outputs) -> Result<()> {
@@ -167,10 +176,7 @@ pub fn write_outputs(record: &RunRecord, spec: &RunSpec, outputs: &Outputs) -> R
     }
     if let Some(path) = &outputs.rerun {
         let rec = sim_rerun::create_recording(path, "sim run")?;
-        let opts = sim_rerun::RecordingOptions {
-            instruments: Some(spec.rig.instruments.clone()),
-            ..Default::default()
-        };
+        let opts = recording_options(spec);
         let logged = sim_rerun::log_run(&rec, "run", &spec.platform, record, &opts)?;
         sim_rerun::finish_recording(rec, path)?;
         say!(

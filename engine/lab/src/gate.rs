@@ -141,10 +141,7 @@ impl SpecGate {
         parameters
             .apply(&spec.overrides)
             .map_err(|e| refuse(e.to_string()))?;
-        let servo_period_s = match spec.rig.plant {
-            sim_plant::PlantKind::Rapier => spec.rig.settings.rapier.dt_s,
-            sim_plant::PlantKind::Reduced => spec.rig.settings.reduced.dt_s,
-        };
+        let servo_period_s = spec.rig.servo_period_s();
         Ok(SpecGate {
             controller: controller.to_string(),
             source: controller_source(controller)?,

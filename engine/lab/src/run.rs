@@ -97,10 +97,7 @@ fn param_json(p: &Param) -> serde_json::Value {
 /// fails while running stops the run after a ramp-down; the record keeps every tick up to then and
 /// the summary says what failed and when.
 pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
-    let dt = match spec.rig.plant {
-        sim_plant::PlantKind::Rapier => spec.rig.settings.rapier.dt_s,
-        sim_plant::PlantKind::Reduced => spec.rig.settings.reduced.dt_s,
-    };
+    let dt = spec.rig.servo_period_s();
     let params = checked(spec, dt)?;
     let plan = Arc::new(Plan::new(
         spec.platform.clone(),

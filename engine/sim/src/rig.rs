@@ -36,6 +36,14 @@ impl RigConfig {
             seed: 0,
         })
     }
+
+    /// The servo period (s): the step of the plant this rig runs.
+    pub fn servo_period_s(&self) -> f64 {
+        match self.plant {
+            PlantKind::Rapier => self.settings.rapier.dt_s,
+            PlantKind::Reduced => self.settings.reduced.dt_s,
+        }
+    }
 }
 
 /// Errors of the simulated rig.

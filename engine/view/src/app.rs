@@ -335,49 +335,19 @@ impl Viewer {
                 let w = (avail.x - side - 20.0).max(200.0);
                 // Two plots with their titles fill the height.
                 let h = ((avail.y - 30.0) / 2.0 - 40.0).max(80.0);
-                let errors: Vec<Vec<[f64; 2]>> = (0..6)
-                    .map(|i| {
-                        live.history
-                            .iter()
-                            .map(|s| [s.time_s, s.error_m[i] * 1e6])
-                            .collect()
-                    })
-                    .collect();
-                ui.strong("following error per slider (µm)");
-                Plot::new("live errors")
-                    .width(w)
-                    .height(h)
-                    .x_axis_label("time (s)")
-                    .legend(Legend::default())
-                    .show(ui, |p| {
-                        for (i, e) in errors.into_iter().enumerate() {
-                            p.line(
-                                Line::new(format!("slider {}", i + 1), PlotPoints::from(e))
-                                    .color(color(i)),
-                            );
-                        }
-                    });
-                ui.strong("accelerometer (V)");
-                let acc: Vec<Vec<[f64; 2]>> = (0..3)
-                    .map(|c| {
-                        live.history
-                            .iter()
-                            .map(|s| [s.time_s, s.accelerometer_v[c]])
-                            .collect()
-                    })
-                    .collect();
-                Plot::new("live accelerometer")
-                    .width(w)
-                    .height(h)
-                    .x_axis_label("time (s)")
-                    .legend(Legend::default())
-                    .show(ui, |p| {
-                        for (c, a) in acc.into_iter().enumerate() {
-                            p.line(
-                                Line::new(["x", "y", "z"][c], PlotPoints::from(a)).color(color(c)),
-                            );
-                        }
-                    });
+                let sliders: Vec<String> = (1..=6).map(|i| format!("slider {i}")).collect();
+                live_plot(
+                    ui,
+                    "following error per slider (µm)",
+                    (w, h),
+                    live,
+                    &sliders,
+                    |s, i| s.error_m[i] * 1e6,
+                );
+                let channels = ["x", "y", "z"].map(String::from);
+                live_plot(ui, "accelerometer (V)", (w, h), live, &channels, |s, c| {
+                    s.accelerometer_v[c]
+                });
             });
         });
     }
@@ -464,6 +434,33 @@ impl Viewer {
             });
         });
     }
+}
+
+/// A titled plot of the run's kept history over time: one line per name, `value(sample, line)`.
+fn live_plot(
+    ui: &mut Ui,
+    title: &str,
+    (w, h): (f32, f32),
+    live: &Live,
+    names: &[String],
+    value: impl Fn(&crate::live::LiveSample, usize) -> f64,
+) {
+    ui.strong(title);
+    Plot::new(title)
+        .width(w)
+        .height(h)
+        .x_axis_label("time (s)")
+        .legend(Legend::default())
+        .show(ui, |p| {
+            for (i, name) in names.iter().enumerate() {
+                let points: Vec<[f64; 2]> = live
+                    .history
+                    .iter()
+                    .map(|s| [s.time_s, value(s, i)])
+                    .collect();
+                p.line(Line::new(name.clone(), PlotPoints::from(points)).color(color(i)));
+            }
+        });
 }
 
 /// The window: eframe around [`Viewer::ui`], advancing the run every frame.

@@ -105,7 +105,7 @@ impl Live {
             0.0,
         );
         let rig_cfg = RigConfig::default_for(&platform).map_err(|e| e.to_string())?;
-        let dt = rig_cfg.settings.rapier.dt_s;
+        let dt = rig_cfg.servo_period_s();
         let span = if setup.frequency_hz > 0.0 {
             (2.0 / setup.frequency_hz).min(Self::CHECK_S)
         } else {
