@@ -2,6 +2,9 @@
 //! PID, the Rhai scripts agree with their native twins, and every kind of script failure is reported
 //! with its place and time while the plant is left safe.
 
+mod common;
+
+use common::assert_golden;
 use nalgebra::Vector6;
 use sim_control::run::Phase;
 use sim_control::{Controller, Observation, Plan};
@@ -309,4 +312,26 @@ fn fuzzy_smc_and_computed_torque_scripts_and_native_twins_agree() {
         "native:computed_torque",
         &["model_mass_error=-0.2", "kp_per_s2=1e4"],
     );
+}
+
+/// The summary of a short run of every shipped controller on both plants, and of two of them through
+/// the drive adapter over the emulated drives, against its golden snapshot: z = 10 mm cos(pi t) after
+/// a 0.2 s hold, 1 s of motion.
+#[test]
+fn shipped_controllers_match_their_golden_summaries() {
+    for c in ["pid", "feedforward", "fuzzy_smc", "computed_torque"] {
+        for plant in [PlantKind::Rapier, PlantKind::Reduced] {
+            let mut spec = paper_spec(c, 0.01, 1.0, &[]);
+            spec.hold_s = 0.2;
+            spec.rig.plant = plant;
+            assert_golden(&format!("run_{c}_{}", plant.name()), &run(&spec).summary);
+        }
+    }
+    for c in ["pid", "feedforward"] {
+        let mut spec = paper_spec(c, 0.01, 1.0, &[]);
+        spec.hold_s = 0.2;
+        spec.rig.settings = sim_lab::run::servo_settings(0.5e-3).expect("a 0.5 ms period");
+        spec.backend = sim_lab::BackendChoice::EmulatedDrives;
+        assert_golden(&format!("run_{c}_emulated"), &run(&spec).summary);
+    }
 }

@@ -3,6 +3,9 @@
 //! point that fails while running is recorded while the others finish, and the shipped feedforward
 //! experiment shows the paper's effect.
 
+mod common;
+
+use common::assert_golden;
 use serde_json::{Value, json};
 use sim_lab::experiment::{Experiment, Progress, Results, RunOptions, Shard, merge};
 use std::path::PathBuf;
@@ -207,6 +210,7 @@ fn the_feedforward_experiment_shows_the_papers_effect() {
         Experiment::load(std::path::Path::new(path), &["motion.cycles=1".into()]).expect("loads");
     assert_eq!(exp.points.len(), 12);
     let (r, _) = run(&exp, &temp("ff"), None, false, 2);
+    assert_golden("experiment_feedforward", &r);
     for amp in [10.0, 20.0, 40.0, 60.0] {
         let get = |label: &str| {
             r.points
@@ -235,7 +239,7 @@ fn the_feedforward_experiment_shows_the_papers_effect() {
     let _ = std::fs::remove_dir_all(temp("ff"));
 }
 
-fn calibration(sets: &[&str]) -> Vec<sim_lab::experiment::CalibrationRow> {
+fn calibration(golden: &str, sets: &[&str]) -> Vec<sim_lab::experiment::CalibrationRow> {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../experiments/calibration.rhai"
@@ -253,6 +257,7 @@ fn calibration(sets: &[&str]) -> Vec<sim_lab::experiment::CalibrationRow> {
     let out = temp(&format!("cal{}", sets.len() * 7 + sets[0].len()));
     let (r, _) = run(&exp, &out, None, false, 2);
     let _ = std::fs::remove_dir_all(&out);
+    assert_golden(golden, &r);
     let rows = sim_lab::experiment::calibration_rows(&r);
     assert_eq!(
         rows.len(),
@@ -272,7 +277,7 @@ fn calibration(sets: &[&str]) -> Vec<sim_lab::experiment::CalibrationRow> {
 #[test]
 fn calibration_without_noise_recovers_the_configured_sensor() {
     let sensor = r#"instruments={"accelerometer":{"cutoff_hz":200.0,"sensitivity_mv_per_m_s2":[[100.0,1.0,-0.5],[0.2,95.0,0.0],[0.0,0.8,110.0]]}}"#;
-    for r in calibration(&["noise=false", sensor]) {
+    for r in calibration("experiment_calibration_noise_off", &["noise=false", sensor]) {
         let rel = r.sensitivity_v_per_m_s2 / r.true_sensitivity_v_per_m_s2 - 1.0;
         let dphase = r.phase_rad - r.true_phase_rad;
         assert!(rel.abs() < 1e-4, "{} {} Hz: {rel:e}", r.axis, r.freq_hz);
@@ -297,7 +302,7 @@ fn calibration_without_noise_recovers_the_configured_sensor() {
 /// sensitivity, its phase and each cross-axis term.
 #[test]
 fn calibration_with_noise_brackets_every_true_value() {
-    for r in calibration(&[]) {
+    for r in calibration("experiment_calibration", &[]) {
         let at = format!("{} {} Hz", r.axis, r.freq_hz);
         assert!(
             (r.sensitivity_v_per_m_s2 - r.true_sensitivity_v_per_m_s2).abs()
@@ -362,6 +367,7 @@ fn every_shipped_experiment_runs_shortened() {
         let out = temp(name);
         let (r, _) = run(&exp, &out, None, false, 2);
         let _ = std::fs::remove_dir_all(&out);
+        assert_golden(&format!("experiment_{name}"), &r);
         for p in &r.points {
             assert_eq!(
                 p.status, "completed",
