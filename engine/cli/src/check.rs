@@ -47,9 +47,9 @@ pub fn run(args: Args) -> Result<()> {
         "moving bodies: plate {:.3} kg, payload {:.3} kg, 6 sliders x {:.3} kg, 6 legs x {:.3} kg ({:.3} m long)",
         p.plate.mass_kg,
         p.payload.mass_kg,
-        p.slider_mass_kg,
+        p.joints[0].slider_mass_kg,
         p.leg.mass_kg,
-        p.leg.length_m
+        p.joints[0].leg_length_m
     );
     say!(
         "force limit per slider: {:.2} N ({:.3} A: lowest of motor peak {:.1} A, drive peak {:.1} A, analogue full scale {:.1} V x {:.3} A/V; {:.1} N/A)",

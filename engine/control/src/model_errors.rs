@@ -53,7 +53,9 @@ impl ModelErrors {
         p.top = p.plate.combined(&p.payload);
         p.leg.mass_kg *= 1.0 + self.leg;
         p.leg.inertia_transverse_kg_m2 *= 1.0 + self.leg;
-        p.slider_mass_kg *= 1.0 + self.slider;
+        for chain in &mut p.joints {
+            chain.slider_mass_kg *= 1.0 + self.slider;
+        }
         p.slider_inertia_kg_m2 *= 1.0 + self.slider;
         Ok(p)
     }

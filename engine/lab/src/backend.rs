@@ -89,7 +89,7 @@ impl Backend for SimBackend {
     fn write(&mut self, command: &Command) -> Result<(), BackendError> {
         self.lifecycle.require("write", &[Lifecycle::Active])?;
         self.rig
-            .write(&command.total_n())
+            .write_command(&command.feedback_n, &command.feedforward_n)
             .map_err(|e| self.failed(e))?;
         if let Err(e) = self.rig.step() {
             return Err(self.failed(e));

@@ -155,7 +155,10 @@ impl MassProperties {
     }
 }
 
-/// One leg's rail and platform joint, fixed by the design.
+/// One chain of the mechanism: its rail, slider, leg and platform joint.
+///
+/// The drawing gives every chain the same slider mass and leg length (`[slider]` and `[leg]` of the
+/// description); the machine as built may differ chain by chain ([`Platform::as_built`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
     /// Slider ball-joint centre at q = 0, base frame (m).
@@ -166,12 +169,17 @@ pub struct Joint {
     pub joint_in_platform_m: Vector3<f64>,
     /// Slider travel [min, max] along the rail (m).
     pub stroke_m: [f64; 2],
+    /// Length of the leg between its ball-joint centres (m).
+    pub leg_length_m: f64,
+    /// Mass of everything that moves with the slider along its rail: carriage, forcer, lower ball
+    /// joint (kg).
+    pub slider_mass_kg: f64,
 }
 
-/// Identical legs: fixed length, mass and inertia of an axisymmetric tube.
+/// The legs' mass properties, the same for all six: an axisymmetric tube (each leg's length is
+/// its chain's, [`Joint::leg_length_m`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Leg {
-    pub length_m: f64,
     pub mass_kg: f64,
     /// Distance of the centre of mass from the lower (slider) joint along the leg (m).
     pub com_from_lower_joint_m: f64,
@@ -236,7 +244,6 @@ pub struct Platform {
     pub rated_payload: MassProperties,
     /// Plate and payload combined: the body the dynamics moves.
     pub top: MassProperties,
-    pub slider_mass_kg: f64,
     pub slider_inertia_kg_m2: Vector3<f64>,
     pub slider_viscous_n_s_per_m: f64,
     pub leg: Leg,
@@ -637,6 +644,8 @@ fn build(r: raw::Description, file: &str) -> Result<Platform, DescriptionError> 
             rail_dir_in_base: e,
             joint_in_platform_m: v3(j.platform_joint_m),
             stroke_m: j.stroke_m,
+            leg_length_m: r.leg.length_m,
+            slider_mass_kg: r.slider.mass_kg,
         });
     }
     let joints: [Joint; 6] = joints
@@ -653,11 +662,9 @@ fn build(r: raw::Description, file: &str) -> Result<Platform, DescriptionError> 
         payload,
         rated_payload,
         top,
-        slider_mass_kg: r.slider.mass_kg,
         slider_inertia_kg_m2: slider_inertia,
         slider_viscous_n_s_per_m: viscous,
         leg: Leg {
-            length_m: r.leg.length_m,
             mass_kg: r.leg.mass_kg,
             com_from_lower_joint_m: com,
             inertia_transverse_kg_m2: li[0],
@@ -689,8 +696,9 @@ fn build(r: raw::Description, file: &str) -> Result<Platform, DescriptionError> 
     finish(platform)
 }
 
-/// Checks the home pose against the geometry and fills in the home slider positions.
-fn finish(mut p: Platform) -> Result<Platform, DescriptionError> {
+/// Checks the home pose against the geometry and fills in the home slider positions; also run on
+/// every platform a transform makes (a payload, the machine as built).
+pub(crate) fn finish(mut p: Platform) -> Result<Platform, DescriptionError> {
     let file = p.source.clone();
     let cfg = kinematics::inverse_kinematics(&p, &p.home).map_err(|e| {
         err(

@@ -50,7 +50,7 @@ fn leg_motion(
 ) -> LegMotion {
     let leg = &cfg.legs[i];
     let e = p.joints[i].rail_dir_in_base;
-    let l = p.leg.length_m;
+    let l = p.joints[i].leg_length_m;
     let (v, w) = (lin(twist), ang(twist));
     let (a, wd) = (lin(accel), ang(accel));
     let r = leg.joint_offset_m;
@@ -102,18 +102,15 @@ pub fn inverse_dynamics_at(
 
     // Forces acting on the sliders directly (their own inertia, and the legs' share).
     let mut direct = Vector6::zeros();
-    let (ml, lt, l) = (
-        p.leg.mass_kg,
-        p.leg.inertia_transverse_kg_m2,
-        p.leg.length_m,
-    );
-    let k = p.leg.com_from_lower_joint_m / l;
+    let (ml, lt) = (p.leg.mass_kg, p.leg.inertia_transverse_kg_m2);
     for (i, leg) in cfg.legs.iter().enumerate() {
-        let e = p.joints[i].rail_dir_in_base;
+        let chain = &p.joints[i];
+        let (e, l) = (chain.rail_dir_in_base, chain.leg_length_m);
+        let k = p.leg.com_from_lower_joint_m / l;
         let m = leg_motion(p, cfg, i, twist, accel, q_dot[i]);
         // Slider: translation along its rail, eq. (20).
         direct[i] +=
-            p.slider_mass_kg * (m.q_ddot - g.dot(&e)) + p.slider_viscous_n_s_per_m * m.q_dot;
+            chain.slider_mass_kg * (m.q_ddot - g.dot(&e)) + p.slider_viscous_n_s_per_m * m.q_dot;
         // Leg, eq. (19): centre-of-mass force and the moment of the transverse inertia (omega_L = n x n_dot
         // is perpendicular to the leg, so the gyroscopic term vanishes and omega_L_dot = n x n_ddot).
         let a_leg = e * m.q_ddot + m.n_ddot * p.leg.com_from_lower_joint_m;
@@ -262,14 +259,15 @@ pub fn task_space_terms(
         &w.cross(&(inertia * w)),
     );
 
-    let (l, kl) = (
-        p.leg.length_m,
-        p.leg.com_from_lower_joint_m / p.leg.length_m,
-    );
     let leg_inertia = Matrix3::identity() * p.leg.inertia_transverse_kg_m2;
-    let ms = p.slider_mass_kg;
     for (i, leg) in cfg.legs.iter().enumerate() {
-        let e = p.joints[i].rail_dir_in_base;
+        let chain = &p.joints[i];
+        let (e, l, ms) = (
+            chain.rail_dir_in_base,
+            chain.leg_length_m,
+            chain.slider_mass_kg,
+        );
+        let kl = p.leg.com_from_lower_joint_m / l;
         let row = jac.row(i).into_owned();
         let q_dot = row.dot(&twist.transpose());
         // Slider: speed q_dot = J_i X_dot along e; inertia, weight along the rail, viscous friction.

@@ -146,7 +146,6 @@ pub fn inverse_kinematics(
 ) -> Result<Configuration, KinematicsError> {
     let rotation = rotation(&pose.fixed_rows::<3>(3).into_owned());
     let position = pose.fixed_rows::<3>(0).into_owned();
-    let l = p.leg.length_m;
     let mut legs = [LegConfiguration {
         q_m: 0.0,
         joint_offset_m: Vector3::zeros(),
@@ -156,6 +155,7 @@ pub fn inverse_kinematics(
     }; 6];
     for (i, (joint, leg)) in p.joints.iter().zip(legs.iter_mut()).enumerate() {
         let e = joint.rail_dir_in_base;
+        let l = joint.leg_length_m;
         let r = rotation * joint.joint_in_platform_m;
         let d = position + r - joint.rail_origin_in_base_m;
         let de = d.dot(&e);
@@ -226,7 +226,7 @@ pub fn jacobian_dot(p: &Platform, cfg: &Configuration, twist: &Vector6<f64>) -> 
     for (i, leg) in cfg.legs.iter().enumerate() {
         let row = jacobian_row(leg);
         let q_dot = row.dot(&twist.transpose());
-        let n_dot = leg_vector_rate(p, i, leg, twist, q_dot) / p.leg.length_m;
+        let n_dot = leg_vector_rate(p, i, leg, twist, q_dot) / p.joints[i].leg_length_m;
         let r_dot = w.cross(&leg.joint_offset_m);
         let m_dot = r_dot.cross(&leg.n) + leg.joint_offset_m.cross(&n_dot);
         let ne_dot = n_dot.dot(&p.joints[i].rail_dir_in_base);
@@ -241,9 +241,9 @@ pub fn jacobian_dot(p: &Platform, cfg: &Configuration, twist: &Vector6<f64>) -> 
 /// derivative of the leg-length constraint |u - b|^2 = L^2 without forming J_dot.
 pub fn bias_acceleration(p: &Platform, cfg: &Configuration, twist: &Vector6<f64>) -> Vector6<f64> {
     let w = twist.fixed_rows::<3>(3).into_owned();
-    let l = p.leg.length_m;
     Vector6::from_fn(|i, _| {
         let leg = &cfg.legs[i];
+        let l = p.joints[i].leg_length_m;
         let q_dot = jacobian_row(leg).dot(&twist.transpose());
         let l_dot = leg_vector_rate(p, i, leg, twist, q_dot);
         let centripetal = w.cross(&w.cross(&leg.joint_offset_m));

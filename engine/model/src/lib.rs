@@ -13,12 +13,14 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod as_built;
 pub mod description;
 pub mod dynamics;
 pub mod error;
 pub mod kinematics;
 pub mod motion;
 
+pub use as_built::ChainDeviations;
 pub use description::{MassProperties, Platform};
 pub use error::{DescriptionError, KinematicsError, LimitError, MotionError, Quantity};
 pub use motion::{Axis, Motion, MotionSample};

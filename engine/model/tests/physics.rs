@@ -186,8 +186,8 @@ fn energy(p: &Platform, m: &Motion, t: f64) -> f64 {
         let dir = |t: f64| cfg_at(t).legs[i].n;
         let leg_com = |t: f64| lower(t) + dir(t) * p.leg.com_from_lower_joint_m;
         // Slider.
-        e += 0.5 * p.slider_mass_kg * d_dt(lower, t, h).norm_squared()
-            - p.slider_mass_kg * g.dot(&lower(t));
+        e += 0.5 * p.joints[i].slider_mass_kg * d_dt(lower, t, h).norm_squared()
+            - p.joints[i].slider_mass_kg * g.dot(&lower(t));
         // Leg: an axisymmetric body turning without spin, omega = n x n_dot.
         let w_leg = dir(t).cross(&d_dt(dir, t, h));
         e += 0.5 * p.leg.mass_kg * d_dt(leg_com, t, h).norm_squared()

@@ -229,7 +229,7 @@ fn check_values(contents: &Contents, root: &str, platform: &Platform, record: &R
             let length_m =
                 ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
             assert!(
-                (length_m - platform.leg.length_m).abs() < LEG_LENGTH_TOLERANCE_M,
+                (length_m - platform.joints[n - 1].leg_length_m).abs() < LEG_LENGTH_TOLERANCE_M,
                 "{root} leg {n} at {t} s: {length_m} m"
             );
         }

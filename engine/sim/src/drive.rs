@@ -3,22 +3,28 @@
 //! One [`Drive`] per slider, stepped once per servo period. The chain from the controller's force
 //! command to the force on the slider (N, along the rail direction e_i, see NOTATION.md):
 //!
-//! 1. force command F -> current command I = F / Kf -> analogue voltage V = I / (A per V);
+//! 1. force command F -> current command I = F / Kf -> analogue voltage V = I / (A per V), at the
+//!    nominal scaling the controller assumes;
 //! 2. the controller's DAC: a signed `dac_bits` converter over +-`analog_full_scale_v`, one count is
 //!    full_scale / 2^(bits-1) volts (16 bits, 10 V: 10 V / 32768 = 0.305 mV, i.e. 3.32 mN with the
 //!    default 0.145 A/V and 75 N/A); the voltage is rounded to the nearest count and saturated at
 //!    +-full scale. The paper says "32768/2 counts ~ 10 V" for the UMAC's differential output; it is
 //!    read here as a signed 16-bit DAC over +-10 V; `dac_bits = 15` models the other reading
 //!    (16384 counts per 10 V);
-//! 3. `delay_periods` servo periods of computation and transport delay;
-//! 4. the current limiter (peak, and the I^2 t fold-back to the continuous current), then the current
+//! 3. the chain as built: the drive's analogue input scales the voltage by `gain` and adds its
+//!    offset ([`crate::as_built::CommandChain`]; nominal on the ideal rig);
+//! 4. `delay_periods` servo periods of computation and transport delay;
+//! 5. the current limiter (peak, and the I^2 t fold-back to the continuous current), then the current
 //!    loop as a first-order lag at `current_loop_bandwidth_hz`, discretised exactly;
-//! 5. force = Kf I + cogging ripple - viscous and Coulomb friction of the slider's bearing.
+//! 6. force = Kf I with the motor's true force constant. Friction, cogging and the cable chain act
+//!    on the slider beside it ([`crate::as_built::SliderLoad`]).
 //!
 //! It knows nothing of the plant or the controller: it maps numbers to numbers.
 
 use serde::{Deserialize, Serialize};
 use sim_model::Platform;
+
+use crate::as_built::CommandChain;
 use std::collections::VecDeque;
 use std::f64::consts::PI;
 
@@ -71,21 +77,6 @@ pub struct DriveConfig {
     /// Servo periods between the controller's command and the current loop's reference. Default 1
     /// (one period of computation delay).
     pub delay_periods: usize,
-    /// Viscous friction of the slider bearing (N s/m). Default 0: air bearings. The description's
-    /// `slider.viscous_friction_n_s_per_m` is the plant's; it is not copied here, so it never acts twice.
-    pub viscous_n_s_per_m: f64,
-    /// Coulomb friction of the slider bearing (N). Default 0: air bearings.
-    pub coulomb_n: f64,
-    /// Velocity scale of the smoothed Coulomb friction, coulomb_n tanh(v / scale) (m/s). Default
-    /// 1e-3. Below it the friction acts as a viscous term of slope coulomb_n / scale, applied
-    /// explicitly over one period by the plant; that decays without chattering while
-    /// slope x dt / slider mass < 1, i.e. coulomb_n < scale x mass / dt (5 N for the default 2 kg
-    /// slider at 0.4 ms). Raise the scale with the friction.
-    pub coulomb_velocity_scale_m_per_s: f64,
-    /// Amplitude of the sinusoidal force ripple (cogging) of the ironcore motor (N). Default 0.
-    pub ripple_amplitude_n: f64,
-    /// Spatial period of the ripple along the rail (m). Default 0.03, a typical magnet pitch.
-    pub ripple_period_m: f64,
 }
 
 impl Default for DriveConfig {
@@ -101,11 +92,6 @@ impl Default for DriveConfig {
             current_peak_a: 6.0,
             thermal_time_constant_s: 10.0,
             delay_periods: 1,
-            viscous_n_s_per_m: 0.0,
-            coulomb_n: 0.0,
-            coulomb_velocity_scale_m_per_s: 1e-3,
-            ripple_amplitude_n: 0.0,
-            ripple_period_m: 0.03,
         }
     }
 }
@@ -153,28 +139,11 @@ impl DriveConfig {
             ("current_continuous_a", self.current_continuous_a),
             ("current_peak_a", self.current_peak_a),
             ("thermal_time_constant_s", self.thermal_time_constant_s),
-            (
-                "coulomb_velocity_scale_m_per_s",
-                self.coulomb_velocity_scale_m_per_s,
-            ),
-            ("ripple_period_m", self.ripple_period_m),
         ] {
             if !(v > 0.0 && v.is_finite()) {
                 return Err(invalid(
                     field,
                     format!("expected a positive number, found {v}"),
-                ));
-            }
-        }
-        for (field, v) in [
-            ("viscous_n_s_per_m", self.viscous_n_s_per_m),
-            ("coulomb_n", self.coulomb_n),
-            ("ripple_amplitude_n", self.ripple_amplitude_n),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(invalid(
-                    field,
-                    format!("expected zero or a positive number, found {v}"),
                 ));
             }
         }
@@ -233,7 +202,7 @@ pub fn quantise_command(force_n: f64, cfg: &DriveConfig) -> (f64, bool) {
 /// What one servo period of the drive produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DriveOutput {
-    /// Force of the motor on the slider along +e_i, ripple and bearing friction included (N).
+    /// Force of the motor on the slider along +e_i (N).
     pub force_n: f64,
     /// Motor current at the end of the period (A).
     pub current_a: f64,
@@ -251,6 +220,10 @@ pub struct DriveOutput {
 #[derive(Clone, Debug)]
 pub struct Drive {
     cfg: DriveConfig,
+    /// How this drive's chain differs from nominal: input scale and offset, feedforward path.
+    chain: CommandChain,
+    /// The motor's true force constant (N/A); the nominal one converts the command.
+    force_constant_n_per_a: f64,
     /// Current-loop update factor per period, 1 - exp(-2 pi f dt).
     loop_alpha: f64,
     /// I^2 t filter update factor per period, 1 - exp(-dt / tau).
@@ -263,9 +236,27 @@ pub struct Drive {
 }
 
 impl Drive {
-    /// A drive at rest (zero current, cold motor) stepped every `dt_s` seconds.
+    /// A drive at rest (zero current, cold motor) stepped every `dt_s` seconds, its chain nominal.
     pub fn new(cfg: DriveConfig, dt_s: f64) -> Result<Drive, DriveError> {
+        let kf = cfg.force_constant_n_per_a;
+        Drive::as_built(cfg, CommandChain::nominal(), kf, dt_s)
+    }
+
+    /// A drive whose chain is `chain` and whose motor has the true force constant
+    /// `force_constant_n_per_a` (N/A), at rest, stepped every `dt_s` seconds.
+    pub fn as_built(
+        cfg: DriveConfig,
+        chain: CommandChain,
+        force_constant_n_per_a: f64,
+        dt_s: f64,
+    ) -> Result<Drive, DriveError> {
         cfg.validate()?;
+        if !(force_constant_n_per_a > 0.0 && force_constant_n_per_a.is_finite()) {
+            return Err(invalid(
+                "force_constant_n_per_a",
+                format!("expected a positive force constant, found {force_constant_n_per_a}"),
+            ));
+        }
         if !(dt_s > 0.0 && dt_s.is_finite()) {
             return Err(DriveError::InvalidPeriod { dt_s });
         }
@@ -275,6 +266,8 @@ impl Drive {
         let delay_line = VecDeque::from(vec![0.0; cfg.delay_periods]);
         Ok(Drive {
             cfg,
+            chain,
+            force_constant_n_per_a,
             loop_alpha,
             thermal_beta,
             delay_line,
@@ -305,18 +298,13 @@ impl Drive {
         self.filtered_i2_a2 = 0.0;
     }
 
-    /// One servo period: the force command (N) in, the force on the slider out.
-    ///
-    /// `slider_position_m` (q_i) sets the ripple phase, `slider_velocity_m_per_s` the friction.
-    pub fn step(
-        &mut self,
-        force_command_n: f64,
-        slider_position_m: f64,
-        slider_velocity_m_per_s: f64,
-    ) -> DriveOutput {
+    /// One servo period: the force command (N) in, the motor's force on the slider out.
+    pub fn step(&mut self, force_command_n: f64) -> DriveOutput {
         let cfg = &self.cfg;
         let (commanded_n, dac_saturated) = quantise_command(force_command_n, cfg);
-        let command_current_a = commanded_n / cfg.force_constant_n_per_a;
+        // The drive's analogue input as built: scaled and offset (x 1 + 0 on a nominal chain).
+        let command_current_a = commanded_n / cfg.force_constant_n_per_a * self.chain.gain
+            + self.chain.offset_v * cfg.analog_a_per_v;
 
         // Computation delay: the loop sees the command of `delay_periods` periods ago.
         self.delay_line.push_back(command_current_a);
@@ -345,21 +333,12 @@ impl Drive {
         self.filtered_i2_a2 += self.thermal_beta * (self.current_a.powi(2) - self.filtered_i2_a2);
 
         DriveOutput {
-            force_n: self.force_on_slider_n(slider_position_m, slider_velocity_m_per_s),
+            force_n: self.force_constant_n_per_a * self.current_a,
             current_a: self.current_a,
             command_current_a,
             dac_saturated,
             limit,
         }
-    }
-
-    /// Kf I plus the cogging ripple, minus viscous and smoothed Coulomb friction (N).
-    fn force_on_slider_n(&self, q_m: f64, v_m_per_s: f64) -> f64 {
-        let cfg = &self.cfg;
-        let ripple_n = cfg.ripple_amplitude_n * (2.0 * PI * q_m / cfg.ripple_period_m).sin();
-        let friction_n = cfg.viscous_n_s_per_m * v_m_per_s
-            + cfg.coulomb_n * (v_m_per_s / cfg.coulomb_velocity_scale_m_per_s).tanh();
-        cfg.force_constant_n_per_a * self.current_a + ripple_n - friction_n
     }
 }
 
@@ -415,10 +394,10 @@ mod tests {
         let (f, sat) = quantise_command(f64::NAN, &cfg);
         assert!(sat && f == 0.0);
         let mut drive = default_drive(cfg, DT_S);
-        let mut out = drive.step(200.0, 0.0, 0.0);
+        let mut out = drive.step(200.0);
         assert_eq!(out.limit, Some(CurrentLimit::Analog));
         for _ in 0..100 {
-            out = drive.step(200.0, 0.0, 0.0);
+            out = drive.step(200.0);
         }
         assert!((out.force_n - 108.75).abs() < 1e-9, "{}", out.force_n);
     }
@@ -434,7 +413,7 @@ mod tests {
         let mut drive = default_drive(cfg, dt_s);
         let mut crossed_at = None;
         for n in 1..=1000 {
-            let out = drive.step(75.0, 0.0, 0.0);
+            let out = drive.step(75.0);
             let target = out.command_current_a;
             let exact = target * (1.0 - (-(n as f64) * dt_s / tau_s).exp());
             assert!((out.current_a - exact).abs() < ROUNDING, "n = {n}");
@@ -459,21 +438,21 @@ mod tests {
             };
             let mut drive = default_drive(cfg, DT_S);
             for k in 0..6 {
-                let out = drive.step(50.0, 0.0, 0.0);
+                let out = drive.step(50.0);
                 assert_eq!(out.current_a != 0.0, k >= delay, "delay {delay}, step {k}");
             }
             drive.reset();
             assert_eq!(drive.current_a(), 0.0);
-            assert_eq!(drive.step(50.0, 0.0, 0.0).current_a != 0.0, delay == 0);
+            assert_eq!(drive.step(50.0).current_a != 0.0, delay == 0);
         }
     }
 
     #[test]
     fn peak_limit_clamps_current() {
         let mut drive = default_drive(wide_analog(), DT_S);
-        let mut out = drive.step(7.0 * 75.0, 0.0, 0.0);
+        let mut out = drive.step(7.0 * 75.0);
         for _ in 0..50 {
-            out = drive.step(7.0 * 75.0, 0.0, 0.0);
+            out = drive.step(7.0 * 75.0);
         }
         assert_eq!(out.limit, Some(CurrentLimit::Peak));
         assert!((out.current_a - 6.0).abs() < 1e-9, "{}", out.current_a);
@@ -492,7 +471,7 @@ mod tests {
         let expect_s = -(1.0 - 4.0 / 25.0f64).ln();
         let mut folded_at_s = None;
         for k in 1..=2000 {
-            let out = drive.step(5.0 * 75.0, 0.0, 0.0);
+            let out = drive.step(5.0 * 75.0);
             if out.limit == Some(CurrentLimit::Continuous) && folded_at_s.is_none() {
                 folded_at_s = Some(k as f64 * dt_s);
             }
@@ -503,50 +482,58 @@ mod tests {
         assert!((drive.current_a() - 2.0).abs() < 1e-9);
         assert!(drive.thermal_load() > 1.0);
         // Below the rating it cools and lets go.
-        let mut out = drive.step(1.0 * 75.0, 0.0, 0.0);
+        let mut out = drive.step(1.0 * 75.0);
         for _ in 0..3000 {
-            out = drive.step(1.0 * 75.0, 0.0, 0.0);
+            out = drive.step(1.0 * 75.0);
         }
         assert_eq!(out.limit, None);
         assert!((out.current_a - 1.0).abs() < 1e-3, "{}", out.current_a);
     }
 
     #[test]
-    fn zero_friction_default_gives_kf_times_current() {
+    fn the_motor_force_is_its_force_constant_times_the_current() {
         let mut drive = default_drive(DriveConfig::default(), DT_S);
         for k in 0..200 {
             let t = k as f64 * DT_S;
-            let out = drive.step(
-                80.0 * (40.0 * t).sin(),
-                0.1 * t.cos(),
-                1.3 * (3.0 * t).sin(),
-            );
+            let out = drive.step(80.0 * (40.0 * t).sin());
             assert_eq!(out.force_n, 75.0 * out.current_a, "step {k}");
         }
     }
 
+    /// The chain as built: its gain scales the current reaching the loop, its input offset adds
+    /// offset x A/V of current, and the true force constant turns it into force; a nominal chain
+    /// passes the command untouched.
     #[test]
-    fn friction_opposes_velocity_and_ripple_follows_position() {
+    fn a_chain_as_built_scales_and_offsets_the_command() {
+        let chain = CommandChain {
+            gain: 0.9,
+            offset_v: 0.02,
+            ..CommandChain::nominal()
+        };
         let cfg = DriveConfig {
-            viscous_n_s_per_m: 2.0,
-            coulomb_n: 5.0,
+            delay_periods: 0,
             ..DriveConfig::default()
         };
-        let mut drive = default_drive(cfg, DT_S);
-        // No command: tanh(0.1 / 1e-3) = 1 to 1e-86, so -(5 + 2 x 0.1) N.
-        assert!((drive.step(0.0, 0.0, 0.1).force_n + 5.2).abs() < ROUNDING);
-        assert!((drive.step(0.0, 0.0, -0.1).force_n - 5.2).abs() < ROUNDING);
-        assert_eq!(drive.step(0.0, 0.0, 0.0).force_n, 0.0);
-        let small = drive.step(0.0, 0.0, 1e-4).force_n;
-        assert!(small < 0.0 && small > -5.0, "{small}");
-
-        let cfg = DriveConfig {
-            ripple_amplitude_n: 1.0,
-            ..DriveConfig::default()
-        };
-        let mut drive = default_drive(cfg, DT_S);
-        // A quarter of the 30 mm pitch: sin = 1.
-        assert!((drive.step(0.0, 0.0075, 0.0).force_n - 1.0).abs() < ROUNDING);
+        let mut drive = Drive::as_built(cfg.clone(), chain, 80.0, DT_S).expect("drive");
+        let mut nominal = Drive::new(cfg, DT_S).expect("drive");
+        let (mut out, mut reference) = (drive.step(30.0), nominal.step(30.0));
+        for _ in 0..200 {
+            out = drive.step(30.0);
+            reference = nominal.step(30.0);
+        }
+        let commanded_a = reference.current_a;
+        let expect_a = commanded_a * 0.9 + 0.02 * 0.145;
+        assert!(
+            (out.current_a - expect_a).abs() < 1e-12,
+            "{}",
+            out.current_a
+        );
+        assert!((out.force_n - 80.0 * expect_a).abs() < 1e-10);
+        assert!(
+            (reference.force_n - 30.0).abs() < 3.4e-3,
+            "one DAC count: {}",
+            reference.force_n
+        );
     }
 
     #[test]
@@ -563,11 +550,14 @@ mod tests {
             "{m}"
         );
         let bad = DriveConfig {
-            coulomb_n: -1.0,
+            thermal_time_constant_s: -1.0,
             ..DriveConfig::default()
         };
-        let m = bad.validate().expect_err("negative friction").to_string();
-        assert!(m.contains("coulomb_n") && m.contains("-1"), "{m}");
+        let m = bad.validate().expect_err("negative time").to_string();
+        assert!(
+            m.contains("thermal_time_constant_s") && m.contains("-1"),
+            "{m}"
+        );
         assert!(Drive::new(DriveConfig::default(), 0.0).is_err());
         let parsed: DriveConfig = toml::from_str("dac_bits = 12").expect("partial table");
         assert_eq!(parsed.dac_bits, 12);

@@ -4,6 +4,7 @@
 //! Owns everything that moves in simulation. It knows the model crate and rapier; it knows nothing of
 //! controllers, scripts or the command line. Controllers reach a plant only through [`Plant`].
 
+pub mod as_built;
 pub mod drive;
 pub mod instruments;
 pub mod plant;
@@ -12,6 +13,7 @@ pub mod reduced;
 pub mod rig;
 pub mod validate;
 
+pub use as_built::{Imperfection, MachineAsBuilt};
 pub use plant::{Plant, PlantError, PlantKind, PlantState};
 pub use rapier_plant::{RapierPlant, RapierSettings};
 pub use reduced::{ReducedPlant, ReducedSettings};

@@ -160,7 +160,7 @@ impl RapierPlant {
                     .translation(gv(&lc.lower_joint_m))
                     .additional_mass_properties(MassProperties::new(
                         Vector::ZERO,
-                        p.slider_mass_kg,
+                        joint.slider_mass_kg,
                         gv(&p.slider_inertia_kg_m2),
                     ))
                     .can_sleep(false),
@@ -192,7 +192,7 @@ impl RapierPlant {
                     i + 1
                 )));
             };
-            let upper_in_leg = n * leg.length_m;
+            let upper_in_leg = n * joint.leg_length_m;
             impulse_joints.insert(
                 leg_body,
                 platform,
@@ -203,7 +203,7 @@ impl RapierPlant {
             );
             // Initial joint velocities: the slider along its rail, the leg turning with omega_L = n x n_dot.
             let l_dot = v_origin + omega.cross(&lc.joint_offset_m) - e * q_dot[i];
-            let omega_leg = n.cross(&(l_dot / leg.length_m));
+            let omega_leg = n.cross(&(l_dot / joint.leg_length_m));
             if let Some((mb, _)) = multibody_joints.get_mut(h2) {
                 mb.forward_kinematics(&bodies, true);
                 mb.damping_mut().fill(0.0);

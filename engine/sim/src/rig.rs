@@ -1,11 +1,17 @@
 //! The simulated rig: a plant with six servo drives and the calibration instruments around it, stepped
 //! one servo period at a time. This is what a controller host drives: write six force commands, step,
-//! read the encoders and instruments; the true state is there for metrics. A physical rig will stand
-//! behind the same write/step/read calls (the drive-adapter issue).
+//! read the encoders and instruments; the true state is there for metrics.
+//!
+//! The rig is the machine as built ([`MachineAsBuilt`]): its plant moves the drawing's platform with
+//! the rig's deviations, its drives pass commands through each chain as built, and friction, cogging
+//! and the cable chains act on the sliders. The ideal rig is the drawing itself.
 
 use nalgebra::{Vector3, Vector6};
 use sim_model::Platform;
+use sim_model::kinematics::{forward_kinematics, inverse_kinematics, jacobian};
+use std::sync::Arc;
 
+use crate::as_built::{CommandChain, MachineAsBuilt, SliderLoad};
 use crate::drive::{Drive, DriveConfig, DriveError, DriveOutput};
 use crate::instruments::{
     Instruments, InstrumentsConfig, InstrumentsError, InstrumentsReading, PlatformKinematics,
@@ -22,6 +28,8 @@ pub struct RigConfig {
     pub instruments: InstrumentsConfig,
     /// Seed of every noise source: the same seed gives the same run, bit for bit.
     pub seed: u64,
+    /// The machine as built; the ideal one by default.
+    pub machine: Arc<MachineAsBuilt>,
 }
 
 impl RigConfig {
@@ -34,6 +42,7 @@ impl RigConfig {
             drive: DriveConfig::from_platform(p),
             instruments: InstrumentsConfig::default_config()?,
             seed: 0,
+            machine: Arc::new(MachineAsBuilt::ideal()),
         })
     }
 
@@ -61,6 +70,8 @@ pub enum RigError {
         value: f64,
         time_s: f64,
     },
+    #[error("the rig {rig}: {problem}")]
+    AsBuilt { rig: String, problem: String },
 }
 
 /// What the rig's sensors and drives report after a step.
@@ -76,6 +87,10 @@ pub struct RigReading {
 pub struct Rig {
     plant: Box<dyn Plant>,
     drives: Vec<Drive>,
+    /// Friction, cogging and cable chain of each slider.
+    loads: Vec<SliderLoad>,
+    /// Each chain's feedforward path.
+    chains: [CommandChain; 6],
     instruments: Instruments,
     commands_n: Vector6<f64>,
     reading: RigReading,
@@ -133,20 +148,76 @@ fn sensed_kinematics(
     k
 }
 
+/// The state the machine as built starts in when the drawing's platform is at `pose` with `twist`:
+/// the same slider positions and speeds (the servo holds its encoders), so the true platform sits
+/// where those sliders put it.
+fn as_built_start(
+    drawing: &Platform,
+    built: &Platform,
+    pose: &Vector6<f64>,
+    twist: &Vector6<f64>,
+) -> Result<(Vector6<f64>, Vector6<f64>), sim_model::KinematicsError> {
+    let cfg = inverse_kinematics(drawing, pose)?;
+    let q_dot = jacobian(&cfg) * twist;
+    let true_pose = forward_kinematics(built, &cfg.q_m(), pose)?;
+    let true_cfg = inverse_kinematics(built, &true_pose)?;
+    let true_twist =
+        jacobian(&true_cfg)
+            .lu()
+            .solve(&q_dot)
+            .ok_or(sim_model::KinematicsError::Singular {
+                leg: 0,
+                min_leg_rail_cos: 0.0,
+            })?;
+    Ok((true_pose, true_twist))
+}
+
 impl Rig {
-    /// Builds the rig with the platform at `pose`, moving with `twist`.
+    /// Builds the rig of `p` (the drawing) as `cfg.machine` built it, with the drawing's platform
+    /// at `pose` moving with `twist`: the machine as built starts at the same slider positions.
     pub fn new(
         p: &Platform,
         cfg: &RigConfig,
         pose: &Vector6<f64>,
         twist: &Vector6<f64>,
     ) -> Result<Rig, RigError> {
-        let plant = build_plant(cfg.plant, p, &cfg.settings, pose, twist)?;
+        let m = &cfg.machine;
+        let as_built = |problem: String| RigError::AsBuilt {
+            rig: m.source.clone(),
+            problem,
+        };
+        let built = m.true_platform(p).map_err(|e| as_built(e.to_string()))?;
+        let (pose, twist) = if m.deviations.is_none() {
+            (*pose, *twist)
+        } else {
+            as_built_start(p, &built, pose, twist).map_err(|e| {
+                as_built(format!(
+                    "the machine as built does not assemble at the start: {e}"
+                ))
+            })?
+        };
+        let plant = build_plant(cfg.plant, &built, &cfg.settings, &pose, &twist)?;
         let dt = plant.dt_s();
-        let drives = (0..6)
-            .map(|_| Drive::new(cfg.drive.clone(), dt))
-            .collect::<Result<Vec<_>, _>>()?;
-        let mut instruments = Instruments::new(&cfg.instruments, dt, p.gravity_m_per_s2, cfg.seed)?;
+        let mut drives = Vec::with_capacity(6);
+        let mut loads = Vec::with_capacity(6);
+        for (i, s) in m.sliders.iter().enumerate() {
+            let kf = s
+                .force_constant_n_per_a
+                .unwrap_or(cfg.drive.force_constant_n_per_a);
+            drives.push(Drive::as_built(cfg.drive.clone(), s.chain, kf, dt)?);
+            let mass = built.joints[i].slider_mass_kg;
+            s.friction
+                .check_step(mass, dt)
+                .map_err(|problem| as_built(format!("slider {}'s friction: {problem}", i + 1)))?;
+            loads.push(SliderLoad::new(s, p.home_q_m[i]));
+        }
+        let mut instruments =
+            Instruments::new(&cfg.instruments, dt, built.gravity_m_per_s2, cfg.seed)?;
+        for (i, s) in m.sliders.iter().enumerate() {
+            if let Some(r) = s.chain.encoder_resolution_m {
+                instruments.encoders.set_resolution(i, r)?;
+            }
+        }
         let state = plant.state();
         let first = instruments.sample(&state.q_m, &kinematics_of(&state));
         let idle = DriveOutput {
@@ -159,6 +230,8 @@ impl Rig {
         Ok(Rig {
             plant,
             drives,
+            loads,
+            chains: std::array::from_fn(|i| m.sliders[i].chain),
             instruments,
             commands_n: Vector6::zeros(),
             poses: std::collections::VecDeque::from([state.pose]),
@@ -173,6 +246,19 @@ impl Rig {
     /// The servo period (s).
     pub fn dt_s(&self) -> f64 {
         self.plant.dt_s()
+    }
+
+    /// Writes a controller's feedback and feedforward forces (N) for the next servo period: the
+    /// feedforward goes through each chain's feedforward path as built, then both add up to the
+    /// command of each drive. A non-finite command is refused and the previous commands stay.
+    pub fn write_command(
+        &mut self,
+        feedback_n: &Vector6<f64>,
+        feedforward_n: &Vector6<f64>,
+    ) -> Result<(), RigError> {
+        let total =
+            Vector6::from_fn(|i, _| feedback_n[i] + self.chains[i].feedforward_n(feedforward_n[i]));
+        self.write(&total)
     }
 
     /// Writes the six force commands (N) for the next servo period; a non-finite command is refused and
@@ -193,11 +279,15 @@ impl Rig {
     /// sample the new state.
     pub fn step(&mut self) -> Result<&RigReading, RigError> {
         let before = self.plant.state();
+        let dt = self.plant.dt_s();
         let mut forces = Vector6::zeros();
         let mut outputs = self.reading.drives;
-        for (i, drive) in self.drives.iter_mut().enumerate() {
-            outputs[i] = drive.step(self.commands_n[i], before.q_m[i], before.q_dot_m_per_s[i]);
+        for (i, (drive, load)) in self.drives.iter_mut().zip(&mut self.loads).enumerate() {
+            outputs[i] = drive.step(self.commands_n[i]);
             forces[i] = outputs[i].force_n;
+            if !load.is_inert() {
+                forces[i] += load.force_n(before.q_m[i], before.q_dot_m_per_s[i], dt);
+            }
         }
         self.plant.set_forces(&forces)?;
         self.plant.step()?;

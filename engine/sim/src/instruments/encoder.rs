@@ -112,6 +112,18 @@ impl Encoders {
         })
     }
 
+    /// Gives slider `i`'s (0-based) encoder its own count (m), as a rig's encoders may differ.
+    pub fn set_resolution(&mut self, i: usize, resolution_m: f64) -> Result<(), InstrumentsError> {
+        let e = &mut self.encoders[i];
+        let cfg = EncoderConfig {
+            resolution_m,
+            velocity_filter_hz: -(1.0 - e.filter_alpha).ln() / (2.0 * PI * e.dt_s),
+        };
+        cfg.validate(IN_CODE_NAME)?;
+        e.resolution_m = resolution_m;
+        Ok(())
+    }
+
     /// Reads the six true slider positions (m).
     pub fn sample(&mut self, q_true_m: &Vector6<f64>) -> EncodersReading {
         let mut reading = EncodersReading {
