@@ -73,6 +73,12 @@ fn get feedback_n(_: Command) -> Vec6;
 /// The model's feedforward forces (N).
 fn get feedforward_n(_: Command) -> Vec6;
 
+/// The largest force the drive chain in use can command per slider (N).
+fn get force_limit_n(_: Observation) -> float;
+
+/// One step of the drive chain's command (N): a DAC count, or one per mille on EtherCAT.
+fn get force_step_n(_: Observation) -> float;
+
 /// Planned pose [x, y, z (m); alpha, beta, gamma (rad)].
 fn get pose(_: Reference) -> Vec6;
 

@@ -131,6 +131,10 @@ fn closed_loop(p: &sim_model::Platform, m: &sim_model::Motion, seconds: f64) -> 
             Ok(Observation {
                 time_s: k as f64 * dt,
                 dt_s: dt,
+                chain: sim_control::ChainLimits {
+                    force_limit_n: 108.75,
+                    force_step_n: 108.75 / 32768.0,
+                },
                 q_m: reference.q_m,
                 q_dot_m_per_s: reference.q_dot_m_per_s,
                 reference,

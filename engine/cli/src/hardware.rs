@@ -238,11 +238,7 @@ fn armed_record(
         },
         &name,
     );
-    let plan = std::sync::Arc::new(sim_control::Plan::new(
-        spec.platform.clone(),
-        spec.motion.clone(),
-        spec.hold_s,
-    ));
+    let plan = std::sync::Arc::new(spec.plan());
     let mut b = Supervisor::new(drives, limits.clone(), Some(plan));
     let record = sim_lab::run_on_backend(spec, &mut b)?;
     for t in &b.trips {

@@ -30,7 +30,20 @@ pub struct PlatformArgs {
 
 impl PlatformArgs {
     pub fn load(&self) -> Result<Platform> {
-        let platform = load_platform(self.platform.as_deref(), self.payload_mass)?;
+        self.load_for(&sim_plant::MachineAsBuilt::ideal())
+    }
+
+    /// The drawing `machine` was built to: the platform given (which must be the rig's, if the rig
+    /// names one), else the rig's, with the payload of the options.
+    pub fn load_for(&self, machine: &sim_plant::MachineAsBuilt) -> Result<Platform> {
+        let kg = match self.payload_mass {
+            Some(m) => Some(
+                m.expect(Kind::Mass, "--payload-mass")
+                    .map_err(anyhow::Error::msg)?,
+            ),
+            None => None,
+        };
+        let platform = sim_lab::machine::drawing(self.platform.as_deref(), machine, kg)?;
         match &self.payload_inertia_kg_m2 {
             None => Ok(platform),
             Some(moments) => {

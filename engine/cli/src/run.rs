@@ -31,6 +31,24 @@ pub struct Args {
     /// Print the controller's parameters and their defaults, and stop.
     #[arg(long)]
     pub list_params: bool,
+    /// The machine as built: a shipped rig (ideal, zhai2024) or a rig file (assets/rigs/ideal.toml
+    /// documents the format). The plant moves it; the controller's model stays the drawing.
+    #[arg(long, default_value = "ideal")]
+    pub rig: String,
+    /// Switch these imperfections of the rig off, e.g. friction,cogging (moving_mass,
+    /// force_constant, friction, cogging, cable, command_chain, feedforward_path, encoder, geometry).
+    #[arg(long, value_name = "KIND,...", value_delimiter = ',', value_parser = parse_imperfection)]
+    pub rig_off: Vec<sim_plant::Imperfection>,
+    /// Keep only these imperfections of the rig, the others as drawn.
+    #[arg(long, value_name = "KIND,...", value_delimiter = ',', value_parser = parse_imperfection)]
+    pub rig_only: Option<Vec<sim_plant::Imperfection>>,
+    /// The servo's reference: the motion exactly, or as a Turbo PMAC SPLINE1 move through its poses
+    /// every --segment (spline1).
+    #[arg(long, default_value = "exact", value_parser = ["exact", "spline1"])]
+    pub trajectory: String,
+    /// SPLINE1 segment time, e.g. 50ms (with --trajectory spline1).
+    #[arg(long, default_value = "50ms")]
+    pub segment: Measure,
     /// The plant: rapier (the multibody, default) or reduced (the task-space equations).
     #[arg(long, default_value = "rapier", value_parser = parse_plant)]
     pub plant: PlantKind,
@@ -66,6 +84,10 @@ fn parse_backend(s: &str) -> Result<BackendArg, String> {
     BackendArg::parse(s)
 }
 
+fn parse_imperfection(s: &str) -> Result<sim_plant::Imperfection, String> {
+    sim_plant::Imperfection::parse(s.trim())
+}
+
 fn parse_plant(s: &str) -> Result<PlantKind, String> {
     PlantKind::parse(s).ok_or_else(|| format!("expected rapier or reduced, found `{s}`"))
 }
@@ -81,7 +103,14 @@ pub fn run(args: Args) -> Result<()> {
         }
         return Ok(());
     }
-    let platform = args.platform.load()?;
+    let selection = sim_lab::machine::RigSelection {
+        rig: args.rig.clone(),
+        off: args.rig_off.clone(),
+        only: args.rig_only.clone(),
+        ..Default::default()
+    };
+    let machine = selection.machine()?;
+    let platform = args.platform.load_for(&machine)?;
     let (motion, duration_s) = args.motion.motion(&platform)?;
     let hold_s = args
         .hold
@@ -90,6 +119,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut rig = RigConfig::default_for(&platform)?;
     rig.plant = args.plant;
     rig.seed = args.seed;
+    rig.machine = std::sync::Arc::new(machine);
     let period_s = args
         .period
         .expect(Kind::Time, "--period")
@@ -106,6 +136,22 @@ pub fn run(args: Args) -> Result<()> {
         discard_s: 0.0,
         controller,
         overrides: args.set.clone(),
+        trajectory: match args.trajectory.as_str() {
+            "spline1" => sim_control::plan::Trajectory::Spline1 {
+                segment_s: args
+                    .segment
+                    .expect(Kind::Time, "--segment")
+                    .map_err(anyhow::Error::msg)
+                    .and_then(|t| {
+                        if t > 0.0 {
+                            Ok(t)
+                        } else {
+                            bail!("--segment: expected a positive time, found {t} s")
+                        }
+                    })?,
+            },
+            _ => sim_control::plan::Trajectory::Exact,
+        },
         rig,
         backend: args.backend.lab(),
     };

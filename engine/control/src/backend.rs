@@ -30,6 +30,18 @@ pub struct BackendState {
     pub current_limited: [bool; 6],
 }
 
+/// What the drive chain of a back end can do with a force command: the force it saturates at and
+/// the smallest step it resolves (N). A controller reads them from its observation instead of
+/// repeating the figures of one chain (`obs.force_limit_n`, `obs.force_step_n` in a script).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct ChainLimits {
+    /// The largest force a slider's command can ask for (N): the chain's full scale or its
+    /// current limit, whichever is lower.
+    pub force_limit_n: f64,
+    /// One step of the command (N): a DAC count on an analogue chain, one per mille on EtherCAT.
+    pub force_step_n: f64,
+}
+
 /// A back end refused an operation or failed.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum BackendError {
@@ -53,6 +65,8 @@ pub trait Backend {
     fn name(&self) -> &str;
     /// The servo period (s): the time one `write` lets pass.
     fn period_s(&self) -> f64;
+    /// The force limit and resolution of the drive chain behind this back end.
+    fn chain_limits(&self) -> ChainLimits;
     fn lifecycle(&self) -> Lifecycle;
     /// Checks and applies the configuration; unconfigured -> inactive.
     fn configure(&mut self) -> Result<(), BackendError>;

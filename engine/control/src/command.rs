@@ -14,6 +14,8 @@ pub struct Observation {
     pub time_s: f64,
     /// Servo period (s): the time until the next tick.
     pub dt_s: f64,
+    /// What the drive chain can do with a command: its force limit and step (N).
+    pub chain: crate::backend::ChainLimits,
     /// Slider positions measured by the encoders (m).
     pub q_m: Vector6<f64>,
     /// The servo's velocity estimate of each slider (m/s).

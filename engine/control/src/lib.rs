@@ -20,7 +20,7 @@ pub mod params;
 pub mod plan;
 pub mod run;
 
-pub use backend::{Backend, BackendError, BackendState, Lifecycle};
+pub use backend::{Backend, BackendError, BackendState, ChainLimits, Lifecycle};
 pub use command::{Command, ControlError, Controller, Observation};
 pub use model_errors::ModelErrors;
 pub use params::{Param, ParamError, Params};

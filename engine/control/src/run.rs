@@ -97,6 +97,7 @@ impl<'a> ClosedLoop<'a> {
         let observation = Observation {
             time_s,
             dt_s: backend.period_s(),
+            chain: backend.chain_limits(),
             q_m: state.q_m,
             q_dot_m_per_s: state.q_dot_m_per_s,
             reference,
@@ -143,6 +144,7 @@ impl<'a> ClosedLoop<'a> {
                 observation: Observation {
                     time_s: state.time_s,
                     dt_s: dt,
+                    chain: backend.chain_limits(),
                     q_m: state.q_m,
                     q_dot_m_per_s: state.q_dot_m_per_s,
                     reference,

@@ -141,6 +141,16 @@ impl<P: ProcessImage> Backend for DriveBackend<P> {
         self.cfg.period_s
     }
 
+    /// Per mille of the rated current: the step is one per mille, the limit the i16 range of the
+    /// torque objects (the drives' own current limits act beyond it).
+    fn chain_limits(&self) -> sim_control::ChainLimits {
+        let step = self.cfg.scaling.n_per_per_mille();
+        sim_control::ChainLimits {
+            force_limit_n: step * f64::from(i16::MAX),
+            force_step_n: step,
+        }
+    }
+
     fn lifecycle(&self) -> Lifecycle {
         self.lifecycle.state()
     }

@@ -341,6 +341,10 @@ impl<B: Backend> Backend for Supervisor<B> {
         self.inner.period_s()
     }
 
+    fn chain_limits(&self) -> sim_control::ChainLimits {
+        self.inner.chain_limits()
+    }
+
     fn lifecycle(&self) -> Lifecycle {
         self.inner.lifecycle()
     }

@@ -63,6 +63,10 @@ fn controller_cost(c: &mut Criterion) {
             Observation {
                 time_s: t,
                 dt_s: 0.4e-3,
+                chain: sim_control::ChainLimits {
+                    force_limit_n: 108.75,
+                    force_step_n: 108.75 / 32768.0,
+                },
                 q_m: reference.q_m + Vector6::repeat(1e-5),
                 q_dot_m_per_s: reference.q_dot_m_per_s,
                 reference,

@@ -47,6 +47,14 @@ impl Backend for SimBackend {
         self.rig.dt_s()
     }
 
+    fn chain_limits(&self) -> sim_control::ChainLimits {
+        let (force_limit_n, force_step_n) = self.rig.chain_limits();
+        sim_control::ChainLimits {
+            force_limit_n,
+            force_step_n,
+        }
+    }
+
     fn lifecycle(&self) -> Lifecycle {
         self.lifecycle.state()
     }

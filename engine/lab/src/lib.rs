@@ -12,6 +12,7 @@ pub mod choice;
 pub mod emulated;
 pub mod experiment;
 pub mod gate;
+pub mod machine;
 pub mod metrics;
 pub mod record;
 pub mod run;

@@ -1,6 +1,7 @@
 //! One motion under one controller on the simulated rig, start to finish.
 
 use sim_control::Backend;
+use sim_control::plan::Trajectory;
 use sim_control::run::{DEFAULT_RAMP_DOWN_S, Phase, RunError, run_closed_loop};
 use sim_control::{ControlError, Param, Plan};
 use sim_drive::{Limits, Supervisor};
@@ -30,10 +31,20 @@ pub struct RunSpec {
     pub controller: ControllerChoice,
     /// Parameter overrides, `name=value`.
     pub overrides: Vec<String>,
+    /// How the servo's reference is made from the motion: exactly, or as a PMAC SPLINE1 move.
+    pub trajectory: Trajectory,
     pub rig: RigConfig,
     /// What the controller drives: the simulated rig directly, or the drive adapter over six
     /// emulated CiA 402 drives moving the same rig (behind the safety supervisor).
     pub backend: BackendChoice,
+}
+
+impl RunSpec {
+    /// The plan the controller follows: the motion after the hold, as the trajectory makes it.
+    pub fn plan(&self) -> Plan {
+        Plan::new(self.platform.clone(), self.motion.clone(), self.hold_s)
+            .with_trajectory(self.trajectory)
+    }
 }
 
 /// Plant settings for a servo period (s): above zero and at most 10 ms (a servo slower than that
@@ -76,6 +87,10 @@ pub enum LabError {
     Motion(#[from] MotionError),
     #[error(transparent)]
     Rig(#[from] RigError),
+    #[error(transparent)]
+    RigFile(#[from] sim_plant::as_built::RigFileError),
+    #[error(transparent)]
+    Platform(#[from] sim_model::DescriptionError),
     #[error("{what}: expected {expected}, found {found}")]
     Invalid {
         what: &'static str,
@@ -99,11 +114,7 @@ fn param_json(p: &Param) -> serde_json::Value {
 pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
     let dt = spec.rig.servo_period_s();
     let params = checked(spec, dt)?;
-    let plan = Arc::new(Plan::new(
-        spec.platform.clone(),
-        spec.motion.clone(),
-        spec.hold_s,
-    ));
+    let plan = Arc::new(spec.plan());
     let start = plan.start_pose();
     let rig = Rig::new(
         &spec.platform,
@@ -144,11 +155,7 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
 pub fn run_on_backend<B: Backend>(spec: &RunSpec, backend: &mut B) -> Result<RunRecord, LabError> {
     let dt = backend.period_s();
     let params = checked(spec, dt)?;
-    let plan = Arc::new(Plan::new(
-        spec.platform.clone(),
-        spec.motion.clone(),
-        spec.hold_s,
-    ));
+    let plan = Arc::new(spec.plan());
     let mut controller = spec.controller.build(&params, &plan, dt)?;
     let steps = ((spec.hold_s + spec.duration_s) / dt).round() as usize;
     let (samples, outcome) = drive_loop(backend, controller.as_mut(), &plan, steps, |_| {

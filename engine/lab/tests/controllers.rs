@@ -31,6 +31,7 @@ fn paper_spec(controller: &str, amplitude_m: f64, duration_s: f64, set: &[&str])
         discard_s: 0.0,
         controller: ControllerChoice::parse(controller).expect("controller"),
         overrides: set.iter().map(|s| s.to_string()).collect(),
+        trajectory: Default::default(),
         rig,
         backend: sim_lab::BackendChoice::Sim,
     }
@@ -163,6 +164,10 @@ fn observations(controller: &str, set: &[&str]) -> (Arc<Plan>, Vec<Observation>)
         obs.push(Observation {
             time_s: s.time_s,
             dt_s: 0.4e-3,
+            chain: sim_control::ChainLimits {
+                force_limit_n: 108.75,
+                force_step_n: 108.75 / 32768.0,
+            },
             q_m: s.q_m,
             q_dot_m_per_s: s.q_dot_m_per_s,
             reference,

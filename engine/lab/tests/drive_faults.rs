@@ -412,6 +412,9 @@ impl Backend for Freezing {
     fn period_s(&self) -> f64 {
         self.inner.period_s()
     }
+    fn chain_limits(&self) -> sim_control::ChainLimits {
+        self.inner.chain_limits()
+    }
     fn lifecycle(&self) -> sim_control::Lifecycle {
         self.inner.lifecycle()
     }

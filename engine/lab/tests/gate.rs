@@ -124,6 +124,7 @@ fn spec() -> RunSpec {
         discard_s: 0.0,
         controller: ControllerChoice::parse("native:pid").expect("pid"),
         overrides: vec![],
+        trajectory: Default::default(),
         rig,
         backend: BackendChoice::EmulatedDrives,
     }

@@ -75,6 +75,7 @@ fn simulate(axis: Axis, amplitude: f64, duration_s: f64, hold_s: f64) -> (Platfo
         discard_s: 0.0,
         controller: ControllerChoice::parse("native:pid").expect("native:pid"),
         overrides: Vec::new(),
+        trajectory: Default::default(),
         rig: RigConfig::default_for(&platform).expect("default rig"),
         backend: BackendChoice::Sim,
         platform: platform.clone(),

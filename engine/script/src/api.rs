@@ -315,6 +315,20 @@ fn register_observation(engine: &mut Engine) {
     getter!(
         engine,
         Observation,
+        "force_limit_n",
+        "The largest force the drive chain in use can command per slider (N).",
+        |o| o.chain.force_limit_n
+    );
+    getter!(
+        engine,
+        Observation,
+        "force_step_n",
+        "One step of the drive chain's command (N): a DAC count, or one per mille on EtherCAT.",
+        |o| o.chain.force_step_n
+    );
+    getter!(
+        engine,
+        Observation,
         "q_m",
         "Slider positions measured by the encoders (m).",
         |o| Vec6(o.q_m)

@@ -18,6 +18,10 @@ fn observation(plan: &Plan, time_s: f64) -> Observation {
     Observation {
         time_s,
         dt_s: 0.4e-3,
+        chain: sim_control::ChainLimits {
+            force_limit_n: 108.75,
+            force_step_n: 108.75 / 32768.0,
+        },
         q_m: reference.q_m,
         q_dot_m_per_s: reference.q_dot_m_per_s,
         reference,

@@ -248,6 +248,15 @@ impl Rig {
         self.plant.dt_s()
     }
 
+    /// The force limit and step of the drive chain as the controller's nominal scaling sees it:
+    /// the DAC's full scale or the current limit, whichever is lower, and one DAC count (N).
+    pub fn chain_limits(&self) -> (f64, f64) {
+        let cfg = self.drives[0].config();
+        let dac_n = cfg.analog_full_scale_v * cfg.analog_a_per_v * cfg.force_constant_n_per_a;
+        let current_n = cfg.current_peak_a * cfg.force_constant_n_per_a;
+        (dac_n.min(current_n), cfg.dac_step_n())
+    }
+
     /// Writes a controller's feedback and feedforward forces (N) for the next servo period: the
     /// feedforward goes through each chain's feedforward path as built, then both add up to the
     /// command of each drive. A non-finite command is refused and the previous commands stay.

@@ -45,9 +45,10 @@ pub fn feedforward_defaults() -> Params {
     p
 }
 
-/// PID plus force feedforward; see the module docs.
-pub struct Feedforward {
-    pid: Pid,
+/// The model-based force feedforward alone, as the paper's host computes it (`paper`) or at every
+/// servo tick (`full_rate`); used by [`Feedforward`] and by the PMAC servo.
+pub struct ModelFeedforward {
+    name: &'static str,
     mode: FeedforwardMode,
     model: Platform,
     plan: Plan,
@@ -57,33 +58,42 @@ pub struct Feedforward {
     knots: Option<(i64, Vector6<f64>, Vector6<f64>)>,
 }
 
-const NAME: &str = "native:feedforward";
-
-fn param_error(reason: ParamError) -> ControlError {
-    ControlError::Param {
-        controller: NAME.into(),
-        reason,
+/// The mode of a `mode` parameter.
+pub fn feedforward_mode(name: &str, text: &str) -> Result<FeedforwardMode, ControlError> {
+    match text {
+        "paper" => Ok(FeedforwardMode::Paper),
+        "full_rate" => Ok(FeedforwardMode::FullRate),
+        other => Err(ControlError::Param {
+            controller: name.into(),
+            reason: ParamError::WrongKind {
+                name: "mode".into(),
+                expected: "\"paper\" or \"full_rate\"",
+                found: other.into(),
+            },
+        }),
     }
 }
 
-impl Feedforward {
-    pub fn new(params: &Params, plan: &Plan, dt_s: f64) -> Result<Feedforward, ControlError> {
-        let mode = match params.text("mode").map_err(param_error)? {
-            "paper" => FeedforwardMode::Paper,
-            "full_rate" => FeedforwardMode::FullRate,
-            other => {
-                return Err(param_error(ParamError::WrongKind {
-                    name: "mode".into(),
-                    expected: "\"paper\" or \"full_rate\"",
-                    found: other.into(),
-                }));
-            }
+impl ModelFeedforward {
+    /// The feedforward of controller `name` in `mode`, its model the plan's platform with the
+    /// mass errors of `params` (`model_mass_error`, `model_payload_error`), its paper-mode timing
+    /// `segment_s` and `delay_samples` servo periods of `dt_s`.
+    pub fn new(
+        name: &'static str,
+        mode: FeedforwardMode,
+        params: &Params,
+        plan: &Plan,
+        dt_s: f64,
+    ) -> Result<ModelFeedforward, ControlError> {
+        let param_error = |reason| ControlError::Param {
+            controller: name.into(),
+            reason,
         };
         let number = |n| params.number(n).map_err(param_error);
         let (a, b) = (number("model_mass_error")?, number("model_payload_error")?);
         let mut errors = ModelErrors::uniform(a);
         errors.payload = (1.0 + a) * (1.0 + b) - 1.0;
-        let model = super::model_with(NAME, errors, plan)?;
+        let model = super::model_with(name, errors, plan)?;
         let segment_s = number("segment_s")?;
         if segment_s <= 0.0 {
             return Err(param_error(ParamError::WrongKind {
@@ -92,8 +102,8 @@ impl Feedforward {
                 found: segment_s.to_string(),
             }));
         }
-        Ok(Feedforward {
-            pid: Pid::new(params)?,
+        Ok(ModelFeedforward {
+            name,
             mode,
             model,
             plan: plan.clone(),
@@ -103,17 +113,12 @@ impl Feedforward {
         })
     }
 
-    /// The inverse-dynamics force at the spline waypoint of knot `i` (N).
+    /// The inverse-dynamics force at the spline waypoint of knot `i` (N), from the programmed
+    /// poses (what the host sends, not the servo's spline through them).
     fn knot_force(&self, i: i64, time_s: f64) -> Result<Vector6<f64>, ControlError> {
         let t = self.segment_s;
-        let at = |k: i64| -> Result<Vector6<f64>, ControlError> {
-            Ok(self
-                .plan
-                .at(k as f64 * t)
-                .map_err(|e| self.model_error(e, time_s))?
-                .pose)
-        };
-        let (pm, p0, pp) = (at(i - 1)?, at(i)?, at(i + 1)?);
+        let at = |k: i64| self.plan.programmed_pose(k as f64 * t);
+        let (pm, p0, pp) = (at(i - 1), at(i), at(i + 1));
         let wp = (pm + p0 * 4.0 + pp) / 6.0;
         let rate = (pp - pm) / (2.0 * t);
         let acc = (pp - p0 * 2.0 + pm) / (t * t);
@@ -124,14 +129,14 @@ impl Feedforward {
 
     fn model_error(&self, reason: sim_model::KinematicsError, time_s: f64) -> ControlError {
         ControlError::Model {
-            controller: NAME.into(),
+            controller: self.name.into(),
             reason,
             time_s,
         }
     }
 
     /// The feedforward force at this tick (N).
-    pub fn feedforward(&mut self, obs: &Observation) -> Result<Vector6<f64>, ControlError> {
+    pub fn force(&mut self, obs: &Observation) -> Result<Vector6<f64>, ControlError> {
         let r = &obs.reference;
         match self.mode {
             FeedforwardMode::FullRate => inverse_dynamics(&self.model, &r.pose, &r.twist, &r.accel)
@@ -155,6 +160,28 @@ impl Feedforward {
     }
 }
 
+/// PID plus force feedforward; see the module docs.
+pub struct Feedforward {
+    pid: Pid,
+    feedforward: ModelFeedforward,
+}
+
+const NAME: &str = "native:feedforward";
+
+impl Feedforward {
+    pub fn new(params: &Params, plan: &Plan, dt_s: f64) -> Result<Feedforward, ControlError> {
+        let text = params.text("mode").map_err(|reason| ControlError::Param {
+            controller: NAME.into(),
+            reason,
+        })?;
+        let mode = feedforward_mode(NAME, text)?;
+        Ok(Feedforward {
+            pid: Pid::new(params)?,
+            feedforward: ModelFeedforward::new(NAME, mode, params, plan, dt_s)?,
+        })
+    }
+}
+
 impl Controller for Feedforward {
     fn name(&self) -> &str {
         NAME
@@ -163,7 +190,7 @@ impl Controller for Feedforward {
     fn step(&mut self, obs: &Observation) -> Result<Command, ControlError> {
         Ok(Command {
             feedback_n: self.pid.force(obs),
-            feedforward_n: self.feedforward(obs)?,
+            feedforward_n: self.feedforward.force(obs)?,
         })
     }
 }

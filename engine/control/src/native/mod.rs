@@ -6,11 +6,13 @@ mod computed_torque;
 mod feedforward;
 mod fuzzy_smc;
 mod pid;
+mod pmac;
 
 pub use computed_torque::{ComputedTorque, computed_torque_defaults};
-pub use feedforward::{Feedforward, FeedforwardMode, feedforward_defaults};
+pub use feedforward::{Feedforward, FeedforwardMode, ModelFeedforward, feedforward_defaults};
 pub use fuzzy_smc::{FuzzySmc, fuzzy_smc_defaults};
 pub use pid::{Pid, PidGains, pid_defaults};
+pub use pmac::{Pmac, PmacGains, pmac_defaults};
 
 use sim_model::Platform;
 
@@ -39,7 +41,8 @@ fn model_with(
 }
 
 /// Names of the native controllers, as `native:<name>` on the command line.
-pub const NATIVE_CONTROLLERS: [&str; 4] = ["pid", "feedforward", "fuzzy_smc", "computed_torque"];
+pub const NATIVE_CONTROLLERS: [&str; 5] =
+    ["pid", "feedforward", "fuzzy_smc", "computed_torque", "pmac"];
 
 /// The default parameters of native controller `name`.
 pub fn defaults(name: &str) -> Option<Params> {
@@ -48,6 +51,7 @@ pub fn defaults(name: &str) -> Option<Params> {
         "feedforward" => Some(feedforward_defaults()),
         "fuzzy_smc" => Some(fuzzy_smc_defaults()),
         "computed_torque" => Some(computed_torque_defaults()),
+        "pmac" => Some(pmac_defaults()),
         _ => None,
     }
 }
@@ -64,6 +68,7 @@ pub fn build(
         "feedforward" => Some(Box::new(Feedforward::new(params, plan, dt_s)?)),
         "fuzzy_smc" => Some(Box::new(FuzzySmc::new(params, plan)?)),
         "computed_torque" => Some(Box::new(ComputedTorque::new(params, plan)?)),
+        "pmac" => Some(Box::new(Pmac::new(params, plan, dt_s)?)),
         _ => None,
     })
 }

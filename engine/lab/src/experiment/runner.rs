@@ -3,7 +3,7 @@
 use rayon::prelude::*;
 use serde_json::{Map, Value};
 use sim_model::motion::check_motion;
-use sim_model::{Axis, Motion, Platform};
+use sim_model::{Axis, Motion};
 use sim_plant::drive::DriveConfig;
 use sim_plant::instruments::InstrumentsConfig;
 use sim_plant::{PlantKind, RigConfig};
@@ -12,11 +12,15 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use super::results::{PointResult, RESULTS_SCHEMA_VERSION, Results, fnv1a_hex, read_results};
-use super::spec::{Point, PointDecl, check_decl, describe, expand, parse_value, set_path};
+use super::spec::{
+    Point, PointDecl, TrajectoryKind, check_decl, describe, expand, parse_value, set_path,
+};
 use super::{ExperimentError, METRIC_NAMES, report};
 use crate::choice::ControllerChoice;
+use crate::machine::RigSelection;
 use crate::record::RunRecord;
 use crate::run::{RunSpec, run_motion};
+use sim_control::plan::Trajectory;
 
 /// `K/N`: the K-th of N shards (1-based); a point belongs to shard (index mod N) + 1.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -207,15 +211,17 @@ impl Experiment {
     pub fn run_spec(&self, p: &Point) -> Result<RunSpec, ExperimentError> {
         let d = &p.decl;
         let err = |e: &dyn std::fmt::Display| point_error(p, e);
-        let mut platform = match &d.platform {
-            Some(path) => Platform::load(Path::new(path)).map_err(|e| err(&e))?,
-            None => Platform::default_platform().map_err(|e| err(&e))?,
+        let selection = RigSelection {
+            rig: d.rig.clone(),
+            off: d.rig_off.clone(),
+            only: d.rig_only.clone(),
+            overrides: serde_json::from_value(Value::Object(d.rig_overrides.clone()))
+                .map_err(|e| err(&format!("rig_overrides: {e}")))?,
         };
-        if let Some(kg) = d.payload_kg {
-            platform = platform
-                .with_payload(platform.rated_payload_scaled(kg))
+        let machine = selection.machine().map_err(|e| err(&e))?;
+        let platform =
+            crate::machine::drawing(d.platform.as_deref().map(Path::new), &machine, d.payload_kg)
                 .map_err(|e| err(&e))?;
-        }
         let m = &d.motion;
         let axis = Axis::parse(&m.axis).ok_or_else(|| {
             err(&format!(
@@ -258,6 +264,7 @@ impl Experiment {
             ))
         })?;
         rig.seed = d.seed;
+        rig.machine = Arc::new(machine);
         rig.settings = crate::run::servo_settings(d.servo_period_s)
             .map_err(|e| err(&format!("servo_period_s: {e}")))?;
         let backend = crate::run::BackendChoice::parse(&d.backend).ok_or_else(|| {
@@ -297,6 +304,20 @@ impl Experiment {
             discard_s: m.discard_cycles / m.frequency_hz,
             controller: choice,
             overrides,
+            trajectory: match d.trajectory {
+                TrajectoryKind::Exact => Trajectory::Exact,
+                TrajectoryKind::Spline1 if d.segment_ms > 0.0 && d.segment_ms.is_finite() => {
+                    Trajectory::Spline1 {
+                        segment_s: d.segment_ms * 1e-3,
+                    }
+                }
+                TrajectoryKind::Spline1 => {
+                    return Err(err(&format!(
+                        "segment_ms: expected a positive time, found {}",
+                        d.segment_ms
+                    )));
+                }
+            },
             rig,
             backend,
         };
@@ -317,11 +338,7 @@ impl Experiment {
                 params
                     .apply(&spec.overrides)
                     .map_err(|e| point_error(p, e))?;
-                let plan = Arc::new(sim_control::Plan::new(
-                    spec.platform.clone(),
-                    spec.motion.clone(),
-                    spec.hold_s,
-                ));
+                let plan = Arc::new(spec.plan());
                 spec.controller
                     .build(&params, &plan, dt)
                     .map_err(|e| point_error(p, e))?;

@@ -47,6 +47,21 @@ pub struct ControllerSpec {
     /// Parameter overrides.
     #[serde(default)]
     pub params: BTreeMap<String, Value>,
+    /// Fields of the point set for this controller only, by dotted key, e.g.
+    /// `#{ rig: "ideal" }`: a controller that runs on another rig or trajectory than the others.
+    #[serde(default)]
+    pub set: BTreeMap<String, Value>,
+}
+
+/// How the servo's reference is made from the motion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrajectoryKind {
+    /// The motion itself at every servo tick.
+    #[default]
+    Exact,
+    /// A Turbo PMAC SPLINE1 move through the motion's poses every `segment_ms`.
+    Spline1,
 }
 
 /// A named comparison printed after the run.
@@ -140,6 +155,25 @@ pub struct PointDecl {
     /// "rapier" or "reduced".
     #[serde(default = "default_plant")]
     pub plant: String,
+    /// The machine as built: a shipped rig (`ideal`, `zhai2024`) or a rig file.
+    #[serde(default = "default_rig")]
+    pub rig: String,
+    /// Imperfections of the rig switched off (`moving_mass`, `friction`, ...).
+    #[serde(default)]
+    pub rig_off: Vec<sim_plant::Imperfection>,
+    /// Only these imperfections of the rig, the others as drawn; all when absent.
+    #[serde(default)]
+    pub rig_only: Option<Vec<sim_plant::Imperfection>>,
+    /// Rig-file fields that differ from the rig's file, as its tables
+    /// (e.g. `#{ sliders: #{ friction: #{ coulomb_n: 0.5 } } }`).
+    #[serde(default)]
+    pub rig_overrides: Map<String, Value>,
+    /// "exact" (the motion itself) or "spline1" (a PMAC SPLINE1 move of `segment_ms` segments).
+    #[serde(default)]
+    pub trajectory: TrajectoryKind,
+    /// SPLINE1 segment time (ms).
+    #[serde(default = "default_segment_ms")]
+    pub segment_ms: f64,
     /// Seed of the instruments' noise.
     #[serde(default)]
     pub seed: u64,
@@ -185,6 +219,14 @@ pub struct PointDecl {
 
 fn default_plant() -> String {
     "rapier".into()
+}
+
+fn default_rig() -> String {
+    "ideal".into()
+}
+
+fn default_segment_ms() -> f64 {
+    50.0
 }
 
 fn default_hold() -> f64 {
@@ -372,13 +414,24 @@ pub fn expand(decl_json: &Value) -> Result<Vec<Point>, ExperimentError> {
         };
         let decl = check_decl(&json, &context)?;
         for c in &decl.controllers {
-            for r in 0..decl.repeats.max(1) {
+            // A controller's own settings: the point's declaration with them applied, checked again.
+            let own = if c.set.is_empty() {
+                decl.clone()
+            } else {
+                let mut json = json.clone();
+                for (k, v) in &c.set {
+                    set_path(&mut json, k, v.clone())?;
+                }
+                check_decl(&json, &format!("{context} for controller `{}`", c.label))?
+            };
+            for r in 0..own.repeats.max(1) {
                 let mut values = g.clone();
                 values.insert("controller".into(), Value::String(c.label.clone()));
-                let mut d = decl.clone();
-                if decl.repeats > 1 {
+                values.extend(c.set.clone());
+                let mut d = own.clone();
+                if own.repeats > 1 {
                     values.insert("repeat".into(), Value::from(r));
-                    d.seed = decl.seed.wrapping_add(r);
+                    d.seed = own.seed.wrapping_add(r);
                 }
                 points.push(Point {
                     index: points.len(),
