@@ -173,6 +173,10 @@ fn model(mass_errors: map) -> Model;
 /// The Euclidean norm.
 fn norm(v: Vec6) -> float;
 
+/// The programmed pose at run time time_s (s): the motion's, held during the hold. A host's
+/// feedforward starts from these points; the servo's reference may be a spline through them.
+fn programmed_pose_at(time_s: float) -> Vec6;
+
 /// The planned motion at run time time_s (s), known in advance as on a motion controller's host.
 fn reference_at(time_s: float) -> Reference;
 

@@ -85,11 +85,11 @@ fn pid_force(obs, p) {
     force
 }
 
-/// The inverse-dynamics force at the spline waypoint of knot i (N).
+/// The inverse-dynamics force at the spline waypoint of knot i (N), from the programmed poses.
 fn knot_force(m, i, t) {
-    let pm = reference_at((i - 1.0) * t).pose;
-    let p0 = reference_at(i * t).pose;
-    let pp = reference_at((i + 1.0) * t).pose;
+    let pm = programmed_pose_at((i - 1.0) * t);
+    let p0 = programmed_pose_at(i * t);
+    let pp = programmed_pose_at((i + 1.0) * t);
     let wp = (pm + p0 * 4.0 + pp) / 6.0;
     let rate = (pp - pm) / (2.0 * t);
     let acc = (pp - p0 * 2.0 + pm) / (t * t);

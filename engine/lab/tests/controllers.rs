@@ -150,12 +150,13 @@ fn observations(controller: &str, set: &[&str]) -> (Arc<Plan>, Vec<Observation>)
     let mut spec = paper_spec(controller, 0.04, 1.0, set);
     spec.hold_s = 0.2;
     spec.rig.plant = PlantKind::Reduced;
+    observations_of(spec)
+}
+
+/// Observations from a closed-loop run of `spec`.
+fn observations_of(spec: RunSpec) -> (Arc<Plan>, Vec<Observation>) {
     let record = run(&spec);
-    let plan = Arc::new(Plan::new(
-        spec.platform.clone(),
-        spec.motion.clone(),
-        spec.hold_s,
-    ));
+    let plan = Arc::new(spec.plan());
     // Rebuild each observation from the record; the previous command is the one recorded before.
     let mut obs = Vec::new();
     let mut prev = sim_control::Command::default();
@@ -186,18 +187,29 @@ fn observations(controller: &str, set: &[&str]) -> (Arc<Plan>, Vec<Observation>)
 /// Returns the largest |feedback| seen (N).
 fn assert_twins(script: &str, native: &str, set: &[&str]) -> f64 {
     let (plan, obs) = observations(native, set);
+    assert_twins_on(script, native, set, &plan, &obs)
+}
+
+fn assert_twins_on(
+    script: &str,
+    native: &str,
+    set: &[&str],
+    plan: &Arc<Plan>,
+    obs: &[Observation],
+) -> f64 {
     let build = |name: &str| -> Box<dyn Controller + Send> {
         let choice = ControllerChoice::parse(name).expect("controller");
         let mut params = choice.defaults().expect("defaults");
         params
             .apply(&set.iter().map(|s| s.to_string()).collect::<Vec<_>>())
             .expect("overrides");
-        choice.build(&params, &plan, 0.4e-3).expect("build")
+        choice.build(&params, plan, 0.4e-3).expect("build")
     };
     let (mut a, mut b) = (build(script), build(native));
     let (mut worst, mut largest): (f64, f64) = (0.0, 0.0);
-    for o in &obs {
+    for o in obs {
         let (ca, cb) = (a.step(o).expect("script"), b.step(o).expect("native"));
+
         largest = largest.max(cb.feedback_n.amax());
         worst = worst
             .max((ca.feedback_n - cb.feedback_n).amax())
@@ -339,4 +351,36 @@ fn shipped_controllers_match_their_golden_summaries() {
         spec.backend = sim_lab::BackendChoice::EmulatedDrives;
         assert_golden(&format!("run_{c}_emulated"), &run(&spec).summary);
     }
+}
+
+/// The PMAC servo script and its native twin agree: on the ideal rig with the exact motion, and on
+/// the paper's machine as built with the SPLINE1 reference, the paper's feedforward, the integrator
+/// and the deadband in use.
+#[test]
+fn pmac_script_and_native_twin_agree() {
+    assert_twins(
+        "pmac",
+        "native:pmac",
+        &["ix30=1650", "ix31=9700", "ix32=9572"],
+    );
+    let set = [
+        "ix30=1650",
+        "ix31=9700",
+        "ix32=9572",
+        "ix33=3e5",
+        "ix34=0",
+        "ix63=500",
+        "ix64=-8",
+        "ix65=48",
+        "ix68=30",
+        "feedforward=paper",
+    ];
+    let mut spec = paper_spec("native:pmac", 0.04, 1.0, &set);
+    spec.hold_s = 0.2;
+    spec.rig.plant = PlantKind::Reduced;
+    spec.rig.machine = Arc::new(sim_plant::MachineAsBuilt::load("zhai2024").expect("rig"));
+    spec.trajectory = sim_control::plan::Trajectory::Spline1 { segment_s: 0.05 };
+    let (plan, obs) = observations_of(spec);
+    let largest = assert_twins_on("pmac", "native:pmac", &set, &plan, &obs);
+    assert!(largest > 5.0, "the servo did work: {largest} N");
 }

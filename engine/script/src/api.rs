@@ -644,6 +644,15 @@ pub fn register_run(engine: &mut Engine, plan: Arc<Plan>) {
         "The largest force a drive can deliver (N): the analogue full scale.",
         |m: &mut Model| m.0.actuation.force_limit_n()
     );
+    let programmed = plan.clone();
+    doc!(
+        engine,
+        "programmed_pose_at",
+        &["time_s: f64", "Vec6"],
+        "The programmed pose at run time time_s (s): the motion's, held during the hold. A host's
+         feedforward starts from these points; the servo's reference may be a spline through them.",
+        move |t: FLOAT| Vec6(programmed.programmed_pose(t))
+    );
     doc!(
         engine,
         "reference_at",

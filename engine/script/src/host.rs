@@ -29,7 +29,7 @@ use crate::types::Vec6;
 pub const MAX_OPERATIONS_PER_CALL: u64 = 1_000_000;
 
 /// The controllers shipped in `scripts/`, built in so that `--controller pid` works anywhere.
-pub const BUILTIN_SCRIPTS: [(&str, &str); 4] = [
+pub const BUILTIN_SCRIPTS: [(&str, &str); 5] = [
     ("pid", include_str!("../../../scripts/pid.rhai")),
     (
         "feedforward",
@@ -40,6 +40,7 @@ pub const BUILTIN_SCRIPTS: [(&str, &str); 4] = [
         "computed_torque",
         include_str!("../../../scripts/computed_torque.rhai"),
     ),
+    ("pmac", include_str!("../../../scripts/pmac.rhai")),
 ];
 
 /// A compiled controller script.

@@ -31,6 +31,12 @@ use crate::plan::Plan;
 
 const NAME: &str = "native:pmac";
 
+/// A commanded velocity at or below this (counts per servo cycle) is no move, for Ix34 and Ix68.
+/// The PMAC's fixed-point velocity is zero long before; and Rhai compares a float with zero against
+/// this absolute epsilon (2.2e-16), so the script and its twin agree where a spline's velocity is
+/// a rounding residue (1e-25 counts per cycle at the end of a hold).
+const MOVING_COUNTS_PER_CYCLE: f64 = f64::EPSILON;
+
 /// The PMAC servo's I-variables of one motor (all six motors share them) and its encoder count.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PmacGains {
@@ -123,9 +129,9 @@ impl PmacGains {
         let fe_eff = fe + fe.signum() * fe.abs().min(band) * self.ix64 / 16.0;
         let integral =
             (self.ix30 * self.ix08 * self.ix33 * ie / 2f64.powi(42)).clamp(-self.ix63, self.ix63);
-        let friction = if cv > 0.0 {
+        let friction = if cv > MOVING_COUNTS_PER_CYCLE {
             self.ix68
-        } else if cv < 0.0 {
+        } else if cv < -MOVING_COUNTS_PER_CYCLE {
             -self.ix68
         } else {
             0.0
@@ -189,7 +195,7 @@ impl Pmac {
             let cv = r.q_dot_m_per_s[k] * obs.dt_s / g.count_m;
             let ca = r.q_ddot_m_per_s2[k] * obs.dt_s * obs.dt_s / g.count_m;
             let av = counts[k] - last[k];
-            let frozen = self.saturated[k] || (g.ix34 == 1.0 && cv != 0.0);
+            let frozen = self.saturated[k] || (g.ix34 == 1.0 && cv.abs() > MOVING_COUNTS_PER_CYCLE);
             if !frozen {
                 self.integrated[k] += fe;
             }

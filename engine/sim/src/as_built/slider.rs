@@ -122,6 +122,17 @@ pub struct SliderAsBuilt {
 }
 
 impl SliderAsBuilt {
+    /// Checks that the explicit servo-period step of `dt_s` is stable on a slider of `mass_kg`
+    /// with this friction and cable drag together (their slopes at rest add up).
+    pub fn check_step(&self, mass_kg: f64, dt_s: f64) -> Result<(), String> {
+        let mut together = self.friction;
+        if self.cable.drag_n > 0.0 {
+            together.coulomb_n += self.cable.drag_n;
+            together.breakaway_n += self.cable.drag_n;
+        }
+        together.check_step(mass_kg, dt_s)
+    }
+
     /// A slider exactly as drawn.
     pub fn ideal() -> SliderAsBuilt {
         SliderAsBuilt {
