@@ -206,9 +206,12 @@ impl Rig {
                 .unwrap_or(cfg.drive.force_constant_n_per_a);
             drives.push(Drive::as_built(cfg.drive.clone(), s.chain, kf, dt)?);
             let mass = built.joints[i].slider_mass_kg;
-            s.friction
-                .check_step(mass, dt)
-                .map_err(|problem| as_built(format!("slider {}'s friction: {problem}", i + 1)))?;
+            s.check_step(mass, dt).map_err(|problem| {
+                as_built(format!(
+                    "slider {}'s friction and cable drag: {problem}",
+                    i + 1
+                ))
+            })?;
             loads.push(SliderLoad::new(s, p.home_q_m[i]));
         }
         let mut instruments =
