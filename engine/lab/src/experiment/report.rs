@@ -200,90 +200,154 @@ pub fn paper_table2() -> Vec<PaperTable2> {
         .collect()
 }
 
-/// The paper's Table 2 and Fig. 7 beside ours: per amplitude and slider, the peak following error
-/// without and with feedforward and the reduction, then slider 1's RMS error.
-pub fn paper_table2_report(results: &Results, spec: &ReportSpec) -> String {
-    let find = |label: &str, amp: f64| {
-        results.points.iter().find(|p| {
-            p.status == "completed"
-                && p.values.get("controller").and_then(|v| v.as_str()) == Some(label)
-                && p.values
-                    .get("motion.amplitude_mm")
-                    .and_then(|v| v.as_f64())
-                    .is_some_and(|a| (a - amp).abs() < 1e-9)
+/// The point of controller `label` at amplitude `amp` (mm), if it completed.
+fn point_at<'a>(results: &'a Results, label: &str, amp: f64) -> Option<&'a super::PointResult> {
+    results.points.iter().find(|p| {
+        p.status == "completed"
+            && p.values.get("controller").and_then(|v| v.as_str()) == Some(label)
+            && p.values
+                .get("motion.amplitude_mm")
+                .and_then(|v| v.as_f64())
+                .is_some_and(|a| (a - amp).abs() < 1e-9)
+    })
+}
+
+/// How far the simulation is from the paper, over the cells compared: the count within 30 %, the
+/// count compared and the largest |ours / paper - 1|.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Agreement {
+    pub within_30_percent: usize,
+    pub cells: usize,
+    pub worst_ratio_deviation: f64,
+    /// The largest difference of the feedforward's cut, ours against the paper's (percentage points).
+    pub worst_cut_points: f64,
+}
+
+impl Agreement {
+    fn add(&mut self, ours: f64, paper: f64) -> f64 {
+        let ratio = ours / paper;
+        self.cells += 1;
+        if (ratio - 1.0).abs() <= 0.3 {
+            self.within_30_percent += 1;
+        }
+        self.worst_ratio_deviation = self.worst_ratio_deviation.max((ratio - 1.0).abs());
+        ratio
+    }
+}
+
+/// The paper's Table 2 (every slider) and Fig. 7 (slider 1's RMS) beside the simulation, cell by
+/// cell with the ratio ours / paper, for `spec.baseline` against the paper's PID and the first of
+/// `spec.compare` against the paper's feedforward; then the other comparisons (and the contrast's)
+/// with their cuts. Returns the text and the agreement over the cells set beside the paper.
+pub fn paper_table2_comparison(results: &Results, spec: &ReportSpec) -> (String, Agreement) {
+    let mut agreement = Agreement::default();
+    let mut out = String::new();
+    let ff = spec.compare.first().cloned().unwrap_or_default();
+    out.push_str(&format!(
+        "Peak following error (um), z = A cos(pi t): the paper's prototype (Table 2) beside `{}` and `{ff}`\n\
+         {:>6} {:>6} | {:>9} {:>9} {:>6} | {:>9} {:>9} {:>6} | {:>9} {:>9}\n",
+        spec.baseline, "A (mm)", "slider", "paper PID", "ours", "ratio", "paper FF", "ours", "ratio", "cut paper", "cut ours"
+    ));
+    for row in paper_table2() {
+        let at = |label: &str| {
+            point_at(results, label, row.amplitude_mm).and_then(|p| p.sliders.get(row.slider - 1))
+        };
+        let (Some(b), Some(f)) = (at(&spec.baseline), at(&ff)) else {
+            continue;
+        };
+        let (pb, pf) = (row.peak_without_ff_mm * 1e3, row.peak_with_ff_mm * 1e3);
+        let (ob, of) = (b.peak_error_m * 1e6, f.peak_error_m * 1e6);
+        let (rb, rf) = (agreement.add(ob, pb), agreement.add(of, pf));
+        let (cut_paper, cut_ours) = (reduction_percent(pb, pf), reduction_percent(ob, of));
+        agreement.worst_cut_points = agreement.worst_cut_points.max((cut_paper - cut_ours).abs());
+        out.push_str(&format!(
+            "{:>6} {:>6} | {pb:>9.1} {ob:>9.1} {rb:>6.2} | {pf:>9.1} {of:>9.1} {rf:>6.2} | {cut_paper:>9.1} {cut_ours:>9.1}\n",
+            row.amplitude_mm, row.slider
+        ));
+    }
+    out.push_str(&format!(
+        "\nRMS following error of slider 1 (um, eq. 28): the paper (Fig. 7) beside the simulation\n\
+         {:>6} | {:>9} {:>9} {:>6} | {:>9} {:>9} {:>6} | {:>9} {:>9}\n",
+        "A (mm)", "paper PID", "ours", "ratio", "paper FF", "ours", "ratio", "cut paper", "cut ours"
+    ));
+    for r in data_rows(PAPER_RMS_CSV).filter(|r| r.len() == 4) {
+        let at = |label: &str| point_at(results, label, r[0]).and_then(|p| p.sliders.first());
+        let (Some(b), Some(f)) = (at(&spec.baseline), at(&ff)) else {
+            continue;
+        };
+        let (pb, pf) = (r[1] * 1e3, r[2] * 1e3);
+        let (ob, of) = (b.rms_error_m * 1e6, f.rms_error_m * 1e6);
+        let (rb, rf) = (agreement.add(ob, pb), agreement.add(of, pf));
+        out.push_str(&format!(
+            "{:>6} | {pb:>9.1} {ob:>9.1} {rb:>6.2} | {pf:>9.1} {of:>9.1} {rf:>6.2} | {:>9.1} {:>9.1}\n",
+            r[0],
+            r[3],
+            reduction_percent(ob, of)
+        ));
+    }
+    if agreement.cells > 0 {
+        out.push_str(&format!(
+            "\n{} of {} cells within 30 % of the paper; the largest deviation {:.1} %; the feedforward's cut at most {:.1} points from the paper's\n",
+            agreement.within_30_percent,
+            agreement.cells,
+            agreement.worst_ratio_deviation * 100.0,
+            agreement.worst_cut_points
+        ));
+    }
+    let mut groups = vec![(spec.baseline.clone(), spec.compare.iter().skip(1).cloned().collect::<Vec<_>>())];
+    if let Some(c) = &spec.contrast {
+        groups.push((c.baseline.clone(), c.compare.clone()));
+    }
+    for (baseline, compare) in groups {
+        if compare.is_empty() && baseline == spec.baseline {
+            continue;
+        }
+        out.push_str(&cuts_table(results, &baseline, &compare));
+    }
+    (out, agreement)
+}
+
+/// Peak and RMS error of the worst slider per amplitude for `baseline` and each of `compare`, with
+/// the cut against the baseline.
+fn cuts_table(results: &Results, baseline: &str, compare: &[String]) -> String {
+    let mut out = format!("\nWorst slider's peak / RMS following error (um) against `{baseline}`\n{:>6} | {:>22}", "A (mm)", baseline);
+    for c in compare {
+        out.push_str(&format!(" | {c:>30} {:>6}", "cut %"));
+    }
+    out.push('\n');
+    let worst = |p: &super::PointResult| {
+        p.sliders.iter().fold((0.0f64, 0.0f64), |(a, b), s| {
+            (a.max(s.peak_error_m), b.max(s.rms_error_m))
         })
     };
-    let mut out = String::new();
-    out.push_str(&format!(
-        "Peak following error (um), z = A cos(pi t): the paper's prototype (Table 2) beside the simulation\n\
-         {:>6} {:>6} | {:>9} {:>9} {:>6} | {:>9}",
-        "A (mm)", "slider", "paper PID", "paper FF", "cut %", spec.baseline
-    ));
-    for c in &spec.compare {
-        out.push_str(&format!(" | {c:>22} {:>6}", "cut %"));
-    }
-    out.push('\n');
-    for row in paper_table2() {
-        let Some(base) = find(&spec.baseline, row.amplitude_mm) else {
+    for amp in [10.0, 20.0, 40.0, 60.0] {
+        let Some(b) = point_at(results, baseline, amp) else {
             continue;
         };
-        let Some(b) = base.sliders.get(row.slider - 1) else {
-            continue;
-        };
-        out.push_str(&format!(
-            "{:>6} {:>6} | {:>9.1} {:>9.1} {:>6.1} | {:>9.3}",
-            row.amplitude_mm,
-            row.slider,
-            row.peak_without_ff_mm * 1e3,
-            row.peak_with_ff_mm * 1e3,
-            reduction_percent(row.peak_without_ff_mm, row.peak_with_ff_mm),
-            b.peak_error_m * 1e6
-        ));
-        for c in &spec.compare {
-            match find(c, row.amplitude_mm).and_then(|p| p.sliders.get(row.slider - 1)) {
-                Some(s) => out.push_str(&format!(
-                    " | {:>22.3} {:>6.1}",
-                    s.peak_error_m * 1e6,
-                    reduction_percent(b.peak_error_m, s.peak_error_m)
-                )),
-                None => out.push_str(&format!(" | {:>22} {:>6}", "-", "-")),
-            }
-        }
-        out.push('\n');
-    }
-    out.push_str(&format!(
-        "\nRMS following error of slider 1 (um, eq. 28): the paper (Fig. 7) beside the simulation\n{:>6} | {:>9} {:>9} {:>6} | {:>9}",
-        "A (mm)", "paper PID", "paper FF", "cut %", spec.baseline
-    ));
-    for c in &spec.compare {
-        out.push_str(&format!(" | {c:>22} {:>6}", "cut %"));
-    }
-    out.push('\n');
-    for r in data_rows(PAPER_RMS_CSV).filter(|r| r.len() == 4) {
-        let Some(b) = find(&spec.baseline, r[0]).and_then(|p| p.sliders.first()) else {
-            continue;
-        };
-        out.push_str(&format!(
-            "{:>6} | {:>9.1} {:>9.1} {:>6.1} | {:>9.3}",
-            r[0],
-            r[1] * 1e3,
-            r[2] * 1e3,
-            r[3],
-            b.rms_error_m * 1e6
-        ));
-        for c in &spec.compare {
-            match find(c, r[0]).and_then(|p| p.sliders.first()) {
-                Some(s) => out.push_str(&format!(
-                    " | {:>22.3} {:>6.1}",
-                    s.rms_error_m * 1e6,
-                    reduction_percent(b.rms_error_m, s.rms_error_m)
-                )),
-                None => out.push_str(&format!(" | {:>22} {:>6}", "-", "-")),
+        let (bp, br) = worst(b);
+        out.push_str(&format!("{amp:>6} | {:>10.3} / {:>9.3}", bp * 1e6, br * 1e6));
+        for c in compare {
+            match point_at(results, c, amp) {
+                Some(p) => {
+                    let (cp, cr) = worst(p);
+                    out.push_str(&format!(
+                        " | {:>14.3} / {:>13.3} {:>6.1}",
+                        cp * 1e6,
+                        cr * 1e6,
+                        reduction_percent(br, cr)
+                    ));
+                }
+                None => out.push_str(&format!(" | {:>30} {:>6}", "-", "-")),
             }
         }
         out.push('\n');
     }
     out
+}
+
+/// The report text of [`paper_table2_comparison`].
+pub fn paper_table2_report(results: &Results, spec: &ReportSpec) -> String {
+    paper_table2_comparison(results, spec).0
 }
 
 /// The paper's Table 3 (sensitivity, mV/(m/s^2), per frequency and axis), shipped as data.

@@ -171,7 +171,14 @@ impl Experiment {
             }
             let labels: Vec<&str> = base.controllers.iter().map(|c| c.label.as_str()).collect();
             let named: Vec<&String> = if r.kind == "paper_table2" {
-                std::iter::once(&r.baseline).chain(&r.compare).collect()
+                let contrast = r
+                    .contrast
+                    .iter()
+                    .flat_map(|c| std::iter::once(&c.baseline).chain(&c.compare));
+                std::iter::once(&r.baseline)
+                    .chain(&r.compare)
+                    .chain(contrast)
+                    .collect()
             } else {
                 Vec::new()
             };

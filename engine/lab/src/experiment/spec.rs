@@ -75,7 +75,21 @@ pub struct ReportSpec {
     /// The label of the baseline controller (paper_table2).
     #[serde(default)]
     pub baseline: String,
-    /// The labels compared against it (paper_table2).
+    /// The labels compared against it (paper_table2); the first is set beside the paper's
+    /// feedforward cell by cell.
+    #[serde(default)]
+    pub compare: Vec<String>,
+    /// Another baseline and its comparisons, shown after the cell-by-cell table (paper_table2):
+    /// e.g. the ideal rig for contrast.
+    #[serde(default)]
+    pub contrast: Option<ContrastSpec>,
+}
+
+/// A second comparison in a report: a baseline and the labels set against it.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContrastSpec {
+    pub baseline: String,
     #[serde(default)]
     pub compare: Vec<String>,
 }
