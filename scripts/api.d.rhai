@@ -1,8 +1,23 @@
-module static;
+// The script API: every function, operator, property and indexer a controller script can use.
+// Generated from the engine's registrations (SIM_UPDATE_API=1 cargo test -p sim-script --test
+// api_definitions); never edit it by hand. scripts/README.md walks through a controller.
+//
+//   fn f(a: A, b: B) -> R;        a function; a.f(b) is the same call as f(a, b)
+//   op +(A, B) -> R;              an operator
+//   property T.name: R;           read as value.name
+//   index T[i: int] -> R;         read as value[i]
+//   index T[i: int] = x: X;       written as value[i] = x
+//
+// Types: float, int, bool, string, array, map, and the API's own Vec6, Mat6, Observation,
+// Reference, Command, Model and FuzzyTable. Rhai's standard functions on numbers, strings,
+// arrays and maps (abs, floor, round, PI, len, push, ...) are there too and not listed here.
 
 op *(Mat6, Mat6) -> Mat6;
 
 op *(Mat6, Vec6) -> Vec6;
+
+/// Element by element product.
+op *(Vec6, Vec6) -> Vec6;
 
 op *(Vec6, float) -> Vec6;
 
@@ -12,21 +27,18 @@ op *(float, Vec6) -> Vec6;
 
 op *(int, Vec6) -> Vec6;
 
-/// Element by element product.
-op *(Vec6, Vec6) -> Vec6;
-
 op +(Vec6, Vec6) -> Vec6;
 
 op -(Vec6) -> Vec6;
 
 op -(Vec6, Vec6) -> Vec6;
 
+/// Element by element quotient.
+op /(Vec6, Vec6) -> Vec6;
+
 op /(Vec6, float) -> Vec6;
 
 op /(Vec6, int) -> Vec6;
-
-/// Element by element quotient.
-op /(Vec6, Vec6) -> Vec6;
 
 op ==(Vec6, Vec6) -> bool;
 
@@ -36,7 +48,7 @@ fn abs(v: Vec6) -> Vec6;
 /// The acceleration [a; omega_dot] (base frame) from the pose, its rate and its second derivative.
 fn accel_from_pose_rates(pose: Vec6, pose_rate: Vec6, pose_acc: Vec6) -> Vec6;
 
-/// Each value clamped to [lo, hi].
+/// Each value clamped to [lo, hi]; an error if lo > hi or a bound is NaN.
 fn clamp(v: Vec6, lo: float, hi: float) -> Vec6;
 
 /// Six slider forces (N) split into the servo law's feedback and the model's feedforward.
@@ -61,65 +73,8 @@ fn fuzzy_table(rules: array) -> FuzzyTable;
 /// The entry at (row, column), 0-5.
 fn get(m: Mat6, row: int, column: int) -> float;
 
-/// Planned [a (m/s^2); omega_dot (rad/s^2)], base frame.
-fn get accel(_: Reference) -> Vec6;
-
-/// The servo period (s).
-fn get dt_s(_: Observation) -> float;
-
-/// The servo law's forces (N).
-fn get feedback_n(_: Command) -> Vec6;
-
-/// The model's feedforward forces (N).
-fn get feedforward_n(_: Command) -> Vec6;
-
-/// Planned pose [x, y, z (m); alpha, beta, gamma (rad)].
-fn get pose(_: Reference) -> Vec6;
-
-/// Its second time derivative.
-fn get pose_acc(_: Reference) -> Vec6;
-
-/// Its time derivative (m/s; rad/s of the Euler angles).
-fn get pose_rate(_: Reference) -> Vec6;
-
-/// The command returned at the previous tick.
-fn get previous(_: Observation) -> Command;
-
-/// Planned slider accelerations (m/s^2), eq. (12).
-fn get q_ddot_m_per_s2(_: Reference) -> Vec6;
-
-/// The servo's velocity estimates of the sliders (m/s).
-fn get q_dot_m_per_s(_: Observation) -> Vec6;
-
-/// Planned slider speeds J twist (m/s).
-fn get q_dot_m_per_s(_: Reference) -> Vec6;
-
-/// Slider positions measured by the encoders (m).
-fn get q_m(_: Observation) -> Vec6;
-
-/// Planned slider positions (m).
-fn get q_m(_: Reference) -> Vec6;
-
-/// The planned motion at this tick.
-fn get reference(_: Observation) -> Reference;
-
-/// Time of this tick (s), from the start of the run.
-fn get time_s(_: Observation) -> float;
-
-/// The time this reference belongs to (s).
-fn get time_s(_: Reference) -> float;
-
-/// Planned twist [v (m/s); omega (rad/s)], base frame.
-fn get twist(_: Reference) -> Vec6;
-
 /// The 6x6 identity.
 fn identity6() -> Mat6;
-
-fn index$get$(_: Vec6, _: int) -> EvalAltResult>>;
-
-fn index$set$(_: Vec6, _: int, _: float) -> EvalAltResult>>;
-
-fn index$set$(_: Vec6, _: int, _: int) -> EvalAltResult>>;
 
 /// Fuzzy inference for each of six (x, y) pairs.
 fn infer(table: FuzzyTable, x: Vec6, y: Vec6) -> Vec6;
@@ -144,7 +99,7 @@ fn inverse_kinematics(model: Model, pose: Vec6) -> Vec6;
 /// The Jacobian J of eq. (4) at pose: slider speeds = J twist.
 fn jacobian(model: Model, pose: Vec6) -> Mat6;
 
-fn len(_: Vec6) -> int;
+fn len(v: Vec6) -> int;
 
 /// Update factor of a first-order low-pass sampled every dt_s: 1 - exp(-2 pi f dt).
 /// Use as y = y + (x - y) * alpha.
@@ -170,16 +125,16 @@ fn norm(v: Vec6) -> float;
 /// The planned motion at run time time_s (s), known in advance as on a motion controller's host.
 fn reference_at(time_s: float) -> Reference;
 
+/// Saturation: each value clamped to [-limit, limit]; an error if limit < 0 or NaN.
+fn sat(v: Vec6, limit: float) -> Vec6;
+
 /// The boundary-layer switching function: each value clamped to [-1, 1] (x = s / phi).
 fn sat(x: Vec6) -> Vec6;
 
 /// x clamped to [-1, 1].
 fn sat(x: float) -> float;
 
-/// Saturation: each value clamped to [-limit, limit].
-fn sat(v: Vec6, limit: float) -> Vec6;
-
-/// x clamped to [-limit, limit].
+/// x clamped to [-limit, limit]; an error if limit < 0 or NaN.
 fn sat(x: float, limit: float) -> float;
 
 /// -1, 0 or +1 for each value.
@@ -197,9 +152,9 @@ fn sum(v: Vec6) -> float;
 /// The six values as an array of numbers.
 fn to_array(v: Vec6) -> array;
 
-fn to_debug(_: Vec6) -> string;
+fn to_debug(v: Vec6) -> string;
 
-fn to_string(_: Vec6) -> string;
+fn to_string(v: Vec6) -> string;
 
 /// The transpose.
 fn transpose(m: Mat6) -> Mat6;
@@ -207,13 +162,70 @@ fn transpose(m: Mat6) -> Mat6;
 /// The twist [v; omega] (base frame) of a pose moving at pose_rate (Euler-angle rates).
 fn twist_from_pose_rates(pose: Vec6, pose_rate: Vec6) -> Vec6;
 
-/// A Vec6 from an array of six numbers.
-fn vec6(values: array) -> Vec6;
-
 /// Six numbers: slider 1-6 values (index 0-5), or a pose, twist or acceleration.
 fn vec6(a: float, b: float, c: float, d: float, e: float, f: float) -> Vec6;
+
+/// A Vec6 from an array of six numbers.
+fn vec6(values: array) -> Vec6;
 
 /// Six zeros.
 fn zeros() -> Vec6;
 
+/// The servo law's forces (N).
+property Command.feedback_n: Vec6;
 
+/// The model's feedforward forces (N).
+property Command.feedforward_n: Vec6;
+
+/// The servo period (s).
+property Observation.dt_s: float;
+
+/// The command returned at the previous tick.
+property Observation.previous: Command;
+
+/// The servo's velocity estimates of the sliders (m/s).
+property Observation.q_dot_m_per_s: Vec6;
+
+/// Slider positions measured by the encoders (m).
+property Observation.q_m: Vec6;
+
+/// The planned motion at this tick.
+property Observation.reference: Reference;
+
+/// Time of this tick (s), from the start of the run.
+property Observation.time_s: float;
+
+/// Planned [a (m/s^2); omega_dot (rad/s^2)], base frame.
+property Reference.accel: Vec6;
+
+/// Planned pose [x, y, z (m); alpha, beta, gamma (rad)].
+property Reference.pose: Vec6;
+
+/// Its second time derivative.
+property Reference.pose_acc: Vec6;
+
+/// Its time derivative (m/s; rad/s of the Euler angles).
+property Reference.pose_rate: Vec6;
+
+/// Planned slider accelerations (m/s^2), eq. (12).
+property Reference.q_ddot_m_per_s2: Vec6;
+
+/// Planned slider speeds J twist (m/s).
+property Reference.q_dot_m_per_s: Vec6;
+
+/// Planned slider positions (m).
+property Reference.q_m: Vec6;
+
+/// The time this reference belongs to (s).
+property Reference.time_s: float;
+
+/// Planned twist [v (m/s); omega (rad/s)], base frame.
+property Reference.twist: Vec6;
+
+/// v[i]: the value of slider i + 1 (i = 0-5); any other index is an error.
+index Vec6[i: int] -> float;
+
+/// v[i] = x: sets the value at index i (0-5).
+index Vec6[i: int] = x: float;
+
+index Vec6[i: int] = x: int;

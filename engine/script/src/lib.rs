@@ -6,6 +6,7 @@
 //! model; never the plant, the back ends or the command line.
 
 pub mod api;
+mod definitions;
 pub mod experiment;
 pub mod host;
 pub mod types;
@@ -20,11 +21,7 @@ pub fn api_definitions() -> String {
     api::register_core(&mut engine);
     let plan = default_plan();
     api::register_run(&mut engine, std::sync::Arc::new(plan));
-    engine
-        .definitions()
-        .with_headers(true)
-        .include_standard_packages(false)
-        .single_file()
+    definitions::write_definitions(&engine)
 }
 
 /// A plan on the default platform holding home, for generating definitions.

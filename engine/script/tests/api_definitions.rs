@@ -25,3 +25,47 @@ fn checked_in_definitions_match_the_registered_api() {
         assert!(generated.contains(f), "{f} missing from the definitions");
     }
 }
+
+/// Regression: the definitions showed Rust's types where Rhai's were registered implicitly
+/// (`fn index$get$(_: Vec6, _: int) -> EvalAltResult>>;`); every declaration now reads in the names
+/// a script uses, with indexers and properties written the way a script writes them.
+#[test]
+fn definitions_use_the_names_a_script_uses() {
+    let generated = sim_script::api_definitions();
+    let declarations: Vec<&str> = generated
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("//") && !l.trim().is_empty())
+        .collect();
+    for line in &declarations {
+        for rust in [
+            "$",
+            "EvalAltResult",
+            "Result<",
+            "f64",
+            "i64",
+            "FLOAT",
+            "INT",
+            "Array",
+            "Map",
+            "?",
+            "_:",
+            "&",
+        ] {
+            assert!(!line.contains(rust), "`{rust}` in `{line}`");
+        }
+    }
+    for expected in [
+        "index Vec6[i: int] -> float;",
+        "index Vec6[i: int] = x: float;",
+        "property Observation.q_m: Vec6;",
+        "property Reference.pose: Vec6;",
+        "fn memberships5(x: float) -> array;",
+        "fn model(mass_errors: map) -> Model;",
+        "op +(Vec6, Vec6) -> Vec6;",
+    ] {
+        assert!(
+            declarations.contains(&expected),
+            "`{expected}` missing:\n{generated}"
+        );
+    }
+}

@@ -1,0 +1,136 @@
+//! The functions that know the run: the controller's model of the platform (with mass errors on
+//! purpose), inverse dynamics and kinematics on it, and the planned motion at any time.
+
+use rhai::{Engine, FLOAT, Map};
+use sim_control::{ModelErrors, Plan, Reference};
+use sim_model::dynamics::{inverse_dynamics, inverse_dynamics_joint, static_forces};
+use sim_model::kinematics::{forward_kinematics, inverse_kinematics, jacobian};
+use std::sync::Arc;
+
+use super::{Fallible, doc, model_err, number};
+use crate::types::{Mat6, Model, Vec6};
+
+/// The functions that know the run: the controller's model and the planned motion.
+pub fn register_run(engine: &mut Engine, plan: Arc<Plan>) {
+    engine.register_type_with_name::<Model>("Model");
+    let truth = Arc::new(plan.platform.clone());
+    let t = truth.clone();
+    doc!(
+        engine,
+        "model",
+        ["Model"],
+        "The controller's model: the run's platform, exactly.",
+        move || Model(t.clone())
+    );
+    let t = truth;
+    doc!(
+        engine,
+        "model",
+        ["mass_errors: map", "Model"],
+        "The run's platform with relative mass errors, e.g. #{ payload: 0.1, leg: -0.05 }
+         (keys plate, payload, leg, slider; +0.1 = 10 % heavy; inertias scale with mass).",
+        move |errors: Map| -> Fallible<Model> {
+            let mut e = ModelErrors::default();
+            for (k, v) in &errors {
+                let x = number(v, &format!("model: mass error `{k}`"))?;
+                match k.as_str() {
+                    "plate" => e.plate = x,
+                    "payload" => e.payload = x,
+                    "leg" => e.leg = x,
+                    "slider" => e.slider = x,
+                    other => {
+                        return Err(format!(
+                            "model: unknown mass error `{other}`; expected plate, payload, leg or slider"
+                        )
+                        .into());
+                    }
+                }
+            }
+            e.apply(&t).map(|p| Model(Arc::new(p))).map_err(model_err)
+        }
+    );
+    doc!(
+        engine,
+        "inverse_dynamics",
+        [
+            "model: Model",
+            "pose: Vec6",
+            "twist: Vec6",
+            "accel: Vec6",
+            "Vec6"
+        ],
+        "The six slider forces (N) that move the platform along pose, twist [v; omega] and accel
+         [a; omega_dot] (base frame): the virtual-work inverse dynamics, eqs. (21)-(25).",
+        |m: &mut Model, p: Vec6, v: Vec6, a: Vec6| -> Fallible<Vec6> {
+            inverse_dynamics(&m.0, &p.0, &v.0, &a.0)
+                .map(Vec6)
+                .map_err(model_err)
+        }
+    );
+    doc!(engine, "inverse_dynamics_joint",
+        ["model: Model", "q_m: Vec6", "q_dot_m_per_s: Vec6", "q_ddot_m_per_s2: Vec6", "start_pose: Vec6", "Vec6"],
+        "Joint-space inverse dynamics: the forces (N) for slider positions, speeds and accelerations
+         (the pose by forward kinematics from start_pose).",
+        |m: &mut Model, q: Vec6, qd: Vec6, qdd: Vec6, s: Vec6| -> Fallible<Vec6> {
+            inverse_dynamics_joint(&m.0, &q.0, &qd.0, &qdd.0, &s.0).map(Vec6).map_err(model_err)
+        });
+    doc!(
+        engine,
+        "static_forces",
+        ["model: Model", "pose: Vec6", "Vec6"],
+        "The slider forces (N) that hold the platform still at pose against gravity.",
+        |m: &mut Model, p: Vec6| -> Fallible<Vec6> {
+            static_forces(&m.0, &p.0).map(Vec6).map_err(model_err)
+        }
+    );
+    doc!(
+        engine,
+        "inverse_kinematics",
+        ["model: Model", "pose: Vec6", "Vec6"],
+        "The slider positions (m) of a pose (closed form).",
+        |m: &mut Model, p: Vec6| -> Fallible<Vec6> {
+            inverse_kinematics(&m.0, &p.0)
+                .map(|c| Vec6(c.q_m()))
+                .map_err(model_err)
+        }
+    );
+    doc!(
+        engine,
+        "forward_kinematics",
+        ["model: Model", "q_m: Vec6", "start_pose: Vec6", "Vec6"],
+        "The pose whose sliders are at q_m, by Newton-Raphson from start_pose (1e-12 m).",
+        |m: &mut Model, q: Vec6, s: Vec6| -> Fallible<Vec6> {
+            forward_kinematics(&m.0, &q.0, &s.0)
+                .map(Vec6)
+                .map_err(model_err)
+        }
+    );
+    doc!(
+        engine,
+        "jacobian",
+        ["model: Model", "pose: Vec6", "Mat6"],
+        "The Jacobian J of eq. (4) at pose: slider speeds = J twist.",
+        |m: &mut Model, p: Vec6| -> Fallible<Mat6> {
+            inverse_kinematics(&m.0, &p.0)
+                .map(|c| Mat6(jacobian(&c)))
+                .map_err(model_err)
+        }
+    );
+    doc!(
+        engine,
+        "force_limit_n",
+        ["model: Model", "float"],
+        "The largest force a drive can deliver (N): the analogue full scale.",
+        |m: &mut Model| m.0.actuation.force_limit_n()
+    );
+    doc!(
+        engine,
+        "reference_at",
+        ["time_s: float", "Reference"],
+        "The planned motion at run time time_s (s), known in advance as on a motion controller's host.",
+        move |t: FLOAT| -> Fallible<Reference> {
+            plan.at(t)
+                .map_err(|e| format!("reference_at({t}): {e}").into())
+        }
+    );
+}
