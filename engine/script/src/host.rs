@@ -6,27 +6,25 @@
 //!   with overrides applied;
 //! - `fn step(obs, p)` is called every servo tick with the [`Observation`] and the parameters; the
 //!   state is `this`; it returns a `command(feedback_n, feedforward_n)`, a Vec6 or an array of six
-//!   forces (feedback only), or a map `#{ feedback_n, feedforward_n }`.
+//!   forces (feedback only), or a map `#{ feedback_n, feedforward_n }` (feedforward_n optional).
 //!
-//! The script's top level runs once, when the controller starts; it is never re-run per tick. Sandbox: no file, network
-//! or module access (`import` finds nothing, `eval` is disabled), strict variables (an undeclared
-//! name is a compile error), and per call a limit on operations, call depth and data sizes, so a
-//! runaway loop stops with an error naming the script, the line and the simulated time.
+//! The script's top level runs once, when the controller starts; it is never re-run per tick, and
+//! its variables are not visible inside functions. Every call runs in the [`crate::sandbox`]: no
+//! clock, files, network or modules, strict variables, a per-call budget of operations (callbacks
+//! included) and wall-clock time, bounded data, and a panic caught as an error, so that a runaway
+//! stops with an error naming the script, the line and the simulated time.
 
-use nalgebra::Vector6;
-use rhai::{
-    AST, Array, CallFnOptions, Dynamic, Engine, EvalAltResult, Map, ParseError, Position, Scope,
-};
-use sim_control::{Command, ControlError, Controller, Observation, Param, Params, Plan};
+use rhai::{AST, CallFnOptions, Dynamic, Map, Position, Scope};
+use sim_control::{Command, ControlError, Controller, Observation, Params, Plan};
 use std::path::Path;
 use std::sync::Arc;
 
-use crate::api::{register_core, register_run, vec6_from_array};
-use crate::types::Vec6;
-
-/// Operations one call of `init` or `step` may take before it is stopped: a shipped controller
-/// needs under 2,000 per tick; a million is half a second of interpretation, unmistakably a runaway.
-pub const MAX_OPERATIONS_PER_CALL: u64 = 1_000_000;
+use crate::api::register_run;
+use crate::command::command;
+use crate::errors::{Known, held_error, parse_error, script_error, stop_error};
+use crate::params::{Declared, params_to_map};
+use crate::sandbox::held::{MAX_HELD_BYTES, held_bytes};
+use crate::sandbox::{Sandbox, Stop};
 
 /// The controllers shipped in `scripts/`, built in so that `--controller pid` works anywhere.
 pub const BUILTIN_SCRIPTS: [(&str, &str); 4] = [
@@ -48,100 +46,18 @@ pub struct Script {
     /// The name in messages: the file as given, or `scripts/pid.rhai (built in)`.
     pub name: String,
     ast: Arc<AST>,
-}
-
-fn script_error(name: &str, pos: Position, message: String, time_s: Option<f64>) -> ControlError {
-    let location = match (pos.line(), pos.position()) {
-        (Some(l), Some(c)) => format!("{name}:{l}:{c}"),
-        (Some(l), None) => format!("{name}:{l}"),
-        _ => name.to_string(),
-    };
-    ControlError::Script {
-        location,
-        message,
-        time_s,
-    }
-}
-
-/// Rhai's error as `file:line:column: message (in fn ...)`, from the innermost error outwards;
-/// `called` names the script function the host called.
-fn runtime_error(
-    name: &str,
-    called: &str,
-    err: &EvalAltResult,
-    time_s: Option<f64>,
-) -> ControlError {
-    let mut chain = Vec::new();
-    let mut inner = err;
-    while let EvalAltResult::ErrorInFunctionCall(f, _, e, _) = inner {
-        chain.push(f.clone());
-        inner = e;
-    }
-    let mut message = match inner {
-        // Rhai does not say where it stopped; the function called is all that is known.
-        EvalAltResult::ErrorTooManyOperations(_) => format!(
-            "{called} stopped after {MAX_OPERATIONS_PER_CALL} operations in one call: an endless loop?"
-        ),
-        other => {
-            let text = other.to_string();
-            // Rhai appends " (line l, position c)"; the location already says it.
-            match text.rfind(" (line ") {
-                Some(at) if text.ends_with(')') => text[..at].to_string(),
-                _ => text,
-            }
-        }
-    };
-    if !chain.is_empty() {
-        chain.reverse();
-        message.push_str(&format!(" (in fn {})", chain.join(" <- ")));
-    }
-    script_error(name, inner.position(), message, time_s)
-}
-
-pub(crate) fn parse_error_for(name: &str, err: &ParseError) -> ControlError {
-    parse_error(name, err)
-}
-
-/// An error about the whole script (no position).
-pub(crate) fn script_location_error(name: &str, message: String) -> ControlError {
-    script_error(name, Position::NONE, message, None)
-}
-
-/// A Rhai error from calling `called`, outside a tick.
-pub(crate) fn runtime_error_for(name: &str, called: &str, err: &EvalAltResult) -> ControlError {
-    runtime_error(name, called, err, None)
-}
-
-fn parse_error(name: &str, err: &ParseError) -> ControlError {
-    script_error(name, err.1, format!("syntax error: {}", err.0), None)
-}
-
-/// A sandboxed engine with the core API (no run-specific functions).
-pub(crate) fn sandboxed_engine(name: &str) -> Engine {
-    let mut engine = Engine::new();
-    engine
-        .set_strict_variables(true)
-        .set_max_operations(MAX_OPERATIONS_PER_CALL)
-        .set_max_call_levels(64)
-        .set_max_expr_depths(64, 32)
-        .set_max_string_size(10_000)
-        .set_max_array_size(10_000)
-        .set_max_map_size(1_000)
-        .set_module_resolver(rhai::module_resolvers::DummyModuleResolver::new())
-        .disable_symbol("eval");
-    let tag = name.to_string();
-    engine.on_print(move |text| eprintln!("{tag}: {text}"));
-    let tag = name.to_string();
-    engine.on_debug(move |text, _, pos| eprintln!("{tag}:{pos}: {text}"));
-    register_core(&mut engine);
-    engine
+    /// The source, to name what a failing expression reads from.
+    source: Arc<str>,
 }
 
 impl Script {
     /// Compiles `source`; `name` is used in every message.
     pub fn compile(name: &str, source: &str) -> Result<Script, ControlError> {
-        let engine = sandboxed_engine(name);
-        let ast = engine.compile(source).map_err(|e| parse_error(name, &e))?;
+        let sandbox = Sandbox::new(name);
+        let ast = sandbox
+            .engine
+            .compile(source)
+            .map_err(|e| parse_error(name, source, &e))?;
         for (f, args) in [("params", 0), ("init", 1), ("step", 2)] {
             if !ast
                 .iter_functions()
@@ -159,6 +75,7 @@ impl Script {
         Ok(Script {
             name: name.to_string(),
             ast: Arc::new(ast),
+            source: source.into(),
         })
     }
 
@@ -180,12 +97,26 @@ impl Script {
 
     /// The script's parameters and their defaults, from its `params()`.
     pub fn defaults(&self) -> Result<Params, ControlError> {
-        let engine = sandboxed_engine(&self.name);
+        self.declarations().map(|d| d.params)
+    }
+
+    /// What `params()` declares (it runs without the top level, before any run exists).
+    fn declarations(&self) -> Result<Declared, ControlError> {
+        let sandbox = Sandbox::new(&self.name);
+        let known = Known {
+            name: &self.name,
+            source: &self.source,
+            engine: &sandbox.engine,
+            params: None,
+            state: None,
+        };
         let options = CallFnOptions::new().eval_ast(false);
-        let map: Dynamic = engine
-            .call_fn_with_options(options, &mut Scope::new(), &self.ast, "params", ())
-            .map_err(|e| runtime_error(&self.name, "params()", &e, None))?;
-        let Some(map) = map.try_cast::<Map>() else {
+        let value: Dynamic = sandbox
+            .call(|e| e.call_fn_with_options(options, &mut Scope::new(), &self.ast, "params", ()))
+            .map_err(|stop| stop_error(&known, "params()", &stop, None))?;
+        held_bytes([&value], MAX_HELD_BYTES)
+            .map_err(|m| held_error(&self.name, "params() returned", m, None))?;
+        let Some(map) = value.try_cast::<Map>() else {
             return Err(script_error(
                 &self.name,
                 Position::NONE,
@@ -194,120 +125,79 @@ impl Script {
                 None,
             ));
         };
-        let mut params = Params::default();
-        for (k, v) in map {
-            let p = if let Ok(f) = v.as_float() {
-                Param::Number(f)
-            } else if let Ok(i) = v.as_int() {
-                Param::Number(i as f64)
-            } else if let Ok(b) = v.as_bool() {
-                Param::Bool(b)
-            } else if let Ok(s) = v.clone().into_string() {
-                Param::Text(s)
-            } else {
-                return Err(script_error(
-                    &self.name,
-                    Position::NONE,
-                    format!(
-                        "params(): `{k}` is {}; a parameter is a number, true/false or text",
-                        v.type_name()
-                    ),
-                    None,
-                ));
-            };
-            params.0.insert(k.to_string(), p);
-        }
-        Ok(params)
+        Declared::from_map(map).map_err(|m| script_error(&self.name, Position::NONE, m, None))
     }
-}
-
-/// Every name of `params` is one `declared` has, with the kind it was declared with.
-fn check_declared(declared: &Params, params: &Params) -> Result<(), sim_control::ParamError> {
-    for (k, v) in &params.0 {
-        match declared.0.get(k) {
-            None => {
-                let mut check = declared.clone();
-                return Err(check.set(k, "").expect_err("an undeclared name is refused"));
-            }
-            Some(d) if std::mem::discriminant(d) != std::mem::discriminant(v) => {
-                return Err(sim_control::ParamError::WrongKind {
-                    name: k.clone(),
-                    expected: d.kind(),
-                    found: v.to_string(),
-                });
-            }
-            Some(_) => {}
-        }
-    }
-    Ok(())
-}
-
-fn params_to_map(params: &Params) -> Map {
-    params
-        .0
-        .iter()
-        .map(|(k, v)| {
-            let d = match v {
-                Param::Number(x) => Dynamic::from_float(*x),
-                Param::Bool(b) => Dynamic::from_bool(*b),
-                Param::Text(s) => Dynamic::from(s.clone()),
-            };
-            (k.as_str().into(), d)
-        })
-        .collect()
 }
 
 /// A script running as a controller: its engine (with the run's model and plan), its parameters
 /// and its state.
 pub struct ScriptController {
     name: String,
-    engine: Engine,
+    sandbox: Sandbox,
     ast: Arc<AST>,
+    source: Arc<str>,
+    /// The top level's variables: not visible to functions, kept for the run as Rhai keeps them.
     scope: Scope<'static>,
     params: Dynamic,
-    /// The parameters the script declares, with their kinds (for [`Controller::set_params`]).
-    declared: Params,
+    /// The parameters the script declares, with their kinds.
+    declared: Declared,
+    /// The names the script gives its parameters map (init's and step's argument), for messages.
+    params_names: Vec<String>,
     /// The values `params` holds now.
     current: Params,
     state: Dynamic,
+    /// After a panic, the error every later call returns: the state may be half-updated.
+    failed: Option<ControlError>,
 }
 
 impl ScriptController {
     /// Starts `script` along `plan` with `params` (from [`Script::defaults`], overrides applied):
-    /// calls its `init(p)`. Every parameter must be one the script declares.
+    /// runs its top level and `init(p)`. Every parameter must be one the script declares.
     pub fn new(
         script: &Script,
         params: &Params,
         plan: Arc<Plan>,
     ) -> Result<ScriptController, ControlError> {
-        let declared = script.defaults()?;
-        check_declared(&declared, params).map_err(|reason| ControlError::Param {
-            controller: script.name.clone(),
-            reason,
-        })?;
-        let mut engine = sandboxed_engine(&script.name);
-        register_run(&mut engine, plan);
-        let current_params = params.clone();
-        let params = Dynamic::from_map(params_to_map(params));
-        let mut scope = Scope::new();
-        // The top level runs once, here (an `import` fails here, for one); never per tick.
-        engine
-            .run_ast_with_scope(&mut scope, &script.ast)
-            .map_err(|e| runtime_error(&script.name, "the top level", &e, None))?;
-        let options = CallFnOptions::new().eval_ast(false);
-        let state: Dynamic = engine
-            .call_fn_with_options(options, &mut scope, &script.ast, "init", (params.clone(),))
-            .map_err(|e| runtime_error(&script.name, "init()", &e, None))?;
-        Ok(ScriptController {
+        let declared = script.declarations()?;
+        check(&script.name, &declared, params)?;
+        let mut sandbox = Sandbox::new(&script.name);
+        register_run(&mut sandbox.engine, plan);
+        let params_names = script
+            .ast
+            .iter_functions()
+            .filter_map(|f| match (f.name, f.params.as_slice()) {
+                ("init", [p]) | ("step", [_, p]) => Some(p.to_string()),
+                _ => None,
+            })
+            .collect();
+        let mut c = ScriptController {
             name: script.name.clone(),
-            engine,
+            sandbox,
             ast: script.ast.clone(),
-            scope,
-            params,
+            source: script.source.clone(),
+            scope: Scope::new(),
+            params: Dynamic::from_map(params_to_map(params)),
             declared,
-            current: current_params,
-            state,
-        })
+            params_names,
+            current: params.clone(),
+            state: Dynamic::UNIT,
+            failed: None,
+        };
+        // The top level runs once, here (an `import` fails here, for one); never per tick.
+        let (scope, ast) = (&mut c.scope, &c.ast);
+        let top = c.sandbox.call(|e| e.run_ast_with_scope(scope, ast));
+        c.stopped(top, "the top level", None)?;
+        let kept = held_bytes(c.scope.iter_raw().map(|(_, _, v)| v), MAX_HELD_BYTES);
+        kept.map_err(|m| held_error(&c.name, "the top level's variables hold", m, None))?;
+        let options = CallFnOptions::new().eval_ast(false);
+        let (scope, ast, p) = (&mut c.scope, &c.ast, c.params.clone());
+        let state = c
+            .sandbox
+            .call(|e| e.call_fn_with_options::<Dynamic>(options, scope, ast, "init", (p,)));
+        c.state = c.stopped(state, "init()", None)?;
+        held_bytes([&c.state], MAX_HELD_BYTES)
+            .map_err(|m| held_error(&c.name, "init() returned a state that holds", m, None))?;
+        Ok(c)
     }
 
     /// The controller's state as the script left it (for tests and the viewer).
@@ -315,66 +205,41 @@ impl ScriptController {
         &self.state
     }
 
-    fn forces(&self, v: Dynamic, part: &str, time_s: f64) -> Result<Vector6<f64>, ControlError> {
-        if let Some(v) = v.clone().try_cast::<Vec6>() {
-            return Ok(v.0);
-        }
-        let wrong =
-            |message: String| script_error(&self.name, Position::NONE, message, Some(time_s));
-        match v.try_cast::<Array>() {
-            Some(a) if a.len() != 6 => Err(ControlError::WrongLength {
-                controller: self.name.clone(),
-                part: part.to_string(),
-                found: a.len(),
-                time_s,
-            }),
-            Some(a) => vec6_from_array(&a, part)
-                .map(|v| v.0)
-                .map_err(|e| wrong(format!("step() returned {e}"))),
-            None => Err(wrong(format!(
-                "step(): the {part} forces must be a Vec6 or an array of 6 numbers"
-            ))),
+    fn known(&self) -> Known<'_> {
+        Known {
+            name: &self.name,
+            source: &self.source,
+            engine: &self.sandbox.engine,
+            params: Some((&self.declared.params, &self.params_names)),
+            state: Some(&self.state),
         }
     }
 
-    fn command(&self, out: Dynamic, time_s: f64) -> Result<Command, ControlError> {
-        if let Some(c) = out.clone().try_cast::<Command>() {
-            return Ok(c);
-        }
-        if let Some(map) = out.clone().try_cast::<Map>() {
-            let mut cmd = Command::default();
-            for (k, v) in map {
-                match k.as_str() {
-                    "feedback_n" => cmd.feedback_n = self.forces(v, "feedback", time_s)?,
-                    "feedforward_n" => cmd.feedforward_n = self.forces(v, "feedforward", time_s)?,
-                    other => {
-                        return Err(script_error(
-                            &self.name,
-                            Position::NONE,
-                            format!(
-                                "step() returned a map with `{other}`; expected feedback_n and feedforward_n"
-                            ),
-                            Some(time_s),
-                        ));
-                    }
-                }
+    /// The value of a call, or the error that stopped it; after a panic every later call fails.
+    fn stopped<T>(
+        &mut self,
+        result: Result<T, Stop>,
+        called: &str,
+        time_s: Option<f64>,
+    ) -> Result<T, ControlError> {
+        result.map_err(|stop| {
+            let err = stop_error(&self.known(), called, &stop, time_s);
+            if matches!(stop, Stop::Panic(_)) {
+                self.failed = Some(err.clone());
             }
-            return Ok(cmd);
-        }
-        if out.is_unit() {
-            return Err(script_error(
-                &self.name,
-                Position::NONE,
-                "step() returned nothing; end it with a command, e.g. command(feedback, zeros())"
-                    .into(),
-                Some(time_s),
-            ));
-        }
-        Ok(Command {
-            feedback_n: self.forces(out, "feedback", time_s)?,
-            feedforward_n: Vector6::zeros(),
+            err
         })
     }
+}
+
+/// `params` against the declaration: names and kinds.
+fn check(name: &str, declared: &Declared, params: &Params) -> Result<(), ControlError> {
+    declared
+        .check_kinds(params)
+        .map_err(|reason| ControlError::Param {
+            controller: name.to_string(),
+            reason,
+        })
 }
 
 impl Controller for ScriptController {
@@ -386,31 +251,109 @@ impl Controller for ScriptController {
     /// state kept; names not given keep their values. Every name must be declared, with the kind
     /// it was declared with.
     fn set_params(&mut self, params: &Params) -> Result<(), ControlError> {
-        check_declared(&self.declared, params).map_err(|reason| ControlError::Param {
-            controller: self.name.clone(),
-            reason,
-        })?;
+        check(&self.name, &self.declared, params)?;
+        let mut current = self.current.clone();
         for (k, v) in &params.0 {
-            self.current.0.insert(k.clone(), v.clone());
+            current.0.insert(k.clone(), v.clone());
         }
-        self.params = Dynamic::from_map(params_to_map(&self.current));
+        let map = Sandbox::guarded(|| Dynamic::from_map(params_to_map(&current)))
+            .map_err(|m| stop_error(&self.known(), "set_params", &Stop::Panic(m), None))?;
+        self.params = map;
+        self.current = current;
         Ok(())
     }
 
     fn step(&mut self, obs: &Observation) -> Result<Command, ControlError> {
-        let options = CallFnOptions::new()
-            .eval_ast(false)
-            .bind_this_ptr(&mut self.state);
-        let out: Dynamic = self
-            .engine
-            .call_fn_with_options(
-                options,
-                &mut self.scope,
-                &self.ast,
-                "step",
-                (obs.clone(), self.params.clone()),
+        if let Some(err) = &self.failed {
+            return Err(err.clone());
+        }
+        let (scope, ast, state) = (&mut self.scope, &self.ast, &mut self.state);
+        let args = (obs.clone(), self.params.clone());
+        let out = self.sandbox.call(|e| {
+            let options = CallFnOptions::new().eval_ast(false).bind_this_ptr(state);
+            e.call_fn_with_options::<Dynamic>(options, scope, ast, "step", args)
+        });
+        let out = self.stopped(out, "step()", Some(obs.time_s))?;
+        let time_s = Some(obs.time_s);
+        held_bytes([&self.state], MAX_HELD_BYTES).map_err(|m| {
+            held_error(
+                &self.name,
+                "step() left the state `this` holding",
+                m,
+                time_s,
             )
-            .map_err(|e| runtime_error(&self.name, "step()", &e, Some(obs.time_s)))?;
-        self.command(out, obs.time_s)
+        })?;
+        held_bytes([&out], MAX_HELD_BYTES)
+            .map_err(|m| held_error(&self.name, "step() returned", m, time_s))?;
+        command(&self.name, out, obs.time_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim_model::{Axis, Motion, Platform};
+
+    fn plan() -> Arc<Plan> {
+        let p = Platform::default_platform().expect("platform");
+        let m = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
+        Arc::new(Plan::new(p, m, 0.0))
+    }
+
+    fn observation(plan: &Plan, time_s: f64) -> Observation {
+        let reference = plan.at(time_s).expect("reference");
+        Observation {
+            time_s,
+            dt_s: 0.4e-3,
+            q_m: reference.q_m,
+            q_dot_m_per_s: reference.q_dot_m_per_s,
+            reference,
+            previous: Command::default(),
+        }
+    }
+
+    /// The operation limit's comment holds: a shipped law's tick is far below it.
+    #[test]
+    fn shipped_laws_need_under_2000_operations_a_tick() {
+        let plan = plan();
+        for (name, _) in BUILTIN_SCRIPTS {
+            let script = Script::builtin(name).expect("shipped").expect("compiles");
+            let params = script.defaults().expect("defaults");
+            let mut c = ScriptController::new(&script, &params, plan.clone()).expect("starts");
+            let most = (0..300)
+                .map(|k| {
+                    c.step(&observation(&plan, k as f64 * 0.4e-3))
+                        .expect("step");
+                    c.sandbox.operations()
+                })
+                .max()
+                .unwrap_or(0);
+            assert!(most < 2000, "{name}: {most} operations in a tick");
+        }
+    }
+
+    /// A panic in a native function stops the run as a script error at the tick's time, without
+    /// unwinding into the closed loop, and every later tick reports the same error.
+    #[test]
+    fn a_panic_in_a_native_function_stops_the_run() {
+        let source = "fn params() { #{} }\nfn init(p) { #{} }\nfn step(obs, p) { fill(boom()) }\n";
+        let script = Script::compile("law.rhai", source).expect("compiles");
+        let plan = plan();
+        let mut c =
+            ScriptController::new(&script, &Params::default(), plan.clone()).expect("starts");
+        c.sandbox
+            .engine
+            .register_fn("boom", || -> f64 { panic!("slider {} has no rail", 7) });
+        let err = c.step(&observation(&plan, 0.25)).expect_err("panicked");
+        let text = err.to_string();
+        assert!(
+            text.starts_with("law.rhai: step(): a native function panicked: slider 7 has no rail")
+                && text.contains("t = 0.2500 s"),
+            "{text}"
+        );
+        assert_eq!(
+            c.step(&observation(&plan, 0.5)).expect_err("still failed"),
+            err
+        );
     }
 }

@@ -6,13 +6,20 @@
 //! model; never the plant, the back ends or the command line.
 
 pub mod api;
+mod command;
 mod definitions;
+mod errors;
 pub mod experiment;
 pub mod host;
+mod params;
+mod sandbox;
 pub mod types;
 
 pub use experiment::{experiment_from_source, load_experiment};
-pub use host::{BUILTIN_SCRIPTS, MAX_OPERATIONS_PER_CALL, Script, ScriptController};
+pub use host::{BUILTIN_SCRIPTS, Script, ScriptController};
+pub use sandbox::{
+    MAX_HELD_BYTES, MAX_OPERATIONS_PER_CALL, MAX_PRINT_LINES, MAX_WALL_CLOCK_PER_CALL,
+};
 pub use types::{FuzzyTable, Mat6, Model, Vec6};
 
 /// The script API's definitions (the text of `scripts/api.d.rhai`), generated from the registrations.

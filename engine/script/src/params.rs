@@ -1,0 +1,105 @@
+//! A script's parameters as `params()` declares them (numbers, true/false and text), the checks of
+//! overrides and changes against the declaration, and the map a script reads as `p`.
+
+use rhai::{Dynamic, Map};
+use sim_control::{Param, ParamError, Params};
+
+/// What `params()` declares: each parameter's default.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Declared {
+    pub params: Params,
+}
+
+impl Declared {
+    /// The declaration from the map `params()` returned; the error names the parameter whose
+    /// value is not a number, true/false or text.
+    pub fn from_map(map: Map) -> Result<Declared, String> {
+        let mut declared = Declared::default();
+        for (k, v) in map {
+            let p = if let Ok(f) = v.as_float() {
+                Param::Number(f)
+            } else if let Ok(i) = v.as_int() {
+                Param::Number(i as f64)
+            } else if let Ok(b) = v.as_bool() {
+                Param::Bool(b)
+            } else if let Ok(s) = v.clone().into_string() {
+                Param::Text(s)
+            } else {
+                return Err(format!(
+                    "params(): `{k}` is {}; a parameter is a number, true/false or text",
+                    v.type_name()
+                ));
+            };
+            declared.params.0.insert(k.to_string(), p);
+        }
+        Ok(declared)
+    }
+
+    /// Every name of `params` is declared, with the kind it was declared with.
+    pub fn check_kinds(&self, params: &Params) -> Result<(), ParamError> {
+        for (k, v) in &params.0 {
+            match self.params.0.get(k) {
+                None => {
+                    return Err(ParamError::Unknown {
+                        name: k.clone(),
+                        known: self.params.0.keys().cloned().collect::<Vec<_>>().join(", "),
+                    });
+                }
+                Some(d) if std::mem::discriminant(d) != std::mem::discriminant(v) => {
+                    return Err(ParamError::WrongKind {
+                        name: k.clone(),
+                        expected: d.kind(),
+                        found: v.to_string(),
+                    });
+                }
+                Some(_) => {}
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The map a script reads as `p`.
+pub fn params_to_map(params: &Params) -> Map {
+    params
+        .0
+        .iter()
+        .map(|(k, v)| {
+            let d = match v {
+                Param::Number(x) => Dynamic::from_float(*x),
+                Param::Bool(b) => Dynamic::from_bool(*b),
+                Param::Text(s) => Dynamic::from(s.clone()),
+            };
+            (k.as_str().into(), d)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overrides_are_checked_against_the_declaration() {
+        let mut map = Map::new();
+        map.insert("kp".into(), Dynamic::from_int(2));
+        map.insert("mode".into(), Dynamic::from("paper"));
+        let d = Declared::from_map(map).expect("valid");
+        assert_eq!(d.params.number("kp"), Ok(2.0));
+        let mut p = d.params.clone();
+        p.set("kp", "3").expect("number");
+        assert!(d.check_kinds(&p).is_ok());
+        let mut unknown = Params::default();
+        unknown.0.insert("kq".into(), Param::Number(1.0));
+        assert!(matches!(
+            d.check_kinds(&unknown),
+            Err(ParamError::Unknown { .. })
+        ));
+        let mut wrong = Params::default();
+        wrong.0.insert("mode".into(), Param::Number(1.0));
+        assert!(matches!(
+            d.check_kinds(&wrong),
+            Err(ParamError::WrongKind { .. })
+        ));
+    }
+}
