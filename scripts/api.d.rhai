@@ -137,6 +137,10 @@ fn sat(x: float) -> float;
 /// x clamped to [-limit, limit]; an error if limit < 0 or NaN.
 fn sat(x: float, limit: float) -> float;
 
+/// The servo period (s): in init, the period the run will tick at (design a filter there);
+/// in step, this tick's obs.dt_s.
+fn servo_period_s() -> float;
+
 /// -1, 0 or +1 for each value.
 fn sign(v: Vec6) -> Vec6;
 

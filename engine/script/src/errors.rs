@@ -27,9 +27,10 @@ const REMOVED: [(&str, &str); 5] = [
 ];
 
 /// The functions that need a run, which params() (called before any run) does not have.
-const RUN_ONLY: [&str; 7] = [
+const RUN_ONLY: [&str; 8] = [
     "model",
     "reference_at",
+    "servo_period_s",
     "inverse_dynamics",
     "forward_kinematics",
     "inverse_kinematics",

@@ -3,7 +3,7 @@
 //! A controller script defines three functions (scripts/README.md walks through one):
 //! - `fn params()` returns a map of parameter defaults (numbers, booleans, text);
 //! - `fn init(p)` returns the controller's state (any value, usually a map), given the parameters
-//!   with overrides applied;
+//!   with overrides applied; `servo_period_s()` is the period the run will tick at;
 //! - `fn step(obs, p)` is called every servo tick with the [`Observation`] and the parameters; the
 //!   state is `this`; it returns a `command(feedback_n, feedforward_n)`, a Vec6 or an array of six
 //!   forces (feedback only), or a map `#{ feedback_n, feedforward_n }` (feedforward_n optional).
@@ -19,7 +19,7 @@ use sim_control::{Command, ControlError, Controller, Observation, Params, Plan};
 use std::path::Path;
 use std::sync::Arc;
 
-use crate::api::register_run;
+use crate::api::{ServoPeriod, register_run};
 use crate::command::command;
 use crate::errors::{Known, held_error, parse_error, script_error, stop_error};
 use crate::params::{Declared, params_to_map};
@@ -146,6 +146,7 @@ pub struct ScriptController {
     /// The values `params` holds now.
     current: Params,
     state: Dynamic,
+    period: ServoPeriod,
     /// After a panic, the error every later call returns: the state may be half-updated.
     failed: Option<ControlError>,
 }
@@ -153,15 +154,36 @@ pub struct ScriptController {
 impl ScriptController {
     /// Starts `script` along `plan` with `params` (from [`Script::defaults`], overrides applied):
     /// runs its top level and `init(p)`. Every parameter must be one the script declares.
+    /// `servo_period_s()` is not known in `init`; prefer [`ScriptController::with_servo_period`].
     pub fn new(
         script: &Script,
         params: &Params,
         plan: Arc<Plan>,
     ) -> Result<ScriptController, ControlError> {
+        ScriptController::start(script, params, plan, ServoPeriod::default())
+    }
+
+    /// As [`ScriptController::new`], for a run ticking every `dt_s` seconds: `servo_period_s()`
+    /// gives it in `init` (to design a filter) as in `step`.
+    pub fn with_servo_period(
+        script: &Script,
+        params: &Params,
+        plan: Arc<Plan>,
+        dt_s: f64,
+    ) -> Result<ScriptController, ControlError> {
+        ScriptController::start(script, params, plan, ServoPeriod::known(dt_s))
+    }
+
+    fn start(
+        script: &Script,
+        params: &Params,
+        plan: Arc<Plan>,
+        period: ServoPeriod,
+    ) -> Result<ScriptController, ControlError> {
         let declared = script.declarations()?;
         check(&script.name, &declared, params)?;
         let mut sandbox = Sandbox::new(&script.name);
-        register_run(&mut sandbox.engine, plan);
+        register_run(&mut sandbox.engine, plan, period.clone());
         let params_names = script
             .ast
             .iter_functions()
@@ -181,6 +203,7 @@ impl ScriptController {
             params_names,
             current: params.clone(),
             state: Dynamic::UNIT,
+            period,
             failed: None,
         };
         // The top level runs once, here (an `import` fails here, for one); never per tick.
@@ -267,6 +290,7 @@ impl Controller for ScriptController {
         if let Some(err) = &self.failed {
             return Err(err.clone());
         }
+        self.period.set(obs.dt_s);
         let (scope, ast, state) = (&mut self.scope, &self.ast, &mut self.state);
         let args = (obs.clone(), self.params.clone());
         let out = self.sandbox.call(|e| {

@@ -27,7 +27,11 @@ pub fn api_definitions() -> String {
     let mut engine = rhai::Engine::new_raw();
     api::register_core(&mut engine);
     let plan = default_plan();
-    api::register_run(&mut engine, std::sync::Arc::new(plan));
+    api::register_run(
+        &mut engine,
+        std::sync::Arc::new(plan),
+        api::ServoPeriod::default(),
+    );
     definitions::write_definitions(&engine)
 }
 

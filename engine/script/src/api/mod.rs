@@ -17,7 +17,7 @@ mod observation;
 mod run;
 mod vec6;
 
-pub use run::register_run;
+pub use run::{ServoPeriod, register_run};
 
 type Fallible<T> = Result<T, Box<EvalAltResult>>;
 

@@ -1,17 +1,51 @@
 //! The functions that know the run: the controller's model of the platform (with mass errors on
-//! purpose), inverse dynamics and kinematics on it, and the planned motion at any time.
+//! purpose), inverse dynamics and kinematics on it, the planned motion at any time, and the servo
+//! period.
 
 use rhai::{Engine, FLOAT, Map};
 use sim_control::{ModelErrors, Plan, Reference};
 use sim_model::dynamics::{inverse_dynamics, inverse_dynamics_joint, static_forces};
 use sim_model::kinematics::{forward_kinematics, inverse_kinematics, jacobian};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::{Fallible, doc, model_err, number};
 use crate::types::{Mat6, Model, Vec6};
 
-/// The functions that know the run: the controller's model and the planned motion.
-pub fn register_run(engine: &mut Engine, plan: Arc<Plan>) {
+/// The servo period a script reads with `servo_period_s()`, shared between the host and the
+/// registered function: the period the controller is built with, then each tick's `obs.dt_s`.
+/// Stored as the bits of an f64 (NaN: not known), so that setting it costs one relaxed store.
+#[derive(Clone, Debug)]
+pub struct ServoPeriod(Arc<AtomicU64>);
+
+impl Default for ServoPeriod {
+    fn default() -> ServoPeriod {
+        ServoPeriod(Arc::new(AtomicU64::new(f64::NAN.to_bits())))
+    }
+}
+
+impl ServoPeriod {
+    /// A period known from the start (s).
+    pub fn known(dt_s: f64) -> ServoPeriod {
+        let p = ServoPeriod::default();
+        p.set(dt_s);
+        p
+    }
+
+    /// Sets the period (s).
+    pub fn set(&self, dt_s: f64) {
+        self.0.store(dt_s.to_bits(), Ordering::Relaxed);
+    }
+
+    /// The period (s), if known.
+    pub fn get(&self) -> Option<f64> {
+        let dt_s = f64::from_bits(self.0.load(Ordering::Relaxed));
+        (!dt_s.is_nan()).then_some(dt_s)
+    }
+}
+
+/// The functions that know the run: the controller's model, the planned motion and the servo period.
+pub fn register_run(engine: &mut Engine, plan: Arc<Plan>, period: ServoPeriod) {
     engine.register_type_with_name::<Model>("Model");
     let truth = Arc::new(plan.platform.clone());
     let t = truth.clone();
@@ -131,6 +165,20 @@ pub fn register_run(engine: &mut Engine, plan: Arc<Plan>) {
         move |t: FLOAT| -> Fallible<Reference> {
             plan.at(t)
                 .map_err(|e| format!("reference_at({t}): {e}").into())
+        }
+    );
+    doc!(
+        engine,
+        "servo_period_s",
+        ["float"],
+        "The servo period (s): in init, the period the run will tick at (design a filter there);
+         in step, this tick's obs.dt_s.",
+        move || -> Fallible<FLOAT> {
+            period.get().ok_or_else(|| {
+                "servo_period_s(): the servo period is not known in init here (the host started \
+                 this controller without one); step() knows it, also as obs.dt_s"
+                    .into()
+            })
         }
     );
 }
