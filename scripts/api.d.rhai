@@ -9,7 +9,7 @@
 //   index T[i: int] = x: X;       written as value[i] = x
 //
 // Types: float, int, bool, string, array, map, and the API's own Vec6, Mat6, Observation,
-// Reference, Command, Model and FuzzyTable. Rhai's standard functions on numbers, strings,
+// Reference, Command, Model, FuzzyTable and Choice. Rhai's standard functions on numbers, strings,
 // arrays and maps (abs, floor, round, PI, len, push, ...) are there too and not listed here.
 
 op *(Mat6, Mat6) -> Mat6;
@@ -47,6 +47,10 @@ fn abs(v: Vec6) -> Vec6;
 
 /// The acceleration [a; omega_dot] (base frame) from the pose, its rate and its second derivative.
 fn accel_from_pose_rates(pose: Vec6, pose_rate: Vec6, pose_acc: Vec6) -> Vec6;
+
+/// A text parameter with its allowed values, for params(): choice("paper", ["paper", "full_rate"]).
+/// The host checks the default, every override and every change against them.
+fn choice(default: string, allowed: array) -> Choice;
 
 /// Each value clamped to [lo, hi]; an error if lo > hi or a bound is NaN.
 fn clamp(v: Vec6, lo: float, hi: float) -> Vec6;

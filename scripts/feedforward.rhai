@@ -33,7 +33,7 @@ fn pid_params() {
 /// Parameter defaults: the PID's (see pid.rhai) and the feedforward's.
 fn params() {
     let p = pid_params();
-    p.mode = "paper";            // "paper" or "full_rate"
+    p.mode = choice("paper", ["paper", "full_rate"]);  // the host refuses any other value
     p.segment_s = 0.05;          // SPLINE1 segment time
     p.delay_samples = 3.0;       // servo periods the paper-mode force is delayed by
     p.model_mass_error = 0.0;    // relative error of every mass in the model
@@ -42,9 +42,6 @@ fn params() {
 }
 
 fn init(p) {
-    if p.mode != "paper" && p.mode != "full_rate" {
-        throw `mode: expected "paper" or "full_rate", found "${p.mode}"`;
-    }
     if p.segment_s <= 0.0 {
         throw `segment_s: expected a positive time, found ${p.segment_s}`;
     }

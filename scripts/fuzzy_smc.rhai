@@ -20,15 +20,12 @@ fn params() {
         s_scale_m_per_s: 0.02,        // |s| at which s counts as big (fuzzy input scaling)
         s_dot_scale_m_per_s2: 2.0,    // |s_dot| at which s_dot counts as big
         s_dot_filter_hz: 100.0,       // low-pass on the differentiated s
-        switching: "fuzzy",           // "fuzzy" or "sign"
+        switching: choice("fuzzy", ["fuzzy", "sign"]),   // the host refuses any other value
         model_mass_error: 0.0,        // relative error of every mass in the model
     }
 }
 
 fn init(p) {
-    if p.switching != "fuzzy" && p.switching != "sign" {
-        throw `switching: expected "fuzzy" or "sign", found "${p.switching}"`;
-    }
     let a = p.model_mass_error;
     #{
         model: model(#{ plate: a, payload: a, leg: a, slider: a }),

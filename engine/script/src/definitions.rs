@@ -22,7 +22,7 @@ const HEADER: &str = "\
 //   index T[i: int] = x: X;       written as value[i] = x
 //
 // Types: float, int, bool, string, array, map, and the API's own Vec6, Mat6, Observation,
-// Reference, Command, Model and FuzzyTable. Rhai's standard functions on numbers, strings,
+// Reference, Command, Model, FuzzyTable and Choice. Rhai's standard functions on numbers, strings,
 // arrays and maps (abs, floor, round, PI, len, push, ...) are there too and not listed here.
 ";
 

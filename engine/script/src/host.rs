@@ -1,7 +1,8 @@
 //! The Rhai host: compiles a controller script once, sandboxes it, and runs its `init` and `step`.
 //!
 //! A controller script defines three functions (scripts/README.md walks through one):
-//! - `fn params()` returns a map of parameter defaults (numbers, booleans, text);
+//! - `fn params()` returns a map of parameter defaults (numbers, booleans, text, or
+//!   `choice(default, [allowed, ...])` for text with a fixed set of values);
 //! - `fn init(p)` returns the controller's state (any value, usually a map), given the parameters
 //!   with overrides applied; `servo_period_s()` is the period the run will tick at;
 //! - `fn step(obs, p)` is called every servo tick with the [`Observation`] and the parameters; the
@@ -16,6 +17,7 @@
 
 use rhai::{AST, CallFnOptions, Dynamic, Map, Position, Scope};
 use sim_control::{Command, ControlError, Controller, Observation, Params, Plan};
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -100,6 +102,16 @@ impl Script {
         self.declarations().map(|d| d.params)
     }
 
+    /// The allowed values of each text parameter `params()` declares with `choice`.
+    pub fn allowed_values(&self) -> Result<BTreeMap<String, Vec<String>>, ControlError> {
+        let declared = self.declarations()?;
+        Ok(declared
+            .choices
+            .into_iter()
+            .map(|(k, c)| (k, c.allowed))
+            .collect())
+    }
+
     /// What `params()` declares (it runs without the top level, before any run exists).
     fn declarations(&self) -> Result<Declared, ControlError> {
         let sandbox = Sandbox::new(&self.name);
@@ -139,7 +151,7 @@ pub struct ScriptController {
     /// The top level's variables: not visible to functions, kept for the run as Rhai keeps them.
     scope: Scope<'static>,
     params: Dynamic,
-    /// The parameters the script declares, with their kinds.
+    /// The parameters the script declares, with their kinds and allowed values.
     declared: Declared,
     /// The names the script gives its parameters map (init's and step's argument), for messages.
     params_names: Vec<String>,
@@ -153,8 +165,9 @@ pub struct ScriptController {
 
 impl ScriptController {
     /// Starts `script` along `plan` with `params` (from [`Script::defaults`], overrides applied):
-    /// runs its top level and `init(p)`. Every parameter must be one the script declares.
-    /// `servo_period_s()` is not known in `init`; prefer [`ScriptController::with_servo_period`].
+    /// runs its top level and `init(p)`. Every parameter must be one the script declares, and a
+    /// text declared with `choice` one of its values. `servo_period_s()` is not known in `init`;
+    /// prefer [`ScriptController::with_servo_period`].
     pub fn new(
         script: &Script,
         params: &Params,
@@ -255,14 +268,17 @@ impl ScriptController {
     }
 }
 
-/// `params` against the declaration: names and kinds.
+/// `params` against the declaration: names and kinds, then the allowed values.
 fn check(name: &str, declared: &Declared, params: &Params) -> Result<(), ControlError> {
     declared
         .check_kinds(params)
         .map_err(|reason| ControlError::Param {
             controller: name.to_string(),
             reason,
-        })
+        })?;
+    declared
+        .check_choices(params)
+        .map_err(|m| script_error(name, Position::NONE, m, None))
 }
 
 impl Controller for ScriptController {
@@ -272,7 +288,7 @@ impl Controller for ScriptController {
 
     /// Scripts read `p` on every `step`, so new values take effect at the next tick with the
     /// state kept; names not given keep their values. Every name must be declared, with the kind
-    /// it was declared with.
+    /// it was declared with, and a choice one of its values.
     fn set_params(&mut self, params: &Params) -> Result<(), ControlError> {
         check(&self.name, &self.declared, params)?;
         let mut current = self.current.clone();

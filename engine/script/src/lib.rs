@@ -20,7 +20,7 @@ pub use host::{BUILTIN_SCRIPTS, Script, ScriptController};
 pub use sandbox::{
     MAX_HELD_BYTES, MAX_OPERATIONS_PER_CALL, MAX_PRINT_LINES, MAX_WALL_CLOCK_PER_CALL,
 };
-pub use types::{FuzzyTable, Mat6, Model, Vec6};
+pub use types::{Choice, FuzzyTable, Mat6, Model, Vec6};
 
 /// The script API's definitions (the text of `scripts/api.d.rhai`), generated from the registrations.
 pub fn api_definitions() -> String {

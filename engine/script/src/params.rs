@@ -1,18 +1,24 @@
-//! A script's parameters as `params()` declares them (numbers, true/false and text), the checks of
-//! overrides and changes against the declaration, and the map a script reads as `p`.
+//! A script's parameters as `params()` declares them: numbers, true/false and text, and for a text
+//! parameter optionally its allowed values (`choice(default, [allowed, ...])`); the checks of
+//! overrides and changes against the declaration; and the map a script reads as `p`.
 
 use rhai::{Dynamic, Map};
 use sim_control::{Param, ParamError, Params};
+use std::collections::BTreeMap;
 
-/// What `params()` declares: each parameter's default.
+use crate::types::Choice;
+
+/// What `params()` declares: each parameter's default, and the allowed values of the text
+/// parameters declared with `choice`.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Declared {
     pub params: Params,
+    pub choices: BTreeMap<String, Choice>,
 }
 
 impl Declared {
     /// The declaration from the map `params()` returned; the error names the parameter whose
-    /// value is not a number, true/false or text.
+    /// value is not a number, true/false, text or a choice.
     pub fn from_map(map: Map) -> Result<Declared, String> {
         let mut declared = Declared::default();
         for (k, v) in map {
@@ -22,11 +28,16 @@ impl Declared {
                 Param::Number(i as f64)
             } else if let Ok(b) = v.as_bool() {
                 Param::Bool(b)
+            } else if let Some(c) = v.clone().try_cast::<Choice>() {
+                let text = Param::Text(c.default.clone());
+                declared.choices.insert(k.to_string(), c);
+                text
             } else if let Ok(s) = v.clone().into_string() {
                 Param::Text(s)
             } else {
                 return Err(format!(
-                    "params(): `{k}` is {}; a parameter is a number, true/false or text",
+                    "params(): `{k}` is {}; a parameter is a number, true/false, text or \
+                     choice(default, [allowed, ...])",
                     v.type_name()
                 ));
             };
@@ -57,6 +68,22 @@ impl Declared {
         }
         Ok(())
     }
+
+    /// Every text of `params` declared with `choice` is one of its allowed values; the message
+    /// lists them.
+    pub fn check_choices(&self, params: &Params) -> Result<(), String> {
+        for (k, c) in &self.choices {
+            if let Some(Param::Text(v)) = params.0.get(k)
+                && !c.allows(v)
+            {
+                return Err(format!(
+                    "parameter `{k}`: expected one of {}; found \"{v}\"",
+                    c.listed()
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The map a script reads as `p`.
@@ -80,13 +107,24 @@ mod tests {
     use super::*;
 
     #[test]
-    fn overrides_are_checked_against_the_declaration() {
+    fn a_choice_declares_text_with_its_allowed_values() {
+        let allowed: rhai::Array = vec!["paper".into(), "full_rate".into()];
         let mut map = Map::new();
+        map.insert(
+            "mode".into(),
+            Dynamic::from(Choice::new("paper", &allowed).expect("valid")),
+        );
         map.insert("kp".into(), Dynamic::from_int(2));
-        map.insert("mode".into(), Dynamic::from("paper"));
         let d = Declared::from_map(map).expect("valid");
+        assert_eq!(d.params.text("mode"), Ok("paper"));
         assert_eq!(d.params.number("kp"), Ok(2.0));
         let mut p = d.params.clone();
+        assert_eq!(d.check_choices(&p), Ok(()));
+        p.set("mode", "ful").expect("text");
+        assert_eq!(
+            d.check_choices(&p),
+            Err("parameter `mode`: expected one of \"paper\", \"full_rate\"; found \"ful\"".into())
+        );
         p.set("kp", "3").expect("number");
         assert!(d.check_kinds(&p).is_ok());
         let mut unknown = Params::default();
@@ -94,12 +132,6 @@ mod tests {
         assert!(matches!(
             d.check_kinds(&unknown),
             Err(ParamError::Unknown { .. })
-        ));
-        let mut wrong = Params::default();
-        wrong.0.insert("mode".into(), Param::Number(1.0));
-        assert!(matches!(
-            d.check_kinds(&wrong),
-            Err(ParamError::WrongKind { .. })
         ));
     }
 }

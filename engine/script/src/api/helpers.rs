@@ -1,12 +1,13 @@
-//! Helpers a control law combines: a low-pass factor, pose-rate conversions and fuzzy inference.
+//! Helpers a control law combines: a low-pass factor, pose-rate conversions, fuzzy inference, and
+//! `choice` for a text parameter's allowed values.
 
 use nalgebra::Vector6;
-use rhai::{Array, Dynamic, Engine, EvalAltResult, FLOAT};
+use rhai::{Array, Dynamic, Engine, EvalAltResult, FLOAT, ImmutableString};
 use sim_model::kinematics::{accel_from_pose_rates, twist_from_pose_rates};
 use std::f64::consts::PI;
 
 use super::{Fallible, doc, number};
-use crate::types::{FuzzyTable, Vec6, memberships5};
+use crate::types::{Choice, FuzzyTable, Vec6, memberships5};
 
 pub(super) fn register(engine: &mut Engine) {
     doc!(
@@ -89,5 +90,13 @@ pub(super) fn register(engine: &mut Engine) {
         |t: &mut FuzzyTable, x: Vec6, y: Vec6| Vec6(Vector6::from_fn(
             |i, _| t.infer(x.0[i], y.0[i])
         ))
+    );
+    doc!(
+        engine,
+        "choice",
+        ["default: string", "allowed: array", "Choice"],
+        "A text parameter with its allowed values, for params(): choice(\"paper\", [\"paper\", \"full_rate\"]).
+         The host checks the default, every override and every change against them.",
+        |default: ImmutableString, allowed: Array| -> Fallible<Choice> { Choice::new(&default, &allowed) }
     );
 }

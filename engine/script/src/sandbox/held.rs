@@ -10,7 +10,7 @@ use rhai::{Array, Blob, Dynamic, FnPtr, ImmutableString, Map};
 use sim_control::{Command, Observation, Reference};
 use std::mem::size_of;
 
-use crate::types::{FuzzyTable, Mat6, Model, Vec6};
+use crate::types::{Choice, FuzzyTable, Mat6, Model, Vec6};
 
 /// Bytes of script data a script may keep between calls (its state `this`, its top-level
 /// variables) or return from one call. Rhai's limits allow arrays of 10,000 values (160 kB each);
@@ -87,6 +87,8 @@ fn own_bytes(v: &Dynamic) -> usize {
         s.len()
     } else if let Some(b) = v.read_lock::<Blob>() {
         b.len()
+    } else if let Some(c) = v.read_lock::<Choice>() {
+        c.default.len() + c.allowed.iter().map(String::len).sum::<usize>()
     } else {
         fixed(v.read_lock::<Vec6>().is_some(), size_of::<Vec6>())
             .or_else(|| fixed(v.read_lock::<Mat6>().is_some(), size_of::<Mat6>()))
