@@ -352,9 +352,10 @@ mod tests {
         }
     }
 
-    /// The operation limit's comment holds: a shipped law's tick is far below it.
+    /// The operation limit's comment and scripts/README.md hold: a shipped law's tick is far below
+    /// the limit, and its state far below the memory limit.
     #[test]
-    fn shipped_laws_need_under_2000_operations_a_tick() {
+    fn shipped_laws_need_under_2000_operations_and_2_kb_a_tick() {
         let plan = plan();
         for (name, _) in BUILTIN_SCRIPTS {
             let script = Script::builtin(name).expect("shipped").expect("compiles");
@@ -369,6 +370,8 @@ mod tests {
                 .max()
                 .unwrap_or(0);
             assert!(most < 2000, "{name}: {most} operations in a tick");
+            let held = held_bytes([&c.state], MAX_HELD_BYTES).expect("small");
+            assert!(held < 2048, "{name}: the state holds {held} bytes");
         }
     }
 
