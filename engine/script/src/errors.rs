@@ -5,7 +5,7 @@
 use rhai::{Dynamic, Engine, EvalAltResult, Map, ParseError, ParseErrorType, Position};
 use sim_control::{ControlError, Params};
 
-use crate::sandbox::held::{MAX_HELD_BYTES, TooMuch, mib};
+use crate::sandbox::held::{MAX_HELD_BYTES, TooMuch};
 use crate::sandbox::{Limit, MAX_OPERATIONS_PER_CALL, MAX_WALL_CLOCK_PER_CALL, Stop};
 
 /// The functions Rhai has and the sandbox removed, with why.
@@ -132,14 +132,13 @@ fn operations_error(name: &str, called: &str, time_s: Option<f64>) -> ControlErr
     )
 }
 
-/// What `what` holds is past [`MAX_HELD_BYTES`].
+/// What `what` holds is past [`MAX_HELD_BYTES`] (counting stops there, so the limit is the number).
 pub fn held_error(name: &str, what: &str, too_much: TooMuch, time_s: Option<f64>) -> ControlError {
     let limit = MAX_HELD_BYTES / (1024 * 1024);
     let message = match too_much {
-        TooMuch::Bytes(at_least) => format!(
-            "{what} more than {:.1} MiB, past the {limit} MiB a script may keep or return (a closure \
-             or a curried function keeps everything it captured)",
-            mib(at_least)
+        TooMuch::Bytes => format!(
+            "{what} more than the {limit} MiB a script may keep between calls or return (a \
+             closure or a curried function keeps everything it captured)"
         ),
         TooMuch::Nesting => format!(
             "{what} values nested more than 64 deep (does a value contain itself, such as a closure \

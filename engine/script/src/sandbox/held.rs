@@ -33,8 +33,8 @@ const MAP_ENTRY_BYTES: usize = 32;
 /// Why a value could not be measured within the limit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TooMuch {
-    /// More than the limit: at least this many bytes (counting stops at the limit).
-    Bytes(usize),
+    /// More than the limit (counting stops there).
+    Bytes,
     /// Nested deeper than [`MAX_NESTING`] levels.
     Nesting,
 }
@@ -57,7 +57,7 @@ fn add(v: &Dynamic, depth: usize, limit: usize, total: &mut usize) -> Result<(),
     }
     *total += SLOT_BYTES + own_bytes(v);
     if *total > limit {
-        return Err(TooMuch::Bytes(*total));
+        return Err(TooMuch::Bytes);
     }
     // Containers: `read_lock` sees through a shared (captured) variable too.
     if let Some(a) = v.read_lock::<Array>() {
@@ -112,11 +112,6 @@ fn own_bytes(v: &Dynamic) -> usize {
     }
 }
 
-/// Mebibytes, for messages.
-pub fn mib(bytes: usize) -> f64 {
-    bytes as f64 / (1024.0 * 1024.0)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -132,10 +127,7 @@ mod tests {
         assert!(held > SLOT_BYTES * 1001, "{held}");
         let text = Dynamic::from("x".repeat(5000));
         assert_eq!(held_bytes([&text], MAX_HELD_BYTES), Ok(SLOT_BYTES + 5000));
-        assert_eq!(
-            held_bytes([&text], 100),
-            Err(TooMuch::Bytes(SLOT_BYTES + 5000))
-        );
+        assert_eq!(held_bytes([&text], 100), Err(TooMuch::Bytes));
     }
 
     #[test]

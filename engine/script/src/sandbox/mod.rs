@@ -118,7 +118,14 @@ impl Sandbox {
         let printer = Arc::new(Printer::new(name));
         let p = printer.clone();
         engine.on_print(move |text| p.write("", text));
-        engine.on_debug(move |text, _, pos| printer.write(&format!(":{pos}"), text));
+        engine.on_debug(move |text, _, pos| {
+            let at = match (pos.line(), pos.position()) {
+                (Some(l), Some(c)) => format!(":{l}:{c}"),
+                (Some(l), None) => format!(":{l}"),
+                _ => String::new(),
+            };
+            printer.write(&at, text);
+        });
         arrays::register(&mut engine);
         register_core(&mut engine);
         Sandbox { engine, budget }
