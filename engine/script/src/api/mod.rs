@@ -1,5 +1,7 @@
-//! The script API: every type, operator and native function a controller script can call. Heavy math
-//! (kinematics, inverse dynamics, fuzzy inference) runs here in Rust; a script only combines results.
+//! The script API: every type, operator and native function a controller script can call.
+//!
+//! Heavy math (kinematics, inverse dynamics, fuzzy inference) runs here in Rust; a script only
+//! combines results.
 //! `scripts/api.d.rhai` is generated from these registrations (a test keeps it current), so each one
 //! carries its signature in the names a script uses (`float`, `int`, `array`, `map`, `Vec6`).
 //!

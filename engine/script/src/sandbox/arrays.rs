@@ -113,8 +113,10 @@ fn sort_builtin(a: &mut Array, descending: bool) -> Fallible<()> {
     }
 }
 
-/// Sorts `a` stably by `cmp`, leaving it untouched if `cmp` fails. Never panics, whatever `cmp`
-/// answers (an inconsistent comparator gives some order of the same elements).
+/// Sorts `a` stably by `cmp`, leaving it untouched if `cmp` fails.
+///
+/// Never panics, whatever `cmp` answers (an inconsistent comparator gives some order of the same
+/// elements).
 fn sort_with(
     a: &mut Array,
     mut cmp: impl FnMut(&Dynamic, &Dynamic) -> Fallible<Ordering>,

@@ -41,9 +41,10 @@ const NOT_TRIPPED: u8 = 0;
 const TRIPPED_OPERATIONS: u8 = 1;
 const TRIPPED_WALL_CLOCK: u8 = 2;
 
-/// The running count of one call. Shared between the host and the engine's progress hook; a call
-/// runs on one thread at a time, so relaxed loads and stores are enough (no read-modify-write: the
-/// count is a plain increment on the hot path).
+/// The running count of one call, shared between the host and the engine's progress hook.
+///
+/// A call runs on one thread at a time, so relaxed loads and stores are enough (no read-modify-write:
+/// the count is a plain increment on the hot path).
 #[derive(Debug)]
 pub struct Budget {
     epoch: Instant,

@@ -78,9 +78,10 @@ fn add(v: &Dynamic, depth: usize, limit: usize, total: &mut usize) -> Result<(),
     Ok(())
 }
 
-/// The bytes a value holds beyond its slot, for values that are not containers. Each test is a
-/// `read_lock`, which sees through a shared value and never panics (`Dynamic::is` may, on a shared
-/// value locked elsewhere).
+/// The bytes a value that is not a container holds beyond its slot.
+///
+/// Each test is a `read_lock`, which sees through a shared value and never panics (`Dynamic::is`
+/// may, on a shared value locked elsewhere).
 fn own_bytes(v: &Dynamic) -> usize {
     let fixed = |found: bool, bytes: usize| found.then_some(bytes);
     if let Some(s) = v.read_lock::<ImmutableString>() {

@@ -131,8 +131,10 @@ impl Sandbox {
         Sandbox { engine, budget }
     }
 
-    /// Runs one call into the script under the budget and the panic guard. A limit reached inside
-    /// a callback stops the call even if the callback's caller swallowed the error.
+    /// Runs one call into the script under the budget and the panic guard.
+    ///
+    /// A limit reached inside a callback stops the call even if the callback's caller swallowed
+    /// the error.
     pub fn call<T>(
         &self,
         f: impl FnOnce(&Engine) -> Result<T, Box<EvalAltResult>>,
