@@ -33,7 +33,7 @@ fn params() {
         ix68: 0.0,                  // friction feedforward (DAC bits, on the sign of CV)
         ix69: 20480.0,              // output limit (DAC bits): 6.25 V
         count_m: 1.0e-7,            // one encoder count (m)
-        feedforward: "off",         // "off", "paper" or "full_rate"
+        feedforward: choice("off", ["off", "paper", "full_rate"]),
         segment_s: 0.05,            // SPLINE1 segment time of the host's feedforward
         delay_samples: 3.0,         // servo cycles the paper-mode feedforward is delayed by
         model_mass_error: 0.0,      // relative error of every mass in the feedforward's model
@@ -42,9 +42,6 @@ fn params() {
 }
 
 fn init(p) {
-    if p.feedforward != "off" && p.feedforward != "paper" && p.feedforward != "full_rate" {
-        throw `feedforward: expected "off", "paper" or "full_rate", found "${p.feedforward}"`;
-    }
     if p.count_m <= 0.0 {
         throw `count_m: expected a positive length in m, found ${p.count_m}`;
     }

@@ -318,7 +318,7 @@ fn exp_prints_table2_and_shards_merge_into_the_whole_run() {
     let (ok, out, err) = sim(&args);
     assert!(ok, "{err}");
     assert!(
-        out.contains("Table 2") && out.contains("1069.0") && out.contains("PID + FF (paper)"),
+        out.contains("Table 2") && out.contains("1069.0") && out.contains("PMAC + FF (paper)"),
         "{out}"
     );
     for f in ["results.json", "summary.csv", "report.md"] {
@@ -342,7 +342,7 @@ fn exp_prints_table2_and_shards_merge_into_the_whole_run() {
     }
     let merged = d("merged");
     let (ok, out, err) = sim(&["merge", &shard_dirs[0], &shard_dirs[1], "--out", &merged]);
-    assert!(ok && out.contains("6 of 6 points"), "{out}{err}");
+    assert!(ok && out.contains("10 of 10 points"), "{out}{err}");
     let a = std::fs::read_to_string(dir.join("whole/results.json")).expect("whole");
     let b = std::fs::read_to_string(dir.join("merged/results.json")).expect("merged");
     assert_eq!(a, b);
@@ -634,6 +634,12 @@ fn an_experiment_reaches_the_rig_only_through_the_gate_of_every_point() {
         r#"controllers=[{"label":"PID","script":"pid"}]"#,
         "--set",
         "report=null",
+        "--set",
+        "figures=[]",
+        "--set",
+        "rig=\"ideal\"",
+        "--set",
+        "trajectory=\"exact\"",
     ];
     let with = |extra: &[&str]| {
         let mut a = vec![

@@ -80,9 +80,12 @@ impl ControllerChoice {
                     time_s: None,
                 })
             }
-            ControllerChoice::Script(s) => {
-                Ok(Box::new(ScriptController::new(s, params, plan.clone())?))
-            }
+            ControllerChoice::Script(s) => Ok(Box::new(ScriptController::with_servo_period(
+                s,
+                params,
+                plan.clone(),
+                dt_s,
+            )?)),
         }
     }
 }

@@ -197,18 +197,23 @@ fn a_point_that_fails_while_running_is_recorded_and_the_rest_finish() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The shipped experiment, shortened to one measured cycle after one discarded: torque feedforward
-/// lowers the peak and the RMS error of every slider at every amplitude, and the report sets the
-/// paper's Table 2 beside ours.
+/// The shipped experiment, shortened to one measured cycle after one discarded, on the reduced
+/// plant: on the ideal rig torque feedforward lowers the peak and the RMS error of every slider at
+/// every amplitude; on the paper's machine (zhai2024, the PMAC servo) every Table 2 cell and Fig. 7
+/// RMS value is within 30 % of the paper and each slider's cut within 15 points of the paper's; and
+/// the report sets the paper beside ours.
 #[test]
 fn the_feedforward_experiment_shows_the_papers_effect() {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../experiments/feedforward.rhai"
     );
-    let exp =
-        Experiment::load(std::path::Path::new(path), &["motion.cycles=1".into()]).expect("loads");
-    assert_eq!(exp.points.len(), 12);
+    let exp = Experiment::load(
+        std::path::Path::new(path),
+        &["motion.cycles=1".into(), "plant=\"reduced\"".into()],
+    )
+    .expect("loads");
+    assert_eq!(exp.points.len(), 20);
     let (r, _) = run(&exp, &temp("ff"), None, false, 2);
     assert_golden("experiment_feedforward", &r);
     for amp in [10.0, 20.0, 40.0, 60.0] {
@@ -218,7 +223,7 @@ fn the_feedforward_experiment_shows_the_papers_effect() {
                 .find(|p| p.values["controller"] == label && p.values["motion.amplitude_mm"] == amp)
                 .expect("point")
         };
-        let (pid, ff) = (get("PID"), get("PID + FF (paper)"));
+        let (pid, ff) = (get("PID (ideal rig)"), get("PID + FF (paper, ideal rig)"));
         for (a, b) in pid.sliders.iter().zip(&ff.sliders) {
             assert!(
                 b.peak_error_m < a.peak_error_m && b.rms_error_m < a.rms_error_m,
@@ -230,12 +235,12 @@ fn the_feedforward_experiment_shows_the_papers_effect() {
         assert!(pid.metrics["harmonic_distortion"] < 0.02);
         assert!(pid.metrics.contains_key("transverse_ratio"));
     }
-    let report =
-        sim_lab::experiment::paper_table2_report(&r, exp.base.report.as_ref().expect("report"));
-    assert!(
-        report.contains("1069.0") && report.contains("40.3"),
-        "{report}"
-    );
+    let spec = exp.base.report.as_ref().expect("report");
+    let (report, agreement) = sim_lab::experiment::paper_table2_comparison(&r, spec);
+    assert!(report.contains("1069.0"), "{report}");
+    assert_eq!(agreement.cells, 56, "{report}");
+    assert_eq!(agreement.within_30_percent, 56, "{report}");
+    assert!(agreement.worst_cut_points < 15.0, "{report}");
     let _ = std::fs::remove_dir_all(temp("ff"));
 }
 

@@ -268,7 +268,15 @@ pub fn paper_table2_comparison(results: &Results, spec: &ReportSpec) -> (String,
     out.push_str(&format!(
         "\nRMS following error of slider 1 (um, eq. 28): the paper (Fig. 7) beside the simulation\n\
          {:>6} | {:>9} {:>9} {:>6} | {:>9} {:>9} {:>6} | {:>9} {:>9}\n",
-        "A (mm)", "paper PID", "ours", "ratio", "paper FF", "ours", "ratio", "cut paper", "cut ours"
+        "A (mm)",
+        "paper PID",
+        "ours",
+        "ratio",
+        "paper FF",
+        "ours",
+        "ratio",
+        "cut paper",
+        "cut ours"
     ));
     for r in data_rows(PAPER_RMS_CSV).filter(|r| r.len() == 4) {
         let at = |label: &str| point_at(results, label, r[0]).and_then(|p| p.sliders.first());
@@ -294,7 +302,10 @@ pub fn paper_table2_comparison(results: &Results, spec: &ReportSpec) -> (String,
             agreement.worst_cut_points
         ));
     }
-    let mut groups = vec![(spec.baseline.clone(), spec.compare.iter().skip(1).cloned().collect::<Vec<_>>())];
+    let mut groups = vec![(
+        spec.baseline.clone(),
+        spec.compare.iter().skip(1).cloned().collect::<Vec<_>>(),
+    )];
     if let Some(c) = &spec.contrast {
         groups.push((c.baseline.clone(), c.compare.clone()));
     }
@@ -310,7 +321,10 @@ pub fn paper_table2_comparison(results: &Results, spec: &ReportSpec) -> (String,
 /// Peak and RMS error of the worst slider per amplitude for `baseline` and each of `compare`, with
 /// the cut against the baseline.
 fn cuts_table(results: &Results, baseline: &str, compare: &[String]) -> String {
-    let mut out = format!("\nWorst slider's peak / RMS following error (um) against `{baseline}`\n{:>6} | {:>22}", "A (mm)", baseline);
+    let mut out = format!(
+        "\nWorst slider's peak / RMS following error (um) against `{baseline}`\n{:>6} | {:>22}",
+        "A (mm)", baseline
+    );
     for c in compare {
         out.push_str(&format!(" | {c:>30} {:>6}", "cut %"));
     }
@@ -325,7 +339,11 @@ fn cuts_table(results: &Results, baseline: &str, compare: &[String]) -> String {
             continue;
         };
         let (bp, br) = worst(b);
-        out.push_str(&format!("{amp:>6} | {:>10.3} / {:>9.3}", bp * 1e6, br * 1e6));
+        out.push_str(&format!(
+            "{amp:>6} | {:>10.3} / {:>9.3}",
+            bp * 1e6,
+            br * 1e6
+        ));
         for c in compare {
             match point_at(results, c, amp) {
                 Some(p) => {
