@@ -53,9 +53,9 @@ fn experiment() {
         // Drawn into out/feedforward/figures/ after the run.
         figures: [
             #{ kind: "metric", title: "Table 2: peak following error against amplitude",
-               x: "motion.amplitude_mm", y: "peak_error_max_m" },
+               x: "motion.amplitude_mm", y: "peak_error_mean_m", log_y: true },
             #{ kind: "metric", title: "Table 2: RMS following error against amplitude",
-               x: "motion.amplitude_mm", y: "rms_error_max_m" },
+               x: "motion.amplitude_mm", y: "rms_error_mean_m", log_y: true },
             #{ kind: "series", title: "Fig. 7: following error per slider at 60 mm",
                y: "following_error", where: #{ "motion.amplitude_mm": 60.0, "rig": "zhai2024" } },
             #{ kind: "series", title: "Fig. 6: force command and its feedforward part at 60 mm",

@@ -371,6 +371,8 @@ fn report(exp: &Experiment, r: &Results) -> String {
         out.push('\n');
         if spec.kind == "calibration" {
             out.push_str(&calibration_report(r));
+        } else if spec.kind == "ablation" {
+            out.push_str(&sim_lab::experiment::ablation_report(r));
         } else {
             out.push_str(&paper_table2_report(r, spec));
         }

@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use sim_figures::{
-    Figure, Offscreen, SeriesKind, default_figure_spec, metric_figure, series_figure, slug,
+    Figure, Offscreen, SeriesKind, bar_figure, default_figure_spec, metric_figure, series_figure,
+    slug,
 };
 use sim_lab::RunRecord;
 use sim_lab::experiment::{Experiment, FigureSpec, Point, Results, describe};
@@ -92,6 +93,7 @@ pub fn experiment_figures(
                     series_figure(&spec.title, &subtitle, kind, &runs)
                 })
             }
+            _ if spec.kind == "bars" => Some(bar_figure(spec, results)),
             _ => Some(metric_figure(spec, results)),
         }
         .filter(Figure::has_data)

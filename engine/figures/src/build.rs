@@ -21,6 +21,8 @@ pub fn metric_axis(name: &str) -> (String, f64) {
     match name {
         "peak_error_max_m" => named("peak following error, worst slider", "µm", 1e6),
         "rms_error_max_m" => named("RMS following error, worst slider", "µm", 1e6),
+        "peak_error_mean_m" => named("peak following error, mean of the sliders", "µm", 1e6),
+        "rms_error_mean_m" => named("RMS following error, mean of the sliders", "µm", 1e6),
         "harmonic_distortion" => named("harmonic distortion", "%", 100.0),
         "transverse_ratio" => named("transverse vibration ratio", "%", 100.0),
         "transverse_ratio_raw" => named("transverse ratio of the raw channels", "%", 100.0),
@@ -53,6 +55,11 @@ pub fn metric_axis(name: &str) -> (String, f64) {
 /// How a swept key is shown on an axis: its label (with the unit) and the factor from its value
 /// as declared.
 pub fn key_axis(key: &str) -> (String, f64) {
+    match key {
+        "rig_off" => return ("imperfection switched off".into(), 1.0),
+        "rig_only" => return ("imperfection alone on the drawing".into(), 1.0),
+        _ => {}
+    }
     let stem = key.rsplit('.').next().unwrap_or(key);
     let (stem, unit, scale) = [
         ("_mm", "mm", 1.0),
@@ -85,6 +92,14 @@ pub fn value_text(v: &Value) -> String {
             .as_f64()
             .map(crate::figure::tick_label)
             .unwrap_or_default(),
+        // A list of names (the imperfections switched off): the names, or "none".
+        Value::Array(a) if a.is_empty() => "none".into(),
+        Value::Array(a) if a.iter().all(Value::is_string) => a
+            .iter()
+            .filter_map(Value::as_str)
+            .map(|s| s.replace('_', " "))
+            .collect::<Vec<_>>()
+            .join(", "),
         other => other.to_string(),
     }
 }
@@ -220,6 +235,8 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
                 x_label: x_label.clone(),
                 y_label: y_label.clone(),
                 log_x: spec.log_x,
+                log_y: spec.log_y,
+                x_categories: Vec::new(),
                 series,
             }
         })
@@ -241,6 +258,71 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
         subtitle,
         panels,
         columns,
+    }
+}
+
+/// The figure `spec` (kind "bars") of `results`: one group of bars per value of `spec.x` (any
+/// value, in the order the points have them), one bar per series in each group, the height the
+/// metric `spec.y`. Failed points are left out and counted in the subtitle.
+pub fn bar_figure(spec: &FigureSpec, results: &Results) -> Figure {
+    let (y_label, y_scale) = metric_axis(&spec.y);
+    let selected: Vec<&PointResult> = results
+        .points
+        .iter()
+        .filter(|p| spec.selects(&p.values))
+        .collect();
+    let failed = selected.iter().filter(|p| p.status != "completed").count();
+    let mut categories: Vec<String> = Vec::new();
+    let mut colors = Colors::default();
+    let mut series: Vec<Series> = Vec::new();
+    // A point without a value of x is not in this figure.
+    for p in selected
+        .iter()
+        .filter(|p| p.status == "completed" && p.values.contains_key(&spec.x))
+    {
+        let category = p.values.get(&spec.x).map(value_text).unwrap_or_default();
+        let x = match categories.iter().position(|c| *c == category) {
+            Some(i) => i,
+            None => {
+                categories.push(category);
+                categories.len() - 1
+            }
+        };
+        let Some(y) = p.metrics.get(&spec.y) else {
+            continue;
+        };
+        let name = series_label(&spec.series, &p.values);
+        let color = colors.of(&name);
+        match series.iter_mut().find(|s| s.name == name) {
+            Some(s) => s.points.push([x as f64, y * y_scale]),
+            None => series.push(Series {
+                name,
+                points: vec![[x as f64, y * y_scale]],
+                error: Vec::new(),
+                style: Style::Bars,
+                color,
+            }),
+        }
+    }
+    let mut subtitle = format!("{}: {}", results.experiment, results.title);
+    if failed > 0 {
+        subtitle.push_str(&format!("; {failed} failed points not shown"));
+    }
+    Figure {
+        title: spec.title.clone(),
+        subtitle,
+        // The category names stand where an axis title would hide the middle one: the panel's
+        // title names them instead.
+        panels: vec![Panel {
+            title: key_axis(&spec.x).0,
+            x_label: String::new(),
+            y_label,
+            log_x: false,
+            log_y: spec.log_y,
+            x_categories: categories,
+            series,
+        }],
+        columns: 1,
     }
 }
 
@@ -367,6 +449,8 @@ pub fn series_figure(
                 x_label: "time since the motion started (s)".into(),
                 y_label: y_label.into(),
                 log_x: false,
+                log_y: false,
+                x_categories: Vec::new(),
                 series,
             }
         })
@@ -405,6 +489,7 @@ pub fn default_figure_spec(results: &Results) -> Option<FigureSpec> {
         panel: None,
         filter: BTreeMap::new(),
         log_x: x.ends_with("frequency_hz"),
+        log_y: false,
         error: None,
         reference: None,
     })

@@ -3,7 +3,8 @@
 
 use egui::{Color32, Ui, Vec2};
 use egui_plot::{
-    AxisHints, GridInput, GridMark, Legend, Line, LineStyle, MarkerShape, Plot, PlotPoints, Points,
+    AxisHints, Bar, BarChart, GridInput, GridMark, Legend, Line, LineStyle, MarkerShape, Plot,
+    PlotPoints, Points,
 };
 
 /// One figure: a title over a grid of panels.
@@ -25,6 +26,10 @@ pub struct Panel {
     pub y_label: String,
     /// x on a logarithmic axis (the data stay in their unit; the axis shows decades).
     pub log_x: bool,
+    /// y on a logarithmic axis: errors and distortions that span decades.
+    pub log_y: bool,
+    /// Names of the x positions 0, 1, 2, ... when x is a category (bars), else empty.
+    pub x_categories: Vec<String>,
     pub series: Vec<Series>,
 }
 
@@ -36,6 +41,8 @@ pub enum Style {
     LineMarkers,
     /// A dashed line: a reference (the configured sensor, the paper).
     Dashed,
+    /// Bars at category positions, the series of one category side by side.
+    Bars,
 }
 
 /// A named series of (x, y) points, optionally with error bars (half-widths in y's unit).
@@ -188,38 +195,60 @@ pub fn show(ui: &mut Ui, fig: &Figure) {
     }
 }
 
+/// A log10 axis's label at mark `m`: only 1, 2 and 5 of each decade.
+fn log_label(m: GridMark) -> String {
+    let v = 10f64.powf(m.value);
+    let lead = v / 10f64.powf(m.value.floor());
+    if [1.0, 2.0, 5.0].iter().any(|k| (lead - k).abs() < 1e-6) {
+        tick_label(v)
+    } else {
+        String::new()
+    }
+}
+
 fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
     let log_x = panel.log_x;
+    let log_y = panel.log_y;
     let x = |v: f64| if log_x { v.log10() } else { v };
+    // A value at or below zero has no place on a log axis: it is left out.
+    let y = |v: f64| if log_y { v.log10() } else { v };
+    let categories = panel.x_categories.clone();
     // Labels wherever a labelled step is at least this far apart (points).
     let spacing = 28.0..=36.0;
     let x_axis = AxisHints::new_x()
         .label(panel.x_label.clone())
         .label_spacing(spacing.clone());
-    let x_axis = if log_x {
-        x_axis.formatter(|m, _| {
-            let v = 10f64.powf(m.value);
-            let lead = v / 10f64.powf(m.value.floor());
-            // Label 1, 2 and 5 of each decade only.
-            if [1.0, 2.0, 5.0].iter().any(|k| (lead - k).abs() < 1e-6) {
-                tick_label(v)
+    let x_axis = if !categories.is_empty() {
+        x_axis.formatter(move |m, _| {
+            let i = m.value.round();
+            if (m.value - i).abs() < 1e-6 && i >= 0.0 {
+                // One word a line: egui_plot leaves out a label wider than its mark's spacing.
+                categories
+                    .get(i as usize)
+                    .map(|c| c.replace(' ', "\n"))
+                    .unwrap_or_default()
             } else {
                 String::new()
             }
         })
+    } else if log_x {
+        x_axis.formatter(|m, _| log_label(m))
     } else {
         x_axis.formatter(|m, _| tick_label(m.value))
     };
     let y_axis = AxisHints::new_y()
         .label(panel.y_label.clone())
-        .label_spacing(spacing)
-        .formatter(|m, _| tick_label(m.value));
+        .label_spacing(spacing);
+    let y_axis = if log_y {
+        y_axis.formatter(|m, _| log_label(m))
+    } else {
+        y_axis.formatter(|m, _| tick_label(m.value))
+    };
     let mut plot = Plot::new(id)
         .width(w)
         .height(h)
         .custom_x_axes(vec![x_axis])
         .custom_y_axes(vec![y_axis])
-        .y_grid_spacer(|g| linear_marks(g, 5.0))
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
@@ -228,16 +257,62 @@ fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
     if id.1 == 0 {
         plot = plot.legend(Legend::default().position(egui_plot::Corner::RightTop));
     }
-    plot = if log_x {
+    plot = if log_y {
+        plot.y_grid_spacer(log_marks)
+    } else {
+        plot.y_grid_spacer(|g| linear_marks(g, 5.0))
+    };
+    let bars: Vec<&Series> = panel
+        .series
+        .iter()
+        .filter(|s| s.style == Style::Bars)
+        .collect();
+    if !bars.is_empty() {
+        // Room above the tallest bar for the legend, which sits at the top.
+        let top = bars
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p[1]))
+            .fold(0.0, f64::max);
+        plot = plot.include_y(0.0).include_y(top * 1.3);
+    }
+    plot = if !panel.x_categories.is_empty() {
+        // One labelled mark per category.
+        plot.x_grid_spacer(|g| {
+            let (lo, hi) = g.bounds;
+            (lo.ceil().max(0.0) as i64..=hi.floor() as i64)
+                .map(|i| GridMark {
+                    value: i as f64,
+                    step_size: 1.0,
+                })
+                .collect()
+        })
+    } else if log_x {
         plot.x_grid_spacer(log_marks)
     } else {
         plot.x_grid_spacer(|g| linear_marks(g, 4.0))
     };
     plot.show(ui, |plot_ui| {
+        let n_bars = bars.len().max(1) as f64;
         for s in &panel.series {
             let col = color(s.color);
-            let pts: Vec<[f64; 2]> = s.points.iter().map(|p| [x(p[0]), p[1]]).collect();
+            let pts: Vec<[f64; 2]> = s
+                .points
+                .iter()
+                .filter(|p| !log_y || p[1] > 0.0)
+                .map(|p| [x(p[0]), y(p[1])])
+                .collect();
             match s.style {
+                Style::Bars => {
+                    // Side by side in each category: 80 % of the category's width shared out.
+                    let k = bars.iter().position(|b| std::ptr::eq(*b, s)).unwrap_or(0) as f64;
+                    let width = 0.8 / n_bars;
+                    let offset = (k - (n_bars - 1.0) / 2.0) * width;
+                    let items = pts
+                        .iter()
+                        .map(|p| Bar::new(p[0] + offset, p[1]).width(width * 0.95).fill(col))
+                        .collect();
+                    plot_ui.bar_chart(BarChart::new(s.name.clone(), items).color(col));
+                }
                 Style::Line => {
                     plot_ui.line(
                         Line::new(s.name.clone(), PlotPoints::from(pts.clone()))
@@ -269,7 +344,7 @@ fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
                 }
             }
             for (p, e) in pts.iter().zip(&s.error) {
-                if e.is_finite() && *e > 0.0 {
+                if e.is_finite() && *e > 0.0 && !log_y {
                     plot_ui.line(
                         Line::new(
                             "",

@@ -22,6 +22,8 @@ fn one_line(points: Vec<[f64; 2]>, log_x: bool) -> Figure {
             x_label: "x (mm)".into(),
             y_label: "y (µm)".into(),
             log_x,
+            log_y: false,
+            x_categories: Vec::new(),
             series: vec![Series {
                 // No name, so no legend entry: every pixel of the series' colour is the line's.
                 name: String::new(),

@@ -337,7 +337,7 @@ fn every_shipped_experiment_runs_shortened() {
             r#"points=[{{"motion.frequency_hz":{f},"motion.amplitude_mm":{a},"motion.cycles":{cycles},"motion.discard_cycles":1.0}}]"#
         )
     };
-    let cases: [(&str, Vec<String>, usize); 4] = [
+    let cases: [(&str, Vec<String>, usize); 5] = [
         (
             "transverse",
             vec![one(5.0, 1.0, 4.0), "sweep.motion.axis=[\"y\"]".into()],
@@ -361,6 +361,13 @@ fn every_shipped_experiment_runs_shortened() {
             ],
             3,
         ),
+        (
+            "ablation",
+            vec![
+                r#"points=[{"rig_off":[]},{"rig_only":[]},{"rig_off":["feedforward_path"]},{"rig_only":["moving_mass"]}]"#.into(),
+            ],
+            8,
+        ),
     ];
     for (name, sets, points) in cases {
         let path = format!(
@@ -373,6 +380,23 @@ fn every_shipped_experiment_runs_shortened() {
         let (r, _) = run(&exp, &out, None, false, 2);
         let _ = std::fs::remove_dir_all(&out);
         assert_golden(&format!("experiment_{name}"), &r);
+        if name == "ablation" {
+            // The feedforward path is most of the feedforward's remaining error on zhai2024
+            // (README: 72 % of it at 60 mm): switched off, that error falls below half.
+            let text = sim_lab::experiment::ablation_report(&r);
+            let mean = |controller: &str, key: &str, v: Value| {
+                r.points
+                    .iter()
+                    .find(|p| p.values["controller"] == controller && p.values.get(key) == Some(&v))
+                    .map(|p| p.metrics["rms_error_mean_m"])
+                    .expect("point")
+            };
+            let ff = "PMAC + FF (paper)";
+            let all = mean(ff, "rig_off", json!([]));
+            let without = mean(ff, "rig_off", json!(["feedforward_path"]));
+            assert!(without < 0.5 * all, "{text}");
+            assert!(text.contains("the servo's own part"), "{text}");
+        }
         for p in &r.points {
             assert_eq!(
                 p.status, "completed",

@@ -9,8 +9,8 @@ mod runner;
 mod spec;
 
 pub use report::{
-    Agreement, CalibrationRow, METRIC_NAMES, PaperTable2, calibration_report, calibration_rows,
-    paper_table2_comparison, paper_table2_report,
+    Agreement, CalibrationRow, METRIC_NAMES, PaperTable2, ablation_report, calibration_report,
+    calibration_rows, paper_table2_comparison, paper_table2_report,
 };
 /// The content hash the results and the dry-run gate (`crate::gate`) use.
 pub(crate) use results::fnv1a_hex;

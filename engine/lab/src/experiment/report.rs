@@ -26,6 +26,8 @@ pub const PAPER_RMS_CSV: &str =
 pub const METRIC_NAMES: &[&str] = &[
     "peak_error_max_m",
     "rms_error_max_m",
+    "peak_error_mean_m",
+    "rms_error_mean_m",
     "harmonic_distortion",
     "transverse_ratio",
     "transverse_ratio_raw",
@@ -54,7 +56,8 @@ pub fn is_metric_name(name: &str) -> bool {
 }
 
 /// Scalar metrics of one run (names carry units; ratios are fractions):
-/// - `peak_error_max_m`, `rms_error_max_m`: the worst slider's;
+/// - `peak_error_max_m`, `rms_error_max_m`: the worst slider's; `peak_error_mean_m`,
+///   `rms_error_mean_m`: the mean over the six sliders;
 /// - for a translation: `transverse_ratio` (eq. 29 of the platform's motion: the accelerometer's
 ///   channels at the excitation frequency by sine fit, decoupled through the sensor's nominal
 ///   sensitivity matrix), `transverse_ratio_raw` (each channel over its own diagonal, the sensor's
@@ -71,6 +74,11 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord) -> BTreeMap<String, f64
         |f: fn(&crate::record::SliderSummary) -> f64| s.sliders.iter().map(f).fold(0.0, f64::max);
     m.insert("peak_error_max_m".into(), worst(|x| x.peak_error_m));
     m.insert("rms_error_max_m".into(), worst(|x| x.rms_error_m));
+    let mean = |f: fn(&crate::record::SliderSummary) -> f64| {
+        s.sliders.iter().map(f).sum::<f64>() / s.sliders.len().max(1) as f64
+    };
+    m.insert("peak_error_mean_m".into(), mean(|x| x.peak_error_m));
+    m.insert("rms_error_mean_m".into(), mean(|x| x.rms_error_m));
     let sine = &spec.motion.sines[0];
     if sine.axis.is_rotation() || s.status != "completed" {
         return m;
@@ -516,6 +524,100 @@ pub fn calibration_report(results: &Results) -> String {
                 truth * 1e3
             ));
         }
+    }
+    out
+}
+
+/// A point's variant of the machine: "all imperfections", "without X, Y", "only X" or "the drawing".
+fn variant_label(values: &BTreeMap<String, serde_json::Value>) -> String {
+    let names = |v: &serde_json::Value| -> Vec<String> {
+        v.as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|x| x.as_str().map(str::to_string))
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    if let Some(only) = values.get("rig_only") {
+        let n = names(only);
+        return if n.is_empty() {
+            "the drawing".into()
+        } else {
+            format!("only {}", n.join(", "))
+        };
+    }
+    match values.get("rig_off").map(names) {
+        Some(n) if !n.is_empty() => format!("without {}", n.join(", ")),
+        _ => "all imperfections".into(),
+    }
+}
+
+/// Each imperfection's part in each controller's error (the mean over the sliders of the RMS
+/// following error): switched off in turn from the whole machine (its effect: E_all - E_without),
+/// and alone on the drawing (its effect: E_only - E_drawing). The drawing's own error under the same
+/// servo is the servo's part. Effects of different imperfections need not add up: a static offset
+/// and an inertial error add as vectors over a cycle, not as numbers.
+pub fn ablation_report(results: &Results) -> String {
+    let mut controllers: Vec<String> = Vec::new();
+    let mut variants: Vec<String> = Vec::new();
+    let mut table: BTreeMap<(String, String), f64> = BTreeMap::new();
+    for p in results.points.iter().filter(|p| p.status == "completed") {
+        let Some(c) = p.values.get("controller").and_then(|v| v.as_str()) else {
+            continue;
+        };
+        let Some(e) = p.metrics.get("rms_error_mean_m") else {
+            continue;
+        };
+        let v = variant_label(&p.values);
+        if !controllers.iter().any(|x| x == c) {
+            controllers.push(c.to_string());
+        }
+        if !variants.contains(&v) {
+            variants.push(v.clone());
+        }
+        table.insert((c.to_string(), v), *e);
+    }
+    let get = |c: &str, v: &str| table.get(&(c.to_string(), v.to_string())).copied();
+    let mut out = String::from(
+        "Mean RMS following error over the sliders (um), and what each imperfection changes in it
+",
+    );
+    for c in &controllers {
+        if let (Some(all), Some(d)) = (get(c, "all imperfections"), get(c, "the drawing")) {
+            out.push_str(&format!(
+                "  {c}: {:.1} um on the machine as built, {:.1} um on the drawing (the servo's own part, {:.0} %); the imperfections add {:.1} um
+",
+                all * 1e6,
+                d * 1e6,
+                d / all * 100.0,
+                (all - d) * 1e6
+            ));
+        }
+    }
+    out.push_str(&format!("{:<36}", "machine"));
+    for c in &controllers {
+        out.push_str(&format!(" | {c:>22} {:>12}", "effect (um)"));
+    }
+    out.push('\n');
+    for v in &variants {
+        out.push_str(&format!("{v:<36}"));
+        for c in &controllers {
+            let Some(e) = get(c, v) else {
+                out.push_str(&format!(" | {:>22} {:>12}", "-", "-"));
+                continue;
+            };
+            let effect = if v.starts_with("without") {
+                get(c, "all imperfections").map(|all| (all - e) * 1e6)
+            } else if v.starts_with("only") {
+                get(c, "the drawing").map(|d| (e - d) * 1e6)
+            } else {
+                None
+            };
+            let effect = effect.map(|x| format!("{x:+.1}")).unwrap_or_default();
+            out.push_str(&format!(" | {:>22.3} {effect:>12}", e * 1e6));
+        }
+        out.push('\n');
     }
     out
 }

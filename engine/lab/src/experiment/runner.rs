@@ -160,11 +160,11 @@ impl Experiment {
                 path: path.to_string(),
                 problem,
             };
-            if r.kind != "paper_table2" && r.kind != "calibration" {
+            if !["paper_table2", "calibration", "ablation"].contains(&r.kind.as_str()) {
                 return Err(field(
                     "report.kind",
                     format!(
-                        "expected \"paper_table2\" or \"calibration\", found \"{}\"",
+                        "expected \"paper_table2\", \"calibration\" or \"ablation\", found \"{}\"",
                         r.kind
                     ),
                 ));
@@ -575,6 +575,10 @@ fn check_figures(
             }
         };
         match f.kind.as_str() {
+            "bars" => {
+                key("x", &f.x)?;
+                metric("y", &f.y)?;
+            }
             "metric" => {
                 key("x", &f.x)?;
                 metric("y", &f.y)?;
@@ -598,7 +602,7 @@ fn check_figures(
             other => {
                 return Err(field(
                     "kind",
-                    format!("expected \"metric\" or \"series\", found \"{other}\""),
+                    format!("expected \"metric\", \"bars\" or \"series\", found \"{other}\""),
                 ));
             }
         }

@@ -98,7 +98,9 @@ pub struct ContrastSpec {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FigureSpec {
-    /// "metric": a metric of every point against a swept value (one line per series);
+    /// "metric": a metric of every point against a swept value (one line per series); "bars": a
+    /// metric of every point as bars grouped by the values of `x` (any kind of value, e.g. the
+    /// imperfections switched off);
     /// "series": the time series of the points `where` selects, per slider ("following_error" or
     /// "command" as `y`).
     pub kind: String,
@@ -122,6 +124,9 @@ pub struct FigureSpec {
     /// A logarithmic x axis (frequencies).
     #[serde(default)]
     pub log_x: bool,
+    /// A logarithmic y axis (errors or distortions over decades); not for bars.
+    #[serde(default)]
+    pub log_y: bool,
     /// metric: the metric giving each point's error bar (its half-width, e.g. an expanded
     /// uncertainty in the y metric's unit).
     #[serde(default)]
