@@ -95,7 +95,7 @@ impl Plan {
     /// The programmed pose at run time `time_s`: the motion's, held at its start during the hold.
     /// A host computes its feedforward from these points, not from the servo's spline.
     pub fn programmed_pose(&self, time_s: f64) -> Vector6<f64> {
-        self.motion.sample((time_s - self.hold_s).max(0.0)).pose
+        self.motion.pose((time_s - self.hold_s).max(0.0))
     }
 
     /// The reference's pose, its rates and the twist at run time `time_s`.

@@ -12,9 +12,11 @@ use sim_plant::{Rig, RigConfig};
 use std::hint::black_box;
 use std::sync::Arc;
 
-const CONTROLLERS: [&str; 8] = [
+const CONTROLLERS: [&str; 10] = [
     "pid",
     "native:pid",
+    "pmac",
+    "native:pmac",
     "feedforward",
     "native:feedforward",
     "fuzzy_smc",
@@ -92,5 +94,71 @@ fn controller_cost(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, closed_loop, controller_cost);
+/// The machine as built on the reduced plant: one rig step of the ideal rig against zhai2024's
+/// (target: the imperfections cost at most 10 %), and the whole tick of the native PMAC servo with
+/// the paper's feedforward on zhai2024 along the SPLINE1 reference (target: 150,000 steps per
+/// second, for the fits of `sim identify`).
+fn as_built(c: &mut Criterion) {
+    let (p, plan) = setup();
+    let dt = 0.442e-3;
+    let mut group = c.benchmark_group("as_built_reduced");
+    for rig_name in ["ideal", "zhai2024"] {
+        let mut cfg = RigConfig::default_for(&p).expect("config");
+        cfg.plant = sim_plant::PlantKind::Reduced;
+        cfg.settings = sim_lab::run::servo_settings(dt).expect("period");
+        cfg.machine = Arc::new(sim_plant::MachineAsBuilt::load(rig_name).expect("rig"));
+        // The interferometer's cost follows the motion, which the imperfections change; without
+        // the calibration instruments the two steps differ by the imperfections alone.
+        cfg.calibration_instruments = false;
+        let mut rig = Rig::new(&p, &cfg, &plan.start_pose(), &Vector6::zeros()).expect("rig");
+        let statics = sim_model::dynamics::static_forces(&p, &p.home).expect("statics");
+        // A weak PD about home keeps the (open-loop unstable) mechanism in place; its cost is a few
+        // nanoseconds against the step's microseconds.
+        group.bench_function(format!("rig_step_{rig_name}"), |b| {
+            b.iter(|| {
+                let e = &rig.read().instruments.encoders;
+                let f = statics + (p.home_q_m - e.position_m) * 1e4 - e.velocity_m_per_s * 300.0;
+                rig.write_command(&f, &Vector6::zeros()).expect("write");
+                black_box(rig.step().expect("step"));
+            })
+        });
+    }
+    let spline = Arc::new(
+        Plan::new(
+            p.clone(),
+            Motion::sine(p.home, Axis::Z, 0.02, 0.5, 0.0),
+            0.0,
+        )
+        .with_trajectory(sim_control::plan::Trajectory::Spline1 { segment_s: 0.05 }),
+    );
+    let mut cfg = RigConfig::default_for(&p).expect("config");
+    cfg.plant = sim_plant::PlantKind::Reduced;
+    cfg.settings = sim_lab::run::servo_settings(dt).expect("period");
+    cfg.machine = Arc::new(sim_plant::MachineAsBuilt::load("zhai2024").expect("rig"));
+    // Tracking only, as a fit of the following errors runs: no interferometer, no accelerometer.
+    cfg.calibration_instruments = false;
+    let rig = Rig::new(&p, &cfg, &spline.start_pose(), &Vector6::zeros()).expect("rig");
+    let mut backend = SimBackend::new(rig, "reduced");
+    let choice = ControllerChoice::parse("native:pmac").expect("controller");
+    let mut params = choice.defaults().expect("defaults");
+    params
+        .apply(&[
+            "ix30=1650".into(),
+            "ix31=9700".into(),
+            "ix32=9572".into(),
+            "feedforward=paper".into(),
+        ])
+        .expect("params");
+    let mut controller = choice.build(&params, &spline, dt).expect("build");
+    let mut lp = ClosedLoop::new(&spline);
+    lp.start(&mut backend).expect("start");
+    group.bench_function("tick_native_pmac_zhai2024", |b| {
+        b.iter(|| {
+            black_box(lp.tick(&mut backend, controller.as_mut()).expect("tick"));
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, closed_loop, controller_cost, as_built);
 criterion_main!(benches);

@@ -97,6 +97,18 @@ impl Motion {
         }
     }
 
+    /// The pose alone at time `t_s` (the same numbers as `sample(t_s).pose`, without the rates).
+    pub fn pose(&self, t_s: f64) -> Vector6<f64> {
+        let mut pose = self.centre;
+        for s in &self.sines {
+            let w = 2.0 * std::f64::consts::PI * s.freq_hz;
+            // sin_cos, as `sample` takes it: cos alone can differ in the last bit.
+            let (_, cs) = (w * t_s + s.phase_rad).sin_cos();
+            pose[s.axis.index()] += s.amplitude * cs;
+        }
+        pose
+    }
+
     /// The motion's state at time `t_s`.
     pub fn sample(&self, t_s: f64) -> MotionSample {
         let mut pose = self.centre;

@@ -30,6 +30,9 @@ pub struct RigConfig {
     pub seed: u64,
     /// The machine as built; the ideal one by default.
     pub machine: Arc<MachineAsBuilt>,
+    /// Whether the interferometer and the accelerometer are simulated (true by default); without
+    /// them they read NaN and a tracking run costs a fraction (the encoders are always there).
+    pub calibration_instruments: bool,
 }
 
 impl RigConfig {
@@ -43,6 +46,7 @@ impl RigConfig {
             instruments: InstrumentsConfig::default_config()?,
             seed: 0,
             machine: Arc::new(MachineAsBuilt::ideal()),
+            calibration_instruments: true,
         })
     }
 
@@ -96,6 +100,8 @@ pub struct Rig {
     reading: RigReading,
     /// The platform's last poses (newest last), for the acceleration the instruments see.
     poses: std::collections::VecDeque<Vector6<f64>>,
+    /// Whether the interferometer and the accelerometer are sampled.
+    calibration_instruments: bool,
 }
 
 fn kinematics_of(state: &PlantState) -> PlatformKinematics {
@@ -235,6 +241,7 @@ impl Rig {
             drives,
             loads,
             chains: std::array::from_fn(|i| m.sliders[i].chain),
+            calibration_instruments: cfg.calibration_instruments,
             instruments,
             commands_n: Vector6::zeros(),
             poses: std::collections::VecDeque::from([state.pose]),
@@ -304,14 +311,19 @@ impl Rig {
         self.plant.set_forces(&forces)?;
         self.plant.step()?;
         let state = self.plant.state();
-        if self.poses.len() == POSE_HISTORY {
-            self.poses.pop_front();
-        }
-        self.poses.push_back(state.pose);
-        let sensed = sensed_kinematics(&state, &self.poses, self.plant.dt_s());
+        let instruments = if self.calibration_instruments {
+            if self.poses.len() == POSE_HISTORY {
+                self.poses.pop_front();
+            }
+            self.poses.push_back(state.pose);
+            let sensed = sensed_kinematics(&state, &self.poses, self.plant.dt_s());
+            self.instruments.sample(&state.q_m, &sensed)
+        } else {
+            self.instruments.sample_encoders(&state.q_m)
+        };
         self.reading = RigReading {
             time_s: state.time_s,
-            instruments: self.instruments.sample(&state.q_m, &sensed),
+            instruments,
             drives: outputs,
         };
         Ok(&self.reading)

@@ -272,6 +272,7 @@ impl Experiment {
         })?;
         rig.seed = d.seed;
         rig.machine = Arc::new(machine);
+        rig.calibration_instruments = d.calibration_instruments;
         rig.settings = crate::run::servo_settings(d.servo_period_s)
             .map_err(|e| err(&format!("servo_period_s: {e}")))?;
         let backend = crate::run::BackendChoice::parse(&d.backend).ok_or_else(|| {

@@ -221,6 +221,10 @@ pub struct PointDecl {
     /// false switches every noise source off (accelerometer and interferometer noise).
     #[serde(default = "default_noise")]
     pub noise: bool,
+    /// false leaves the interferometer and the accelerometer out (they read NaN; no distortion,
+    /// transverse or calibration metrics): a tracking sweep then runs two to three times faster.
+    #[serde(default = "default_noise")]
+    pub calibration_instruments: bool,
     /// Repeats of every point with seeds seed, seed + 1, ... (for type-A uncertainties).
     #[serde(default = "default_repeats")]
     pub repeats: u64,

@@ -211,10 +211,13 @@ impl FrictionState {
 pub fn stribeck_n(f: &Friction, v_m_per_s: f64) -> f64 {
     let v_st = f.breakaway_velocity_m_per_s * std::f64::consts::SQRT_2;
     let v_coul = f.breakaway_velocity_m_per_s / 10.0;
-    let x = v_m_per_s / v_st;
-    (2.0 * std::f64::consts::E).sqrt() * (f.breakaway_n - f.coulomb_n) * (-x * x).exp() * x
-        + f.coulomb_n * (v_m_per_s / v_coul).tanh()
-        + f.viscous_n_s_per_m * v_m_per_s
+    let hump = if f.breakaway_n > f.coulomb_n {
+        let x = v_m_per_s / v_st;
+        (2.0 * std::f64::consts::E).sqrt() * (f.breakaway_n - f.coulomb_n) * (-x * x).exp() * x
+    } else {
+        0.0
+    };
+    hump + f.coulomb_n * (v_m_per_s / v_coul).tanh() + f.viscous_n_s_per_m * v_m_per_s
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 
 use std::f64::consts::PI;
 
-use super::friction::{Friction, FrictionState, stribeck_n};
+use super::friction::{Friction, FrictionState};
 
 /// One harmonic of the cogging force: amplitude_n sin(2 pi order q / pitch + phase_rad).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -189,14 +189,8 @@ impl SliderLoad {
         }
         let c = &self.cable;
         let drag = if c.drag_n > 0.0 {
-            // The chain's drag: a Coulomb level smoothed as the slider's friction is.
-            let smooth = Friction {
-                coulomb_n: c.drag_n,
-                breakaway_n: c.drag_n,
-                viscous_n_s_per_m: 0.0,
-                ..self.friction_params
-            };
-            stribeck_n(&smooth, v_m_per_s)
+            // The chain's drag: a Coulomb level smoothed as the slider's friction is (v_brk / 10).
+            c.drag_n * (v_m_per_s / (self.friction_params.breakaway_velocity_m_per_s / 10.0)).tanh()
         } else {
             0.0
         };

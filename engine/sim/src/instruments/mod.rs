@@ -209,6 +209,25 @@ impl Instruments {
         }
     }
 
+    /// Samples the encoders only: the interferometer and the accelerometer read NaN (a tracking
+    /// run that needs no calibration instruments, at a fraction of the cost: the interferometer's
+    /// fringe counter takes up to thousands of looks per period at speed).
+    pub fn sample_encoders(&mut self, q_true_m: &Vector6<f64>) -> InstrumentsReading {
+        InstrumentsReading {
+            encoders: self.encoders.sample(q_true_m),
+            interferometer: InterferometerReading {
+                i: f64::NAN,
+                q: f64::NAN,
+                displacement_m: f64::NAN,
+            },
+            accelerometer: AccelerometerReading {
+                specific_force_in_sensor_m_s2: Vector3::repeat(f64::NAN),
+                voltage_v: Vector3::repeat(f64::NAN),
+                adc_saturated: false,
+            },
+        }
+    }
+
     /// Back to the state after construction (noise streams restart from their seeds).
     pub fn reset(&mut self) {
         self.encoders.reset();
