@@ -293,7 +293,7 @@ impl Checker<'_> {
                     field,
                     Some(i),
                     format!(
-                        "expected a finite deviation of at most {} ({}), found {:?}",
+                        "expected a finite deviation of at most {:.0} ({}), found {:?}",
                         max / unit,
                         if field.ends_with("_urad") {
                             "urad"

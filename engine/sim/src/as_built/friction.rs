@@ -82,19 +82,56 @@ impl Friction {
     /// overshoot: slope x dt / mass below 1 (and for LuGre the bristle spring's sigma0 dt^2 / m too).
     /// The error is the problem, in words, with the numbers.
     pub fn check_step(&self, mass_kg: f64, dt_s: f64) -> Result<(), String> {
-        if self.is_none() {
+        self.check_step_with(0.0, mass_kg, dt_s)
+    }
+
+    /// [`Friction::check_step`] with `drag_slope_n_s_per_m` added: the slope at rest of a cable
+    /// chain's drag, a Coulomb level smoothed as this friction's Stribeck curve is (drag over
+    /// v_brk / 10), whichever model the bearing's friction itself follows.
+    pub fn check_step_with(
+        &self,
+        drag_slope_n_s_per_m: f64,
+        mass_kg: f64,
+        dt_s: f64,
+    ) -> Result<(), String> {
+        if self.is_none() && drag_slope_n_s_per_m == 0.0 {
             return Ok(());
         }
-        let slope = self.slope_at_rest_n_s_per_m();
+        let own = if self.is_none() {
+            0.0
+        } else {
+            self.slope_at_rest_n_s_per_m()
+        };
+        let slope = own + drag_slope_n_s_per_m;
         if slope * dt_s >= mass_kg {
+            let cable = if drag_slope_n_s_per_m > 0.0 {
+                format!(" ({drag_slope_n_s_per_m:.0} N s/m of it the cable drag's)")
+            } else {
+                String::new()
+            };
+            // What lowers the slope: LuGre's is its bristle damping and viscous term; the Stribeck
+            // curve's and the cable drag's smoothing is set by the breakaway velocity.
+            let advice = match (self.model, drag_slope_n_s_per_m > 0.0) {
+                (FrictionModel::Stribeck, _) => {
+                    "raise breakaway_velocity_m_per_s or lower the forces"
+                }
+                (FrictionModel::Lugre, false) => {
+                    "lower lugre_damping_n_s_per_m or viscous_n_s_per_m"
+                }
+                (FrictionModel::Lugre, true) => {
+                    "lower lugre_damping_n_s_per_m or viscous_n_s_per_m, or the cable drag, or raise \
+                     breakaway_velocity_m_per_s (it smooths the cable drag)"
+                }
+            };
             return Err(format!(
-                "its slope at rest, {slope:.0} N s/m, is too steep for a {:.3} ms step on a {mass_kg} kg slider \
-                 (it must stay below mass / period = {:.0} N s/m): raise breakaway_velocity_m_per_s or lower the forces",
+                "its slope at rest, {slope:.0} N s/m{cable}, is too steep for a {:.3} ms step on a {mass_kg} kg slider \
+                 (it must stay below mass / period = {:.0} N s/m): {advice}",
                 dt_s * 1e3,
                 mass_kg / dt_s
             ));
         }
         if self.model == FrictionModel::Lugre
+            && !self.is_none()
             && self.lugre_stiffness_n_per_m * dt_s * dt_s >= mass_kg
         {
             return Err(format!(

@@ -125,12 +125,10 @@ impl SliderAsBuilt {
     /// Checks that the explicit servo-period step of `dt_s` is stable on a slider of `mass_kg`
     /// with this friction and cable drag together (their slopes at rest add up).
     pub fn check_step(&self, mass_kg: f64, dt_s: f64) -> Result<(), String> {
-        let mut together = self.friction;
-        if self.cable.drag_n > 0.0 {
-            together.coulomb_n += self.cable.drag_n;
-            together.breakaway_n += self.cable.drag_n;
-        }
-        together.check_step(mass_kg, dt_s)
+        // The drag is smoothed as the friction's Stribeck curve is ([`SliderLoad::force_n`]), below
+        // v_brk / 10, also when the bearing follows LuGre: its slope at rest is drag / (v_brk / 10).
+        let drag_slope = self.cable.drag_n / (self.friction.breakaway_velocity_m_per_s / 10.0);
+        self.friction.check_step_with(drag_slope, mass_kg, dt_s)
     }
 
     /// A slider exactly as drawn.
