@@ -107,14 +107,15 @@ impl PmacGains {
             expected,
             found: v.to_string(),
         };
-        if !(g.count_m > 0.0) {
+        // NaN is refused with the rest (every comparison with NaN is false).
+        if g.count_m.is_nan() || g.count_m <= 0.0 {
             return Err(wrong("count_m", "a positive length in m", g.count_m));
         }
         if g.ix34 != 0.0 && g.ix34 != 1.0 {
             return Err(wrong("ix34", "0 or 1", g.ix34));
         }
         for (name, v) in [("ix63", g.ix63), ("ix65", g.ix65), ("ix69", g.ix69)] {
-            if !(v >= 0.0) {
+            if v.is_nan() || v < 0.0 {
                 return Err(wrong(name, "zero or a positive number", v));
             }
         }
