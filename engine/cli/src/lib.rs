@@ -54,7 +54,9 @@ enum Command {
     /// Run the plants' accuracy checks against the model and print each figure beside its bound.
     Validate(validate::Args),
     /// Run a controller along a motion on the simulated rig; CSV time series and JSON summary.
-    Run(run::Args),
+    // Boxed: its flags make it several times larger than the other commands' (clippy's
+    // large_enum_variant).
+    Run(Box<run::Args>),
     /// Run an experiment script: sweeps of controllers, motions and parameters, with metrics.
     Exp(exp::Args),
     /// Merge the outputs of sharded `sim exp --shard K/N` runs into one results.json.
@@ -73,7 +75,7 @@ pub fn main() {
         Command::Invdyn(args) => invdyn::run(args),
         Command::Validate(args) => validate::run(args),
         Command::Bench(args) => bench::run(args),
-        Command::Run(args) => run::run(args),
+        Command::Run(args) => run::run(*args),
         Command::Exp(args) => exp::run(args),
         Command::Merge(args) => exp::merge_run(args),
         Command::View(args) => view::run(args),

@@ -86,7 +86,7 @@ impl Platform {
             chain.leg_length_m += d.leg_length_m[i];
             if chain.leg_length_m <= p.leg.com_from_lower_joint_m {
                 return Err(bad(
-                    format!("geometry.leg_length (slider {})", i + 1),
+                    format!("geometry.leg_length_um (slider {})", i + 1),
                     format!(
                         "the leg as built, {} m, is no longer than its centre of mass is from its lower joint ({} m)",
                         chain.leg_length_m, p.leg.com_from_lower_joint_m

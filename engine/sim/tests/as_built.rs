@@ -450,7 +450,7 @@ fn a_machine_that_does_not_assemble_is_refused_by_the_rig() {
         &msg,
         &[
             "short-leg rig",
-            "geometry.leg_length (slider 4)",
+            "geometry.leg_length_um (slider 4)",
             "0.4 m",
             "centre of mass",
         ],
