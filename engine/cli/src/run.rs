@@ -22,7 +22,7 @@ pub struct Args {
     pub motion: MotionArgs,
     /// The controller: a shipped script by name (pid, feedforward, fuzzy_smc, computed_torque), a
     /// .rhai file, or a native twin (native:pid, native:feedforward, native:fuzzy_smc,
-    /// native:computed_torque).
+    /// native:computed_torque), or the PMAC servo (pmac, native:pmac).
     #[arg(long, default_value = "pid")]
     pub controller: String,
     /// Override a controller parameter, NAME=VALUE (repeatable); `--list-params` shows them.
