@@ -13,6 +13,60 @@ use sim_model::{Axis, Platform};
 pub struct Args {
     /// Platform description (TOML); the built-in assets/platform.toml when omitted.
     pub platform: Option<PathBuf>,
+    /// Also check a rig (a shipped one, ideal or zhai2024, or a rig file) and print how the
+    /// machine as built differs from the drawing.
+    #[arg(long)]
+    pub rig: Option<String>,
+}
+
+/// The machine as built against its drawing: per slider, and the home pose it takes at the
+/// drawing's home slider positions.
+fn print_rig(name: &str, platform: Option<&std::path::Path>) -> Result<()> {
+    let m = sim_lab::machine::RigSelection::named(name).machine()?;
+    let drawing = sim_lab::machine::drawing(platform, &m, None)?;
+    let built = m.true_platform(&drawing)?;
+    say!("rig: {} (valid): {}", m.source, m.title);
+    say!("drawing: {}", drawing.source);
+    let kf = drawing.actuation.force_constant_n_per_a;
+    say!(
+        "{:<6} {:>10} {:>9} {:>9} {:>10} {:>9} {:>9} {:>9} {:>9}",
+        "slider",
+        "mass kg",
+        "Kf N/A",
+        "F_c N",
+        "cogging N",
+        "cable N",
+        "gain",
+        "ff gain",
+        "ff bias N"
+    );
+    for (i, s) in m.sliders.iter().enumerate() {
+        let cogging: f64 = s.cogging.harmonics.iter().map(|h| h.amplitude_n).sum();
+        say!(
+            "{:<6} {:>10.3} {:>9.2} {:>9.3} {:>10.3} {:>9.3} {:>9.4} {:>9.4} {:>9.3}",
+            i + 1,
+            built.joints[i].slider_mass_kg,
+            s.force_constant_n_per_a.unwrap_or(kf),
+            s.friction.coulomb_n,
+            cogging,
+            s.cable.drag_n,
+            s.chain.gain,
+            s.chain.feedforward_gain,
+            s.chain.feedforward_offset_n
+        );
+    }
+    let pose = sim_model::kinematics::forward_kinematics(&built, &drawing.home_q_m, &drawing.home)?;
+    let d = pose - drawing.home;
+    say!(
+        "home as built, at the drawing's home slider positions: dx {:.1} um, dy {:.1} um, dz {:.1} um, dalpha {:.1} urad, dbeta {:.1} urad, dgamma {:.1} urad",
+        d[0] * 1e6,
+        d[1] * 1e6,
+        d[2] * 1e6,
+        d[3] * 1e6,
+        d[4] * 1e6,
+        d[5] * 1e6
+    );
+    Ok(())
 }
 
 /// Search spans for the reachable range: well beyond any 6-PSS of this size.
@@ -41,6 +95,10 @@ fn edge_reason(p: &Platform, axis: Axis, offset: f64) -> String {
 
 pub fn run(args: Args) -> Result<()> {
     let p = crate::options::load_platform(args.platform.as_deref(), None)?;
+    // A bad rig is refused before anything is printed.
+    if let Some(rig) = &args.rig {
+        sim_lab::machine::RigSelection::named(rig).machine()?;
+    }
     let a = &p.actuation;
     say!("platform: {} (valid)", p.source);
     say!(
@@ -166,6 +224,10 @@ pub fn run(args: Args) -> Result<()> {
             p.payload.mass_kg,
             fmt6(&static_forces(&p, &p.home)?, 1.0, 3)
         );
+    }
+    if let Some(rig) = &args.rig {
+        say!("");
+        print_rig(rig, args.platform.as_deref())?;
     }
     Ok(())
 }

@@ -21,10 +21,12 @@ pub const CONTROLLERS: &[&str] = &[
     "feedforward",
     "fuzzy_smc",
     "computed_torque",
+    "pmac",
     "native:pid",
     "native:feedforward",
     "native:fuzzy_smc",
     "native:computed_torque",
+    "native:pmac",
 ];
 
 /// Which page the central area shows.
@@ -67,6 +69,7 @@ impl Viewer {
                 frequency_hz: 0.5,
                 payload_kg,
                 hold_s: 0.5,
+                rig: "ideal".into(),
             },
             live: None,
             paused: false,
@@ -173,6 +176,13 @@ impl Viewer {
             if ui.button("Load").clicked() {
                 self.load_platform();
             }
+        });
+        ui.horizontal(|ui| {
+            ui.label("rig:");
+            ui.text_edit_singleline(&mut self.setup.rig).on_hover_text(
+                "the machine as built: ideal, zhai2024 (the paper's prototype) or a rig file; \
+                 the next Start runs on it",
+            );
         });
         egui::ComboBox::from_label("controller")
             .selected_text(self.setup.controller.clone())

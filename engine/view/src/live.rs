@@ -29,6 +29,9 @@ pub struct Setup {
     pub payload_kg: f64,
     /// Time the start pose is held before the motion (s).
     pub hold_s: f64,
+    /// The machine as built the plant moves: a shipped rig (`ideal`, `zhai2024`) or a rig file,
+    /// applied to the platform above.
+    pub rig: String,
 }
 
 /// One kept tick.
@@ -104,7 +107,11 @@ impl Live {
             setup.frequency_hz,
             0.0,
         );
-        let rig_cfg = RigConfig::default_for(&platform).map_err(|e| e.to_string())?;
+        let mut rig_cfg = RigConfig::default_for(&platform).map_err(|e| e.to_string())?;
+        let machine = sim_lab::machine::RigSelection::named(setup.rig.trim())
+            .machine()
+            .map_err(|e| e.to_string())?;
+        rig_cfg.machine = Arc::new(machine);
         let dt = rig_cfg.servo_period_s();
         let span = if setup.frequency_hz > 0.0 {
             (2.0 / setup.frequency_hz).min(Self::CHECK_S)

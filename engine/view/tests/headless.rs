@@ -236,3 +236,24 @@ fn a_screenshot_renders_the_running_viewer() {
         img.save_png(&path).expect("written");
     }
 }
+
+/// The viewer runs on the machine as built: the paper's prototype under the PMAC servo at the
+/// manual's default gains stands about 0.8 mm off (its static load of 9.46 N over 12.2 N/mm, with
+/// each slider's own force constant); a rig that does not exist is refused with its name.
+#[test]
+fn the_live_run_takes_a_rig_and_a_missing_one_is_named() {
+    let mut v = viewer();
+    v.setup.controller = "native:pmac".into();
+    v.setup.rig = "zhai2024".into();
+    v.start();
+    assert!(v.message.is_none(), "{:?}", v.message);
+    run_for(&mut v, 0.6);
+    let e = worst_error_um(&v, 0.05);
+    assert!(e > 600.0 && e < 1100.0, "worst error {e} um");
+    let mut v = viewer();
+    v.setup.rig = "no_such_rig".into();
+    v.start();
+    assert!(v.live.is_none());
+    let m = v.message.clone().unwrap_or_default();
+    assert!(m.contains("no_such_rig") && m.contains("zhai2024"), "{m}");
+}
