@@ -80,7 +80,8 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord) -> BTreeMap<String, f64
     m.insert("peak_error_mean_m".into(), mean(|x| x.peak_error_m));
     m.insert("rms_error_mean_m".into(), mean(|x| x.rms_error_m));
     let sine = &spec.motion.sines[0];
-    if sine.axis.is_rotation() || s.status != "completed" {
+    // Distortion and transverse motion are defined for one sine on one translation.
+    if sine.axis.is_rotation() || spec.motion.sines.len() > 1 || s.status != "completed" {
         return m;
     }
     let f = sine.freq_hz;

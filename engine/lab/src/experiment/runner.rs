@@ -255,13 +255,18 @@ impl Experiment {
                 &"motion: expected frequency_hz > 0, cycles > 0 and discard_cycles >= 0",
             ));
         }
-        let motion = Motion::sine(
+        let mut motion = Motion::sine(
             platform.home,
             axis,
             amplitude,
             m.frequency_hz,
             m.phase_deg.to_radians(),
         );
+        for (k, x) in m.extra_sines.iter().enumerate() {
+            motion
+                .sines
+                .push(extra_sine(x).map_err(|e| err(&format!("motion.extra_sines[{k}]: {e}")))?);
+        }
         let duration_s = (m.cycles + m.discard_cycles) / m.frequency_hz;
         let mut rig = RigConfig::default_for(&platform).map_err(|e| err(&e))?;
         rig.plant = PlantKind::parse(&d.plant).ok_or_else(|| {
@@ -626,7 +631,40 @@ fn poisoned() -> ExperimentError {
     }
 }
 
+/// One extra sine of a motion, its amplitude in SI.
+fn extra_sine(x: &super::spec::SineSpec) -> Result<sim_model::motion::Sine, String> {
+    let axis = Axis::parse(&x.axis).ok_or_else(|| {
+        format!(
+            "axis: expected x, y, z, alpha, beta or gamma, found `{}`",
+            x.axis
+        )
+    })?;
+    let amplitude = match (axis.is_rotation(), x.amplitude_mm, x.amplitude_deg) {
+        (false, Some(mm), None) => mm * 1e-3,
+        (true, None, Some(deg)) => deg.to_radians(),
+        (false, _, _) => {
+            return Err("a translation takes amplitude_mm (and no amplitude_deg)".into());
+        }
+        (true, _, _) => return Err("a rotation takes amplitude_deg (and no amplitude_mm)".into()),
+    };
+    if !(x.frequency_hz > 0.0 && x.frequency_hz.is_finite() && amplitude.is_finite()) {
+        return Err(format!(
+            "expected a finite amplitude and a positive frequency, found {amplitude} and {} Hz",
+            x.frequency_hz
+        ));
+    }
+    Ok(sim_model::motion::Sine {
+        axis,
+        amplitude,
+        freq_hz: x.frequency_hz,
+        phase_rad: x.phase_deg.to_radians(),
+    })
+}
+
 fn amplitude_label(m: &super::spec::MotionSpec) -> String {
+    if !m.extra_sines.is_empty() {
+        return format!("multisine of {} sines", m.extra_sines.len() + 1);
+    }
     match (m.amplitude_mm, m.amplitude_deg) {
         (Some(mm), _) => format!("{mm} mm"),
         (_, Some(deg)) => format!("{deg} deg"),

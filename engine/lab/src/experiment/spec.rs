@@ -34,6 +34,25 @@ pub struct MotionSpec {
     /// Cycles run first and left out of the figures (transients).
     #[serde(default)]
     pub discard_cycles: f64,
+    /// More sines added to the main one, on any axes: a multisine (an exciting trajectory for
+    /// identification). `frequency_hz` stays the period's base frequency, so every extra frequency
+    /// should be a whole multiple of it for the motion to be periodic.
+    #[serde(default)]
+    pub extra_sines: Vec<SineSpec>,
+}
+
+/// One more sine of a motion: `A cos(2 pi f t + phase)` on one axis.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SineSpec {
+    pub axis: String,
+    #[serde(default)]
+    pub amplitude_mm: Option<f64>,
+    #[serde(default)]
+    pub amplitude_deg: Option<f64>,
+    pub frequency_hz: f64,
+    #[serde(default)]
+    pub phase_deg: f64,
 }
 
 /// One controller of the experiment.

@@ -1,0 +1,1 @@
+//! Identification from summary tables: a fit through simulation of the rig.

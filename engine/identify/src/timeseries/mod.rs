@@ -1,0 +1,1 @@
+//! Identification from time series: regressor least squares over the base parameters.
