@@ -197,7 +197,7 @@ impl TimeSeriesFit {
             decimation: pb.decimation,
             record_rate_hz: 1.0 / samples.dt_s,
             duration_s: samples.len() as f64 * samples.dt_s,
-            filtered: pb.decimation > 1 || opts.cutoff_hz < 0.4 / samples.dt_s,
+            filtered: pb.filtered,
             options: opts.clone(),
             force_constants_n_per_a: super::force_constants(drawing, known),
             known: known.clone(),

@@ -216,6 +216,8 @@ pub struct Problem {
     /// Lags over which the narrow filter alone correlates the residuals: four periods of its
     /// cutoff at the decimated rate (its impulse response has died out by then).
     pub filter_lags: usize,
+    /// Whether the narrow filter was applied (false: exact samples).
+    pub filtered: bool,
     /// The record's line of each decimated instant.
     pub line: Vec<usize>,
 }
@@ -319,6 +321,7 @@ pub fn problem(
         decimation,
         rows_at_rest,
         filter_lags,
+        filtered: filter,
         line: keep.iter().map(|&k| s.line[k]).collect(),
     }
 }
