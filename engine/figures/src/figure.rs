@@ -43,6 +43,9 @@ pub enum Style {
     Dashed,
     /// Bars at category positions, the series of one category side by side.
     Bars,
+    /// Bars in the slot of the bar series before it, in their own colour: two series that never
+    /// share a category (fitted cells and cells held out) without an empty slot beside each bar.
+    BarsSharedSlot,
 }
 
 /// A named series of (x, y) points, optionally with error bars (half-widths in y's unit).
@@ -128,14 +131,38 @@ fn nice_step(raw: f64) -> f64 {
         .unwrap_or(p)
 }
 
-/// Marks of a linear axis: about `n` labelled 1-2-5 steps over the range, with five minor marks
-/// to each (egui_plot labels a mark only where its step leaves room for the text).
+/// The smallest 1-2-5 step at or above `min`.
+fn step_at_least(min: f64) -> f64 {
+    let p = 10f64.powf(min.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|k| k * p)
+        .find(|s| *s >= min * (1.0 - 1e-9))
+        .unwrap_or(10.0 * p)
+}
+
+/// Labelled steps are at least this far apart (points): wider than `AXIS_LABEL_SPACING`'s top,
+/// so that egui_plot draws every one at full strength.
+const MAJOR_STEP_POINTS: f64 = 40.0;
+
+/// egui_plot's default grid spacing minimum (points): `GridInput::base_step_size` is this many
+/// points in plot units.
+const GRID_SPACING_MIN_POINTS: f64 = 8.0;
+
+/// Marks of a linear axis: about `n` labelled 1-2-5 steps over the range, never closer than
+/// `MAJOR_STEP_POINTS` on the screen, with five minor marks to each (egui_plot labels a mark only
+/// where its step leaves room for the text, and hides every label of a step below its spacing:
+/// a short panel would otherwise have no labels at all).
 fn linear_marks(input: GridInput, n: f64) -> Vec<GridMark> {
     let (lo, hi) = input.bounds;
     if !(lo.is_finite() && hi.is_finite() && hi > lo) {
         return Vec::new();
     }
-    let major = nice_step((hi - lo) / n);
+    let mut major = nice_step((hi - lo) / n);
+    let per_point = input.base_step_size.abs() / GRID_SPACING_MIN_POINTS;
+    if per_point.is_finite() && per_point > 0.0 {
+        major = major.max(step_at_least(per_point * MAJOR_STEP_POINTS));
+    }
     let minor = major / 5.0;
     let first = (lo / minor).ceil() as i64;
     let last = (hi / minor).floor() as i64;
@@ -206,6 +233,10 @@ fn log_label(m: GridMark) -> String {
     }
 }
 
+/// Labels wherever a labelled step is at least this far apart (points); fainter down to the lower
+/// end, none below it.
+const AXIS_LABEL_SPACING: std::ops::RangeInclusive<f32> = 28.0..=36.0;
+
 fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
     let log_x = panel.log_x;
     let log_y = panel.log_y;
@@ -213,11 +244,16 @@ fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
     // A value at or below zero has no place on a log axis: it is left out.
     let y = |v: f64| if log_y { v.log10() } else { v };
     let categories = panel.x_categories.clone();
-    // Labels wherever a labelled step is at least this far apart (points).
-    let spacing = 28.0..=36.0;
+    let spacing = AXIS_LABEL_SPACING;
+    // Category names are short words, one a line: they need less room than numbers.
+    let x_spacing = if categories.is_empty() {
+        spacing.clone()
+    } else {
+        14.0..=18.0
+    };
     let x_axis = AxisHints::new_x()
         .label(panel.x_label.clone())
-        .label_spacing(spacing.clone());
+        .label_spacing(x_spacing);
     let x_axis = if !categories.is_empty() {
         x_axis.formatter(move |m, _| {
             let i = m.value.round();
@@ -265,15 +301,35 @@ fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
     let bars: Vec<&Series> = panel
         .series
         .iter()
-        .filter(|s| s.style == Style::Bars)
+        .filter(|s| matches!(s.style, Style::Bars | Style::BarsSharedSlot))
         .collect();
+    // Each bar series' slot in its category: a shared one takes the slot of the series before it.
+    let mut slots = Vec::with_capacity(bars.len());
+    for b in &bars {
+        let k = match (b.style, slots.last()) {
+            (Style::BarsSharedSlot, Some(&last)) => last,
+            (_, Some(&last)) => last + 1,
+            (_, None) => 0usize,
+        };
+        slots.push(k);
+    }
+    let n_slots = slots.last().map_or(1, |k| k + 1) as f64;
     if !bars.is_empty() {
-        // Room above the tallest bar for the legend, which sits at the top.
-        let top = bars
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p[1]))
-            .fold(0.0, f64::max);
-        plot = plot.include_y(0.0).include_y(top * 1.3);
+        // Room above the tallest bar for the legend, which sits at the top of the first panel:
+        // about an eighth of the panel's height per entry.
+        let values = || bars.iter().flat_map(|s| s.points.iter().map(|p| p[1]));
+        let top = values().fold(0.0, f64::max);
+        let bottom = values().fold(0.0, f64::min);
+        let entries = if id.1 == 0 {
+            let mut names: Vec<&str> = panel.series.iter().map(|s| s.name.as_str()).collect();
+            names.sort_unstable();
+            names.dedup();
+            names.len()
+        } else {
+            2
+        };
+        let room = (top - bottom) * (0.05 + 0.13 * entries as f64);
+        plot = plot.include_y(0.0).include_y(top + room);
     }
     plot = if !panel.x_categories.is_empty() {
         // One labelled mark per category.
@@ -292,7 +348,6 @@ fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
         plot.x_grid_spacer(|g| linear_marks(g, 4.0))
     };
     plot.show(ui, |plot_ui| {
-        let n_bars = bars.len().max(1) as f64;
         for s in &panel.series {
             let col = color(s.color);
             let pts: Vec<[f64; 2]> = s
@@ -302,11 +357,14 @@ fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
                 .map(|p| [x(p[0]), y(p[1])])
                 .collect();
             match s.style {
-                Style::Bars => {
+                Style::Bars | Style::BarsSharedSlot => {
                     // Side by side in each category: 80 % of the category's width shared out.
-                    let k = bars.iter().position(|b| std::ptr::eq(*b, s)).unwrap_or(0) as f64;
-                    let width = 0.8 / n_bars;
-                    let offset = (k - (n_bars - 1.0) / 2.0) * width;
+                    let k = bars
+                        .iter()
+                        .position(|b| std::ptr::eq(*b, s))
+                        .map_or(0.0, |i| slots[i] as f64);
+                    let width = 0.8 / n_slots;
+                    let offset = (k - (n_slots - 1.0) / 2.0) * width;
                     let items = pts
                         .iter()
                         .map(|p| Bar::new(p[0] + offset, p[1]).width(width * 0.95).fill(col))
@@ -411,6 +469,23 @@ mod tests {
                 .iter()
                 .any(|m| (m.value - 0.04).abs() < 1e-12 && m.step_size < 0.1)
         );
+        // A short panel: 13 points per unit. A step of 2 would be 26 points, too close for
+        // egui_plot to label; the labelled step widens to 5 (65 points).
+        let short = linear_marks(
+            GridInput {
+                bounds: (-6.0, 6.0),
+                base_step_size: GRID_SPACING_MIN_POINTS / 13.0,
+            },
+            5.0,
+        );
+        let labelled: Vec<f64> = short
+            .iter()
+            .filter(|m| m.step_size > 1.5)
+            .map(|m| m.value)
+            .collect();
+        assert_eq!(labelled, [-5.0, 0.0, 5.0], "{short:?}");
+        assert_eq!(step_at_least(3.08), 5.0);
+        assert_eq!(step_at_least(2.0), 2.0);
         assert_eq!(nice_step(0.33), 0.5);
         assert_eq!(nice_step(7.0), 5.0);
         assert_eq!(nice_step(8.0), 10.0);
