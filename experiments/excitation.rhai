@@ -11,8 +11,13 @@
 // at 1 Hz, which leaves 17 parameters unidentifiable (the platform's inertias and first moments, the
 // cable stiffnesses, the legs). engine/identify/tests/timeseries.rs checks both numbers.
 //
-//   sim exp experiments/excitation.rhai --series
-//   sim identify out/excitation/points/p0000/timeseries.csv --rig ideal
+//   sim exp experiments/excitation.rhai --series --set plant=reduced
+//   sim identify --from out/excitation/points/p0000/timeseries.csv --rig ideal --simulated --out out/id
+//
+// (--simulated: the simulator holds the slider loads over each servo period.) On the reduced plant
+// the ideal rig comes back exactly (masses 2 kg within 4e-6 kg, no viscous friction within 2e-5
+// N s/m); on the rapier plant, 0.08-0.12 N s/m of viscous friction and masses 0.03 % light: what
+// rapier's joint solver dissipates, which no rig field holds.
 //
 // Five periods are measured (20 s) after the 1 s hold; every one is recorded. The ideal rig by
 // default (`--set rig=zhai2024` for the paper's machine), the shipped 40 Hz PID, and no

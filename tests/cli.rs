@@ -699,3 +699,115 @@ fn an_experiment_reaches_the_rig_only_through_the_gate_of_every_point() {
     );
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
+
+#[test]
+fn identify_from_a_run_record_gives_the_rig_back_and_refuses_bad_data_writing_nothing() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-identify-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = dir.join("run");
+    let (ok, _, err) = sim(&[
+        "exp",
+        "experiments/excitation.rhai",
+        "--series",
+        "--set",
+        "plant=reduced",
+        "--set",
+        "motion.cycles=1",
+        "--out",
+        run.to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(ok, "{err}");
+    let record = run.join("points/p0000/timeseries.csv");
+    let out = dir.join("identified");
+    let (ok, stdout, err) = sim(&[
+        "identify",
+        "--from",
+        record.to_str().expect("a UTF-8 path"),
+        "--rig",
+        "ideal",
+        "--simulated",
+        "--out",
+        out.to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("identified"), "{stdout}");
+    // The ideal rig comes back: its 2 kg sliders within 1e-4 kg (the reduced plant holds the loads
+    // exactly as --simulated says; what remains is the encoder count and the filter), and the rig
+    // file written loads as any rig does.
+    let rig = std::fs::read_to_string(out.join("rig.toml")).expect("rig.toml");
+    let masses = rig
+        .lines()
+        .find(|l| l.starts_with("moving_mass_kg"))
+        .expect("the masses")
+        .split('#')
+        .next()
+        .and_then(|v| v.split('[').nth(1))
+        .expect("a list of six")
+        .trim()
+        .trim_end_matches(']')
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().expect("a number"))
+        .collect::<Vec<_>>();
+    assert_eq!(masses.len(), 6, "{rig}");
+    assert!(masses.iter().all(|m| (m - 2.0).abs() < 1e-4), "{masses:?}");
+    assert!(out.join("report.md").exists());
+    let (ok, _, err) = sim(&[
+        "check",
+        "--rig",
+        out.join("rig.toml").to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(ok, "the identified rig does not load: {err}");
+
+    // A record in millimetres (its column misnamed for it): one line naming the file and the
+    // column, and nothing written.
+    let text = std::fs::read_to_string(&record).expect("record");
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, text.replacen("q_3_m", "q_3_mm", 1)).expect("write");
+    let nothing = dir.join("nothing");
+    let (ok, _, err) = sim(&[
+        "identify",
+        "--from",
+        bad.to_str().expect("a UTF-8 path"),
+        "--out",
+        nothing.to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(!ok);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("bad.csv") && err.contains("q_3_m"), "{err}");
+    assert!(!nothing.exists());
+    // A too short record: what it has and what it needs.
+    let short: String = text.lines().take(400).map(|l| format!("{l}\n")).collect();
+    std::fs::write(&bad, short).expect("write");
+    let (ok, _, err) = sim(&[
+        "identify",
+        "--from",
+        bad.to_str().expect("a UTF-8 path"),
+        "--out",
+        nothing.to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(!ok);
+    assert!(err.contains("bad.csv"), "{err}");
+    assert!(!nothing.exists());
+    // A table without its amplitude column: the file and the column.
+    let table = dir.join("table.csv");
+    let paper =
+        std::fs::read_to_string("experiments/data/paper_table2_peak_error.csv").expect("data");
+    std::fs::write(&table, paper.replacen("amplitude_mm", "amp", 1)).expect("write");
+    let (ok, _, err) = sim(&[
+        "identify",
+        "--tables",
+        table.to_str().expect("a UTF-8 path"),
+        "--out",
+        nothing.to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("table.csv") && err.contains("amplitude_mm"),
+        "{err}"
+    );
+    assert!(!nothing.exists());
+    // Both routes at once, or neither: refused by the command line.
+    let (ok, _, _) = sim(&["identify", "--out", nothing.to_str().expect("a UTF-8 path")]);
+    assert!(!ok);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -29,11 +29,12 @@ fn print_rig(name: &str, platform: Option<&std::path::Path>) -> Result<()> {
     say!("drawing: {}", drawing.source);
     let kf = drawing.actuation.force_constant_n_per_a;
     say!(
-        "{:<6} {:>10} {:>9} {:>9} {:>10} {:>9} {:>9} {:>9} {:>9}",
+        "{:<6} {:>10} {:>9} {:>9} {:>9} {:>10} {:>9} {:>9} {:>9} {:>9}",
         "slider",
         "mass kg",
         "Kf N/A",
         "F_c N",
+        "b N s/m",
         "cogging N",
         "cable N",
         "gain",
@@ -43,11 +44,12 @@ fn print_rig(name: &str, platform: Option<&std::path::Path>) -> Result<()> {
     for (i, s) in m.sliders.iter().enumerate() {
         let cogging: f64 = s.cogging.harmonics.iter().map(|h| h.amplitude_n).sum();
         say!(
-            "{:<6} {:>10.3} {:>9.2} {:>9.3} {:>10.3} {:>9.3} {:>9.4} {:>9.4} {:>9.3}",
+            "{:<6} {:>10.3} {:>9.2} {:>9.3} {:>9.2} {:>10.3} {:>9.3} {:>9.4} {:>9.4} {:>9.3}",
             i + 1,
             built.joints[i].slider_mass_kg,
             s.force_constant_n_per_a.unwrap_or(kf),
             s.friction.coulomb_n,
+            s.friction.viscous_n_s_per_m,
             cogging,
             s.cable.drag_n,
             s.chain.gain,

@@ -29,6 +29,7 @@ mod check;
 mod exp;
 mod figures;
 mod hardware;
+mod identify;
 mod invdyn;
 mod options;
 mod run;
@@ -65,6 +66,8 @@ enum Command {
     Bench(bench::Args),
     /// The interactive viewer: run and steer the platform live, browse an experiment's results.
     View(view::Args),
+    /// Identify the machine as built from what was measured on it; writes a rig file and a report.
+    Identify(identify::Args),
 }
 
 /// Entry point of the `sim` binary (the root package's `src/main.rs` calls it).
@@ -79,6 +82,7 @@ pub fn main() {
         Command::Exp(args) => exp::run(args),
         Command::Merge(args) => exp::merge_run(args),
         Command::View(args) => view::run(args),
+        Command::Identify(args) => identify::run(args),
     };
     if let Err(e) = result {
         // One line: the chain of contexts, outermost first.

@@ -10,5 +10,6 @@
 //!
 //! It knows the model, the plant and the lab's runs; it knows nothing of the command line.
 
+pub mod lm;
 pub mod tables;
 pub mod timeseries;

@@ -396,6 +396,8 @@ fn bad_records_are_refused_with_one_line_naming_what_is_wrong() {
     };
     // A well-formed record of the same machine identifies it.
     assert!(identify_csv(&good, "rec/timeseries.csv", &known, &opts).is_ok());
+    refuse("", &["empty", "header"]);
+    refuse(" \n\n", &["empty"]);
     let missing: String = edit_column(&good, "current_4_a", Some("current_4"), |v, _| v.into());
     refuse(&missing, &["no column `current_4_a`", "found `current_4`"]);
     let mm = edit_column(&good, "q_3_m", Some("q_3_mm"), |v, _| {

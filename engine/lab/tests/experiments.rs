@@ -199,8 +199,9 @@ fn a_point_that_fails_while_running_is_recorded_and_the_rest_finish() {
 
 /// The shipped experiment, shortened to one measured cycle after one discarded, on the reduced
 /// plant: on the ideal rig torque feedforward lowers the peak and the RMS error of every slider at
-/// every amplitude; on the paper's machine (zhai2024, the PMAC servo) every Table 2 cell and Fig. 7
-/// RMS value is within 30 % of the paper and each slider's cut within 15 points of the paper's; and
+/// every amplitude; on the paper's machine (zhai2024, the PMAC servo, identified from these cells)
+/// every Table 2 cell and Fig. 7 RMS value is within 10 % of the paper and each slider's cut within
+/// 5 points of the paper's; and
 /// the report sets the paper beside ours.
 #[test]
 fn the_feedforward_experiment_shows_the_papers_effect() {
@@ -239,8 +240,12 @@ fn the_feedforward_experiment_shows_the_papers_effect() {
     let (report, agreement) = sim_lab::experiment::paper_table2_comparison(&r, spec);
     assert!(report.contains("1069.0"), "{report}");
     assert_eq!(agreement.cells, 56, "{report}");
+    // zhai2024 is the fit of these cells (the full experiment on the reduced plant, 53 of 56 within
+    // 5 %, all within 9.4 %): the shortened run keeps every cell within 10 % and the cuts within 5
+    // points of the paper's.
     assert_eq!(agreement.within_30_percent, 56, "{report}");
-    assert!(agreement.worst_cut_points < 15.0, "{report}");
+    assert!(agreement.worst_ratio_deviation < 0.10, "{report}");
+    assert!(agreement.worst_cut_points < 5.0, "{report}");
     let _ = std::fs::remove_dir_all(temp("ff"));
 }
 

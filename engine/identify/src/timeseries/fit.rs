@@ -168,7 +168,7 @@ impl TimeSeriesFit {
             .map(|(c, &s)| {
                 let terms = sol.combination[c].clone();
                 let text = terms.iter().fold(params[s].name.clone(), |t, (j, k)| {
-                    t + &coefficient_text(*k, &params[*j].name)
+                    t + coefficient_text(*k, &params[*j].name).as_str()
                 });
                 BaseCombination {
                     lead: s,

@@ -119,6 +119,13 @@ impl TimeSeries {
     /// Parses the text of a `timeseries.csv`; `source` names it in errors. Checks the columns by
     /// name, every value needed as a finite number, and an even sample interval.
     pub fn parse(text: &str, source: &str) -> Result<TimeSeries, IdentifyError> {
+        if text.trim().is_empty() {
+            return Err(IdentifyError::Io {
+                file: source.into(),
+                message: "empty: expected a header line (time_s, q_i_m, current_i_a, ...) and rows"
+                    .into(),
+            });
+        }
         let mut lines = text.lines();
         let header: Vec<&str> = lines
             .next()
