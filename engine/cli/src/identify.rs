@@ -496,6 +496,7 @@ mod tests {
             evaluations: 1,
             elapsed_s: 0.0,
             rig: "zhai2024".into(),
+            static_load_n: vec![9.463; 6],
         };
         (fit, held)
     }

@@ -92,6 +92,9 @@ pub struct TableFit {
     pub evaluations: usize,
     pub elapsed_s: f64,
     pub rig: String,
+    /// Each slider's static load G at the drawing's home (N): the feedforward's static miss is
+    /// D = G (1 - g) - o, and a table sees only |D|.
+    pub static_load_n: Vec<f64>,
 }
 
 fn amp_key(a: f64) -> u64 {
@@ -424,6 +427,9 @@ pub fn fit_tables(
         evaluations += 1;
         sim.predict(&sim.overrides(params, x, kf0, kg0))
     };
+    let statics = sim_model::dynamics::static_forces(drawing, &drawing.home)
+        .map_err(|e| TableError::Fit(e.to_string()))?;
+    let statics_n: [f64; 6] = std::array::from_fn(|i| statics[i].abs());
     progress(Progress::Stage("simulating the start"));
     let at_start = run(&start)?;
     let cells_at = |p: &Prediction| -> Vec<f64> {
@@ -532,9 +538,6 @@ pub fn fit_tables(
             "searching the feedforward path's branches: {} candidates per slider",
             BRANCH_GAINS.len() * BRANCH_MISSES_N.len()
         )));
-        let statics = sim_model::dynamics::static_forces(drawing, &drawing.home)
-            .map_err(|e| TableError::Fit(e.to_string()))?;
-        let statics_n: [f64; 6] = std::array::from_fn(|i| statics[i].abs());
         let (u, c) = branch_search(
             &u0,
             start_cost,
@@ -611,6 +614,7 @@ pub fn fit_tables(
         evaluations,
         elapsed_s: clock.elapsed().as_secs_f64(),
         rig: sim.rig.clone(),
+        static_load_n: statics_n.to_vec(),
     })
 }
 

@@ -137,6 +137,33 @@ impl TableFit {
                 p.kind.unit()
             ));
         }
+        // The sign a table cannot see: each slider's mirrored bias.
+        let gains = six(self, Kind::FeedforwardGain, &self.estimate);
+        let biases = six(self, Kind::FeedforwardOffset, &self.estimate);
+        if (0..6).any(|i| gains[i].is_finite() && biases[i].is_finite()) {
+            out.push_str(
+                "\n## The sign the tables hardly see\n\nA peak or RMS error sees the static part of the \
+                 feedforward's miss, D = G (1 - g) - o (G the slider's static load at home), mostly by its \
+                 size: its sign shows only through (1 - g) times the change of the static load along the \
+                 motion. Where g is near 1 the mirrored bias o' = 2 G (1 - g) - o fits the cells nearly \
+                 alike, and a fit may end on either (the start decides); a record of the error's sign (a \
+                 time series) tells them apart.\n\n\
+                 | slider | G (N) | g | o (N) | D (N) | o' (N) |\n|---|---|---|---|---|---|\n",
+            );
+            for i in 0..6 {
+                let (g, o) = (gains[i], biases[i]);
+                if !(g.is_finite() && o.is_finite()) {
+                    continue;
+                }
+                let big_g = self.static_load_n.get(i).copied().unwrap_or(f64::NAN);
+                let d = big_g * (1.0 - g) - o;
+                out.push_str(&format!(
+                    "| {} | {big_g:.3} | {g:.3} | {o:.2} | {d:+.2} | {:.2} |\n",
+                    i + 1,
+                    o + 2.0 * d
+                ));
+            }
+        }
         out.push_str("\n## Cells\n\n| cell | measured (um) | start (um) | fitted (um) | fitted / measured - 1 |\n|---|---|---|---|---|\n");
         for c in &self.cells {
             out.push_str(&format!(
