@@ -811,3 +811,42 @@ fn identify_from_a_run_record_gives_the_rig_back_and_refuses_bad_data_writing_no
     assert!(!ok);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn invdyn_refuses_a_duration_it_cannot_count_and_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-invdyn-long-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let out = dir.join("forces.csv");
+    // 1e16 s at 2500 Hz overflowed the sample count: "wrote 0 samples", exit 0. 1e6 s would run
+    // for hours and fill gigabytes.
+    for duration in ["1e16s", "1e6s"] {
+        let (ok, _, err) = sim(&[
+            "invdyn",
+            "--axis",
+            "z",
+            "--amplitude",
+            "10mm",
+            "--frequency",
+            "0.5Hz",
+            "--duration",
+            duration,
+            "--rate",
+            "2500Hz",
+            "--out",
+            out.to_str().expect("a UTF-8 path"),
+        ]);
+        assert!(!ok, "{duration}: {err}");
+        assert!(
+            err.contains("samples") && err.contains("shorten the duration"),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
+    // `sim run` says it once (the refusal was printed twice, as message and as its source).
+    let (ok, _, err) = sim(&["run", "--controller", "native:pid", "--duration", "1e9s"]);
+    assert!(!ok);
+    assert_eq!(err.matches("motion refused").count(), 1, "{err}");
+    assert!(err.contains("shorten the duration"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -285,8 +285,8 @@ pub fn run(args: Args) -> Result<()> {
         .collect();
     if !failed.is_empty() {
         bail!(
-            "{} points failed (their errors are in results.json)",
-            failed.len()
+            "{} failed (the errors are in results.json)",
+            count(failed.len(), "point", "points")
         );
     }
     Ok(())
@@ -329,11 +329,15 @@ fn report_md(exp: &Experiment, r: &Results, sets: &[String], text: &str) -> Resu
 
 /// The summary table of every point, then the experiment's named comparison.
 fn report(exp: &Experiment, r: &Results) -> String {
+    let title = if r.title.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", r.title)
+    };
     let mut out = format!(
-        "{} ({}), {} points{}\n{:>5} {:>10} {:>10} {:>9} {:>9}  {}\n",
+        "{}{title}, {}{}\n{:>5} {:>10} {:>10} {:>9} {:>9}  {}\n",
         r.experiment,
-        r.title,
-        r.points.len(),
+        count(r.points.len(), "point", "points"),
         r.shard
             .as_ref()
             .map(|s| format!(", shard {s}"))
@@ -401,8 +405,8 @@ pub fn merge_run(args: MergeArgs) -> Result<()> {
     merged.write(&args.out)?;
     let missing = merged.points_total - merged.points.len();
     say!(
-        "merged {} shards: {} of {} points into {}",
-        parts.len(),
+        "merged {}: {} of {} points into {}",
+        count(parts.len(), "shard", "shards"),
         merged.points.len(),
         merged.points_total,
         args.out.display()
@@ -411,4 +415,9 @@ pub fn merge_run(args: MergeArgs) -> Result<()> {
         bail!("{missing} points are missing: a shard did not finish (rerun it with --resume)");
     }
     Ok(())
+}
+
+/// `1 point`, `2 points`.
+fn count(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
 }

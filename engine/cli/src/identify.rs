@@ -250,8 +250,11 @@ fn write_outputs(
             say!("figures skipped: {why}");
         }
     }
-    sim_lab::record::write_atomic(&out.join("rig.toml"), rig.as_bytes())?;
-    sim_lab::record::write_atomic(&out.join("report.md"), report.as_bytes())?;
+    for (name, text) in [("rig.toml", rig), ("report.md", report.as_str())] {
+        let path = out.join(name);
+        sim_lab::record::write_atomic(&path, text.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
     say!(
         "wrote {} and {}",
         out.join("rig.toml").display(),

@@ -52,7 +52,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     match &args.out {
         Some(path) => {
-            std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+            // Atomic, as every other output: a full disk or a kill leaves no truncated CSV.
+            sim_lab::record::write_atomic(path, text.as_bytes())
+                .with_context(|| format!("writing {}", path.display()))?;
             eprintln!(
                 "wrote {} samples to {} (peak force {:.3} N of {:.3} N available, slider travel {:.3} mm)",
                 report.samples,

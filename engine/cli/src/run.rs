@@ -238,6 +238,10 @@ pub fn write_outputs(record: &RunRecord, spec: &RunSpec, outputs: &Outputs) -> R
 
 /// The per-slider table of a run (µm and A), as `sim run` prints it for a simulation and a rig.
 pub fn print_sliders(sliders: &[sim_lab::SliderSummary]) {
+    if sliders.is_empty() {
+        say!("no figures: the run stopped before its measured window began");
+        return;
+    }
     say!("slider  peak |e| (um)  RMS e (um)  peak current (A)  current-limit ticks");
     for sl in sliders {
         say!(

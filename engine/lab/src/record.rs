@@ -128,12 +128,16 @@ pub struct RunRecord {
 /// rounding of a time accumulated over 10^5 periods (~1e-12 s).
 pub const WINDOW_TOLERANCE_S: f64 = 1e-9;
 
-/// The per-slider figures over the control ticks at or after `from_s`.
+/// The per-slider figures over the control ticks at or after `from_s`; none when no tick is (a run
+/// that stopped before its window measured nothing, and must not report zeros).
 pub fn slider_figures(samples: &[Sample], from_s: f64) -> Vec<SliderSummary> {
     let window: Vec<&Sample> = samples
         .iter()
         .filter(|s| s.phase == Phase::Control && s.time_s >= from_s - WINDOW_TOLERANCE_S)
         .collect();
+    if window.is_empty() {
+        return Vec::new();
+    }
     let errors: Vec<Vector6<f64>> = window.iter().map(|s| s.error_m).collect();
     let currents: Vec<Vector6<f64>> = window.iter().map(|s| s.current_a).collect();
     let (peak, rms_e, peak_i) = (peak_abs(&errors), rms(&errors), peak_abs(&currents));
@@ -155,12 +159,17 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
         "{}.part",
         path.extension().and_then(|e| e.to_str()).unwrap_or("")
     ));
-    {
+    let written = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(contents)?;
         f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)
+        std::fs::rename(&tmp, path)
+    })();
+    // On failure (a full disk, a folder that vanished) nothing is left behind but what was there
+    // before; the caller names the file.
+    written.inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
 }
 
 fn push_vec(line: &mut String, v: &Vector6<f64>, digits: usize) {
@@ -228,5 +237,30 @@ impl RunRecord {
         write_atomic(&dir.join("timeseries.csv"), self.csv().as_bytes())?;
         let json = serde_json::to_string_pretty(&self.summary).map_err(std::io::Error::other)?;
         write_atomic(&dir.join("summary.json"), format!("{json}\n").as_bytes())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::write_atomic;
+
+    #[test]
+    fn a_failed_atomic_write_leaves_the_old_file_and_no_part_file() {
+        let dir = std::env::temp_dir().join(format!("sim-atomic-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        // A write that works replaces the file whole.
+        let file = dir.join("a.csv");
+        write_atomic(&file, b"old\n").expect("writes");
+        write_atomic(&file, b"new\n").expect("replaces");
+        assert_eq!(std::fs::read(&file).expect("reads"), b"new\n");
+        // One that fails after its temporary file was written (the rename onto a folder that is
+        // not empty): the error comes back, and no `.part` file stays behind.
+        let blocked = dir.join("b.csv");
+        std::fs::create_dir_all(blocked.join("inside")).expect("a folder in the way");
+        assert!(write_atomic(&blocked, b"data\n").is_err());
+        assert!(!dir.join("b.csv.part").exists());
+        assert!(blocked.join("inside").exists());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -77,14 +77,21 @@ impl BackendChoice {
     }
 }
 
+impl From<MotionError> for LabError {
+    fn from(e: MotionError) -> Self {
+        LabError::Motion(e)
+    }
+}
+
 /// A run that could not start: its controller, its parameters, its motion or its rig is wrong.
 /// (A failure while running is not an error: it is recorded in the run's summary.)
 #[derive(Debug, thiserror::Error)]
 pub enum LabError {
     #[error(transparent)]
     Control(#[from] ControlError),
+    /// The refusal is in the message, not a `source`: a report chain prints it once.
     #[error("the motion cannot run: {0}")]
-    Motion(#[from] MotionError),
+    Motion(MotionError),
     #[error(transparent)]
     Rig(#[from] RigError),
     #[error(transparent)]

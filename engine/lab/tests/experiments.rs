@@ -194,6 +194,30 @@ fn a_point_that_fails_while_running_is_recorded_and_the_rest_finish() {
         e.contains("late_nan.rhai") && e.contains("not finite"),
         "{e}"
     );
+    // Failing after its window began, a point keeps the figures it measured.
+    assert!(r.points[1].metrics["peak_error_max_m"] > 0.0);
+    // Failing in the hold, before its window, it has measured nothing: no figures, no metrics
+    // (they were 0.0, as if it had followed perfectly).
+    let early = dir.join("early_nan.rhai");
+    std::fs::write(
+        &early,
+        "fn params() { #{} }\nfn init(p) { #{} }\nfn step(obs, p) {\n  if obs.time_s > 0.1 { fill(0.0 / 0.0) } else { model().static_forces(obs.reference.pose) }\n}\n",
+    )
+    .expect("write");
+    let mut decl = small();
+    decl["controllers"][1] = json!({ "label": "early NaN", "script": early.display().to_string() });
+    let exp = Experiment::from_declaration("small", decl, &[]).expect("valid");
+    let (r, _) = run(&exp, &dir.join("out-early"), None, false, 2);
+    for p in r.points.iter().filter(|p| p.status == "failed") {
+        assert!(p.sliders.is_empty(), "{:?}", p.sliders);
+        assert!(
+            !p.metrics.contains_key("peak_error_max_m")
+                && !p.metrics.contains_key("rms_error_mean_m"),
+            "{:?}",
+            p.metrics
+        );
+    }
+    assert_eq!(r.points.iter().filter(|p| p.status == "failed").count(), 2);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

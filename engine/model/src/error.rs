@@ -113,4 +113,15 @@ pub enum MotionError {
         time_s: f64,
         reason: KinematicsError,
     },
+    /// A duration and rate whose samples cannot be counted, or more than a check should take on.
+    #[error(
+        "motion refused: {duration_s} s at {rate_hz} Hz is {samples:.3e} samples: expected a finite duration of at most {max_samples:.1e} samples ({max_s:.0} s at this rate); shorten the duration or lower the rate"
+    )]
+    TooLong {
+        duration_s: f64,
+        rate_hz: f64,
+        samples: f64,
+        max_samples: f64,
+        max_s: f64,
+    },
 }

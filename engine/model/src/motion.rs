@@ -147,6 +147,11 @@ pub struct MotionReport {
     pub max_platform_acceleration_m_per_s2: f64,
 }
 
+/// The most samples a motion check walks: 2.5e7, 10,000 s (2.8 h) at the paper's 2500 Hz servo
+/// rate. A longer motion (or a duration and rate whose product overflows, or is not a number)
+/// is refused before anything runs, instead of running for hours or counting to nothing.
+pub const MAX_CHECKED_SAMPLES: f64 = 2.5e7;
+
 /// Checks a motion over `[0, duration_s]` sampled at `rate_hz`: reach, stroke, leg-to-rail angle,
 /// condition number, translation and rotation range, platform and slider speed and acceleration, and
 /// the slider force of the inverse dynamics against the drive chain's force limit. The first failure is
@@ -157,7 +162,17 @@ pub fn check_motion(
     duration_s: f64,
     rate_hz: f64,
 ) -> Result<MotionReport, MotionError> {
-    let n = (duration_s * rate_hz).round().max(0.0) as usize + 1;
+    let count = duration_s * rate_hz;
+    if !(count.is_finite() && (0.0..=MAX_CHECKED_SAMPLES).contains(&count)) {
+        return Err(MotionError::TooLong {
+            duration_s,
+            rate_hz,
+            samples: count,
+            max_samples: MAX_CHECKED_SAMPLES,
+            max_s: MAX_CHECKED_SAMPLES / rate_hz,
+        });
+    }
+    let n = count.round() as usize + 1;
     let lim = &p.limits;
     let force_limit = p.actuation.force_limit_n();
     let mut rep = MotionReport {
@@ -320,6 +335,33 @@ mod tests {
         let m = Motion::sine(p.home, Axis::Z, 0.06, 0.5, 0.0);
         let rep = check_motion(&p, &m, 2.0, 500.0).expect("z = 60 mm cos(pi t) is within limits");
         assert!(rep.max_force_n > 9.0 && rep.max_force_n < p.actuation.force_limit_n());
+    }
+
+    #[test]
+    fn a_duration_too_long_to_check_or_count_is_refused_with_the_numbers() {
+        let p = Platform::default_platform().expect("default");
+        let m = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
+        // 1e16 s at 2500 Hz overflowed the sample count to zero ("wrote 0 samples", exit 0); 1e9 s
+        // ran for hours; NaN, infinity and a negative duration have no count.
+        for (d, rate) in [
+            (1e16, 2500.0),
+            (1e9, 2500.0),
+            (1.0, 1e12),
+            (f64::NAN, 2500.0),
+            (f64::INFINITY, 2500.0),
+            (-1.0, 2500.0),
+        ] {
+            match check_motion(&p, &m, d, rate) {
+                Err(e @ MotionError::TooLong { .. }) => {
+                    let msg = e.to_string();
+                    assert!(msg.contains("shorten the duration"), "{msg}");
+                }
+                other => panic!("{d} s at {rate} Hz: expected a refusal, got {other:?}"),
+            }
+        }
+        // The limit itself passes: 10,000 s at 2500 Hz is the most.
+        assert!((MAX_CHECKED_SAMPLES / 2500.0 - 10_000.0).abs() < 1e-9);
+        assert!(check_motion(&p, &m, 2.0, 2500.0).is_ok());
     }
 
     #[test]

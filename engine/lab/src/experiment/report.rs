@@ -70,6 +70,10 @@ pub fn is_metric_name(name: &str) -> bool {
 pub fn point_metrics(spec: &RunSpec, record: &RunRecord) -> BTreeMap<String, f64> {
     let mut m = BTreeMap::new();
     let s = &record.summary;
+    // A run that measured nothing (it stopped before its window) has no metrics.
+    if s.sliders.is_empty() {
+        return m;
+    }
     let worst =
         |f: fn(&crate::record::SliderSummary) -> f64| s.sliders.iter().map(f).fold(0.0, f64::max);
     m.insert("peak_error_max_m".into(), worst(|x| x.peak_error_m));
