@@ -6,10 +6,11 @@
 // (`--dry-run` shows them): sliders sweep 150-190 mm (about five pole pitches of an ironcore motor,
 // for the cogging), reverse many times per period (Coulomb), and run up to 0.7 m/s (viscous).
 //
-// The regressor it gives is well conditioned: on the drawing (56 parameters, 53 base combinations)
-// its condition number with unit-norm columns is about 26, against about 15 000 for a single z sine
-// at 1 Hz, which leaves 17 parameters unidentifiable (the platform's inertias and first moments, the
-// cable stiffnesses, the legs). engine/identify/tests/timeseries.rs checks both numbers.
+// The regressor it gives is well conditioned: on the test machine of
+// engine/identify/tests/timeseries.rs (68 parameters, 65 base combinations, the other three
+// structural) its condition number with unit-norm columns is 26. A single z sine at 1 Hz leaves
+// 17 parameters unidentifiable (the platform's inertias and first moments, the cable stiffnesses,
+// the legs): 1.1e12 over the same parameters, 76 over the 48 it can identify. The test checks both.
 //
 //   sim exp experiments/excitation.rhai --series --set plant=reduced
 //   sim identify --from out/excitation/points/p0000/timeseries.csv --rig ideal --simulated --out out/id

@@ -324,6 +324,9 @@ fn exp_prints_table2_and_shards_merge_into_the_whole_run() {
     for f in ["results.json", "summary.csv", "report.md"] {
         assert!(dir.join("whole").join(f).exists(), "{f}");
     }
+    // Off a terminal (as here) there is no bar: one line per finished point, 10 points.
+    assert_eq!(err.matches(" done (").count(), 10, "{err}");
+    assert!(err.contains("(10/10, "), "{err}");
     let mut shard_dirs = Vec::new();
     for k in ["1/2", "2/2"] {
         let out_dir = d(&format!("shard{}", &k[..1]));

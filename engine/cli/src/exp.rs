@@ -162,6 +162,18 @@ pub fn run(args: Args) -> Result<()> {
         }
         Progress::Finished { result, .. } => {
             bar.inc(1);
+            // Without a terminal (CI, Slurm, nohup) the bar draws nothing: one plain line per
+            // finished point instead, so a log shows the run advancing.
+            if bar.is_hidden() && result.status == "completed" {
+                eprintln!(
+                    "point {} done ({}/{}, {:.1} s): {}",
+                    result.index,
+                    bar.position(),
+                    bar.length().unwrap_or(0),
+                    started.elapsed().as_secs_f64(),
+                    describe(&result.values)
+                );
+            }
             if result.status != "completed" {
                 let line = format!(
                     "point {} failed: {}",
