@@ -450,3 +450,49 @@ fn every_shipped_experiment_runs_shortened() {
         }
     }
 }
+
+/// A `--set` of a key the sweep, the points or a controller's own `set` replace would be lost at
+/// every point: it is refused with who replaces it and how to set it there instead.
+#[test]
+fn a_set_that_the_sweep_or_a_controller_would_override_is_refused() {
+    let refused = |decl: Value, set: &str, expect: &[&str]| {
+        let e = Experiment::from_declaration("small", decl, &[set.to_string()])
+            .err()
+            .unwrap_or_else(|| panic!("{set}: accepted"))
+            .to_string();
+        for x in expect {
+            assert!(e.contains(x), "`{x}` not in: {e}");
+        }
+    };
+    refused(
+        small(),
+        "motion.amplitude_mm=3",
+        &[
+            "motion.amplitude_mm",
+            "sweep",
+            "[5.0,10.0]",
+            "sweep.motion.amplitude_mm=[...]",
+        ],
+    );
+    let mut points = small();
+    points["sweep"] = json!({});
+    points["points"] = json!([{ "hold_s": 0.1 }, { "hold_s": 0.3 }]);
+    refused(points, "hold_s=1", &["hold_s", "point 0", "points=[...]"]);
+    let mut own = small();
+    own["controllers"][1]["set"] = json!({ "hold_s": 0.3 });
+    refused(
+        own.clone(),
+        "hold_s=1",
+        &["controller `FF`", "controllers.FF.set.hold_s"],
+    );
+    // What the refusals suggest works.
+    let e = Experiment::from_declaration("small", own, &["controllers.FF.set.hold_s=0.5".into()])
+        .expect("a controller's own set is settable");
+    assert_eq!(e.declaration["controllers"][1]["set"]["hold_s"], json!(0.5));
+    assert!(
+        Experiment::from_declaration("small", small(), &["sweep.motion.amplitude_mm=[3]".into()])
+            .is_ok()
+    );
+    // A key nothing replaces is set as before.
+    assert!(Experiment::from_declaration("small", small(), &["hold_s=0.1".into()]).is_ok());
+}

@@ -153,6 +153,10 @@ impl Experiment {
             })?;
             set_path(&mut declaration, k.trim(), parse_value(v.trim()))?;
         }
+        for s in sets {
+            let key = s.split_once('=').map_or(s.as_str(), |(k, _)| k).trim();
+            overridden_set(&declaration, key)?;
+        }
         let base = check_decl(&declaration, source)?;
         if let Some(r) = &base.report {
             let field = |path: &str, problem: String| ExperimentError::Field {
@@ -694,4 +698,45 @@ fn instruments_for(
     cfg.validate("experiment instruments")
         .map_err(|e| e.to_string())?;
     Ok(cfg)
+}
+
+/// Refuses a `--set` of a key that the experiment's sweep, its points or a controller's own `set`
+/// replace at every point they cover: the set would be silently lost there (`--set payload_kg=5`
+/// on an experiment sweeping payload_kg over [0, 5] still ran both).
+fn overridden_set(declaration: &Value, key: &str) -> Result<(), ExperimentError> {
+    if key == "sweep" || key == "points" || key.starts_with("sweep.") || key.starts_with("points") {
+        return Ok(());
+    }
+    let refuse = |by: String, fix: String| {
+        Err(ExperimentError::Set {
+            key: key.to_string(),
+            problem: format!("{by} replaces it at its points, so this --set would be lost; {fix}"),
+        })
+    };
+    if let Some(v) = declaration.get("sweep").and_then(|s| s.get(key)) {
+        return refuse(
+            format!("the experiment's sweep (sweep.{key} = {v})"),
+            format!("set sweep.{key}=[...] to sweep other values"),
+        );
+    }
+    if let Some(points) = declaration.get("points").and_then(Value::as_array)
+        && let Some(i) = points.iter().position(|p| p.get(key).is_some())
+    {
+        return refuse(
+            format!("the experiment's point {i} (points[{i}].{key})"),
+            "set points=[...] to run other points".into(),
+        );
+    }
+    if let Some(cs) = declaration.get("controllers").and_then(Value::as_array) {
+        for c in cs {
+            if let Some(v) = c.get("set").and_then(|s| s.get(key)) {
+                let label = c.get("label").and_then(Value::as_str).unwrap_or("?");
+                return refuse(
+                    format!("controller `{label}`'s own set ({key} = {v})"),
+                    format!("set controllers.{label}.set.{key}=... to change it there"),
+                );
+            }
+        }
+    }
+    Ok(())
 }

@@ -349,9 +349,16 @@ pub fn set_path(root: &mut Value, path: &str, value: Value) -> Result<(), Experi
         return Ok(());
     }
     if let Some(rest) = path.strip_prefix("controllers.") {
-        let (label, param) = rest
-            .split_once(".params.")
-            .ok_or_else(|| bad("expected controllers.<label>.params.<name>"))?;
+        // A controller's parameter, or a field of its own `set` (what it overrides of the point).
+        let (label, table, param) = match (rest.split_once(".params."), rest.split_once(".set.")) {
+            (Some((l, p)), _) => (l, "params", p),
+            (None, Some((l, p))) => (l, "set", p),
+            (None, None) => {
+                return Err(bad(
+                    "expected controllers.<label>.params.<name> or controllers.<label>.set.<key>",
+                ));
+            }
+        };
         let controllers = root
             .get_mut("controllers")
             .and_then(Value::as_array_mut)
@@ -364,11 +371,11 @@ pub fn set_path(root: &mut Value, path: &str, value: Value) -> Result<(), Experi
             .as_object_mut()
             .ok_or_else(|| bad("a controller is not a map"))?;
         let params = obj
-            .entry("params")
+            .entry(table)
             .or_insert_with(|| Value::Object(Map::new()));
         params
             .as_object_mut()
-            .ok_or_else(|| bad("`params` is not a map"))?
+            .ok_or_else(|| bad(&format!("`{table}` is not a map")))?
             .insert(param.to_string(), value);
         return Ok(());
     }
