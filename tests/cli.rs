@@ -853,3 +853,23 @@ fn invdyn_refuses_a_duration_it_cannot_count_and_writes_nothing() {
     assert!(err.contains("shorten the duration"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn arm_and_interface_are_refused_off_the_rig() {
+    for extra in [&["--arm"][..], &["--interface", "eth0"][..]] {
+        let mut args = vec!["run", "--controller", "native:pid", "--duration", "0.1s"];
+        args.extend_from_slice(extra);
+        let (ok, _, err) = sim(&args);
+        assert!(!ok, "{extra:?} accepted");
+        assert!(
+            err.contains(extra[0]) && err.contains("--backend ethercat"),
+            "{err}"
+        );
+    }
+    let (ok, _, err) = sim(&["exp", "experiments/feedforward.rhai", "--arm", "--dry-run"]);
+    assert!(!ok);
+    assert!(
+        err.contains("--arm") && err.contains("--backend ethercat"),
+        "{err}"
+    );
+}

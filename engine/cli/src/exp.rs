@@ -68,6 +68,8 @@ pub fn run(args: Args) -> Result<()> {
         };
         sets.push(format!("backend={name}"));
     }
+    args.rig
+        .refuse_off_rig(args.backend == Some(BackendArg::Ethercat))?;
     let exp = Experiment::load(&args.file, &sets)?;
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
     let rig_runner = if args.backend == Some(BackendArg::Ethercat) {

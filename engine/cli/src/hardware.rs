@@ -53,6 +53,30 @@ pub struct RigArgs {
     pub gate: PathBuf,
 }
 
+impl RigArgs {
+    /// Refuses `--arm` and `--interface` on a run that does not go to the rig: silently accepted,
+    /// they let a user believe the drives were armed, or that a dry run reached them.
+    pub fn refuse_off_rig(&self, on_rig: bool) -> anyhow::Result<()> {
+        if on_rig {
+            return Ok(());
+        }
+        let given: Vec<&str> = [
+            self.arm.then_some("--arm"),
+            self.interface.as_ref().map(|_| "--interface"),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        if !given.is_empty() {
+            anyhow::bail!(
+                "{} only go with --backend ethercat (the rig); this run is a simulation, with nothing to arm",
+                given.join(" and ")
+            );
+        }
+        Ok(())
+    }
+}
+
 /// The command that rehearses a rig command line in simulation: the same arguments with
 /// `--backend emulated`, without `--arm` and `--interface`.
 pub fn simulation_command(args: &[String]) -> String {

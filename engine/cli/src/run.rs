@@ -160,6 +160,8 @@ pub fn run(args: Args) -> Result<()> {
         no_figures: args.no_figures,
         rerun: args.rerun.clone(),
     };
+    args.rig_args
+        .refuse_off_rig(args.backend == BackendArg::Ethercat)?;
     if args.backend == BackendArg::Ethercat {
         return crate::hardware::run(&spec, &args.controller, &args.rig_args, &outputs);
     }

@@ -496,3 +496,31 @@ fn a_set_that_the_sweep_or_a_controller_would_override_is_refused() {
     // A key nothing replaces is set as before.
     assert!(Experiment::from_declaration("small", small(), &["hold_s=0.1".into()]).is_ok());
 }
+
+/// The name is a folder under out/, and labels name the points: a name that leaves out/ (or is
+/// empty) and two controllers with one label are refused.
+#[test]
+fn a_name_that_leaves_the_output_folder_and_duplicate_labels_are_refused() {
+    for name in ["", "..", "../escape", "a/b", "/tmp/x"] {
+        let mut d = small();
+        d["name"] = json!(name);
+        let e = Experiment::from_declaration("small", d, &[])
+            .err()
+            .unwrap_or_else(|| panic!("{name:?}: accepted"))
+            .to_string();
+        assert!(e.contains("name") && e.contains("folder name"), "{e}");
+    }
+    let mut d = small();
+    d["controllers"][1]["label"] = json!("PID");
+    let e = Experiment::from_declaration("small", d, &[])
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains("controllers[1].label") && e.contains("controllers[0]"),
+        "{e}"
+    );
+    let mut d = small();
+    d["name"] = json!("small-2.v1_x");
+    assert!(Experiment::from_declaration("small", d, &[]).is_ok());
+}

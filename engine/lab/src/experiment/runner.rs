@@ -158,6 +158,43 @@ impl Experiment {
             overridden_set(&declaration, key)?;
         }
         let base = check_decl(&declaration, source)?;
+        let field = |path: &str, problem: String| ExperimentError::Field {
+            context: source.to_string(),
+            path: path.to_string(),
+            problem,
+        };
+        // The name is the output folder under out/: one plain component, never a path out of it.
+        let name_ok = !base.name.is_empty()
+            && base.name != "."
+            && base.name != ".."
+            && base
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+        if !name_ok {
+            return Err(field(
+                "name",
+                format!(
+                    "expected a folder name of letters, digits, '-', '_' and '.' (it names out/<name>/), found {:?}",
+                    base.name
+                ),
+            ));
+        }
+        // Labels name the points, their series and the report's columns: one controller each.
+        for (i, c) in base.controllers.iter().enumerate() {
+            if let Some(j) = base.controllers[..i]
+                .iter()
+                .position(|d| d.label == c.label)
+            {
+                return Err(field(
+                    &format!("controllers[{i}].label"),
+                    format!(
+                        "`{}` is the label of controllers[{j}] too: each controller needs its own",
+                        c.label
+                    ),
+                ));
+            }
+        }
         if let Some(r) = &base.report {
             let field = |path: &str, problem: String| ExperimentError::Field {
                 context: source.to_string(),
