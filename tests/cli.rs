@@ -872,4 +872,33 @@ fn arm_and_interface_are_refused_off_the_rig() {
         err.contains("--arm") && err.contains("--backend ethercat"),
         "{err}"
     );
+    // The drives' cycle: a usage error before anything runs (the run stopped at t = 0 before),
+    // and the dry run of an experiment refuses its points.
+    let (ok, out, err) = sim(&[
+        "run",
+        "--backend",
+        "emulated",
+        "--controller",
+        "native:pid",
+        "--duration",
+        "0.1s",
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("--period") && err.contains("62.5 us") && err.contains("400 us"),
+        "{err}"
+    );
+    assert!(!out.contains("slider"), "it ran: {out}");
+    let (ok, out, err) = sim(&[
+        "exp",
+        "experiments/feedforward.rhai",
+        "--backend",
+        "emulated",
+        "--dry-run",
+    ]);
+    assert!(!ok);
+    assert!(
+        out.contains("servo period for the emulated drives") && err.contains("cannot run"),
+        "{out}{err}"
+    );
 }

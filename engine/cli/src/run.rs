@@ -126,6 +126,18 @@ pub fn run(args: Args) -> Result<()> {
         .map_err(anyhow::Error::msg)?;
     rig.settings =
         sim_lab::run::servo_settings(period_s).map_err(|e| anyhow::anyhow!("--period: {e}"))?;
+    // The drives run only at their own cycles: refused here, before anything starts (it stopped
+    // the run at t = 0 before).
+    if args.backend != BackendArg::Lab(sim_lab::BackendChoice::Sim) {
+        sim_drive::cycle::cycle_ns(period_s).map_err(|e| {
+            let backend = if args.backend == BackendArg::Ethercat {
+                "ethercat"
+            } else {
+                "emulated"
+            };
+            anyhow::anyhow!("--period: {e}, as the drives of --backend {backend} need")
+        })?;
+    }
     let label = args.motion.label();
     let spec = RunSpec {
         platform,

@@ -166,11 +166,8 @@ impl<P: ProcessImage> Backend for DriveBackend<P> {
                 self.process.slaves()
             )));
         }
-        let us = self.cfg.period_s * 1e6;
-        if us < 250.0 - 1e-6 || ((us / 62.5) - (us / 62.5).round()).abs() > 1e-6 {
-            return Err(self.failed(format!(
-                "servo period {us} us: expected a multiple of 62.5 us of at least 250 us"
-            )));
+        if let Err(e) = crate::cycle::cycle_ns(self.cfg.period_s) {
+            return Err(self.failed(e.to_string()));
         }
         // A hung host must not leave the drives at their last torque: their own watchdog stops them.
         if self.process.watchdog_cycles().is_none() {

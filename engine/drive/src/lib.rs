@@ -9,6 +9,7 @@
 
 pub mod adapter;
 pub mod cia402;
+pub mod cycle;
 pub mod emulated;
 pub mod process;
 pub mod scaling;

@@ -8,30 +8,16 @@ use sim_drive::TransportError;
 
 use crate::EthercatError;
 
-/// The DC cycle must be a whole number of these (the AKD's fieldbus sample period is 62.5 us steps).
-pub const CYCLE_STEP_NS: u64 = 62_500;
-/// The shortest cycle the AKD runs cyclic synchronous torque at.
-pub const MIN_CYCLE_NS: u64 = 250_000;
+pub use sim_drive::cycle::{CYCLE_STEP_NS, MIN_CYCLE_NS};
 
-/// The servo period (s) as the SYNC0 cycle: a multiple of 62.5 us, at least 250 us. Anything else is
-/// refused with the period and the rule.
+/// The servo period (s) as the SYNC0 cycle: the drives' rule (`sim_drive::cycle`, shared with the
+/// adapter's check), refused with the period and the rule.
 pub fn sync0_cycle(period_s: f64) -> Result<Duration, EthercatError> {
-    let refuse = || EthercatError::Cycle {
-        period_us: period_s * 1e6,
-    };
-    if !period_s.is_finite() || period_s <= 0.0 {
-        return Err(refuse());
-    }
-    let ns = (period_s * 1e9).round();
-    // A period given in seconds carries rounding of about 1e-16 relative; 1 ns is far above it.
-    if (period_s * 1e9 - ns).abs() > 1.0 || ns > u32::MAX as f64 {
-        return Err(refuse());
-    }
-    let ns = ns as u64;
-    if ns < MIN_CYCLE_NS || !ns.is_multiple_of(CYCLE_STEP_NS) {
-        return Err(refuse());
-    }
-    Ok(Duration::from_nanos(ns))
+    sim_drive::cycle::cycle_ns(period_s)
+        .map(Duration::from_nanos)
+        .map_err(|e| EthercatError::Cycle {
+            period_us: e.period_us,
+        })
 }
 
 /// The working counter of one LRW over the group: each device adds 1 if it has inputs (read) and 2 if

@@ -172,9 +172,24 @@ pub fn run_on_backend<B: Backend>(spec: &RunSpec, backend: &mut B) -> Result<Run
     Ok(record(spec, &params, dt, name, samples, outcome))
 }
 
+/// The back end's own conditions at servo period `dt` (s): the emulated drives run only at the
+/// drives' cycles (`sim_drive::cycle`), so a run at any other stops at its first tick; it is
+/// refused before it starts instead.
+pub fn check_backend(spec: &RunSpec, dt: f64) -> Result<(), LabError> {
+    if spec.backend == BackendChoice::EmulatedDrives {
+        sim_drive::cycle::cycle_ns(dt).map_err(|e| LabError::Invalid {
+            what: "servo period for the emulated drives",
+            expected: "a multiple of 62.5 us of at least 250 us (e.g. 0.375 ms, 0.5 ms)",
+            found: format!("{} us", e.period_us),
+        })?;
+    }
+    Ok(())
+}
+
 /// The times, the motion at servo period `dt` and the controller's parameters (defaults with the
 /// overrides), checked before anything runs.
 fn checked(spec: &RunSpec, dt: f64) -> Result<sim_control::Params, LabError> {
+    check_backend(spec, dt)?;
     for (what, v) in [
         ("duration", spec.duration_s),
         ("hold", spec.hold_s),

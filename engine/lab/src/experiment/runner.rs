@@ -386,6 +386,7 @@ impl Experiment {
             .map(|p| {
                 let spec = self.run_spec(p)?;
                 let dt = spec.rig.settings.rapier.dt_s;
+                crate::run::check_backend(&spec, dt).map_err(|e| point_error(p, e))?;
                 check_motion(&spec.platform, &spec.motion, spec.duration_s, 1.0 / dt)
                     .map_err(|e| point_error(p, e))?;
                 let mut params = spec.controller.defaults().map_err(|e| point_error(p, e))?;
