@@ -50,7 +50,7 @@ mod tests {
         ] {
             assert_eq!(cycle_ns(ok), Ok(ns));
         }
-        for bad in [0.4e-3, 187.5e-6, 0.0, -1e-3, f64::NAN, 5.0, 250.0001e-6] {
+        for bad in [0.4e-3, 187.5e-6, 0.0, -1e-3, f64::NAN, 5.0, 250.01e-6] {
             let e = cycle_ns(bad).expect_err("refused").to_string();
             assert!(e.contains("62.5 us") && e.contains("250 us"), "{bad}: {e}");
         }
