@@ -2,7 +2,7 @@
 //! back, from another start, within the uncertainties the fit reports.
 
 use sim_identify::tables::{
-    Cell, FitOptions, Kind, Simulation, Tables, default_params, fit_tables,
+    Cell, FitOptions, Kind, Simulation, Tables, default_params, fit_tables, mirrored_bias_n,
 };
 use std::path::Path;
 
@@ -88,7 +88,7 @@ fn a_table_made_from_a_known_rig_is_fitted_back_within_its_uncertainties() {
             find(Kind::FeedforwardGain, slider),
             find(Kind::FeedforwardOffset, slider),
         );
-        let mirror = 2.0 * statics[slider].abs() * (1.0 - truth[kg]) - truth[ko];
+        let mirror = mirrored_bias_n(statics[slider].abs(), truth[kg], truth[ko]);
         if (fit.estimate[ko] - mirror).abs() < (fit.estimate[ko] - truth[ko]).abs() {
             reference[ko] = mirror;
             mirrored.push(slider + 1);

@@ -132,7 +132,7 @@ impl Surrogate {
         let k = self.stiffness_per_kf * kf;
         let d0 = self.g_n / k;
         let a0 = self.inertia_per_kg_mm * a * (m + self.rest_kg) / k;
-        let d1 = (self.g_n * (1.0 - g) - o) / k;
+        let d1 = static_miss_n(self.g_n, g, o) / k;
         let a1 = self.inertia_per_kg_mm * a * (m + self.rest_kg - g * self.model_mass_kg) / k;
         let rms = |d: f64, a: f64| (d * d + a * a / 2.0).sqrt();
         [
@@ -142,6 +142,18 @@ impl Surrogate {
             rms(d1, a1),
         ]
     }
+}
+
+/// The feedforward's static miss D = G (1 - g) - o on a slider with static load `g_n` (N),
+/// feedforward gain `g` and bias `o` (N): what is left of the static load for the loop to hold.
+pub fn static_miss_n(g_n: f64, g: f64, o: f64) -> f64 {
+    g_n * (1.0 - g) - o
+}
+
+/// The bias whose static miss is the opposite of `o`'s, at the same gain: o' = 2 G (1 - g) - o.
+/// A peak or RMS error sees the miss mostly by its size, so the two fit a table nearly alike.
+pub fn mirrored_bias_n(g_n: f64, g: f64, o: f64) -> f64 {
+    o + 2.0 * static_miss_n(g_n, g, o)
 }
 
 /// Least-squares line P = P0 + k A through (A, P).
@@ -157,15 +169,15 @@ fn line(points: &[(f64, f64)]) -> (f64, f64) {
     (mp - k * ma, k)
 }
 
-/// The surrogate of each slider from the simulation at the start `x0`.
+/// The surrogate of each slider from the simulation at the start `x0`; `statics_n` is each
+/// slider's static load at home (N).
 fn surrogates(
     drawing: &Platform,
+    statics_n: &[f64; 6],
     p: &Prediction,
     amps: &[f64],
     x0: &[[f64; 4]; 6],
 ) -> Result<[Surrogate; 6], TableError> {
-    let statics = sim_model::dynamics::static_forces(drawing, &drawing.home)
-        .map_err(|e| TableError::Fit(e.to_string()))?;
     let terms =
         sim_model::dynamics::task_space_terms(drawing, &drawing.home, &nalgebra::Vector6::zeros())
             .map_err(|e| TableError::Fit(e.to_string()))?;
@@ -193,9 +205,9 @@ fn surrogates(
         let [m, kf, _, _] = x0[i];
         let model = m_q[(i, i)];
         let rest = model - drawing.joints[i].slider_mass_kg;
-        let stiffness = statics[i].abs() / p0.max(1e-9);
+        let stiffness = statics_n[i] / p0.max(1e-9);
         *s = Surrogate {
-            g_n: statics[i].abs(),
+            g_n: statics_n[i],
             stiffness_per_kf: stiffness / kf,
             inertia_per_kg_mm: k * stiffness / (m + rest),
             model_mass_kg: model,
@@ -271,7 +283,7 @@ fn global_start(
                 .collect()
         };
         let [m, kf, g, o] = x0[i];
-        let other = 2.0 * sur[i].g_n * (1.0 - g) - o;
+        let other = mirrored_bias_n(sur[i].g_n, g, o);
         let mut best: Option<(f64, Vec<f64>)> = None;
         for start in [[m, kf, g, o], [m, kf, g, other]] {
             let u0 = to_u(start);
@@ -459,7 +471,7 @@ pub fn fit_tables(
         };
         let x0 = per_slider(&start);
         if x0.iter().flatten().all(|v| v.is_finite()) {
-            let sur = surrogates(drawing, &at_start, &amps, &x0)?;
+            let sur = surrogates(drawing, &statics_n, &at_start, &amps, &x0)?;
             let g = global_start(tables, &sur, params, &x0, opts.data_sigma_rel)?;
             // The surrogate knows the first four kinds; the others keep their start.
             for (p, v) in params.iter().zip(x_start.iter_mut()) {

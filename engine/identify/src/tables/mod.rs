@@ -17,7 +17,10 @@ mod output;
 mod simulate;
 
 pub use data::{Arm, Cell, Figure, Tables};
-pub use fit::{CellFit, FitOptions, Progress, TableFit, fit_tables, predict_cells};
+pub use fit::{
+    CellFit, FitOptions, Progress, TableFit, fit_tables, mirrored_bias_n, predict_cells,
+    static_miss_n,
+};
 pub use simulate::{Kind, ParamSpec, Simulation, default_params};
 
 /// Why a table fit cannot start or could not run.

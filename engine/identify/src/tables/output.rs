@@ -156,11 +156,11 @@ impl TableFit {
                     continue;
                 }
                 let big_g = self.static_load_n.get(i).copied().unwrap_or(f64::NAN);
-                let d = big_g * (1.0 - g) - o;
+                let d = super::fit::static_miss_n(big_g, g, o);
                 out.push_str(&format!(
                     "| {} | {big_g:.3} | {g:.3} | {o:.2} | {d:+.2} | {:.2} |\n",
                     i + 1,
-                    o + 2.0 * d
+                    super::fit::mirrored_bias_n(big_g, g, o)
                 ));
             }
         }
