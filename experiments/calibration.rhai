@@ -8,6 +8,12 @@
 // another sensor with, e.g.,
 //   --set 'instruments={"accelerometer":{"sensitivity_mv_per_m_s2":[[100,1,0],[0,100,0],[0,0,100]]}}'
 // Switch the noise off with --set noise=false to see what the method itself resolves.
+//
+// Each point is evaluated as a laboratory would (engine/lab/src/calibration): the rig's
+// `[measurement]` sources (assets/rigs/ideal.toml lists them; zhai2024 states a laboratory's)
+// applied to the readings, the known effects corrected (the tilt from the encoders, the frame's
+// motion), and a budget by GUM and by Monte Carlo (report.trials per point). `sim exp` writes
+// certificate.md (ISO/IEC 17025, 7.8) and budget.csv beside report.md. Try --set rig=zhai2024.
 
 /// Each frequency's record: at least 4 cycles and 2 s measured, at least 1 cycle and 1 s discarded
 /// first (the start transient), so every fit covers whole periods of steady motion.
@@ -36,14 +42,17 @@ fn experiment() {
             point(1.25, 30.0), point(1.6, 20.0), point(2.0, 15.0), point(2.5, 10.0),
             point(3.15, 5.0), point(4.0, 3.0), point(5.0, 1.0),
         ],
-        report: #{ kind: "calibration" },
+        // The conditions of ISO 16063-11 each point is checked against (fractions); a point
+        // outside them is flagged and left out of the certificate's results.
+        report: #{ kind: "calibration", trials: 1000,
+                   conditions: #{ max_distortion: 0.02, max_transverse: 0.10, max_noise: 0.05 } },
         figures: [
             #{ kind: "metric", title: "Table 3: sensitivity magnitude against frequency",
-               x: "motion.frequency_hz", y: "sensitivity_v_per_m_s2", panel: "motion.axis", log_x: true,
+               x: "motion.frequency_hz", y: "corrected_sensitivity_v_per_m_s2", panel: "motion.axis", log_x: true,
                error: "sensitivity_expanded_uncertainty_v_per_m_s2",
                reference: "true_sensitivity_v_per_m_s2" },
             #{ kind: "metric", title: "Table 3: sensitivity phase against frequency",
-               x: "motion.frequency_hz", y: "sensitivity_phase_rad", panel: "motion.axis", log_x: true,
+               x: "motion.frequency_hz", y: "corrected_phase_rad", panel: "motion.axis", log_x: true,
                error: "sensitivity_phase_expanded_uncertainty_rad", reference: "true_phase_rad" },
         ],
     }

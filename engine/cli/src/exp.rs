@@ -286,6 +286,30 @@ pub fn run(args: Args) -> Result<()> {
     }
     std::fs::write(out.join("report.md"), md)
         .with_context(|| format!("writing {}", out.join("report.md").display()))?;
+    if let Some(report) = exp.base.report.as_ref().filter(|r| r.kind == "calibration")
+        && let Some(first) = exp.points.first()
+    {
+        let spec = exp.run_spec(first)?;
+        let figures_md = if args.no_figures {
+            String::new()
+        } else {
+            crate::figures::markdown(&figures, &out)
+        };
+        let certificate =
+            sim_lab::experiment::calibration_certificate(&results, report, &spec, &figures_md);
+        for (name, text) in [
+            ("certificate.md", certificate),
+            ("budget.csv", budget_csv(&results)),
+        ] {
+            std::fs::write(out.join(name), text)
+                .with_context(|| format!("writing {}", out.join(name).display()))?;
+        }
+        say!(
+            "wrote {} and {} (the uncertainty budget of every point)",
+            out.join("certificate.md").display(),
+            out.join("budget.csv").display()
+        );
+    }
     say!(
         "{} points in {:.1} s; wrote {}",
         results.points.len(),
@@ -304,6 +328,25 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Every calibration point's budget: one row per point and source group, its contribution to the
+/// relative standard uncertainty of |S| and to the phase's (k = 1), in SI.
+fn budget_csv(r: &Results) -> String {
+    let mut out = String::from("axis,frequency_hz,source,u_relative,u_phase_rad\n");
+    for row in sim_lab::experiment::calibration_rows(r) {
+        for (g, rel, phase) in &row.contributions {
+            out.push_str(&format!(
+                "{},{},{},{:e},{:e}\n",
+                row.axis,
+                row.freq_hz,
+                g.name(),
+                rel,
+                phase
+            ));
+        }
+    }
+    out
 }
 
 /// `report.md`: what was run and how to run it again (version, file, `--set`, declaration hash and
@@ -388,7 +431,7 @@ fn report(exp: &Experiment, r: &Results) -> String {
     if let Some(spec) = &exp.base.report {
         out.push('\n');
         if spec.kind == "calibration" {
-            out.push_str(&calibration_report(r));
+            out.push_str(&calibration_report(r, spec));
         } else if spec.kind == "ablation" {
             out.push_str(&sim_lab::experiment::ablation_report(r));
         } else {

@@ -8,6 +8,7 @@
 //! command line; it parses no command line.
 
 pub mod backend;
+pub mod calibration;
 pub mod choice;
 pub mod emulated;
 pub mod experiment;

@@ -332,21 +332,30 @@ fn calibration_without_noise_recovers_the_configured_sensor() {
     }
 }
 
-/// With the default noise, every true value lies inside its expanded uncertainty (k = 2): the
-/// sensitivity, its phase and each cross-axis term.
+/// With the default noise, the hidden truth is recovered within the budget's uncertainty: every
+/// true value within 3 u (k = 3) and at least 7 of the 9 within U (k = 2), for the sensitivity and
+/// its phase; each cross-axis term within its (type A) U. The budget's U is an honest 95 %
+/// interval (on the ideal rig it holds only the noise near f), so at k = 2 one of nine points
+/// falls outside by chance one time in three; k = 3 fails by chance 2.4 % of the time. (Before
+/// the budget, U came from the fits' residuals and was ten times larger.)
 #[test]
 fn calibration_with_noise_brackets_every_true_value() {
-    for r in calibration("experiment_calibration", &[]) {
+    let rows = calibration("experiment_calibration", &[]);
+    let (mut within_u, mut within_phase_u) = (0, 0);
+    for r in &rows {
         let at = format!("{} {} Hz", r.axis, r.freq_hz);
+        let err = (r.sensitivity_v_per_m_s2 - r.true_sensitivity_v_per_m_s2).abs();
+        let perr = (r.phase_rad - r.true_phase_rad).abs();
         assert!(
-            (r.sensitivity_v_per_m_s2 - r.true_sensitivity_v_per_m_s2).abs()
-                <= r.expanded_uncertainty_v_per_m_s2,
-            "{at}: {r:?}"
+            err <= 1.5 * r.expanded_uncertainty_v_per_m_s2,
+            "{at}: beyond 3 u: {r:?}"
         );
         assert!(
-            (r.phase_rad - r.true_phase_rad).abs() <= r.phase_expanded_uncertainty_rad,
-            "{at}: {r:?}"
+            perr <= 1.5 * r.phase_expanded_uncertainty_rad,
+            "{at}: phase beyond 3 u: {r:?}"
         );
+        within_u += usize::from(err <= r.expanded_uncertainty_v_per_m_s2);
+        within_phase_u += usize::from(perr <= r.phase_expanded_uncertainty_rad);
         for (m, t, u) in r.column {
             assert!(
                 (m.re - t.re).abs() <= u && (m.im - t.im).abs() <= u,
@@ -354,6 +363,10 @@ fn calibration_with_noise_brackets_every_true_value() {
             );
         }
     }
+    assert!(
+        within_u >= 7 && within_phase_u >= 7,
+        "{within_u} and {within_phase_u} of 9 within U"
+    );
 }
 
 /// Every shipped experiment checks and runs, shortened to a few points: the transverse and

@@ -3,22 +3,27 @@
 //! whatever the thread count), keeps each finished point on disk at once (so an interrupted run can
 //! resume), splits into shards for CI job matrices and merges them back.
 
+mod certificate;
 mod report;
 mod results;
 mod runner;
 mod spec;
 
+pub use certificate::{
+    CalibrationRow, PAPER_TABLE3_CSV, calibration_certificate, calibration_repeats,
+    calibration_report, calibration_rows,
+};
 pub use report::{
-    Agreement, CalibrationRow, METRIC_NAMES, PaperTable2, ablation_report, calibration_report,
-    calibration_rows, paper_table2_comparison, paper_table2_report,
+    Agreement, METRIC_NAMES, PaperTable2, ablation_report, paper_table2_comparison,
+    paper_table2_report,
 };
 /// The content hash the results and the dry-run gate (`crate::gate`) use.
 pub(crate) use results::fnv1a_hex;
 pub use results::{PointResult, Results, merge, read_results};
 pub use runner::{Experiment, PointRunner, Progress, RecordSink, RunOptions, Shard};
 pub use spec::{
-    EXPERIMENT_SCHEMA_VERSION, FigureSpec, Point, PointDecl, describe, expand, parse_value,
-    set_path, values_match,
+    ConditionsSpec, EXPERIMENT_SCHEMA_VERSION, FigureSpec, Point, PointDecl, ReportSpec, describe,
+    expand, parse_value, set_path, values_match,
 };
 
 /// What is wrong with an experiment, its points, its options or its outputs.

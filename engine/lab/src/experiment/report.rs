@@ -9,8 +9,8 @@ use std::f64::consts::PI;
 use super::results::Results;
 use super::spec::ReportSpec;
 use crate::metrics::{
-    harmonic_distortion_of_acceleration, iso16063_method3, phasor, reduction_percent, sine_fit,
-    transverse_ratio, whole_periods,
+    harmonic_distortion_of_acceleration, harmonic_fit, iso16063_method3, phasor, reduction_percent,
+    sine_fit, transverse_ratio, whole_periods,
 };
 use crate::record::{RunRecord, WINDOW_TOLERANCE_S};
 use crate::run::RunSpec;
@@ -35,6 +35,21 @@ pub const METRIC_NAMES: &[&str] = &[
     "sensitivity_phase_rad",
     "sensitivity_expanded_uncertainty_v_per_m_s2",
     "sensitivity_phase_expanded_uncertainty_rad",
+    "type_a_expanded_uncertainty_v_per_m_s2",
+    "type_a_phase_expanded_uncertainty_rad",
+    "corrected_sensitivity_v_per_m_s2",
+    "corrected_phase_rad",
+    "mc_sensitivity_u_v_per_m_s2",
+    "mc_sensitivity_low_v_per_m_s2",
+    "mc_sensitivity_high_v_per_m_s2",
+    "mc_phase_u_rad",
+    "mc_phase_low_rad",
+    "mc_phase_high_rad",
+    "budget_<g>_relative",
+    "budget_<g>_phase_rad",
+    "correction_relative",
+    "tilt_model_error_rad_per_m",
+    "noise_ratio",
     "acceleration_amplitude_m_s2",
     "true_sensitivity_v_per_m_s2",
     "true_phase_rad",
@@ -45,13 +60,20 @@ pub const METRIC_NAMES: &[&str] = &[
     "true_column_<c>_im_v_per_m_s2",
 ];
 
-/// Whether `name` is one of [`METRIC_NAMES`].
+/// Whether `name` is one of [`METRIC_NAMES`] (`<g>` a budget group's name).
 pub fn is_metric_name(name: &str) -> bool {
-    METRIC_NAMES.iter().any(|m| match m.split_once("<c>") {
-        Some((head, tail)) => ["x", "y", "z"]
-            .iter()
-            .any(|c| name == format!("{head}{c}{tail}")),
-        None => *m == name,
+    METRIC_NAMES.iter().any(|m| {
+        if let Some((head, tail)) = m.split_once("<c>") {
+            ["x", "y", "z"]
+                .iter()
+                .any(|c| name == format!("{head}{c}{tail}"))
+        } else if let Some((head, tail)) = m.split_once("<g>") {
+            crate::calibration::Group::ALL
+                .iter()
+                .any(|g| name == format!("{head}{}{tail}", g.name()))
+        } else {
+            *m == name
+        }
     })
 }
 
@@ -67,7 +89,7 @@ pub fn is_metric_name(name: &str) -> bool {
 ///   configured sensor through its own frequency response), and the column of the sensitivity matrix
 ///   this excitation gives, `column_<channel>_re_v_per_m_s2` and `_im_` (each channel's phasor over
 ///   the main acceleration's), with the configured sensor's `true_column_...` beside it.
-pub fn point_metrics(spec: &RunSpec, record: &RunRecord) -> BTreeMap<String, f64> {
+pub fn point_metrics(spec: &RunSpec, record: &RunRecord, trials: usize) -> BTreeMap<String, f64> {
     let mut m = BTreeMap::new();
     let s = &record.summary;
     // A run that measured nothing (it stopped before its window) has no metrics.
@@ -88,7 +110,6 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord) -> BTreeMap<String, f64
     if sine.axis.is_rotation() || spec.motion.sines.len() > 1 || s.status != "completed" {
         return m;
     }
-    let f = sine.freq_hz;
     let window: Vec<_> = record
         .samples
         .iter()
@@ -100,14 +121,20 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord) -> BTreeMap<String, f64
     }) {
         return m;
     }
-    let t: Vec<f64> = window.iter().map(|x| x.time_s).collect();
-    let range = whole_periods(&t, f);
-    let t = &t[range.clone()];
-    let w = &window[range];
-    let d: Vec<f64> = w.iter().map(|x| x.interferometer_m).collect();
     let main = sine.axis.index();
+    // The laboratory's readings (the rig's error sources applied) and their budget.
+    let Some(cal) = crate::calibration::calibrate(spec, record, main, sine.freq_hz, trials) else {
+        return m;
+    };
+    let sig = &cal.signals;
+    let f = sig.freq_hz;
+    let from = cal.window_from;
+    let range = whole_periods(&sig.t_s[from..], f);
+    let range = from + range.start..from + range.end;
+    let t = &sig.t_s[range.clone()];
+    let d: Vec<f64> = sig.displacement_m[range.clone()].to_vec();
     let sens = spec.rig.instruments.accelerometer.sensitivity_mv_per_m_s2;
-    let channel = |c: usize| -> Vec<f64> { w.iter().map(|x| x.accelerometer_v[c]).collect() };
+    let channel = |c: usize| -> Vec<f64> { sig.voltage_v[c][range.clone()].to_vec() };
     if let Ok(hd) = harmonic_distortion_of_acceleration(t, &d, f) {
         m.insert("harmonic_distortion".into(), hd);
     }
@@ -135,13 +162,13 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord) -> BTreeMap<String, f64
     if let Ok(r) = iso16063_method3(t, &d, &channel(main), f) {
         m.insert("sensitivity_v_per_m_s2".into(), r.magnitude_v_per_m_s2);
         m.insert("sensitivity_phase_rad".into(), r.phase_rad);
-        // Expanded uncertainties (k = 2) from the fits' residuals.
+        // Type A expanded uncertainties (k = 2) from the fits' residuals alone.
         m.insert(
-            "sensitivity_expanded_uncertainty_v_per_m_s2".into(),
+            "type_a_expanded_uncertainty_v_per_m_s2".into(),
             2.0 * r.magnitude_std_v_per_m_s2,
         );
         m.insert(
-            "sensitivity_phase_expanded_uncertainty_rad".into(),
+            "type_a_phase_expanded_uncertainty_rad".into(),
             2.0 * r.phase_std_rad,
         );
         m.insert(
@@ -176,12 +203,65 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord) -> BTreeMap<String, f64
             }
         }
     }
+    // The measurand: the configured sensor through its response at the true frequency.
+    let h_true = Butterworth2::new(acc.cutoff_hz, spec.rig.settings.rapier.dt_s)
+        .discrete_response(sine.freq_hz);
     m.insert(
         "true_sensitivity_v_per_m_s2".into(),
-        sens[main][main] * 1e-3 * h.norm(),
+        sens[main][main] * 1e-3 * h_true.norm(),
     );
-    m.insert("true_phase_rad".into(), h.arg());
+    m.insert("true_phase_rad".into(), h_true.arg());
+    if let Ok(hf) = harmonic_fit(t, &channel(main), f, 5)
+        && hf.amplitudes[0] > 0.0
+    {
+        m.insert(
+            "noise_ratio".into(),
+            hf.residual_rms / (hf.amplitudes[0] / std::f64::consts::SQRT_2),
+        );
+    }
+    budget_metrics(&mut m, &cal);
     m
+}
+
+/// The budget's metrics of a point: the corrected sensitivity, GUM's expanded uncertainties
+/// (k = 2), the Monte Carlo's standard uncertainties and 95 % intervals, each group's
+/// contribution, and two diagnostics (the correction's size, the tilt the encoders' estimate misses).
+fn budget_metrics(m: &mut BTreeMap<String, f64>, cal: &crate::calibration::PointCalibration) {
+    let b = &cal.budget;
+    let mag = b.value.norm();
+    let mut put = |k: &str, v: f64| {
+        m.insert(k.to_string(), v);
+    };
+    put("corrected_sensitivity_v_per_m_s2", mag);
+    put("corrected_phase_rad", b.value.arg());
+    put(
+        "sensitivity_expanded_uncertainty_v_per_m_s2",
+        2.0 * b.u_relative * mag,
+    );
+    put(
+        "sensitivity_phase_expanded_uncertainty_rad",
+        2.0 * b.u_phase_rad,
+    );
+    let mc = &b.monte_carlo;
+    put("mc_sensitivity_u_v_per_m_s2", mc.u_v_per_m_s2);
+    put("mc_sensitivity_low_v_per_m_s2", mc.interval_v_per_m_s2[0]);
+    put("mc_sensitivity_high_v_per_m_s2", mc.interval_v_per_m_s2[1]);
+    put("mc_phase_u_rad", mc.u_phase_rad);
+    put("mc_phase_low_rad", mc.interval_phase_rad[0]);
+    put("mc_phase_high_rad", mc.interval_phase_rad[1]);
+    for (g, rel, phase) in b.contributions() {
+        put(&format!("budget_{}_relative", g.name()), rel);
+        put(&format!("budget_{}_phase_rad", g.name()), phase);
+    }
+    put("correction_relative", mag / b.raw.norm() - 1.0);
+    let o = &cal.observation;
+    let d = o.displacement_m.norm() * o.gravity_m_s2;
+    if d > 0.0 {
+        put(
+            "tilt_model_error_rad_per_m",
+            (o.tilt_true_m_s2 - o.tilt_estimate_m_s2).norm() / d,
+        );
+    }
 }
 
 /// One row of the paper's Table 2.
@@ -193,7 +273,7 @@ pub struct PaperTable2 {
     pub peak_with_ff_mm: f64,
 }
 
-fn data_rows(csv: &str) -> impl Iterator<Item = Vec<f64>> + '_ {
+pub(super) fn data_rows(csv: &str) -> impl Iterator<Item = Vec<f64>> + '_ {
     csv.lines()
         .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
         .skip(1)
@@ -379,158 +459,6 @@ fn cuts_table(results: &Results, baseline: &str, compare: &[String]) -> String {
 /// The report text of [`paper_table2_comparison`].
 pub fn paper_table2_report(results: &Results, spec: &ReportSpec) -> String {
     paper_table2_comparison(results, spec).0
-}
-
-/// The paper's Table 3 (sensitivity, mV/(m/s^2), per frequency and axis), shipped as data.
-pub const PAPER_TABLE3_CSV: &str =
-    include_str!("../../../../experiments/data/paper_table3_calibration.csv");
-
-/// One sensitivity of a calibration: axis, frequency, measured and true, with the uncertainty.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CalibrationRow {
-    pub axis: String,
-    pub freq_hz: f64,
-    pub sensitivity_v_per_m_s2: f64,
-    pub expanded_uncertainty_v_per_m_s2: f64,
-    pub true_sensitivity_v_per_m_s2: f64,
-    pub phase_rad: f64,
-    pub phase_expanded_uncertainty_rad: f64,
-    pub true_phase_rad: f64,
-    /// Column of the 3x3 matrix from this excitation: (measured, true, expanded uncertainty per
-    /// component) for channels x, y, z (V/(m/s^2)).
-    pub column: [(Complex<f64>, Complex<f64>, f64); 3],
-}
-
-/// The calibration results by axis and frequency (completed points with the sensitivity metrics).
-pub fn calibration_rows(results: &Results) -> Vec<CalibrationRow> {
-    let mut rows: Vec<CalibrationRow> = results
-        .points
-        .iter()
-        .filter(|p| p.status == "completed")
-        .filter_map(|p| {
-            let m = &p.metrics;
-            let g = |k: &str| m.get(k).copied();
-            let axis = p.values.get("motion.axis")?.as_str()?.to_string();
-            let freq_hz = p.values.get("motion.frequency_hz")?.as_f64()?;
-            let col = |c: &str| -> Option<(Complex<f64>, Complex<f64>, f64)> {
-                Some((
-                    Complex::new(
-                        g(&format!("column_{c}_re_v_per_m_s2"))?,
-                        g(&format!("column_{c}_im_v_per_m_s2"))?,
-                    ),
-                    Complex::new(
-                        g(&format!("true_column_{c}_re_v_per_m_s2"))?,
-                        g(&format!("true_column_{c}_im_v_per_m_s2"))?,
-                    ),
-                    g(&format!("column_{c}_expanded_uncertainty_v_per_m_s2"))?,
-                ))
-            };
-            Some(CalibrationRow {
-                axis,
-                freq_hz,
-                sensitivity_v_per_m_s2: g("sensitivity_v_per_m_s2")?,
-                expanded_uncertainty_v_per_m_s2: g("sensitivity_expanded_uncertainty_v_per_m_s2")?,
-                true_sensitivity_v_per_m_s2: g("true_sensitivity_v_per_m_s2")?,
-                phase_rad: g("sensitivity_phase_rad")?,
-                phase_expanded_uncertainty_rad: g("sensitivity_phase_expanded_uncertainty_rad")?,
-                true_phase_rad: g("true_phase_rad")?,
-                column: [col("x")?, col("y")?, col("z")?],
-            })
-        })
-        .collect();
-    rows.sort_by(|a, b| a.freq_hz.total_cmp(&b.freq_hz).then(a.axis.cmp(&b.axis)));
-    rows
-}
-
-/// Repeated points (the declaration's `repeats`, independent noise seeds) pooled per axis and
-/// frequency: (axis, frequency, repeats, mean sensitivity, its expanded uncertainty 2 s / sqrt(n)).
-pub fn calibration_repeats(rows: &[CalibrationRow]) -> Vec<(String, f64, usize, f64, f64)> {
-    let mut out: Vec<(String, f64, usize, f64, f64)> = Vec::new();
-    let mut i = 0;
-    while i < rows.len() {
-        let same: Vec<f64> = rows[i..]
-            .iter()
-            .take_while(|r| r.axis == rows[i].axis && r.freq_hz == rows[i].freq_hz)
-            .map(|r| r.sensitivity_v_per_m_s2)
-            .collect();
-        if let Ok((mean, u)) = crate::metrics::expanded_uncertainty(&same) {
-            out.push((rows[i].axis.clone(), rows[i].freq_hz, same.len(), mean, u));
-        }
-        i += same.len();
-    }
-    out
-}
-
-/// Table 3 beside ours: per frequency and axis the sensitivity with its expanded uncertainty
-/// (k = 2), the configured sensor's true value, the phase, and the cross-axis terms of the matrix.
-pub fn calibration_report(results: &Results) -> String {
-    let paper: Vec<Vec<f64>> = data_rows(PAPER_TABLE3_CSV)
-        .filter(|r| r.len() == 5)
-        .collect();
-    let mut out = String::from(
-        "Sensitivity by ISO 16063-11 method 3, mV/(m/s^2), expanded uncertainty k = 2; the true value is the\n\
-         configured sensor through its own frequency response; the paper's prototype sensor (Table 3) beside\n\
-         f (Hz) axis |  measured +- U (k=2)       true   dev (ppm) | phase (mrad) +- U     true | cross terms |S_ij| (mV/(m/s^2)), measured / true | paper\n",
-    );
-    for r in calibration_rows(results) {
-        let i = match r.axis.as_str() {
-            "x" => 0,
-            "y" => 1,
-            _ => 2,
-        };
-        let paper_value = paper
-            .iter()
-            .find(|p| (p[0] - r.freq_hz).abs() < 1e-6)
-            .map(|p| format!("{:.3}", p[2 + i]))
-            .unwrap_or_else(|| "-".into());
-        let cross: Vec<String> = (0..3)
-            .filter(|c| *c != i)
-            .map(|c| {
-                let (m, t, _) = r.column[c];
-                format!(
-                    "{}{}: {:.4}/{:.4}",
-                    ["x", "y", "z"][c],
-                    r.axis,
-                    m.norm() * 1e3,
-                    t.norm() * 1e3
-                )
-            })
-            .collect();
-        out.push_str(&format!(
-            "{:>6} {:>4} | {:>9.4} +- {:<8.4} {:>9.4} {:>9.1} | {:>7.4} +- {:<7.4} {:>7.4} | {} | {}\n",
-            r.freq_hz,
-            r.axis,
-            r.sensitivity_v_per_m_s2 * 1e3,
-            r.expanded_uncertainty_v_per_m_s2 * 1e3,
-            r.true_sensitivity_v_per_m_s2 * 1e3,
-            1e6 * (r.sensitivity_v_per_m_s2 / r.true_sensitivity_v_per_m_s2 - 1.0),
-            r.phase_rad * 1e3,
-            r.phase_expanded_uncertainty_rad * 1e3,
-            r.true_phase_rad * 1e3,
-            cross.join(", "),
-            paper_value
-        ));
-    }
-    let rows = calibration_rows(results);
-    let pooled = calibration_repeats(&rows);
-    if !pooled.is_empty() {
-        out.push_str(
-            "\nRepeats pooled (independent noise seeds): mean sensitivity, mV/(m/s^2), U = 2 s / sqrt(n)\n",
-        );
-        for (axis, f, n, mean, u) in pooled {
-            let truth = rows
-                .iter()
-                .find(|r| r.axis == axis && r.freq_hz == f)
-                .map_or(f64::NAN, |r| r.true_sensitivity_v_per_m_s2);
-            out.push_str(&format!(
-                "{f:>6} {axis:>4} | n = {n:<3} {:>9.4} +- {:<8.4} true {:>9.4}\n",
-                mean * 1e3,
-                u * 1e3,
-                truth * 1e3
-            ));
-        }
-    }
-    out
 }
 
 /// A point's variant of the machine: "all imperfections", "without X, Y", "only X" or "the drawing".

@@ -95,6 +95,10 @@ pub struct Experiment {
     controllers: BTreeMap<String, ControllerChoice>,
 }
 
+/// Most Monte Carlo trials a point's budget may ask for: a million (GUM S1's figure for two
+/// significant digits) take about a second per point.
+const MAX_TRIALS: usize = 1_000_000;
+
 fn point_error(p: &Point, problem: impl std::fmt::Display) -> ExperimentError {
     ExperimentError::Point {
         context: format!("point {} ({})", p.index, describe(&p.values)),
@@ -134,6 +138,15 @@ fn merged<T: serde::Serialize + serde::de::DeserializeOwned>(
 }
 
 impl Experiment {
+    /// Monte Carlo trials per point of the calibration budget.
+    pub fn trials(&self) -> usize {
+        self.base
+            .report
+            .as_ref()
+            .and_then(|r| r.trials)
+            .unwrap_or(crate::calibration::DEFAULT_TRIALS)
+    }
+
     /// Loads an experiment script and applies `--set key=value` edits.
     pub fn load(path: &Path, sets: &[String]) -> Result<Experiment, ExperimentError> {
         let json = sim_script::load_experiment(path)?;
@@ -209,6 +222,27 @@ impl Experiment {
                         r.kind
                     ),
                 ));
+            }
+            if let Some(n) = r.trials
+                && !(1..=MAX_TRIALS).contains(&n)
+            {
+                return Err(field(
+                    "report.trials",
+                    format!("expected 1 to {MAX_TRIALS} Monte Carlo trials per point, found {n}"),
+                ));
+            }
+            let c = &r.conditions;
+            for (name, v) in [
+                ("max_distortion", c.max_distortion),
+                ("max_transverse", c.max_transverse),
+                ("max_noise", c.max_noise),
+            ] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(field(
+                        &format!("report.conditions.{name}"),
+                        format!("expected a positive fraction, found {v}"),
+                    ));
+                }
             }
             let labels: Vec<&str> = base.controllers.iter().map(|c| c.label.as_str()).collect();
             let named: Vec<&String> = if r.kind == "paper_table2" {
@@ -575,7 +609,7 @@ impl Experiment {
             error: s.error.clone(),
             window_s: s.window_s,
             sliders: s.sliders.clone(),
-            metrics: report::point_metrics(&spec, &record),
+            metrics: report::point_metrics(&spec, &record, self.trials()),
         })
     }
 }

@@ -102,6 +102,39 @@ pub struct ReportSpec {
     /// e.g. the ideal rig for contrast.
     #[serde(default)]
     pub contrast: Option<ContrastSpec>,
+    /// Monte Carlo trials of each point's uncertainty budget (GUM Supplement 1); absent: 1,000.
+    #[serde(default)]
+    pub trials: Option<usize>,
+    /// The limits of ISO 16063-11's conditions each calibration point is checked against.
+    #[serde(default)]
+    pub conditions: ConditionsSpec,
+}
+
+/// Limits on a calibration point's motion and signals (fractions). A point beyond one is flagged
+/// in the report and left out of the certificate's results. The defaults are our reading of
+/// ISO 16063-11's requirements on the exciter and the signals (clause 4); set them to your
+/// edition's or your procedure's.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ConditionsSpec {
+    /// Total harmonic distortion of the acceleration (eq. 30); default 0.02.
+    pub max_distortion: f64,
+    /// Transverse motion ratio (eq. 29); default 0.10.
+    pub max_transverse: f64,
+    /// RMS of the accelerometer channel left by a fit of the fundamental and harmonics 2-5,
+    /// over the fundamental's RMS; default 0.05 (the simulated platform's servo vibration alone
+    /// gives 1-4 %, which both instruments see).
+    pub max_noise: f64,
+}
+
+impl Default for ConditionsSpec {
+    fn default() -> Self {
+        ConditionsSpec {
+            max_distortion: 0.02,
+            max_transverse: 0.10,
+            max_noise: 0.05,
+        }
+    }
 }
 
 /// A second comparison in a report: a baseline and the labels set against it.

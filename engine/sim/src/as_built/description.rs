@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 use super::MachineAsBuilt;
 use super::friction::{Friction, FrictionModel};
+use super::measurement::MeasurementSources;
 use super::per_slider::PerSlider;
 use super::slider::{Cable, Cogging, CommandChain, Harmonic, SliderAsBuilt};
 
@@ -70,6 +71,9 @@ struct RawRig {
     chain: RawChain,
     #[serde(default)]
     geometry: RawGeometry,
+    /// The calibration laboratory's error sources (checked by `MeasurementSources::check`).
+    #[serde(default)]
+    measurement: MeasurementSources,
 }
 
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
@@ -524,11 +528,15 @@ fn build(raw: RawRig, file: &str, folder: Option<&Path>) -> Result<MachineAsBuil
             .map(|x| x * 1e-6),
         slider_mass_kg: masses,
     };
+    raw.measurement
+        .check()
+        .map_err(|(field, problem)| c.fail(&field, None, problem))?;
     Ok(MachineAsBuilt {
         source: file.to_string(),
         title: raw.title,
         platform,
         sliders,
         deviations,
+        measurement: raw.measurement,
     })
 }

@@ -9,11 +9,13 @@
 
 mod description;
 pub mod friction;
+pub mod measurement;
 mod per_slider;
 pub mod slider;
 
 pub use description::{BUILTIN_RIGS, RigFileError, RigPlatform};
 pub use friction::{Friction, FrictionModel, FrictionState};
+pub use measurement::{Frame, MeasurementSources, Quantity};
 pub use per_slider::PerSlider;
 pub use slider::{Cable, Cogging, CommandChain, Harmonic, SliderAsBuilt, SliderLoad};
 
@@ -98,6 +100,8 @@ pub struct MachineAsBuilt {
     pub sliders: [SliderAsBuilt; 6],
     /// Geometry and moving masses, applied to the platform ([`Platform::as_built`]).
     pub deviations: ChainDeviations,
+    /// The calibration laboratory around the machine: its error sources and what it knows of them.
+    pub measurement: MeasurementSources,
 }
 
 impl MachineAsBuilt {
@@ -109,6 +113,7 @@ impl MachineAsBuilt {
             platform: RigPlatform::Given,
             sliders: std::array::from_fn(|_| SliderAsBuilt::ideal()),
             deviations: ChainDeviations::none(),
+            measurement: MeasurementSources::ideal(),
         }
     }
 

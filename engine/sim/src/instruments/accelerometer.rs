@@ -140,6 +140,16 @@ impl Butterworth2 {
             / (z_inv * self.a[0] + z_inv2 * self.a[1] + 1.0)
     }
 
+    /// The filter run over a whole series, started in steady state at its first sample (as the
+    /// sensor's channels start).
+    pub fn filter_series(&self, x: &[f64]) -> Vec<f64> {
+        let Some(&first) = x.first() else {
+            return Vec::new();
+        };
+        let mut state = self.steady_state(first);
+        x.iter().map(|&v| self.step(&mut state, v)).collect()
+    }
+
     /// The state of a channel that has seen the constant input `x` forever (output = x, DC gain 1).
     fn steady_state(&self, x: f64) -> [f64; 2] {
         let s2 = (self.b[2] - self.a[1]) * x;

@@ -1,0 +1,574 @@
+//! The uncertainty budget of one calibration point: the measurement model (the complex
+//! sensitivity as a function of the observation and every input quantity), its evaluation by
+//! sensitivity coefficients (GUM, with the second-order term of GUM 5.1.2 for inputs whose first
+//! derivative vanishes, as the cosine errors') and by Monte Carlo over all inputs at once (GUM
+//! Supplement 1: seeded, the number of trials chosen by the caller).
+//!
+//! The model inverts [`super::world::chain`] source by source, in phasors:
+//!
+//! ```text
+//! D  = (D_obs - sum_i e_i P_i - N_d) (n_lab / n(T, p, RH)) (1 + d_lambda) / (cos b1 cos b2)
+//! w  = w_lab (1 + d_tb)
+//! A  = -w^2 D                                    the platform's acceleration on the frame
+//! A_f = -w^2 R / (k - m w^2 + j w c)             the frame's, from the reaction force R
+//! F  = A + A_f + H_g N_g + G_fk + g kappa D        H_g = (k + j w c) / (k - m w^2 + j w c)
+//! F_s = F cos d1 cos d2 + sin d1 F_t2 - sin d2 F_t1 + T1 F_t1 + T2 F_t2
+//! U  = (U_obs - N_u) e^(j w tau) / ((1 + gain) (1 + alpha (T_s - T_ref)))
+//! S  = U / F_s
+//! ```
+//!
+//! D_obs, U_obs are the observed phasors, P_i the periodic error's basis, G_fk the gravity coupling
+//! of the tilt estimated from the encoders, F_t the transverse specific forces from the channels;
+//! N_d, N_u, N_g the noise phasors (zero estimate, standard uncertainty sqrt(2/N) sigma per part
+//! for white noise, sqrt(S(f)/T) for the floor).
+
+use nalgebra::Complex;
+use rand::SeedableRng;
+use rand::rngs::SmallRng;
+use rand_distr::{Distribution, StandardNormal};
+use sim_plant::as_built::MeasurementSources;
+use sim_plant::as_built::measurement::{air_refractive_index, ground_acceleration_psd};
+use std::f64::consts::PI;
+
+use super::observe::Observation;
+
+/// Groups of inputs, one row of the budget each.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Group {
+    Tilt,
+    Transverse,
+    BeamAlignment,
+    Wavelength,
+    Air,
+    Nonlinearity,
+    ChannelGain,
+    TimeSkew,
+    TimeBase,
+    Frame,
+    Ground,
+    Temperature,
+    Mounting,
+    AccelerometerNoise,
+    InterferometerNoise,
+}
+
+impl Group {
+    pub const ALL: [Group; 15] = [
+        Group::Tilt,
+        Group::Transverse,
+        Group::BeamAlignment,
+        Group::Wavelength,
+        Group::Air,
+        Group::Nonlinearity,
+        Group::ChannelGain,
+        Group::TimeSkew,
+        Group::TimeBase,
+        Group::Frame,
+        Group::Ground,
+        Group::Temperature,
+        Group::Mounting,
+        Group::AccelerometerNoise,
+        Group::InterferometerNoise,
+    ];
+
+    /// The name in metrics (`budget_<name>_relative`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Group::Tilt => "tilt",
+            Group::Transverse => "transverse",
+            Group::BeamAlignment => "beam_alignment",
+            Group::Wavelength => "wavelength",
+            Group::Air => "air",
+            Group::Nonlinearity => "nonlinearity",
+            Group::ChannelGain => "channel_gain",
+            Group::TimeSkew => "time_skew",
+            Group::TimeBase => "time_base",
+            Group::Frame => "frame",
+            Group::Ground => "ground",
+            Group::Temperature => "temperature",
+            Group::Mounting => "mounting",
+            Group::AccelerometerNoise => "accelerometer_noise",
+            Group::InterferometerNoise => "interferometer_noise",
+        }
+    }
+
+    /// What the row is, for tables.
+    pub fn label(self) -> &'static str {
+        match self {
+            Group::Tilt => "tilt-gravity coupling (tilt model)",
+            Group::Transverse => "transverse motion x transverse sensitivity",
+            Group::BeamAlignment => "beam alignment (cosine error)",
+            Group::Wavelength => "laser wavelength",
+            Group::Air => "refractive index of air (T, p, RH; Edlen)",
+            Group::Nonlinearity => "interferometer periodic nonlinearity",
+            Group::ChannelGain => "acquisition channel gain",
+            Group::TimeSkew => "time skew accelerometer/interferometer",
+            Group::TimeBase => "acquisition time base",
+            Group::Frame => "frame motion (mass, stiffness, damping)",
+            Group::Ground => "floor motion (ground noise)",
+            Group::Temperature => "sensor temperature coefficient",
+            Group::Mounting => "sensor mounting orientation",
+            Group::AccelerometerNoise => "noise and vibration near f (type A)",
+            Group::InterferometerNoise => "interferometer noise",
+        }
+    }
+}
+
+// Indices of the inputs in the model's vector.
+const TILT: usize = 0;
+const T1: usize = 1;
+const T2: usize = 2;
+const B1: usize = 3;
+const B2: usize = 4;
+const WL: usize = 5;
+const AT: usize = 6;
+const AP: usize = 7;
+const AH: usize = 8;
+const P0: usize = 9;
+const GAIN: usize = 13;
+const SKEW: usize = 14;
+const TB: usize = 15;
+const ALPHA: usize = 16;
+const TS: usize = 17;
+const M1: usize = 18;
+const M2: usize = 19;
+const FM: usize = 20;
+const FK: usize = 21;
+const FZ: usize = 22;
+const NU: usize = 23;
+const ND: usize = 25;
+const NG: usize = 27;
+/// Number of inputs.
+pub const INPUTS: usize = 29;
+
+/// One input quantity of the model: its name, its group, estimate and standard uncertainty.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Input {
+    pub name: &'static str,
+    pub group: Group,
+    pub estimate: f64,
+    pub u: f64,
+    pub unit: &'static str,
+}
+
+/// The noise the instruments add, per sample: the accelerometer channel's (V, its noise and its
+/// ADC's quantisation together), the interferometer's displacement (m), and the floor's level
+/// between Peterson's models (None: a still floor).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Noise {
+    pub voltage_v: f64,
+    pub displacement_m: f64,
+    pub ground_level: Option<f64>,
+}
+
+/// The inputs of a point, in the model's order.
+pub fn inputs(s: &MeasurementSources, obs: &Observation, noise: &Noise) -> Vec<Input> {
+    let q = |name, group, unit, x: sim_plant::as_built::Quantity| Input {
+        name,
+        group,
+        estimate: x.value,
+        u: x.u,
+        unit,
+    };
+    let white = 2f64.sqrt() / (obs.samples.max(1) as f64).sqrt();
+    // The main channel's noise at f: observed at the neighbouring frequencies (type A), never
+    // below what the sensor's own white noise gives (type B) when too few neighbours were seen.
+    let accelerometer_u = if obs.noise_bins >= 4 {
+        obs.noise_v
+    } else {
+        white * noise.voltage_v
+    };
+    let ground_u = noise.ground_level.map_or(0.0, |l| {
+        (ground_acceleration_psd(obs.freq_hz, l) / obs.window_s.max(f64::MIN_POSITIVE)).sqrt()
+    });
+    let zero = |name, group, unit, u| Input {
+        name,
+        group,
+        estimate: 0.0,
+        u,
+        unit,
+    };
+    let frame = s.frame.unwrap_or(sim_plant::as_built::Frame {
+        mass_kg: sim_plant::as_built::Quantity::exact(0.0),
+        stiffness_n_per_m: sim_plant::as_built::Quantity::exact(0.0),
+        damping_ratio: sim_plant::as_built::Quantity::exact(0.0),
+    });
+    let tilt = if obs.main == 2 {
+        // Gravity couples into the vertical axis only at second order in the tilt.
+        sim_plant::as_built::Quantity::exact(0.0)
+    } else {
+        s.tilt_model_rad_per_m
+    };
+    vec![
+        q("tilt model", Group::Tilt, "rad/m", tilt),
+        q(
+            "transverse sensitivity, first axis",
+            Group::Transverse,
+            "",
+            s.transverse_sensitivity,
+        ),
+        q(
+            "transverse sensitivity, second axis",
+            Group::Transverse,
+            "",
+            s.transverse_sensitivity,
+        ),
+        q(
+            "beam misalignment, first plane",
+            Group::BeamAlignment,
+            "rad",
+            s.beam_misalignment_rad,
+        ),
+        q(
+            "beam misalignment, second plane",
+            Group::BeamAlignment,
+            "rad",
+            s.beam_misalignment_rad,
+        ),
+        q("wavelength", Group::Wavelength, "", s.wavelength_relative),
+        q(
+            "air temperature",
+            Group::Air,
+            "degrees C",
+            s.air_temperature_c,
+        ),
+        q("air pressure", Group::Air, "Pa", s.air_pressure_pa),
+        q("air humidity", Group::Air, "%", s.air_humidity_percent),
+        q(
+            "periodic error, cos phase",
+            Group::Nonlinearity,
+            "m",
+            s.periodic_nonlinearity_m,
+        ),
+        q(
+            "periodic error, sin phase",
+            Group::Nonlinearity,
+            "m",
+            s.periodic_nonlinearity_m,
+        ),
+        q(
+            "periodic error, cos 2 phase",
+            Group::Nonlinearity,
+            "m",
+            s.periodic_nonlinearity_m,
+        ),
+        q(
+            "periodic error, sin 2 phase",
+            Group::Nonlinearity,
+            "m",
+            s.periodic_nonlinearity_m,
+        ),
+        q(
+            "channel gain",
+            Group::ChannelGain,
+            "",
+            s.channel_gain_relative,
+        ),
+        q("time skew", Group::TimeSkew, "s", s.time_skew_s),
+        q("time base", Group::TimeBase, "", s.time_base_relative),
+        q(
+            "temperature coefficient",
+            Group::Temperature,
+            "1/K",
+            s.temperature_coefficient_per_k,
+        ),
+        q(
+            "sensor temperature",
+            Group::Temperature,
+            "degrees C",
+            s.sensor_temperature_c,
+        ),
+        q(
+            "mounting, first axis",
+            Group::Mounting,
+            "rad",
+            s.mounting_misalignment_rad,
+        ),
+        q(
+            "mounting, second axis",
+            Group::Mounting,
+            "rad",
+            s.mounting_misalignment_rad,
+        ),
+        q("frame mass", Group::Frame, "kg", frame.mass_kg),
+        q(
+            "frame stiffness",
+            Group::Frame,
+            "N/m",
+            frame.stiffness_n_per_m,
+        ),
+        q("frame damping ratio", Group::Frame, "", frame.damping_ratio),
+        zero(
+            "noise near f, in phase",
+            Group::AccelerometerNoise,
+            "V",
+            accelerometer_u,
+        ),
+        zero(
+            "noise near f, quadrature",
+            Group::AccelerometerNoise,
+            "V",
+            accelerometer_u,
+        ),
+        zero(
+            "interferometer noise, in phase",
+            Group::InterferometerNoise,
+            "m",
+            white * noise.displacement_m,
+        ),
+        zero(
+            "interferometer noise, quadrature",
+            Group::InterferometerNoise,
+            "m",
+            white * noise.displacement_m,
+        ),
+        zero(
+            "floor acceleration, in phase",
+            Group::Ground,
+            "m/s^2",
+            ground_u,
+        ),
+        zero(
+            "floor acceleration, quadrature",
+            Group::Ground,
+            "m/s^2",
+            ground_u,
+        ),
+    ]
+}
+
+/// The measurement model of one point.
+#[derive(Clone, Debug)]
+pub struct Model<'a> {
+    pub obs: &'a Observation,
+    /// The refractive index the laboratory assumed (from its estimates of the air).
+    pub n_lab: f64,
+    pub wavelength_m: f64,
+    pub reference_temperature_c: f64,
+    /// Whether a frame is modelled (else the base is rigid and follows the floor).
+    pub frame: bool,
+}
+
+impl Model<'_> {
+    /// The complex sensitivity (V/(m/s^2)) for input values `x` (in [`inputs`]' order).
+    pub fn eval(&self, x: &[f64]) -> Complex<f64> {
+        let o = self.obs;
+        let c = |re: f64, im: f64| Complex::new(re, im);
+        let periodic: Complex<f64> = (0..4).map(|i| o.periodic[i] * x[P0 + i]).sum();
+        let n = air_refractive_index(self.wavelength_m, x[AT], x[AP], x[AH]);
+        let d =
+            (o.displacement_m - periodic - c(x[ND], x[ND + 1])) * (self.n_lab / n) * (1.0 + x[WL])
+                / (x[B1].cos() * x[B2].cos());
+        let w = 2.0 * PI * o.freq_hz * (1.0 + x[TB]);
+        let a = d * -(w * w);
+        let ground = c(x[NG], x[NG + 1]);
+        let (a_frame, ground_through) = if self.frame {
+            let (m, k) = (x[FM], x[FK]);
+            let damping = 2.0 * x[FZ] * (k * m).abs().sqrt();
+            let den = c(k - m * w * w, w * damping);
+            (
+                o.reaction_n[o.main] * -(w * w) / den,
+                c(k, w * damping) / den * ground,
+            )
+        } else {
+            (c(0.0, 0.0), ground)
+        };
+        let f =
+            a + a_frame + ground_through + o.tilt_estimate_m_s2 + d * (o.gravity_m_s2 * x[TILT]);
+        let [f1, f2] = o.transverse_m_s2;
+        let fs = f * (x[M1].cos() * x[M2].cos()) + f2 * x[M1].sin() - f1 * x[M2].sin()
+            + f1 * x[T1]
+            + f2 * x[T2];
+        let u = (o.voltage_v[o.main] - c(x[NU], x[NU + 1])) * Complex::from_polar(1.0, w * x[SKEW])
+            / ((1.0 + x[GAIN]) * (1.0 + x[ALPHA] * (x[TS] - self.reference_temperature_c)));
+        u / fs
+    }
+}
+
+/// One input's line in the budget: sensitivity coefficients and its contributions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Line {
+    pub input: Input,
+    /// d|S|/|S| per unit of the input, and d(phase)/d(input) (rad per unit), at the estimate.
+    pub coefficient_relative: f64,
+    pub coefficient_phase: f64,
+    /// The input's contribution to u(|S|)/|S| and to u(phase) (rad), second-order term included.
+    pub u_relative: f64,
+    pub u_phase_rad: f64,
+}
+
+/// The Monte Carlo evaluation (GUM Supplement 1) of a point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MonteCarlo {
+    pub trials: usize,
+    /// Mean and standard deviation of |S| (V/(m/s^2)) and of the phase (rad).
+    pub mean_v_per_m_s2: f64,
+    pub u_v_per_m_s2: f64,
+    pub mean_phase_rad: f64,
+    pub u_phase_rad: f64,
+    /// The probabilistically symmetric 95 % coverage intervals.
+    pub interval_v_per_m_s2: [f64; 2],
+    pub interval_phase_rad: [f64; 2],
+}
+
+/// A point's budget.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Budget {
+    /// The corrected sensitivity (V/(m/s^2), complex): the model at the estimates.
+    pub value: Complex<f64>,
+    /// Method 3's uncorrected value.
+    pub raw: Complex<f64>,
+    pub lines: Vec<Line>,
+    /// GUM combined standard uncertainty of |S| relative to it, and of the phase (rad).
+    pub u_relative: f64,
+    pub u_phase_rad: f64,
+    pub monte_carlo: MonteCarlo,
+}
+
+impl Budget {
+    /// Each group's contribution (relative, phase rad), root-sum-square over its inputs.
+    pub fn contributions(&self) -> Vec<(Group, f64, f64)> {
+        Group::ALL
+            .iter()
+            .map(|&g| {
+                let (m, p) = self
+                    .lines
+                    .iter()
+                    .filter(|l| l.input.group == g)
+                    .fold((0.0, 0.0), |(m, p), l| {
+                        (m + l.u_relative.powi(2), p + l.u_phase_rad.powi(2))
+                    });
+                (g, m.sqrt(), p.sqrt())
+            })
+            .collect()
+    }
+}
+
+/// One draw of an input: normal about its estimate; the frame's mass and stiffness redrawn until
+/// positive (a bound of 3 u below the value is checked on loading, so a redraw is rare).
+fn draw(input: &Input, rng: &mut SmallRng) -> f64 {
+    if input.u == 0.0 {
+        return input.estimate;
+    }
+    let positive = matches!(input.name, "frame mass" | "frame stiffness");
+    loop {
+        let z: f64 = StandardNormal.sample(rng);
+        let v = input.estimate + input.u * z;
+        if !positive || v > 0.0 {
+            return if input.name == "air humidity" {
+                v.clamp(0.0, 100.0)
+            } else {
+                v
+            };
+        }
+    }
+}
+
+fn wrap(p: f64) -> f64 {
+    (p + PI).rem_euclid(2.0 * PI) - PI
+}
+
+/// Sample quantile of sorted values (GUM S1 7.7: the q-th of M values, q = p M rounded).
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    let m = sorted.len();
+    let i = ((p * m as f64).round() as usize).clamp(1, m) - 1;
+    sorted[i]
+}
+
+/// The budget of a point: GUM by sensitivity coefficients (central differences at +-u, with the
+/// second-order term) and Monte Carlo with `trials` draws of all inputs from `seed`.
+pub fn evaluate(model: &Model, inputs: &[Input], trials: usize, seed: u64) -> Budget {
+    let x0: Vec<f64> = inputs.iter().map(|i| i.estimate).collect();
+    let y0 = model.eval(&x0);
+    let m0 = y0.norm();
+    let mut lines = Vec::with_capacity(inputs.len());
+    for (i, input) in inputs.iter().enumerate() {
+        let (mut cr, mut cp, mut ur, mut up) = (0.0, 0.0, 0.0, 0.0);
+        if input.u > 0.0 {
+            let mut x = x0.clone();
+            x[i] = input.estimate + input.u;
+            let yp = model.eval(&x);
+            x[i] = input.estimate - input.u;
+            let ym = model.eval(&x);
+            let (mp, mm) = (yp.norm() / m0 - 1.0, ym.norm() / m0 - 1.0);
+            let (pp, pm) = ((yp / y0).arg(), (ym / y0).arg());
+            cr = (mp - mm) / (2.0 * input.u);
+            cp = (pp - pm) / (2.0 * input.u);
+            // GUM 5.1.2, note: + 1/2 (f'' u^2)^2 for a normal input; f'' u^2 = f(+) + f(-) - 2 f(0).
+            let (m2, p2) = (mp + mm, pp + pm);
+            ur = ((cr * input.u).powi(2) + 0.5 * m2 * m2).sqrt();
+            up = ((cp * input.u).powi(2) + 0.5 * p2 * p2).sqrt();
+        }
+        lines.push(Line {
+            input: input.clone(),
+            coefficient_relative: cr,
+            coefficient_phase: cp,
+            u_relative: ur,
+            u_phase_rad: up,
+        });
+    }
+    let u_relative = lines
+        .iter()
+        .map(|l| l.u_relative.powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let u_phase_rad = lines
+        .iter()
+        .map(|l| l.u_phase_rad.powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let monte_carlo = monte_carlo(model, inputs, y0, trials, seed);
+    Budget {
+        value: y0,
+        raw: model.obs.raw(),
+        lines,
+        u_relative,
+        u_phase_rad,
+        monte_carlo,
+    }
+}
+
+fn monte_carlo(
+    model: &Model,
+    inputs: &[Input],
+    y0: Complex<f64>,
+    trials: usize,
+    seed: u64,
+) -> MonteCarlo {
+    let mut rng = SmallRng::seed_from_u64(seed);
+    let mut mags = Vec::with_capacity(trials);
+    let mut phases = Vec::with_capacity(trials);
+    let mut x = vec![0.0; inputs.len()];
+    for _ in 0..trials {
+        for (xi, input) in x.iter_mut().zip(inputs) {
+            *xi = draw(input, &mut rng);
+        }
+        let y = model.eval(&x);
+        mags.push(y.norm());
+        // The phase about the estimate's, so that a draw across +-pi does not wrap.
+        phases.push(y0.arg() + wrap((y / y0).arg()));
+    }
+    let stats = |v: &mut Vec<f64>| -> (f64, f64, [f64; 2]) {
+        let n = v.len().max(1) as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        v.sort_by(f64::total_cmp);
+        let interval = if v.is_empty() {
+            [mean; 2]
+        } else {
+            [quantile(v, 0.025), quantile(v, 0.975)]
+        };
+        (mean, var.sqrt(), interval)
+    };
+    let (mean_m, u_m, int_m) = stats(&mut mags);
+    let (mean_p, u_p, int_p) = stats(&mut phases);
+    MonteCarlo {
+        trials,
+        mean_v_per_m_s2: mean_m,
+        u_v_per_m_s2: u_m,
+        mean_phase_rad: mean_p,
+        u_phase_rad: u_p,
+        interval_v_per_m_s2: int_m,
+        interval_phase_rad: int_p,
+    }
+}

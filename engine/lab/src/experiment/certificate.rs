@@ -1,0 +1,528 @@
+//! A calibration as a laboratory reports it: the results per axis and frequency with their
+//! expanded uncertainties (GUM, k = 2) and Monte Carlo intervals, each point checked against the
+//! conditions of ISO 16063-11, the uncertainty budget laid out as the standard's annex lays it out,
+//! the comparison with the paper's Table 3, and a certificate (ISO/IEC 17025, 7.8) in Markdown.
+
+use nalgebra::Complex;
+use std::fmt::Write as _;
+
+use super::report::data_rows;
+use super::results::Results;
+use super::spec::{ConditionsSpec, ReportSpec};
+use crate::calibration::Group;
+use crate::run::RunSpec;
+
+/// The paper's Table 3 (sensitivity, mV/(m/s^2), per frequency and axis), shipped as data.
+pub const PAPER_TABLE3_CSV: &str =
+    include_str!("../../../../experiments/data/paper_table3_calibration.csv");
+
+/// One sensitivity of a calibration: axis, frequency, the laboratory's value with its
+/// uncertainty, the configured sensor's true value, and what the conditions saw.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CalibrationRow {
+    pub axis: String,
+    pub freq_hz: f64,
+    pub amplitude_mm: f64,
+    /// The corrected sensitivity (V/(m/s^2)) and its GUM expanded uncertainty (k = 2).
+    pub sensitivity_v_per_m_s2: f64,
+    pub expanded_uncertainty_v_per_m_s2: f64,
+    /// Method 3's uncorrected value (V/(m/s^2)).
+    pub raw_sensitivity_v_per_m_s2: f64,
+    /// The Monte Carlo's 95 % interval (V/(m/s^2)).
+    pub interval_v_per_m_s2: [f64; 2],
+    pub true_sensitivity_v_per_m_s2: f64,
+    pub phase_rad: f64,
+    pub phase_expanded_uncertainty_rad: f64,
+    pub interval_phase_rad: [f64; 2],
+    pub true_phase_rad: f64,
+    /// Column of the 3x3 matrix from this excitation: (measured, true, type A expanded
+    /// uncertainty per component) for channels x, y, z (V/(m/s^2)).
+    pub column: [(Complex<f64>, Complex<f64>, f64); 3],
+    /// Each budget group's contribution: relative to |S|, and in phase (rad), k = 1.
+    pub contributions: Vec<(Group, f64, f64)>,
+    /// Harmonic distortion, transverse ratio and noise ratio (fractions) for the conditions.
+    pub distortion: f64,
+    pub transverse: f64,
+    pub noise: f64,
+}
+
+impl CalibrationRow {
+    /// The conditions this point breaks, each as "what value > limit"; empty: all held.
+    pub fn violations(&self, c: &ConditionsSpec) -> Vec<String> {
+        let mut v = Vec::new();
+        for (what, x, limit) in [
+            ("distortion", self.distortion, c.max_distortion),
+            ("transverse motion", self.transverse, c.max_transverse),
+            ("noise", self.noise, c.max_noise),
+        ] {
+            // A figure that could not be computed (NaN) does not show the condition held.
+            if x.is_nan() || x > limit {
+                v.push(format!(
+                    "{what} {:.2} % > {:.2} %",
+                    100.0 * x,
+                    100.0 * limit
+                ));
+            }
+        }
+        v
+    }
+}
+
+/// The calibration results by axis and frequency (completed points with the budget's metrics).
+pub fn calibration_rows(results: &Results) -> Vec<CalibrationRow> {
+    let mut rows: Vec<CalibrationRow> = results
+        .points
+        .iter()
+        .filter(|p| p.status == "completed")
+        .filter_map(|p| {
+            let m = &p.metrics;
+            let g = |k: &str| m.get(k).copied();
+            let col = |c: &str| -> Option<(Complex<f64>, Complex<f64>, f64)> {
+                Some((
+                    Complex::new(
+                        g(&format!("column_{c}_re_v_per_m_s2"))?,
+                        g(&format!("column_{c}_im_v_per_m_s2"))?,
+                    ),
+                    Complex::new(
+                        g(&format!("true_column_{c}_re_v_per_m_s2"))?,
+                        g(&format!("true_column_{c}_im_v_per_m_s2"))?,
+                    ),
+                    g(&format!("column_{c}_expanded_uncertainty_v_per_m_s2"))?,
+                ))
+            };
+            let contributions = Group::ALL
+                .iter()
+                .map(|&gr| {
+                    Some((
+                        gr,
+                        g(&format!("budget_{}_relative", gr.name()))?,
+                        g(&format!("budget_{}_phase_rad", gr.name()))?,
+                    ))
+                })
+                .collect::<Option<Vec<_>>>()?;
+            Some(CalibrationRow {
+                axis: p.values.get("motion.axis")?.as_str()?.to_string(),
+                freq_hz: p.values.get("motion.frequency_hz")?.as_f64()?,
+                amplitude_mm: p
+                    .values
+                    .get("motion.amplitude_mm")
+                    .and_then(|v| v.as_f64())
+                    .unwrap_or(f64::NAN),
+                sensitivity_v_per_m_s2: g("corrected_sensitivity_v_per_m_s2")?,
+                expanded_uncertainty_v_per_m_s2: g("sensitivity_expanded_uncertainty_v_per_m_s2")?,
+                raw_sensitivity_v_per_m_s2: g("sensitivity_v_per_m_s2")?,
+                interval_v_per_m_s2: [
+                    g("mc_sensitivity_low_v_per_m_s2")?,
+                    g("mc_sensitivity_high_v_per_m_s2")?,
+                ],
+                true_sensitivity_v_per_m_s2: g("true_sensitivity_v_per_m_s2")?,
+                phase_rad: g("corrected_phase_rad")?,
+                phase_expanded_uncertainty_rad: g("sensitivity_phase_expanded_uncertainty_rad")?,
+                interval_phase_rad: [g("mc_phase_low_rad")?, g("mc_phase_high_rad")?],
+                true_phase_rad: g("true_phase_rad")?,
+                column: [col("x")?, col("y")?, col("z")?],
+                contributions,
+                distortion: g("harmonic_distortion").unwrap_or(f64::NAN),
+                transverse: g("transverse_ratio").unwrap_or(f64::NAN),
+                noise: g("noise_ratio").unwrap_or(f64::NAN),
+            })
+        })
+        .collect();
+    rows.sort_by(|a, b| a.freq_hz.total_cmp(&b.freq_hz).then(a.axis.cmp(&b.axis)));
+    rows
+}
+
+/// Repeated points (the declaration's `repeats`, independent noise seeds) pooled per axis and
+/// frequency: (axis, frequency, repeats, mean sensitivity, its expanded uncertainty 2 s / sqrt(n)).
+pub fn calibration_repeats(rows: &[CalibrationRow]) -> Vec<(String, f64, usize, f64, f64)> {
+    let mut out: Vec<(String, f64, usize, f64, f64)> = Vec::new();
+    let mut i = 0;
+    while i < rows.len() {
+        let same: Vec<f64> = rows[i..]
+            .iter()
+            .take_while(|r| r.axis == rows[i].axis && r.freq_hz == rows[i].freq_hz)
+            .map(|r| r.sensitivity_v_per_m_s2)
+            .collect();
+        if let Ok((mean, u)) = crate::metrics::expanded_uncertainty(&same) {
+            out.push((rows[i].axis.clone(), rows[i].freq_hz, same.len(), mean, u));
+        }
+        i += same.len();
+    }
+    out
+}
+
+fn axis_index(axis: &str) -> usize {
+    match axis {
+        "x" => 0,
+        "y" => 1,
+        _ => 2,
+    }
+}
+
+/// The paper's Table 3 as (frequency, [x, y, z] mV/(m/s^2)).
+fn paper_table3() -> Vec<(f64, [f64; 3])> {
+    data_rows(PAPER_TABLE3_CSV)
+        .filter(|r| r.len() == 5)
+        .map(|r| (r[0], [r[2], r[3], r[4]]))
+        .collect()
+}
+
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (mean, var.sqrt())
+}
+
+/// The results table, the conditions, the budget at each axis's ends, and the comparison with
+/// Table 3 (plain text, as `sim exp` prints it and report.md holds it).
+pub fn calibration_report(results: &Results, spec: &ReportSpec) -> String {
+    let rows = calibration_rows(results);
+    let mut out = String::from(
+        "Sensitivity by ISO 16063-11 method 3, corrected for the laboratory's known effects, mV/(m/s^2);\n\
+         U: GUM expanded uncertainty (k = 2); MC: Monte Carlo 95 % interval (GUM S1); true: the configured\n\
+         sensor through its own response; raw: method 3 uncorrected\n\
+         f (Hz) axis |  S +- U (k=2)          MC 95 % interval      true      dev (ppm)  raw (ppm) | phase (mrad) +- U    true | conditions\n",
+    );
+    for r in &rows {
+        let v = r.violations(&spec.conditions);
+        let ppm = |x: f64| 1e6 * (x / r.true_sensitivity_v_per_m_s2 - 1.0);
+        let _ = writeln!(
+            out,
+            "{:>6} {:>4} | {:>9.4} +- {:<7.4} [{:>9.4}, {:>9.4}] {:>9.4} {:>9.1} {:>10.1} | {:>7.4} +- {:<7.4} {:>7.4} | {}",
+            r.freq_hz,
+            r.axis,
+            r.sensitivity_v_per_m_s2 * 1e3,
+            r.expanded_uncertainty_v_per_m_s2 * 1e3,
+            r.interval_v_per_m_s2[0] * 1e3,
+            r.interval_v_per_m_s2[1] * 1e3,
+            r.true_sensitivity_v_per_m_s2 * 1e3,
+            ppm(r.sensitivity_v_per_m_s2),
+            ppm(r.raw_sensitivity_v_per_m_s2),
+            r.phase_rad * 1e3,
+            r.phase_expanded_uncertainty_rad * 1e3,
+            r.true_phase_rad * 1e3,
+            if v.is_empty() {
+                "held".to_string()
+            } else {
+                format!("OUTSIDE: {}", v.join(", "))
+            }
+        );
+    }
+    let pooled = calibration_repeats(&rows);
+    if !pooled.is_empty() {
+        out.push_str(
+            "\nRepeats pooled (independent noise seeds): mean sensitivity, mV/(m/s^2), U = 2 s / sqrt(n)\n",
+        );
+        for (axis, f, n, mean, u) in pooled {
+            let truth = rows
+                .iter()
+                .find(|r| r.axis == axis && r.freq_hz == f)
+                .map_or(f64::NAN, |r| r.true_sensitivity_v_per_m_s2);
+            let _ = writeln!(
+                out,
+                "{f:>6} {axis:>4} | n = {n:<3} {:>9.4} +- {:<8.4} true {:>9.4}",
+                mean * 1e3,
+                u * 1e3,
+                truth * 1e3
+            );
+        }
+    }
+    out.push_str(&budget_tables(&rows));
+    out.push_str(&table3_comparison(&rows));
+    out
+}
+
+/// The budget at each axis's lowest and highest frequency, one row per source group, as the
+/// annex of ISO 16063-11 lays it out (contribution to the relative standard uncertainty of |S|
+/// and to the phase's, k = 1), and the combined and expanded figures.
+fn budget_tables(rows: &[CalibrationRow]) -> String {
+    let mut out = String::new();
+    for axis in ["x", "y", "z"] {
+        let on: Vec<&CalibrationRow> = rows.iter().filter(|r| r.axis == axis).collect();
+        let (Some(lo), Some(hi)) = (on.first(), on.last()) else {
+            continue;
+        };
+        let _ = writeln!(
+            out,
+            "\nUncertainty budget, {axis} axis, at {} Hz and {} Hz: each source's contribution u_i(y) (k = 1)",
+            lo.freq_hz, hi.freq_hz
+        );
+        let _ = writeln!(
+            out,
+            "{:<48} | {:>12} {:>12} | {:>12} {:>12}",
+            "source", "|S| (ppm)", "phase (urad)", "|S| (ppm)", "phase (urad)"
+        );
+        for (i, (g, _, _)) in lo.contributions.iter().enumerate() {
+            let (_, a, pa) = lo.contributions[i];
+            let (_, b, pb) = hi.contributions[i];
+            if a == 0.0 && b == 0.0 && pa == 0.0 && pb == 0.0 {
+                continue;
+            }
+            let _ = writeln!(
+                out,
+                "{:<48} | {:>12.2} {:>12.3} | {:>12.2} {:>12.3}",
+                g.label(),
+                a * 1e6,
+                pa * 1e6,
+                b * 1e6,
+                pb * 1e6
+            );
+        }
+        let combined = |r: &CalibrationRow| {
+            (
+                r.expanded_uncertainty_v_per_m_s2 / r.sensitivity_v_per_m_s2 / 2.0,
+                r.phase_expanded_uncertainty_rad / 2.0,
+            )
+        };
+        let ((a, pa), (b, pb)) = (combined(lo), combined(hi));
+        let _ = writeln!(
+            out,
+            "{:<48} | {:>12.2} {:>12.3} | {:>12.2} {:>12.3}\n{:<48} | {:>12.2} {:>12.3} | {:>12.2} {:>12.3}",
+            "combined standard uncertainty u_c",
+            a * 1e6,
+            pa * 1e6,
+            b * 1e6,
+            pb * 1e6,
+            "expanded uncertainty U (k = 2)",
+            2e6 * a,
+            2e6 * pa,
+            2e6 * b,
+            2e6 * pb
+        );
+    }
+    out
+}
+
+/// The paper's Table 3 beside our uncertainty: per axis its mean over 0.5-5 Hz and its scatter,
+/// whether each of its points lies within our U of its own mean, which of our sources dominate at
+/// the band's ends, and for the sources that change with frequency (noise, tilt, frame, floor)
+/// how much larger each would have to be, alone, for its scatter to be the paper's.
+fn table3_comparison(rows: &[CalibrationRow]) -> String {
+    let paper = paper_table3();
+    if paper.is_empty() || rows.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from(
+        "\nThe paper's Table 3 against our uncertainty: does its scatter about its own mean lie inside our U?\n",
+    );
+    for axis in ["x", "y", "z"] {
+        let i = axis_index(axis);
+        let ours: Vec<&CalibrationRow> = rows.iter().filter(|r| r.axis == axis).collect();
+        if ours.is_empty() {
+            continue;
+        }
+        let values: Vec<f64> = paper.iter().map(|p| p.1[i]).collect();
+        let (mean, std) = mean_std(&values);
+        let (lo, hi) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        let mut inside = 0;
+        let mut compared = 0;
+        for (f, v) in paper.iter().map(|p| (p.0, p.1[i])) {
+            if let Some(r) = ours.iter().find(|r| (r.freq_hz - f).abs() < 1e-6) {
+                compared += 1;
+                let u_rel = r.expanded_uncertainty_v_per_m_s2 / r.sensitivity_v_per_m_s2;
+                if ((v - mean) / mean).abs() <= u_rel {
+                    inside += 1;
+                }
+            }
+        }
+        let u_mean = ours
+            .iter()
+            .map(|r| r.expanded_uncertainty_v_per_m_s2 / r.sensitivity_v_per_m_s2)
+            .sum::<f64>()
+            / ours.len() as f64;
+        let _ = writeln!(
+            out,
+            "{axis}: paper {mean:.3} mV/(m/s^2), scatter s = {:.3} % ({:.2} % peak to peak); our U (k = 2) {:.3} % on average; {inside} of {compared} of its points within our U of its mean",
+            100.0 * std / mean,
+            100.0 * (hi - lo) / mean,
+            100.0 * u_mean
+        );
+        for r in [ours[0], ours[ours.len() - 1]] {
+            let mut c = r.contributions.clone();
+            c.sort_by(|a, b| b.1.total_cmp(&a.1));
+            let top: Vec<String> = c
+                .iter()
+                .take(3)
+                .filter(|x| x.1 > 0.0)
+                .map(|(g, v, _)| format!("{} {:.1} ppm", g.label(), v * 1e6))
+                .collect();
+            let _ = writeln!(out, "   dominant at {} Hz: {}", r.freq_hz, top.join("; "));
+        }
+        // A source that changes with frequency scatters the results; for each, the factor by
+        // which its uncertainty (hence its effect) would have to grow, alone, for the scatter it
+        // gives over the band (its RMS contribution) to equal the paper's.
+        let target = std / mean;
+        let mut needs = Vec::new();
+        for g in [
+            Group::AccelerometerNoise,
+            Group::Tilt,
+            Group::Frame,
+            Group::Ground,
+        ] {
+            let rms = (ours
+                .iter()
+                .map(|r| {
+                    r.contributions
+                        .iter()
+                        .find(|c| c.0 == g)
+                        .map_or(0.0, |c| c.1 * c.1)
+                })
+                .sum::<f64>()
+                / ours.len() as f64)
+                .sqrt();
+            if rms > 0.0 {
+                needs.push(format!("{} x {:.0}", g.label(), target / rms));
+            } else {
+                needs.push(format!("{}: none on this axis or rig", g.label()));
+            }
+        }
+        let _ = writeln!(
+            out,
+            "   to scatter by the paper's {:.3} %, alone: {}",
+            100.0 * target,
+            needs.join("; ")
+        );
+    }
+    out
+}
+
+/// A certificate of the calibration (ISO/IEC 17025, 7.8, as a calibration laboratory lays it
+/// out), in Markdown: the item, the method, the conditions, the traceability, the results per
+/// axis with U (k = 2), the points outside the conditions, and the budget at the band's ends.
+/// `spec` is one point's run (the rig, the instruments, the laboratory's sources); `figures`
+/// the Markdown of the figures to include.
+pub fn calibration_certificate(
+    results: &Results,
+    report: &ReportSpec,
+    spec: &RunSpec,
+    figures: &str,
+) -> String {
+    let rows = calibration_rows(results);
+    let m = &spec.rig.machine;
+    let s = &m.measurement;
+    let acc = &spec.rig.instruments.accelerometer;
+    let q = |x: sim_plant::as_built::Quantity, unit: &str| {
+        format!("{} {unit} (u = {} {unit})", x.value, x.u)
+    };
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "# Calibration certificate: triaxial accelerometer, sensitivity by laser interferometry\n"
+    );
+    let _ = writeln!(
+        out,
+        "This certificate was produced by a simulation (sixdof-sim), not by a laboratory: every value below is what the simulated laboratory measured of a configured sensor, with the uncertainty its budget assigns.\n"
+    );
+    let _ = writeln!(out, "## 1. Item calibrated\n");
+    let _ = writeln!(
+        out,
+        "- Triaxial accelerometer of nominal sensitivity matrix {:?} mV/(m/s^2) (row: channel), mounted at {:?} m on the platform, axes at {:?} rad to the platform's.\n- Acquisition: {}-bit ADC over +-{} V, sensor bandwidth {} Hz.\n",
+        acc.sensitivity_mv_per_m_s2,
+        acc.mount_in_platform_m,
+        acc.orientation_in_platform_rad,
+        acc.adc_bits,
+        acc.adc_range_v,
+        acc.cutoff_hz
+    );
+    let _ = writeln!(out, "## 2. Method\n");
+    let _ = writeln!(
+        out,
+        "ISO 16063-11, method 3 (sine approximation): sine motion along x, y and z of the 6-PSS platform, the displacement by a homodyne laser interferometer, both signals fitted over whole periods; S = u^ / (w^2 s^), phase phi_u - phi_s - pi. Corrected for the tilt estimated from the encoders, the frame's motion, and the stated values of every source below. Monte Carlo by GUM Supplement 1 with {} trials per point.\n",
+        report.trials.unwrap_or(crate::calibration::DEFAULT_TRIALS)
+    );
+    let _ = writeln!(out, "## 3. Conditions\n");
+    let _ = writeln!(
+        out,
+        "- Machine: {} (`{}`).\n- Air: {}, {}, {}.\n- Sensor temperature {}; reference temperature {} degrees C.\n- Frame: {}.\n- Floor: {}.\n- Each point is checked against: distortion <= {} %, transverse motion <= {} %, noise <= {} %.\n",
+        m.title,
+        m.source,
+        q(s.air_temperature_c, "degrees C"),
+        q(s.air_pressure_pa, "Pa"),
+        q(s.air_humidity_percent, "% RH"),
+        q(s.sensor_temperature_c, "degrees C"),
+        s.reference_temperature_c,
+        s.frame.map_or("rigid".to_string(), |f| format!(
+            "{}, {}, damping ratio {}",
+            q(f.mass_kg, "kg"),
+            q(f.stiffness_n_per_m, "N/m"),
+            f.damping_ratio.value
+        )),
+        s.ground_noise_level
+            .map_or("still".to_string(), |l| format!(
+                "Peterson's models at level {l} (0 low, 1 high noise)"
+            )),
+        100.0 * report.conditions.max_distortion,
+        100.0 * report.conditions.max_transverse,
+        100.0 * report.conditions.max_noise
+    );
+    let _ = writeln!(out, "## 4. Traceability\n");
+    let _ = writeln!(
+        out,
+        "Length: the laser's vacuum wavelength {} nm (relative u = {:e}), in air by Edlen's equation as updated by Birch and Downs (1993/94) from the temperature, pressure and humidity above. Time: the acquisition's time base (relative u = {:e}).\n",
+        spec.rig.instruments.interferometer.wavelength_m * 1e9,
+        s.wavelength_relative.u,
+        s.time_base_relative.u
+    );
+    let _ = writeln!(out, "## 5. Results\n");
+    let _ = writeln!(
+        out,
+        "| axis | f (Hz) | displacement (mm) | S (mV/(m/s^2)) | U (k = 2) | MC 95 % interval | phase (degrees) | U (k = 2) | conditions |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    let mut outside = Vec::new();
+    for axis in ["x", "y", "z"] {
+        for r in rows.iter().filter(|r| r.axis == axis) {
+            let v = r.violations(&report.conditions);
+            let ok = if v.is_empty() {
+                "held".to_string()
+            } else {
+                outside.push(format!(
+                    "{} axis, {} Hz: {}",
+                    r.axis,
+                    r.freq_hz,
+                    v.join(", ")
+                ));
+                "**outside**".to_string()
+            };
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} | {:.4} | {:.4} | [{:.4}, {:.4}] | {:.4} | {:.4} | {} |",
+                r.axis,
+                r.freq_hz,
+                r.amplitude_mm,
+                r.sensitivity_v_per_m_s2 * 1e3,
+                r.expanded_uncertainty_v_per_m_s2 * 1e3,
+                r.interval_v_per_m_s2[0] * 1e3,
+                r.interval_v_per_m_s2[1] * 1e3,
+                r.phase_rad.to_degrees(),
+                r.phase_expanded_uncertainty_rad.to_degrees(),
+                ok
+            );
+        }
+    }
+    let _ = writeln!(
+        out,
+        "\nThe expanded uncertainty U is the combined standard uncertainty multiplied by the coverage factor k = 2, which for a normal distribution corresponds to a coverage probability of about 95 %. {}\n",
+        if outside.is_empty() {
+            "Every point held the conditions.".to_string()
+        } else {
+            format!(
+                "These points were outside the conditions and their values are not certified: {}.",
+                outside.join("; ")
+            )
+        }
+    );
+    let _ = writeln!(
+        out,
+        "## 6. Uncertainty budget\n\n```\n{}\n```\n",
+        budget_tables(&rows).trim()
+    );
+    if !figures.is_empty() {
+        let _ = writeln!(out, "## 7. Figures\n\n{figures}");
+    }
+    out
+}
