@@ -68,6 +68,34 @@ fn print_rig(name: &str, platform: Option<&std::path::Path>) -> Result<()> {
         d[4] * 1e6,
         d[5] * 1e6
     );
+    let lab = &m.measurement;
+    let stated: Vec<String> = lab
+        .quantities()
+        .into_iter()
+        .filter(|(_, q)| q.u > 0.0)
+        .map(|(name, q)| format!("{name} {} (u {})", q.value, q.u))
+        .collect();
+    say!(
+        "calibration laboratory ([measurement]): {}; frame {}; floor {}",
+        if stated.is_empty() {
+            "no uncertain source (the budget holds only the noise)".to_string()
+        } else {
+            format!(
+                "{} sources with an uncertainty: {}",
+                stated.len(),
+                stated.join(", ")
+            )
+        },
+        if lab.frame.is_some() {
+            "modelled"
+        } else {
+            "rigid"
+        },
+        lab.ground_noise_level
+            .map_or("still".to_string(), |l| format!(
+                "noise level {l} (Peterson)"
+            ))
+    );
     Ok(())
 }
 

@@ -162,23 +162,37 @@ impl MeasurementSources {
     /// Checks every field: finite values and uncertainties, uncertainties not negative, and each
     /// value in its physical range. The error is (field, problem).
     pub fn check(&self) -> Result<(), (String, String)> {
-        let range = |name: &str, q: Quantity, lo: f64, hi: f64, unit: &str| {
+        // The value and every draw within 3 u of it must lie in the field's physical range, so
+        // that the Monte Carlo never evaluates a meaningless world.
+        let within = |name: &str, q: Quantity, lo: f64, hi: f64, unit: &str, spread: f64| {
             if !(q.value.is_finite() && q.value >= lo && q.value <= hi) {
                 return Err((
                     format!("measurement.{name}.value"),
-                    format!("expected {lo} to {hi} {unit}, found {}", q.value),
+                    format!("expected {lo} to {hi} {unit}, found {:?}", q.value),
                 ));
             }
             if !(q.u.is_finite() && q.u >= 0.0) {
                 return Err((
                     format!("measurement.{name}.u"),
                     format!(
-                        "expected a standard uncertainty of zero or more, found {}",
+                        "expected a standard uncertainty of zero or more, found {:?}",
+                        q.u
+                    ),
+                ));
+            }
+            if q.value - spread * q.u < lo || q.value + spread * q.u > hi {
+                return Err((
+                    format!("measurement.{name}.u"),
+                    format!(
+                        "expected a standard uncertainty that keeps value +- 3 u within {lo} to {hi} {unit}, found {:?}",
                         q.u
                     ),
                 ));
             }
             Ok(())
+        };
+        let range = |name: &str, q: Quantity, lo: f64, hi: f64, unit: &str| {
+            within(name, q, lo, hi, unit, 3.0)
         };
         range(
             "tilt_model_rad_per_m",
@@ -289,7 +303,8 @@ impl MeasurementSources {
                 1e13,
                 "N/m",
             )?;
-            range("frame.damping_ratio", f.damping_ratio, 0.0, 10.0, "")?;
+            // Draws of the damping ratio below zero are taken as zero.
+            within("frame.damping_ratio", f.damping_ratio, 0.0, 10.0, "", 0.0)?;
             // A draw at 3 u must stay a physical frame.
             for (name, q) in [
                 ("frame.mass_kg", f.mass_kg),
@@ -505,6 +520,14 @@ mod tests {
         let mut s = MeasurementSources::ideal();
         s.time_skew_s.u = -1.0;
         assert_eq!(problem(&s).0, "measurement.time_skew_s.u");
+        // A draw at 3 u would leave the physical range: refused, not evaluated.
+        let mut s = MeasurementSources::ideal();
+        s.time_skew_s.u = 0.005;
+        let (field, why) = problem(&s);
+        assert!(
+            field == "measurement.time_skew_s.u" && why.contains("+- 3 u"),
+            "{why}"
+        );
         let mut s = MeasurementSources::ideal();
         s.ground_noise_level = Some(2.0);
         assert!(problem(&s).1.contains("high-noise"));
