@@ -8,7 +8,9 @@
 //! ([`pdo`]), the cycle rules, the expected working counter and the watchdog registers ([`cycle`]).
 //! It knows the process image of `sim-drive`; not the controllers, the plant or the command line.
 //!
-//! Opening the raw socket needs CAP_NET_RAW (or root):
+//! Six emulated AKDs answer the same frames in-process ([`emulated`],
+//! [`EthercatSegment::open_emulated`]), so the bring-up and the exchange run in tests without
+//! hardware. Opening the raw socket needs CAP_NET_RAW (or root):
 //!
 //! ```no_run
 //! let segment = sim_ethercat::EthercatSegment::open(&sim_ethercat::SegmentConfig::new("eth0", 0.5e-3))?;
@@ -16,9 +18,11 @@
 //! ```
 
 pub mod cycle;
+pub mod emulated;
 pub mod master;
 pub mod pdo;
 
+pub use emulated::EmulatedRing;
 pub use master::{DriveInfo, EthercatSegment, SegmentConfig};
 
 /// What went wrong bringing the segment up; each names the step, the drive or the object.
@@ -56,6 +60,27 @@ pub enum EthercatError {
         direction: &'static str,
         expected: usize,
         found: usize,
+    },
+    #[error(
+        "drive {drive} refused {requested}: it is in {state} with AL status code {reason}{}",
+        if *others > 0 { format!(" ({others} more drives refused too)") } else { String::new() }
+    )]
+    AlRefused {
+        drive: usize,
+        requested: &'static str,
+        state: String,
+        code: u16,
+        reason: String,
+        others: usize,
+    },
+    #[error(
+        "distributed clocks: drive {drive} is {difference_ns} ns off the reference clock after {settle_s} s (expected under {limit_ns} ns)"
+    )]
+    DcDrift {
+        drive: usize,
+        difference_ns: i64,
+        limit_ns: i64,
+        settle_s: f64,
     },
     #[error("drive {drive}: SDO {what} of 0x{index:04X}:{sub:02X} failed: {message}")]
     Sdo {

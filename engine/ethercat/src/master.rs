@@ -11,8 +11,8 @@ use ethercrab::error::Error as BusError;
 use ethercrab::std::{ethercat_now, tx_rx_task};
 use ethercrab::subdevice_group::{DcConfiguration, HasDc, Op, PreOpPdi};
 use ethercrab::{
-    DcSync, DefaultLock, MainDevice, MainDeviceConfig, PduStorage, RegisterAddress, SubDeviceGroup,
-    Timeouts,
+    AlStatusCode, Command, DcSync, DefaultLock, EtherCrabWireRead, MainDevice, MainDeviceConfig,
+    PduLoop, PduStorage, RegisterAddress, SubDeviceGroup, SubDeviceState, Timeouts,
 };
 use sim_drive::{ProcessImage, RxPdo, TransportError, TxPdo};
 
@@ -20,6 +20,8 @@ use crate::cycle::{
     REG_WATCHDOG_DIVIDER, REG_WATCHDOG_TIME_PD, WATCHDOG_DIVIDER, WATCHDOG_TICK_S, check_wkc,
     dc_difference_ns, expected_wkc, interpolation_time, sync0_cycle, watchdog_ticks,
 };
+use crate::emulated::EmulatedRing;
+use crate::emulated::link::Link;
 use crate::pdo::{SdoValue, check_layout, mapping_writes, pack_rx, unpack_tx};
 use crate::{EthercatError, check_interface, socket_error};
 
@@ -35,6 +37,8 @@ const MAX_PDU_DATA: usize = PduStorage::element_size(1100);
 const DRIVES: usize = 6;
 /// Interpolation time period (CiA 402): the drives' cyclic-synchronous sample period.
 const INTERPOLATION_TIME: u16 = 0x60C2;
+/// The configured station address ethercrab gives the first device (the next get +1).
+const FIRST_STATION_ADDRESS: u16 = 0x1000;
 
 type Group<S, DC> = SubDeviceGroup<MAX_SUBDEVICES, MAX_PDI, DefaultLock, S, DC>;
 
@@ -93,7 +97,19 @@ pub struct EthercatSegment {
     watchdog_cycles: u32,
     /// What each drive reported at PRE-OP, slider order.
     pub drives: Vec<DriveInfo>,
+    /// The interface, or `emulated` for the emulated segment.
     pub interface: String,
+    /// The frame thread of an emulated segment; dropped after the drives are taken down.
+    _link: Option<Link>,
+}
+
+/// The servo cycle, the interpolation time and the watchdog ticks a configuration asks for, or the
+/// rule it breaks.
+fn rules(cfg: &SegmentConfig) -> Result<(Duration, (u8, i8), u16), EthercatError> {
+    let cycle = sync0_cycle(cfg.period_s)?;
+    let interpolation = interpolation_time(cycle)?;
+    let watchdog = watchdog_ticks(cfg.watchdog_s, cfg.period_s)?;
+    Ok((cycle, interpolation, watchdog))
 }
 
 fn bus(step: &'static str) -> impl Fn(BusError) -> EthercatError {
@@ -107,17 +123,9 @@ impl EthercatSegment {
     /// Brings the segment up: checks the cycle and the interface, opens the raw socket, then INIT to
     /// PRE-OP, the PDO mapping and watchdog, DC alignment, SYNC0, SAFE-OP, OP.
     pub fn open(cfg: &SegmentConfig) -> Result<EthercatSegment, EthercatError> {
-        let cycle = sync0_cycle(cfg.period_s)?;
-        let interpolation = interpolation_time(cycle)?;
-        let watchdog = watchdog_ticks(cfg.watchdog_s, cfg.period_s)?;
+        rules(cfg)?;
         check_interface(&cfg.interface)?;
-        // The frame storage lives as long as the process: the frame task holds it.
-        let storage: &'static PduStorage<MAX_FRAMES, MAX_PDU_DATA> =
-            Box::leak(Box::new(PduStorage::new()));
-        let (tx, rx, pdu_loop) = storage.try_split().map_err(|()| EthercatError::Bus {
-            step: "frame storage",
-            message: "already in use".into(),
-        })?;
+        let (tx, rx, pdu_loop) = split_storage()?;
         let task =
             tx_rx_task(&cfg.interface, tx, rx).map_err(|e| socket_error(&cfg.interface, &e))?;
         std::thread::Builder::new()
@@ -127,6 +135,32 @@ impl EthercatSegment {
                 step: "frame task",
                 message: e.to_string(),
             })?;
+        EthercatSegment::start(cfg, pdu_loop, None, cfg.interface.clone())
+    }
+
+    /// Brings up the emulated segment `ring` exactly as [`EthercatSegment::open`] brings up a rig:
+    /// the same frames, the same bring-up and the same cyclic exchange, the frames going to the six
+    /// emulated drives in-process instead of through a raw socket (`cfg.interface` is not used).
+    pub fn open_emulated(
+        cfg: &SegmentConfig,
+        ring: &EmulatedRing,
+    ) -> Result<EthercatSegment, EthercatError> {
+        rules(cfg)?;
+        let (tx, rx, pdu_loop) = split_storage()?;
+        let link = Link::spawn(ring.clone(), tx, rx).map_err(|e| EthercatError::Bus {
+            step: "frame task",
+            message: e.to_string(),
+        })?;
+        EthercatSegment::start(cfg, pdu_loop, Some(link), "emulated".into())
+    }
+
+    fn start(
+        cfg: &SegmentConfig,
+        pdu_loop: PduLoop<'static>,
+        link: Option<Link>,
+        interface: String,
+    ) -> Result<EthercatSegment, EthercatError> {
+        let (cycle, interpolation, watchdog) = rules(cfg)?;
         let maindevice = Arc::new(MainDevice::new(
             pdu_loop,
             Timeouts {
@@ -147,8 +181,56 @@ impl EthercatSegment {
             missed: 0,
             watchdog_cycles: (f64::from(watchdog) * WATCHDOG_TICK_S / cfg.period_s).ceil() as u32,
             drives,
-            interface: cfg.interface.clone(),
+            interface,
+            _link: link,
         })
+    }
+
+    /// One exchange now, without waiting for the cycle's slot: what [`ProcessImage::exchange`] does
+    /// once the slot has come (for benchmarks and tests that keep their own time).
+    pub fn exchange_now(&mut self, rx: &[RxPdo; 6]) -> Result<[TxPdo; 6], TransportError> {
+        let started = Instant::now();
+        for (i, sd) in self
+            .group()?
+            .iter(&self.maindevice)
+            .take(DRIVES)
+            .enumerate()
+        {
+            pack_rx(i + 1, &rx[i], &mut sd.outputs_raw_mut()).map_err(segment)?;
+        }
+        let r = match pollster::block_on(self.group()?.tx_rx_dc(&self.maindevice)) {
+            Ok(r) => r,
+            Err(e) => {
+                self.missed += 1;
+                self.next_at = started + self.cycle;
+                return Err(match e {
+                    BusError::Timeout(_) => TransportError::NoFrame {
+                        missed: self.missed,
+                    },
+                    e => TransportError::Segment {
+                        message: e.to_string(),
+                    },
+                });
+            }
+        };
+        self.next_at = started + r.extra.next_cycle_wait;
+        if let Err(e) = check_wkc(r.working_counter, self.expected_wkc, &mut self.missed) {
+            let not_op: Vec<(usize, SubDeviceState)> = r
+                .subdevice_states
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| **s != SubDeviceState::Op)
+                .map(|(i, s)| (i + 1, *s))
+                .collect();
+            if not_op.is_empty() {
+                return Err(e);
+            }
+            let names = pollster::block_on(describe_states(&self.maindevice, &not_op));
+            return Err(TransportError::Segment {
+                message: format!("{e}: {names}"),
+            });
+        }
+        self.inputs()
     }
 
     /// The drive modes all six support (the AND of their 0x6502).
@@ -194,6 +276,100 @@ impl Drop for EthercatSegment {
     }
 }
 
+/// Frame storage for one MainDevice, living as long as the process (the frame task holds it).
+fn split_storage() -> Result<
+    (
+        ethercrab::PduTx<'static>,
+        ethercrab::PduRx<'static>,
+        PduLoop<'static>,
+    ),
+    EthercatError,
+> {
+    let storage: &'static PduStorage<MAX_FRAMES, MAX_PDU_DATA> =
+        Box::leak(Box::new(PduStorage::new()));
+    storage.try_split().map_err(|()| EthercatError::Bus {
+        step: "frame storage",
+        message: "already in use".into(),
+    })
+}
+
+/// The AL status (state, error flag) and AL status code of the drive at `station`.
+async fn al_status(md: &MainDevice<'_>, station: u16) -> Option<(u16, u16)> {
+    let status = Command::fprd(station, RegisterAddress::AlStatus.into())
+        .receive::<u16>(md)
+        .await
+        .ok()?;
+    let code = Command::fprd(station, RegisterAddress::AlStatusCode.into())
+        .receive::<u16>(md)
+        .await
+        .ok()?;
+    Some((status, code))
+}
+
+fn state_name(s: u16) -> String {
+    match s & 0x0F {
+        1 => "INIT".into(),
+        2 => "PRE-OP".into(),
+        3 => "BOOT".into(),
+        4 => "SAFE-OP".into(),
+        8 => "OP".into(),
+        other => format!("state {other}"),
+    }
+}
+
+fn code_text(code: u16) -> String {
+    AlStatusCode::unpack_from_slice(&code.to_le_bytes())
+        .map_or_else(|_| format!("{code:#06x}"), |c| c.to_string())
+}
+
+/// Why drives are not in OP, for the error of a short working counter: their AL state and code.
+async fn describe_states(md: &MainDevice<'_>, not_op: &[(usize, SubDeviceState)]) -> String {
+    let mut parts = Vec::new();
+    for &(drive, state) in not_op {
+        let station = FIRST_STATION_ADDRESS + drive as u16 - 1;
+        parts.push(match al_status(md, station).await {
+            Some((status, code)) if status & 0x10 != 0 => format!(
+                "drive {drive} in {} with AL status code {}",
+                state_name(status),
+                code_text(code)
+            ),
+            Some((status, _)) => format!("drive {drive} in {}", state_name(status)),
+            None => format!("drive {drive} does not answer ({state:?}): off the segment"),
+        });
+    }
+    parts.join("; ")
+}
+
+/// The error of a state transition that failed: the drives that refused it, with their AL status
+/// code, or the bus error if none did.
+async fn refusal(
+    md: &MainDevice<'_>,
+    drives: usize,
+    step: &'static str,
+    requested: &'static str,
+    e: BusError,
+) -> EthercatError {
+    let mut refused = Vec::new();
+    for i in 0..drives {
+        if let Some((status, code)) = al_status(md, FIRST_STATION_ADDRESS + i as u16).await
+            && status & 0x10 != 0
+        {
+            refused.push((i + 1, status, code));
+        }
+    }
+    match refused.first() {
+        Some(&(drive, status, code)) => EthercatError::AlRefused {
+            drive,
+            requested,
+            state: state_name(status),
+            code,
+            reason: code_text(code),
+            others: refused.len() - 1,
+        },
+        None => bus(step)(e),
+    }
+}
+
 fn segment(e: EthercatError) -> TransportError {
     TransportError::Segment {
         message: e.to_string(),
@@ -219,10 +395,18 @@ async fn bring_up(
     interpolation: (u8, i8),
     watchdog_ticks: u16,
 ) -> Result<(Group<Op, HasDc>, Vec<DriveInfo>, u16), EthercatError> {
-    let mut group = md
+    let init = md
         .init_single_group::<MAX_SUBDEVICES, MAX_PDI>(ethercat_now)
-        .await
-        .map_err(|e| match e {
+        .await;
+    let init = match init {
+        Err(e @ BusError::Timeout(ethercrab::error::TimeoutError::StateTransition))
+        | Err(e @ BusError::StateTransition) => {
+            let n = md.num_subdevices();
+            return Err(refusal(md, n, "INIT to PRE-OP", "PRE-OP", e).await);
+        }
+        other => other,
+    };
+    let mut group = init.map_err(|e| match e {
             BusError::Timeout(_) => EthercatError::Bus {
                 step: "INIT to PRE-OP",
                 message: format!(
@@ -292,10 +476,12 @@ async fn bring_up(
             rated_current_a: f64::from(rated_ma) / 1000.0,
         });
     }
-    let group = group
-        .into_pre_op_pdi(md)
-        .await
-        .map_err(bus("process data image at PRE-OP"))?;
+    let group = match group.into_pre_op_pdi(md).await {
+        Ok(g) => g,
+        Err(e) => {
+            return Err(refusal(md, DRIVES, "process data image at PRE-OP", "PRE-OP", e).await);
+        }
+    };
     let mut sizes = Vec::with_capacity(DRIVES);
     for (i, sd) in group.iter(md).enumerate() {
         let (inputs, outputs) = (sd.inputs_raw().len(), sd.outputs_raw().len());
@@ -315,14 +501,14 @@ async fn bring_up(
         )
         .await
         .map_err(bus("SYNC0 configuration"))?;
-    let group = group
-        .into_safe_op(md)
-        .await
-        .map_err(bus("PRE-OP to SAFE-OP"))?;
-    let group = group
-        .request_into_op(md)
-        .await
-        .map_err(bus("SAFE-OP to OP"))?;
+    let group = match group.into_safe_op(md).await {
+        Ok(g) => g,
+        Err(e) => return Err(refusal(md, DRIVES, "PRE-OP to SAFE-OP", "SAFE-OP", e).await),
+    };
+    let group = match group.request_into_op(md).await {
+        Ok(g) => g,
+        Err(e) => return Err(refusal(md, DRIVES, "SAFE-OP to OP", "OP", e).await),
+    };
     // The drives reach OP only while process data flow at the DC cycle.
     let deadline = Instant::now() + Duration::from_secs_f64(cfg.settle_s);
     loop {
@@ -332,13 +518,8 @@ async fn bring_up(
             break;
         }
         if t > deadline {
-            return Err(EthercatError::Bus {
-                step: "SAFE-OP to OP",
-                message: format!(
-                    "not all drives in OP after {} s: {:?}",
-                    cfg.settle_s, r.subdevice_states
-                ),
-            });
+            let e = BusError::Timeout(ethercrab::error::TimeoutError::StateTransition);
+            return Err(refusal(md, DRIVES, "SAFE-OP to OP", "OP", e).await);
         }
         wait_until(t + r.extra.next_cycle_wait);
     }
@@ -360,24 +541,26 @@ async fn align_clocks(
             .tx_rx_sync_system_time(md)
             .await
             .map_err(bus("distributed clock alignment"))?;
-        let mut worst = 0i64;
-        for sd in group.iter(md) {
+        let (mut worst, mut worst_drive) = (0i64, 0usize);
+        for (i, sd) in group.iter(md).enumerate() {
             let raw: u32 = sd
                 .register_read(RegisterAddress::DcSystemTimeDifference)
                 .await
                 .map_err(bus("distributed clock alignment"))?;
-            worst = worst.max(dc_difference_ns(raw).abs());
+            let d = dc_difference_ns(raw);
+            if d.abs() > worst.abs() {
+                (worst, worst_drive) = (d, i + 1);
+            }
         }
-        if worst < cfg.dc_settled_ns {
+        if worst.abs() < cfg.dc_settled_ns {
             return Ok(());
         }
         if start.elapsed().as_secs_f64() > cfg.settle_s {
-            return Err(EthercatError::Bus {
-                step: "distributed clock alignment",
-                message: format!(
-                    "the drives' clocks are still {worst} ns apart after {} s (expected under {} ns)",
-                    cfg.settle_s, cfg.dc_settled_ns
-                ),
+            return Err(EthercatError::DcDrift {
+                drive: worst_drive,
+                difference_ns: worst,
+                limit_ns: cfg.dc_settled_ns,
+                settle_s: cfg.settle_s,
             });
         }
         wait_until(t + cycle);
@@ -393,33 +576,7 @@ impl ProcessImage for EthercatSegment {
     /// returns the inputs it brought back. A lost frame or a wrong working counter is an error.
     fn exchange(&mut self, rx: &[RxPdo; 6]) -> Result<[TxPdo; 6], TransportError> {
         wait_until(self.next_at);
-        let started = Instant::now();
-        for (i, sd) in self
-            .group()?
-            .iter(&self.maindevice)
-            .take(DRIVES)
-            .enumerate()
-        {
-            pack_rx(i + 1, &rx[i], &mut sd.outputs_raw_mut()).map_err(segment)?;
-        }
-        let r = match pollster::block_on(self.group()?.tx_rx_dc(&self.maindevice)) {
-            Ok(r) => r,
-            Err(e) => {
-                self.missed += 1;
-                self.next_at = started + self.cycle;
-                return Err(match e {
-                    BusError::Timeout(_) => TransportError::NoFrame {
-                        missed: self.missed,
-                    },
-                    e => TransportError::Segment {
-                        message: e.to_string(),
-                    },
-                });
-            }
-        };
-        self.next_at = started + r.extra.next_cycle_wait;
-        check_wkc(r.working_counter, self.expected_wkc, &mut self.missed)?;
-        self.inputs()
+        self.exchange_now(rx)
     }
 
     /// The inputs of the last exchange (the bring-up's, at configuration).

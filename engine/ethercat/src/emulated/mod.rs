@@ -1,0 +1,235 @@
+//! Six emulated AKD drives on a line, at the level of EtherCAT frames, so that the transport's own
+//! bring-up and cyclic exchange run in CI without hardware.
+//!
+//! Each drive ([`SubDevice`]) processes the datagrams of every frame the MainDevice sends, in ring
+//! order, as an ESC does: register space, SII EEPROM, AL state machine, CoE mailbox with SDO
+//! aborts, sync managers, FMMUs, the distributed clock and the process-data watchdog, with working
+//! counters counted per datagram. Behind the ESC is the AKD's object dictionary and the CiA 402
+//! state machine of `sim_drive::EmulatedDrive`. The drives move an [`EmulatedPlant`]: the plant
+//! advances one servo period per frame that carries process data (LRW), with the torques the
+//! enabled drives command, and its encoders are the drives' positions; the inputs a frame reads are
+//! those latched after the previous frame's period, as on a rig.
+//!
+//! The segment is shared ([`EmulatedRing`]) between the frame thread that connects it to
+//! ethercrab ([`link`]) and a test that injects faults and inspects the drives. Captures of the
+//! frames that crossed the wire are written as pcapng ([`pcap`]).
+
+pub mod al;
+pub mod coe;
+pub mod dictionary;
+pub mod esc;
+pub mod frame;
+pub mod link;
+pub mod pcap;
+pub mod sii;
+pub mod subdevice;
+
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+use sim_drive::{EmulatedPlant, Scaling};
+
+pub use frame::FrameError;
+pub use pcap::Packet;
+pub use subdevice::{Clock, Faults, SdoRecord, SubDevice, al_code, state};
+
+/// Drives on the emulated segment.
+pub const DRIVES: usize = 6;
+/// Time a frame takes from one drive to the next (ns): cable, PHYs and the ESC's forwarding.
+pub const HOP_NS: u64 = 1000;
+/// Refusal reasons kept (the oldest are dropped).
+const MAX_REASONS: usize = 64;
+
+/// The emulated segment: six drives in a line and the plant they move.
+pub struct Ring {
+    /// The drives in ring order (drive 1 first).
+    pub drives: Vec<SubDevice>,
+    plant: Box<dyn EmulatedPlant + Send>,
+    scaling: Scaling,
+    start: Instant,
+    start_unix_ns: u64,
+    /// The next `n` frames are lost on their way back to the MainDevice (after the drives processed
+    /// them).
+    pub lose_frames: u32,
+    /// The cable is cut before this drive (1-6): it and the drives after it no longer see frames.
+    pub cut_before: Option<usize>,
+    /// Frames processed.
+    pub frames: u64,
+    /// Frames refused, with the reason.
+    pub refused: Vec<String>,
+    /// The plant's last error, if it failed to step.
+    pub plant_error: Option<String>,
+    capture: Option<Vec<Packet>>,
+}
+
+impl Ring {
+    /// Six drives at power-on, reporting the rated current of `scaling` in 0x6075, and the plant.
+    pub fn new(plant: Box<dyn EmulatedPlant + Send>, scaling: Scaling) -> Ring {
+        let rated_ma = (scaling.rated_current_a * 1000.0).round() as u32;
+        let mut ring = Ring {
+            drives: (1..=DRIVES).map(|n| SubDevice::new(n, rated_ma)).collect(),
+            plant,
+            scaling,
+            start: Instant::now(),
+            start_unix_ns: SystemTime::now()
+                .duration_since(UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos() as u64),
+            lose_frames: 0,
+            cut_before: None,
+            frames: 0,
+            refused: Vec::new(),
+            plant_error: None,
+            capture: None,
+        };
+        let (q, v) = ring.plant.read();
+        for (i, d) in ring.drives.iter_mut().enumerate() {
+            let counts = ring.scaling.counts(q[i]);
+            let vel = (v[i] / ring.scaling.m_per_s_per_unit).round() as i32;
+            d.update_inputs(counts, vel, 0);
+        }
+        ring
+    }
+
+    /// Drive `n` (1-6).
+    pub fn drive(&mut self, n: usize) -> &mut SubDevice {
+        &mut self.drives[n.clamp(1, DRIVES) - 1]
+    }
+
+    /// Starts (or restarts) recording every frame sent and every frame returned.
+    pub fn start_capture(&mut self) {
+        self.capture = Some(Vec::new());
+    }
+
+    /// The frames recorded since [`Ring::start_capture`], the capture going on.
+    pub fn captured(&self) -> &[Packet] {
+        self.capture.as_deref().unwrap_or(&[])
+    }
+
+    /// Writes the capture as a pcapng file Wireshark reads.
+    pub fn write_capture(&self, path: &std::path::Path) -> std::io::Result<()> {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+        pcap::write(&mut f, self.captured())?;
+        std::io::Write::flush(&mut f)
+    }
+
+    fn record(&mut self, now_ns: u64, frame: &[u8]) {
+        if let Some(c) = self.capture.as_mut() {
+            c.push(Packet {
+                time_ns: self.start_unix_ns + now_ns,
+                data: frame.to_vec(),
+            });
+        }
+    }
+
+    /// Nanoseconds since the segment was created.
+    pub fn now_ns(&self) -> u64 {
+        self.start.elapsed().as_nanos() as u64
+    }
+
+    /// Processes one frame now; see [`Ring::process_at`].
+    pub fn process(&mut self, frame: &mut [u8]) -> Result<bool, FrameError> {
+        let now = self.now_ns();
+        self.process_at(frame, now)
+    }
+
+    /// Passes `frame` through the reachable drives in ring order at time `now_ns` (ns since the
+    /// segment was created) and turns it into the frame that comes back. Returns whether it comes
+    /// back (a lost frame does not); a malformed frame is refused, with the reason kept in
+    /// [`Ring::refused`], before any drive processes it.
+    pub fn process_at(&mut self, frame: &mut [u8], now_ns: u64) -> Result<bool, FrameError> {
+        self.record(now_ns, frame);
+        let datagrams = match frame::datagrams(frame) {
+            Ok(d) => d,
+            Err(e) => {
+                if self.refused.len() >= MAX_REASONS {
+                    self.refused.remove(0);
+                }
+                self.refused.push(e.to_string());
+                return Err(e);
+            }
+        };
+        for d in &mut self.drives {
+            d.check_watchdog(now_ns);
+        }
+        let reachable = self
+            .cut_before
+            .map_or(DRIVES, |c| c.clamp(1, DRIVES + 1) - 1);
+        for (k, d) in self.drives[..reachable].iter_mut().enumerate() {
+            let port1 = k + 1 < reachable;
+            d.set_links(port1);
+            let t = subdevice::Times {
+                arrive_ns: now_ns + k as u64 * HOP_NS,
+                back_ns: now_ns + (2 * (reachable - 1) - k) as u64 * HOP_NS,
+                port1,
+            };
+            for dg in &datagrams {
+                d.datagram(frame, dg, &t);
+            }
+        }
+        if reachable > 0 {
+            frame::mark_returned(frame);
+        }
+        for d in &mut self.drives[..reachable] {
+            d.end_of_frame();
+        }
+        let process_data = datagrams.iter().any(|d| {
+            matches!(
+                d.command,
+                frame::Command::Lrw | frame::Command::Lwr | frame::Command::Lrd
+            )
+        });
+        if process_data {
+            self.servo_period();
+        }
+        self.frames += 1;
+        if self.lose_frames > 0 {
+            self.lose_frames -= 1;
+            return Ok(false);
+        }
+        if reachable == 0 {
+            // Nothing answers: the frame does not come back.
+            return Ok(false);
+        }
+        self.record(now_ns + 2 * reachable as u64 * HOP_NS, frame);
+        Ok(true)
+    }
+
+    /// One servo period of the plant with the drives' torques; then the drives latch its encoders.
+    fn servo_period(&mut self) {
+        let torque: [i16; DRIVES] = std::array::from_fn(|i| self.drives[i].torque_pm());
+        let forces: [f64; DRIVES] = std::array::from_fn(|i| self.scaling.force_n(torque[i]));
+        let (q, v) = match self.plant.step(&forces) {
+            Ok(qv) => qv,
+            Err(e) => {
+                self.plant_error = Some(e);
+                self.plant.read()
+            }
+        };
+        for (i, d) in self.drives.iter_mut().enumerate() {
+            let counts = self.scaling.counts(q[i]);
+            let vel = (v[i] / self.scaling.m_per_s_per_unit).round() as i32;
+            d.update_inputs(counts, vel, torque[i]);
+        }
+    }
+}
+
+/// The emulated segment, shared between its frame thread and the test that drives it.
+#[derive(Clone)]
+pub struct EmulatedRing {
+    inner: Arc<Mutex<Ring>>,
+}
+
+impl EmulatedRing {
+    /// Six drives at power-on moving `plant`, with the drives' scaling (0x6075 reports its rated
+    /// current).
+    pub fn new(plant: impl EmulatedPlant + Send + 'static, scaling: Scaling) -> EmulatedRing {
+        EmulatedRing {
+            inner: Arc::new(Mutex::new(Ring::new(Box::new(plant), scaling))),
+        }
+    }
+
+    /// The segment, locked: frames wait while it is held.
+    pub fn lock(&self) -> MutexGuard<'_, Ring> {
+        self.inner.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}

@@ -1,0 +1,68 @@
+//! A plant and a segment configuration for the tests of the emulated wire.
+
+#![allow(dead_code)]
+
+use sim_drive::{EmulatedPlant, Scaling};
+use sim_ethercat::{EmulatedRing, SegmentConfig};
+
+/// Six free sliders of 2 kg each, integrated over one servo period per step.
+pub struct Sliders {
+    pub q: [f64; 6],
+    pub v: [f64; 6],
+    pub dt: f64,
+    pub steps: u64,
+    pub last_forces: [f64; 6],
+}
+
+impl Sliders {
+    pub fn new(dt: f64) -> Sliders {
+        Sliders {
+            q: std::array::from_fn(|i| 0.01 * (i as f64 + 1.0)),
+            v: [0.0; 6],
+            dt,
+            steps: 0,
+            last_forces: [0.0; 6],
+        }
+    }
+}
+
+impl EmulatedPlant for Sliders {
+    fn step(&mut self, forces_n: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), String> {
+        for ((q, v), f) in self.q.iter_mut().zip(&mut self.v).zip(forces_n) {
+            *v += f / 2.0 * self.dt;
+            *q += *v * self.dt;
+        }
+        self.steps += 1;
+        self.last_forces = *forces_n;
+        Ok((self.q, self.v))
+    }
+
+    fn read(&self) -> ([f64; 6], [f64; 6]) {
+        (self.q, self.v)
+    }
+}
+
+/// The AKD scaling of the default platform: 75 N/A, 2 A rated, 0.1 um counts.
+pub fn scaling() -> Scaling {
+    Scaling {
+        force_constant_n_per_a: 75.0,
+        rated_current_a: 2.0,
+        m_per_count: 1e-7,
+        m_per_s_per_unit: 1e-7,
+    }
+}
+
+/// Six emulated drives on free sliders.
+pub fn ring() -> EmulatedRing {
+    EmulatedRing::new(Sliders::new(0.5e-3), scaling())
+}
+
+/// A 0.5 ms cycle with a watchdog long enough for a loaded CI machine (50 ms), short settling for
+/// refusals.
+pub fn config() -> SegmentConfig {
+    let mut cfg = SegmentConfig::new("emulated", 0.5e-3);
+    cfg.watchdog_s = 50e-3;
+    cfg.frame_timeout_s = 20e-3;
+    cfg.settle_s = 2.0;
+    cfg
+}
