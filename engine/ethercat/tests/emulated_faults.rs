@@ -1,0 +1,288 @@
+//! Refusals and faults on the emulated wire, each reported by the transport naming the drive and
+//! the cause: SDO aborts during the mapping, a refused AL state change, DC drift, a short working
+//! counter, a lost frame, a drive leaving the segment, the process-data watchdog, malformed frames.
+
+mod common;
+
+use std::time::Duration;
+
+use sim_drive::cia402::{DriveState, Goal, next_controlword};
+use sim_drive::{ProcessImage, RxPdo, TransportError, TxPdo};
+use sim_ethercat::emulated::{Ring, al_code, dictionary::abort, state};
+use sim_ethercat::{EthercatError, EthercatSegment, SegmentConfig};
+
+fn quick() -> SegmentConfig {
+    let mut cfg = common::config();
+    cfg.settle_s = 0.3;
+    cfg
+}
+
+/// Walks every drive to "operation enabled" through the wire.
+fn enable(seg: &mut EthercatSegment) -> [TxPdo; 6] {
+    let mut tx = seg.read_only();
+    for _ in 0..10 {
+        let rx: [RxPdo; 6] = std::array::from_fn(|i| RxPdo {
+            controlword: next_controlword(
+                DriveState::from_statusword(tx[i].statusword),
+                Goal::Enabled,
+                false,
+            ),
+            mode: 10,
+            ..RxPdo::default()
+        });
+        tx = seg.exchange(&rx).expect("exchange");
+    }
+    assert!(
+        tx.iter()
+            .all(|t| DriveState::from_statusword(t.statusword) == DriveState::OperationEnabled),
+        "{tx:?}"
+    );
+    tx
+}
+
+#[test]
+fn a_pdo_entry_the_drive_cannot_map_is_aborted_and_named_with_the_drive_and_object() {
+    let ring = common::ring();
+    ring.lock().drive(4).od.forbid_mapping(0x60B2);
+    let e = EthercatSegment::open_emulated(&quick(), &ring)
+        .err()
+        .expect("drive 4 refuses 0x60B2");
+    match &e {
+        EthercatError::Sdo {
+            drive,
+            what,
+            index,
+            sub,
+            ..
+        } => assert_eq!((*drive, *what, *index, *sub), (4, "download", 0x1600, 4)),
+        other => panic!("{other:?}"),
+    }
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with("drive 4: SDO download of 0x1600:04 failed") && msg.contains("aborted"),
+        "{msg}"
+    );
+    let r = ring.lock();
+    let last = r.drives[3].sdo_log.last().expect("logged");
+    assert_eq!(
+        (last.index, last.sub, last.abort),
+        (0x1600, 4, Some(abort::NOT_MAPPABLE))
+    );
+    // The drives before it were mapped completely; the refusal stopped the bring-up at PRE-OP.
+    assert_eq!(r.drives[2].downloads().len(), 22);
+    assert!(r.drives.iter().all(|d| d.al_state() == state::PRE_OP));
+}
+
+#[test]
+fn an_sdo_abort_injected_during_the_mapping_names_the_drive_and_object() {
+    let ring = common::ring();
+    ring.lock().drive(5).faults.sdo_abort = Some((0x1A00, 3, 0x0800_0021));
+    let e = EthercatSegment::open_emulated(&quick(), &ring)
+        .err()
+        .expect("aborted");
+    assert!(
+        matches!(
+            e,
+            EthercatError::Sdo {
+                drive: 5,
+                index: 0x1A00,
+                sub: 3,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("0x1A00:03"), "{e}");
+}
+
+#[test]
+fn a_refused_state_change_names_the_drive_and_the_al_status_code() {
+    let ring = common::ring();
+    ring.lock().drive(2).faults.refuse_state = Some((state::SAFE_OP, al_code::INVALID_DC_SYNC));
+    let e = EthercatSegment::open_emulated(&quick(), &ring)
+        .err()
+        .expect("refused");
+    assert!(
+        matches!(
+            e,
+            EthercatError::AlRefused {
+                drive: 2,
+                requested: "SAFE-OP",
+                code: 0x0030,
+                others: 0,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    let msg = e.to_string();
+    assert!(
+        msg.contains("drive 2 refused SAFE-OP: it is in PRE-OP")
+            && msg.contains("Invalid DC SYNC Configuration"),
+        "{msg}"
+    );
+    let r = ring.lock();
+    assert_eq!(r.drives[1].al_state(), state::PRE_OP);
+    assert!(r.drives[1].al_error());
+    assert_eq!(r.drives[1].al_status_code(), 0x0030);
+}
+
+#[test]
+fn a_clock_that_drifts_beyond_the_tolerance_is_named() {
+    let ring = common::ring();
+    {
+        let mut r = ring.lock();
+        let c = r.drive(3).clock_mut();
+        c.stuck = true;
+        c.drift_ppm = 2000.0;
+    }
+    let e = EthercatSegment::open_emulated(&quick(), &ring)
+        .err()
+        .expect("drift");
+    match &e {
+        EthercatError::DcDrift {
+            drive,
+            difference_ns,
+            limit_ns,
+            ..
+        } => {
+            assert_eq!(*drive, 3);
+            assert!(difference_ns.abs() > *limit_ns, "{difference_ns}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(
+        e.to_string().starts_with("distributed clocks: drive 3 is "),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_short_working_counter_is_an_error_and_the_next_exchange_recovers() {
+    let ring = common::ring();
+    let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");
+    let rx = [RxPdo::default(); 6];
+    seg.exchange(&rx).expect("first");
+    ring.lock().drive(6).faults.skip_process_data = 1;
+    let e = seg.exchange(&rx).expect_err("drive 6 skipped");
+    assert_eq!(
+        e,
+        TransportError::WorkingCounter {
+            expected: 18,
+            found: 15,
+            missed: 1
+        }
+    );
+    seg.exchange(&rx).expect("back");
+}
+
+#[test]
+fn a_lost_frame_is_an_error_and_the_next_exchange_recovers() {
+    let ring = common::ring();
+    let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");
+    let rx = [RxPdo::default(); 6];
+    seg.exchange(&rx).expect("first");
+    ring.lock().lose_frames = 1;
+    let e = seg.exchange(&rx).expect_err("lost");
+    assert_eq!(e, TransportError::NoFrame { missed: 1 });
+    seg.exchange(&rx).expect("back");
+}
+
+#[test]
+fn a_drive_leaving_the_segment_is_named() {
+    let ring = common::ring();
+    let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");
+    let rx = [RxPdo::default(); 6];
+    seg.exchange(&rx).expect("first");
+    ring.lock().cut_before = Some(4);
+    let e = seg.exchange(&rx).expect_err("cut");
+    let msg = e.to_string();
+    assert!(msg.contains("working counter 9, expected 18"), "{msg}");
+    for d in 4..=6 {
+        assert!(
+            msg.contains(&format!("drive {d} does not answer")),
+            "{d}: {msg}"
+        );
+    }
+    assert!(!msg.contains("drive 3"), "{msg}");
+    assert!(matches!(e, TransportError::Segment { .. }));
+}
+
+#[test]
+fn without_frames_the_watchdog_drops_the_drives_to_safe_op_and_faults_them() {
+    let ring = common::ring();
+    let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");
+    enable(&mut seg);
+    // The MainDevice stops sending for longer than the 50 ms watchdog.
+    std::thread::sleep(Duration::from_millis(150));
+    let e = seg.exchange(&[RxPdo::default(); 6]).expect_err("watchdog");
+    let msg = e.to_string();
+    // Inputs still count in SAFE-OP (1 each); outputs no longer do.
+    assert!(msg.contains("working counter 6, expected 18"), "{msg}");
+    for d in 1..=6 {
+        assert!(
+            msg.contains(&format!(
+                "drive {d} in SAFE-OP with AL status code 0x001b: Sync manager watchdog"
+            )),
+            "{d}: {msg}"
+        );
+    }
+    // The inputs of that frame were latched before; the next frame's carry the fault.
+    assert!(
+        seg.exchange(&[RxPdo::default(); 6]).is_err(),
+        "still in SAFE-OP"
+    );
+    let tx = seg.read_only();
+    let r = ring.lock();
+    for (i, d) in r.drives.iter().enumerate() {
+        assert_eq!(d.al_state(), state::SAFE_OP);
+        assert_eq!(d.al_status_code(), al_code::SM_WATCHDOG);
+        assert_eq!(d.drive.state, DriveState::Fault);
+        assert_eq!(d.drive.error_code, 0x8130);
+        // The inputs of SAFE-OP carry the fault and its code.
+        assert_eq!(
+            DriveState::from_statusword(tx[i].statusword),
+            DriveState::Fault
+        );
+        assert_eq!(tx[i].error_code, 0x8130);
+        assert_eq!(d.register(0x0440, 1), &[0]);
+    }
+}
+
+#[test]
+fn malformed_frames_are_refused_with_a_reason_and_never_panic() {
+    let mut ring = Ring::new(Box::new(common::Sliders::new(0.5e-3)), common::scaling());
+    // A valid frame to start from: BRD of the AL status.
+    let mut valid = vec![0xFF; 6];
+    valid.extend_from_slice(&[0x10; 6]);
+    valid.extend_from_slice(&[0x88, 0xA4, 0x0E, 0x10]);
+    valid.extend_from_slice(&[7, 0, 0, 0, 0x30, 0x01, 2, 0, 0, 0, 0, 0, 0, 0]);
+    let mut f = valid.clone();
+    assert_eq!(ring.process_at(&mut f, 0), Ok(true));
+    // Six drives answered the broadcast read: working counter 6, INIT.
+    assert_eq!(&f[26..30], &[1, 0, 6, 0]);
+    assert_eq!(f[6], 0x12, "the returning frame's source address is marked");
+    // Every truncation, and bytes flipped everywhere: refused or processed, never a panic.
+    for n in 0..valid.len() {
+        let mut t = valid[..n].to_vec();
+        assert!(ring.process_at(&mut t, 0).is_err(), "{n} bytes");
+    }
+    let mut seed = 0x2545_F491u32;
+    for _ in 0..2000 {
+        let mut g = valid.clone();
+        for _ in 0..3 {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            let at = (seed >> 8) as usize % g.len();
+            g[at] = (seed >> 24) as u8;
+        }
+        let _ = ring.process_at(&mut g, 0);
+    }
+    assert!(!ring.refused.is_empty());
+    assert!(
+        ring.refused
+            .iter()
+            .any(|r| r.contains("datagram") || r.contains("ethertype")),
+        "{:?}",
+        ring.refused
+    );
+}
