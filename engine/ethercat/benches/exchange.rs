@@ -29,6 +29,8 @@ fn exchange(c: &mut Criterion) {
     let mut cfg = SegmentConfig::new("emulated", 0.5e-3);
     // Benchmark iterations come faster than the servo period; no watchdog trips between samples.
     cfg.watchdog_s = 5.0;
+    // The frame thread shares two cores with whatever else runs; a late wake-up is not a lost frame.
+    cfg.frame_timeout_s = 20e-3;
     let mut seg = match EthercatSegment::open_emulated(&cfg, &ring) {
         Ok(s) => s,
         Err(e) => panic!("bring-up: {e}"),
@@ -37,6 +39,30 @@ fn exchange(c: &mut Criterion) {
     c.bench_function("emulated segment: one cyclic exchange", |b| {
         b.iter(|| seg.exchange_now(&rx))
     });
+    // CPU time (both threads: the caller's and the frame thread's) per exchange, from the
+    // process's user and system time in /proc/self/stat (Linux; skipped elsewhere).
+    let n = 20_000u32;
+    if let Some(before) = cpu_s() {
+        for _ in 0..n {
+            let _ = seg.exchange_now(&rx);
+        }
+        if let Some(after) = cpu_s() {
+            println!(
+                "emulated segment: {:.1} us of CPU per exchange ({n} exchanges, both threads)",
+                (after - before) / f64::from(n) * 1e6
+            );
+        }
+    }
+}
+
+/// User plus system CPU time of this process (s), at the kernel's clock tick (100 Hz).
+fn cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
 }
 
 criterion_group!(benches, exchange);
