@@ -56,12 +56,12 @@ fn the_segment_comes_up_to_op_with_the_mapping_written_to_every_drive() {
             "drive {}",
             d.number
         );
-        // The watchdog of 50 ms in 100 us ticks, SYNC0 at 500 us, activated.
-        assert_eq!(d.register(0x0420, 2), &500u16.to_le_bytes());
+        // The watchdog of 200 ms in 100 us ticks, SYNC0 at 500 us, activated.
+        assert_eq!(d.register(0x0420, 2), &2000u16.to_le_bytes());
         assert_eq!(d.register(0x0400, 2), &2498u16.to_le_bytes());
         assert_eq!(d.register(0x09A0, 4), &500_000u32.to_le_bytes());
         assert_eq!(d.register(0x0981, 1), &[0x03]);
-        assert_eq!(d.watchdog_ns(), Some(50_000_000));
+        assert_eq!(d.watchdog_ns(), Some(200_000_000));
         // The clocks are aligned within the transport's 1 us.
         assert!(
             d.dc_difference_ns().abs() < 1000,

@@ -213,8 +213,8 @@ fn without_frames_the_watchdog_drops_the_drives_to_safe_op_and_faults_them() {
     let ring = common::ring();
     let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");
     enable(&mut seg);
-    // The MainDevice stops sending for longer than the 50 ms watchdog.
-    std::thread::sleep(Duration::from_millis(150));
+    // The MainDevice stops sending for longer than the 200 ms watchdog.
+    std::thread::sleep(Duration::from_millis(500));
     let e = seg.exchange(&[RxPdo::default(); 6]).expect_err("watchdog");
     let msg = e.to_string();
     // Inputs still count in SAFE-OP (1 each); outputs no longer do.

@@ -57,11 +57,11 @@ pub fn ring() -> EmulatedRing {
     EmulatedRing::new(Sliders::new(0.5e-3), scaling())
 }
 
-/// A 0.5 ms cycle with a watchdog long enough for a loaded CI machine (50 ms), short settling for
-/// refusals.
+/// A 0.5 ms cycle with a watchdog (200 ms) and a frame timeout (20 ms) long enough for a loaded CI
+/// machine with two cores, where the test thread or the frame thread can wait tens of ms for a core.
 pub fn config() -> SegmentConfig {
     let mut cfg = SegmentConfig::new("emulated", 0.5e-3);
-    cfg.watchdog_s = 50e-3;
+    cfg.watchdog_s = 0.2;
     cfg.frame_timeout_s = 20e-3;
     cfg.settle_s = 2.0;
     cfg
