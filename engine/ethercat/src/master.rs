@@ -1,6 +1,8 @@
 //! The EtherCAT master over ethercrab: bring-up of six drives to OP with distributed clocks, and the
-//! cyclic exchange behind `sim_drive::ProcessImage`. This is the glue that needs a segment to run;
-//! every rule it applies is a pure function in `pdo` or `cycle`, tested there.
+//! cyclic exchange behind `sim_drive::ProcessImage`. This is the glue that needs a segment to run: a
+//! rig's behind a raw socket ([`EthercatSegment::open`]) or the emulated one in-process
+//! ([`EthercatSegment::open_emulated`]). Every rule it applies is a pure function in `pdo` or
+//! `cycle`, tested there; a drive that refuses a step is named with its AL status code.
 //!
 //! Drive order is ring order: the first drive after the master's port is slider 1.
 

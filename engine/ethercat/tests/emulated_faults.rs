@@ -158,6 +158,41 @@ fn a_clock_that_drifts_beyond_the_tolerance_is_named() {
 }
 
 #[test]
+fn a_clock_that_runs_away_in_op_drops_the_drive_to_safe_op_with_a_synchronisation_error() {
+    let ring = common::ring();
+    let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");
+    enable(&mut seg);
+    {
+        let mut r = ring.lock();
+        let c = r.drive(4).clock_mut();
+        c.stuck = true;
+        c.drift_ppm = 5000.0;
+    }
+    // 5000 ppm is 2.5 us per 0.5 ms cycle: past the 10 us tolerance within a few cycles.
+    let mut err = None;
+    for _ in 0..200 {
+        if let Err(e) = seg.exchange(&[RxPdo::default(); 6]) {
+            err = Some(e.to_string());
+            break;
+        }
+    }
+    let msg = err.expect("drive 4 loses sync");
+    assert!(
+        msg.contains("expected 18")
+            && msg.contains("drive 4 in SAFE-OP with AL status code 0x001a: Synchronization error"),
+        "{msg}"
+    );
+    assert!(
+        !msg.contains("drive 3") && !msg.contains("drive 5"),
+        "{msg}"
+    );
+    let r = ring.lock();
+    assert_eq!(r.drives[3].al_status_code(), al_code::SYNCHRONIZATION);
+    assert!(r.drives[3].dc_difference_ns().abs() > 10_000);
+    assert_eq!(r.drives[4].al_state(), state::OP);
+}
+
+#[test]
 fn a_short_working_counter_is_an_error_and_the_next_exchange_recovers() {
     let ring = common::ring();
     let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");

@@ -149,7 +149,7 @@ impl Ring {
             }
         };
         for d in &mut self.drives {
-            d.check_watchdog(now_ns);
+            d.supervise(now_ns);
         }
         let reachable = self
             .cut_before

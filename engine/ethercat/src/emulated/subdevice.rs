@@ -44,6 +44,7 @@ pub mod al_code {
     pub const SM_WATCHDOG: u16 = 0x001B;
     pub const INVALID_OUTPUT_CONFIG: u16 = 0x001D;
     pub const INVALID_INPUT_CONFIG: u16 = 0x001E;
+    pub const SYNCHRONIZATION: u16 = 0x001A;
     pub const INVALID_DC_SYNC: u16 = 0x0030;
     pub const INVALID_SYNC_CYCLE: u16 = 0x0035;
     pub const INVALID_SYNC0_CYCLE: u16 = 0x0036;
@@ -128,6 +129,10 @@ pub struct SubDevice {
     /// Injected faults.
     pub faults: Faults,
 }
+
+/// A drive in OP, synchronised to SYNC0, whose clock is further than this from the reference's
+/// (register 0x092C) loses synchronisation: it drops to SAFE-OP with AL status code 0x001A (ns).
+pub const SYNC_TOLERANCE_NS: i64 = 10_000;
 
 /// Modes an AKD reports in 0x6502: pp, pv, tq, hm, ip, csp, csv, cst.
 pub const AKD_SUPPORTED_MODES: u32 = 0x0000_03ED;
@@ -254,11 +259,24 @@ impl SubDevice {
         self.mem[start..start + n].copy_from_slice(&buf);
     }
 
-    /// The process-data watchdog: in OP with SM2's watchdog trigger on, outputs must arrive within
-    /// the time of registers 0x0400/0x0420; otherwise the drive drops to SAFE-OP with AL status
-    /// code 0x001B and faults (0x603F = 0x8130).
-    pub(super) fn check_watchdog(&mut self, now_ns: u64) {
+    /// What the drive checks by itself while frames come or not: the process-data watchdog (in OP
+    /// with SM2's watchdog trigger on, outputs must arrive within the time of registers
+    /// 0x0400/0x0420; otherwise the drive drops to SAFE-OP with AL status code 0x001B and faults,
+    /// 0x603F = 0x8130), and the synchronisation to SYNC0 (a clock off the reference by more than
+    /// [`SYNC_TOLERANCE_NS`] drops it to SAFE-OP with 0x001A). Evaluated when a frame arrives,
+    /// which is the first time the MainDevice could see it.
+    pub(super) fn supervise(&mut self, now_ns: u64) {
         if self.al_state != state::OP {
+            return;
+        }
+        if self.register(0x0981, 1)[0] & 0x03 == 0x03
+            && self.dc_difference_ns().abs() > SYNC_TOLERANCE_NS
+        {
+            self.al_state = state::SAFE_OP;
+            self.al_error = true;
+            self.al_code = al_code::SYNCHRONIZATION;
+            self.last_outputs_ns = None;
+            self.sync_al_registers();
             return;
         }
         let Some(last) = self.last_outputs_ns else {
