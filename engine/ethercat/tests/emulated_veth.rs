@@ -1,0 +1,144 @@
+//! The transport's raw socket (`EthercatSegment::open`, ethercrab's Linux frame task) against the
+//! six emulated drives on the other end of a veth pair: the real socket path, no hardware. Needs
+//! root (CI runs as root) and `ip`; elsewhere it says why it did not run and passes.
+
+mod common;
+
+use std::process::Command;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use pnet_datalink::Channel;
+use sim_drive::cia402::{DriveState, Goal, next_controlword};
+use sim_drive::{ProcessImage, RxPdo};
+use sim_ethercat::emulated::state;
+use sim_ethercat::{EmulatedRing, EthercatSegment};
+
+/// A veth pair, deleted on drop.
+struct Veth {
+    master: String,
+    drives: String,
+}
+
+fn ip(args: &[&str]) -> Result<(), String> {
+    let out = Command::new("ip")
+        .args(args)
+        .output()
+        .map_err(|e| format!("ip: {e}"))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "ip {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&out.stderr).trim()
+        ))
+    }
+}
+
+impl Veth {
+    fn create() -> Result<Veth, String> {
+        let id = std::process::id() % 100_000;
+        let v = Veth {
+            master: format!("ecm{id}"),
+            drives: format!("ecs{id}"),
+        };
+        ip(&[
+            "link", "add", &v.master, "type", "veth", "peer", "name", &v.drives,
+        ])?;
+        ip(&["link", "set", &v.master, "up"])?;
+        ip(&["link", "set", &v.drives, "up"])?;
+        Ok(v)
+    }
+}
+
+impl Drop for Veth {
+    fn drop(&mut self) {
+        let _ = ip(&["link", "del", &self.master]);
+    }
+}
+
+/// The drives' end: every EtherCAT frame from the MainDevice through the ring and back.
+fn serve(ring: EmulatedRing, interface: &str, stop: Arc<AtomicBool>) -> Result<(), String> {
+    let iface = pnet_datalink::interfaces()
+        .into_iter()
+        .find(|i| i.name == interface)
+        .ok_or_else(|| format!("no interface {interface}"))?;
+    let cfg = pnet_datalink::Config {
+        read_timeout: Some(Duration::from_millis(10)),
+        ..Default::default()
+    };
+    let (mut tx, mut rx) = match pnet_datalink::channel(&iface, cfg) {
+        Ok(Channel::Ethernet(tx, rx)) => (tx, rx),
+        Ok(_) => return Err("not an Ethernet channel".into()),
+        Err(e) => return Err(format!("channel on {interface}: {e}")),
+    };
+    std::thread::spawn(move || {
+        while !stop.load(Ordering::Acquire) {
+            let Ok(frame) = rx.next() else { continue };
+            // EtherCAT from the MainDevice only: not our own answers coming back on the socket.
+            if frame.len() < 14 || frame[12..14] != [0x88, 0xA4] || frame[6] & 0x02 != 0 {
+                continue;
+            }
+            let mut buf = frame.to_vec();
+            if let Ok(true) = ring.lock().process(&mut buf) {
+                let _ = tx.send_to(&buf, None);
+            }
+        }
+    });
+    Ok(())
+}
+
+#[test]
+fn the_raw_socket_transport_brings_the_emulated_drives_up_over_a_veth_pair() {
+    let uid = Command::new("id").arg("-u").output();
+    if !uid.is_ok_and(|o| o.stdout.starts_with(b"0\n")) {
+        eprintln!("not root: the veth test needs CAP_NET_ADMIN and CAP_NET_RAW; skipped");
+        return;
+    }
+    let veth = match Veth::create() {
+        Ok(v) => v,
+        Err(e) => {
+            eprintln!("no veth pair ({e}); skipped");
+            return;
+        }
+    };
+    let ring = common::ring();
+    let stop = Arc::new(AtomicBool::new(false));
+    serve(ring.clone(), &veth.drives, stop.clone()).expect("drives' end");
+    let mut cfg = common::config();
+    cfg.interface = veth.master.clone();
+    let mut seg = EthercatSegment::open(&cfg).expect("bring-up over the raw socket");
+    assert_eq!(seg.drives.len(), 6);
+    assert_eq!(seg.interface, veth.master);
+    {
+        let r = ring.lock();
+        for d in &r.drives {
+            assert_eq!(d.al_state(), state::OP, "drive {}", d.number);
+            assert_eq!(d.downloads().len(), 22, "drive {}", d.number);
+        }
+    }
+    let mut tx = seg.read_only();
+    for _ in 0..10 {
+        let rx: [RxPdo; 6] = std::array::from_fn(|i| RxPdo {
+            controlword: next_controlword(
+                DriveState::from_statusword(tx[i].statusword),
+                Goal::Enabled,
+                false,
+            ),
+            mode: 10,
+            ..RxPdo::default()
+        });
+        tx = seg.exchange(&rx).expect("exchange over the raw socket");
+    }
+    assert!(
+        tx.iter()
+            .all(|t| DriveState::from_statusword(t.statusword) == DriveState::OperationEnabled),
+        "{tx:?}"
+    );
+    drop(seg);
+    stop.store(true, Ordering::Release);
+    assert!(ring.lock().refused.is_empty());
+    drop(veth);
+}
