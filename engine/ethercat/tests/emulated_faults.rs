@@ -312,6 +312,41 @@ fn malformed_frames_are_refused_with_a_reason_and_never_panic() {
         }
         let _ = ring.process_at(&mut g, 0);
     }
+    // Registers written with nonsense: a write mailbox configured past the end of the ESC's
+    // memory, then written to its end; FMMUs pointing anywhere; then process data.
+    let fpwr = |ado: u16, data: &[u8]| {
+        let mut f = vec![0xFF; 6];
+        f.extend_from_slice(&[0x10; 6]);
+        f.extend_from_slice(&[0x88, 0xA4]);
+        let len = (10 + data.len() + 2) as u16 | 0x1000;
+        f.extend_from_slice(&len.to_le_bytes());
+        // BWR: every drive takes it.
+        f.extend_from_slice(&[8, 0, 0, 0]);
+        f.extend_from_slice(&ado.to_le_bytes());
+        f.extend_from_slice(&(data.len() as u16).to_le_bytes());
+        f.extend_from_slice(&[0, 0]);
+        f.extend_from_slice(data);
+        f.extend_from_slice(&[0, 0]);
+        f
+    };
+    for (ado, data) in [
+        (
+            0x0800u16,
+            vec![0x00, 0x1F, 0x00, 0x04, 0x26, 0x00, 0x01, 0x00],
+        ),
+        (0x1FF0, vec![0xAB; 16]),
+        (
+            0x0600,
+            vec![0, 0, 0, 0, 0xFF, 0xFF, 0, 7, 0xF0, 0x1F, 0, 3, 1, 0, 0, 0],
+        ),
+        (0x0120, vec![0x08, 0x00]),
+    ] {
+        let mut f = fpwr(ado, &data);
+        assert_eq!(ring.process_at(&mut f, 0), Ok(true), "{ado:04X}");
+    }
+    let mut lrw = fpwr(0, &[0x55; 300]);
+    lrw[16] = 12;
+    assert_eq!(ring.process_at(&mut lrw, 0), Ok(true));
     assert!(!ring.refused.is_empty());
     assert!(
         ring.refused

@@ -45,7 +45,11 @@ fn mailbox_error(counter: u8, code: u16) -> Vec<u8> {
 impl SubDevice {
     /// The MainDevice wrote the last byte of the write mailbox: serve the request.
     pub(super) fn mailbox_received(&mut self, start: usize, len: usize) {
-        let request = self.mem[start..start + len].to_vec();
+        // SM0 as the MainDevice configured it; a buffer past the ESC's memory is cut at its end.
+        let end = (start + len).min(self.mem.len());
+        let Some(request) = self.mem.get(start..end).map(<[u8]>::to_vec) else {
+            return;
+        };
         let response = self.serve(&request);
         let inp = usize::from(sii::MBX_IN_ADDR);
         let n = usize::from(sii::MBX_LEN).min(self.mem.len() - inp);

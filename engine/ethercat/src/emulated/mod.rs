@@ -90,9 +90,14 @@ impl Ring {
         ring
     }
 
-    /// Drive `n` (1-6).
+    /// Drive `n` (1-6), for a test to inject faults or inspect it. Panics, naming `n`, for a drive
+    /// the segment does not have.
     pub fn drive(&mut self, n: usize) -> &mut SubDevice {
-        &mut self.drives[n.clamp(1, DRIVES) - 1]
+        assert!(
+            (1..=DRIVES).contains(&n),
+            "drive {n}: the emulated segment has drives 1 to {DRIVES}"
+        );
+        &mut self.drives[n - 1]
     }
 
     /// Starts (or restarts) recording every frame sent and every frame returned.
