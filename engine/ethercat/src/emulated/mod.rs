@@ -238,3 +238,140 @@ impl EmulatedRing {
         self.inner.lock().unwrap_or_else(PoisonError::into_inner)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::frame::tests::build;
+    use super::*;
+
+    struct Still;
+
+    impl EmulatedPlant for Still {
+        fn step(&mut self, _: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), String> {
+            Ok(([0.0; 6], [0.0; 6]))
+        }
+
+        fn read(&self) -> ([f64; 6], [f64; 6]) {
+            ([0.0; 6], [0.0; 6])
+        }
+    }
+
+    fn ring() -> Ring {
+        let scaling = Scaling {
+            force_constant_n_per_a: 75.0,
+            rated_current_a: 2.0,
+            m_per_count: 1e-7,
+            m_per_s_per_unit: 1e-7,
+        };
+        Ring::new(Box::new(Still), scaling)
+    }
+
+    /// Sends one datagram and returns (data, working counter, ADP) as they came back.
+    fn one(r: &mut Ring, code: u8, adp: u16, ado: u16, data: &[u8]) -> (Vec<u8>, u16, u16) {
+        let addr = u32::from(adp) | (u32::from(ado) << 16);
+        let mut f = build(&[(code, addr, data)]);
+        assert_eq!(r.process_at(&mut f, 1000), Ok(true));
+        let d = frame::datagrams(&f).expect("valid")[0];
+        (
+            f[d.data..d.data + d.len].to_vec(),
+            frame::wkc(&f, &d),
+            frame::adp(&f, &d),
+        )
+    }
+
+    const APRD: u8 = 1;
+    const APWR: u8 = 2;
+    const FPRD: u8 = 4;
+    const FPWR: u8 = 5;
+    const FPRW: u8 = 6;
+    const BRD: u8 = 7;
+    const BWR: u8 = 8;
+    const BRW: u8 = 9;
+    const FRMW: u8 = 14;
+
+    #[test]
+    fn working_counters_count_reads_once_writes_once_and_read_writes_three_times() {
+        let mut r = ring();
+        // Broadcasts reach all six; the ADP counts them.
+        let (d, wkc, adp) = one(&mut r, BRD, 0, 0x0000, &[0]);
+        assert_eq!((d[0], wkc, adp), (0x11, 6, 6));
+        assert_eq!(one(&mut r, BWR, 0, 0x0012, &[0, 0]).1, 6);
+        // Auto-increment: ADP -2 is the third drive.
+        let (_, wkc, adp) = one(&mut r, APWR, 0u16.wrapping_sub(2), 0x0010, &[0x03, 0x10]);
+        assert_eq!((wkc, adp), (1, 4));
+        assert_eq!(r.drives[2].register(0x0010, 2), &[0x03, 0x10]);
+        assert_eq!(r.drives[1].register(0x0010, 2), &[0, 0]);
+        let (d, wkc, _) = one(&mut r, APRD, 0u16.wrapping_sub(2), 0x0010, &[0, 0]);
+        assert_eq!((d, wkc), (vec![0x03, 0x10], 1));
+        // Configured address: only the drive with station address 0x1003.
+        assert_eq!(
+            one(&mut r, FPRD, 0x1003, 0x0130, &[0, 0]),
+            (vec![1, 0], 1, 0x1003)
+        );
+        assert_eq!(one(&mut r, FPRD, 0x1009, 0x0130, &[0, 0]).1, 0);
+        // A read-write: +1 for the read, +2 for the write; the old value comes back.
+        let (d, wkc, _) = one(&mut r, FPRW, 0x1003, 0x0012, &[0x34, 0x12]);
+        assert_eq!((d, wkc), (vec![0, 0], 3));
+        assert_eq!(r.drives[2].register(0x0012, 2), &[0x34, 0x12]);
+        assert_eq!(one(&mut r, BRW, 0, 0x0012, &[0, 0]).1, 18);
+        // FPWR to a register the master cannot write still counts (the ESC takes the access).
+        assert_eq!(one(&mut r, FPWR, 0x1003, 0x0000, &[0xFF]).1, 1);
+        assert_eq!(r.drives[2].register(0x0000, 1), &[0x11]);
+        // FRMW: the addressed drive reads, the five others write.
+        assert_eq!(one(&mut r, FRMW, 0x1003, 0x0910, &[0; 8]).1, 6);
+        // With SM1 a read mailbox, a read of it while empty is refused (no working counter).
+        let sm1 = [0x00, 0x1C, 0x00, 0x04, 0x22, 0x00, 0x01, 0x00];
+        assert_eq!(one(&mut r, FPWR, 0x1003, 0x0808, &sm1).1, 1);
+        let mut f = build(&[(FPRD, 0x1C00_1003, &[0; 4])]);
+        r.process_at(&mut f, 2000).expect("valid");
+        let d = frame::datagrams(&f).expect("valid")[0];
+        assert_eq!(frame::wkc(&f, &d), 0);
+    }
+
+    #[test]
+    fn a_state_the_drive_cannot_reach_from_its_own_is_refused_with_its_code_until_acknowledged() {
+        let mut r = ring();
+        // INIT to OP directly; then PRE-OP without mailbox sync managers.
+        one(&mut r, BWR, 0, 0x0120, &[0x08, 0x00]);
+        let (d, _, _) = one(&mut r, BRD, 0, 0x0130, &[0; 6]);
+        assert_eq!(d[0], 0x11, "INIT with the error flag");
+        assert_eq!(
+            &d[4..6],
+            &[0x11, 0x00],
+            "0x0011: invalid requested state change"
+        );
+        one(&mut r, BWR, 0, 0x0120, &[0x02, 0x00]);
+        assert_eq!(
+            r.drives[0].al_status_code(),
+            al_code::INVALID_MAILBOX_CONFIG
+        );
+        assert_eq!(r.drives[0].al_state(), state::INIT);
+        // Acknowledged: the error clears, the state stays.
+        one(&mut r, BWR, 0, 0x0120, &[0x11, 0x00]);
+        assert!(!r.drives[0].al_error());
+        assert_eq!(r.drives[0].al_status_code(), 0);
+        // Unknown states.
+        one(&mut r, BWR, 0, 0x0120, &[0x05, 0x00]);
+        assert_eq!(r.drives[5].al_status_code(), al_code::UNKNOWN_STATE);
+    }
+
+    #[test]
+    fn the_sii_interface_reads_the_eeprom_eight_bytes_at_a_time() {
+        let mut r = ring();
+        // Read request of word 0x0008 (vendor id), then the data register.
+        one(
+            &mut r,
+            BWR,
+            0,
+            0x0502,
+            &[0x00, 0x01, 0x08, 0x00, 0x00, 0x00],
+        );
+        let (d, wkc, _) = one(&mut r, BRD, 0, 0x0502, &[0; 2]);
+        assert_eq!(wkc, 6);
+        assert_eq!(d[1] & 0x80, 0, "not busy");
+        assert_eq!(d[0] & 0x40, 0x40, "8-byte reads");
+        let (d, _, _) = one(&mut r, APRD, 0, 0x0508, &[0; 8]);
+        assert_eq!(&d[0..4], &sii::VENDOR_KOLLMORGEN.to_le_bytes());
+        assert_eq!(&d[4..8], &sii::PRODUCT_AKD.to_le_bytes());
+    }
+}
