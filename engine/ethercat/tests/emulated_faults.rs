@@ -128,6 +128,33 @@ fn a_refused_state_change_names_the_drive_and_the_al_status_code() {
 }
 
 #[test]
+fn a_drive_refusing_pre_op_is_named_with_its_code() {
+    let ring = common::ring();
+    ring.lock().drive(3).faults.refuse_state =
+        Some((state::PRE_OP, al_code::INVALID_MAILBOX_CONFIG));
+    let e = EthercatSegment::open_emulated(&quick(), &ring)
+        .err()
+        .expect("refused");
+    assert!(
+        matches!(
+            e,
+            EthercatError::AlRefused {
+                drive: 3,
+                requested: "PRE-OP",
+                code: 0x0016,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        e.to_string()
+            .contains("drive 3 refused PRE-OP: it is in INIT"),
+        "{e}"
+    );
+}
+
+#[test]
 fn a_clock_that_drifts_beyond_the_tolerance_is_named() {
     let ring = common::ring();
     {
