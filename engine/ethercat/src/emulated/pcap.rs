@@ -69,7 +69,7 @@ pub enum PcapError {
     LinkType(u16),
 }
 
-/// Reads the packets of a pcapng file written by [`write`] (little endian, one interface).
+/// Reads the packets of a pcapng file written by [`write()`] (little endian, one interface).
 pub fn read(bytes: &[u8]) -> Result<Vec<Packet>, PcapError> {
     let mut at = 0;
     let mut out = Vec::new();
