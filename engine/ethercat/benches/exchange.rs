@@ -29,7 +29,7 @@ fn exchange(c: &mut Criterion) {
     let mut cfg = SegmentConfig::new("emulated", 0.5e-3);
     // Benchmark iterations come faster than the servo period; no watchdog trips between samples.
     cfg.watchdog_s = 5.0;
-    // The frame thread shares two cores with whatever else runs; a late wake-up is not a lost frame.
+    // The process shares two cores with whatever else runs; a late wake-up is not a lost frame.
     cfg.frame_timeout_s = 20e-3;
     let mut seg = match EthercatSegment::open_emulated(&cfg, &ring) {
         Ok(s) => s,
@@ -39,17 +39,24 @@ fn exchange(c: &mut Criterion) {
     c.bench_function("emulated segment: one cyclic exchange", |b| {
         b.iter(|| seg.exchange_now(&rx))
     });
-    // CPU time (both threads: the caller's and the frame thread's) per exchange, from the
+    // CPU time of the whole process (the caller's thread, which also runs the emulated drives, and
+    // async-io's timer thread, which ethercrab's frame timeouts wake) per exchange, from the
     // process's user and system time in /proc/self/stat (Linux; skipped elsewhere).
     let n = 20_000u32;
+    let mut failed = 0;
+    let mut first_error = None;
     if let Some(before) = cpu_s() {
         for _ in 0..n {
-            let _ = seg.exchange_now(&rx);
+            if let Err(e) = seg.exchange_now(&rx) {
+                failed += 1;
+                first_error.get_or_insert(e);
+            }
         }
         if let Some(after) = cpu_s() {
             println!(
-                "emulated segment: {:.1} us of CPU per exchange ({n} exchanges, both threads)",
-                (after - before) / f64::from(n) * 1e6
+                "emulated segment: {:.1} us of CPU per exchange ({n} exchanges, the whole process; {failed} failed{})",
+                (after - before) / f64::from(n) * 1e6,
+                first_error.map_or(String::new(), |e| format!(", the first: {e}"))
             );
         }
     }

@@ -101,8 +101,8 @@ pub struct EthercatSegment {
     pub drives: Vec<DriveInfo>,
     /// The interface, or `emulated` for the emulated segment.
     pub interface: String,
-    /// The frame thread of an emulated segment; dropped after the drives are taken down.
-    _link: Option<Link>,
+    /// The emulated segment's wire, pumped from within every exchange.
+    link: Option<Link>,
 }
 
 /// The servo cycle, the interpolation time and the watchdog ticks a configuration asks for, or the
@@ -149,17 +149,14 @@ impl EthercatSegment {
     ) -> Result<EthercatSegment, EthercatError> {
         rules(cfg)?;
         let (tx, rx, pdu_loop) = split_storage()?;
-        let link = Link::spawn(ring.clone(), tx, rx).map_err(|e| EthercatError::Bus {
-            step: "frame task",
-            message: e.to_string(),
-        })?;
+        let link = Link::new(ring.clone(), tx, rx);
         EthercatSegment::start(cfg, pdu_loop, Some(link), "emulated".into())
     }
 
     fn start(
         cfg: &SegmentConfig,
         pdu_loop: PduLoop<'static>,
-        link: Option<Link>,
+        mut link: Option<Link>,
         interface: String,
     ) -> Result<EthercatSegment, EthercatError> {
         let (cycle, interpolation, watchdog) = rules(cfg)?;
@@ -172,8 +169,10 @@ impl EthercatSegment {
             },
             MainDeviceConfig::default(),
         ));
-        let (group, drives, expected_wkc) =
-            pollster::block_on(bring_up(&maindevice, cfg, cycle, interpolation, watchdog))?;
+        let (group, drives, expected_wkc) = block_on(
+            link.as_mut(),
+            bring_up(&maindevice, cfg, cycle, interpolation, watchdog),
+        )?;
         Ok(EthercatSegment {
             maindevice,
             group: Some(group),
@@ -184,7 +183,7 @@ impl EthercatSegment {
             watchdog_cycles: (f64::from(watchdog) * WATCHDOG_TICK_S / cfg.period_s).ceil() as u32,
             drives,
             interface,
-            _link: link,
+            link,
         })
     }
 
@@ -200,7 +199,10 @@ impl EthercatSegment {
         {
             pack_rx(i + 1, &rx[i], &mut sd.outputs_raw_mut()).map_err(segment)?;
         }
-        let r = match pollster::block_on(self.group()?.tx_rx_dc(&self.maindevice)) {
+        let group = self.group.as_ref().ok_or_else(|| TransportError::Segment {
+            message: "the segment is shut down".into(),
+        })?;
+        let r = match block_on(self.link.as_mut(), group.tx_rx_dc(&self.maindevice)) {
             Ok(r) => r,
             Err(e) => {
                 self.missed += 1;
@@ -227,7 +229,10 @@ impl EthercatSegment {
             if not_op.is_empty() {
                 return Err(e);
             }
-            let names = pollster::block_on(describe_states(&self.maindevice, &not_op));
+            let names = block_on(
+                self.link.as_mut(),
+                describe_states(&self.maindevice, &not_op),
+            );
             return Err(TransportError::Segment {
                 message: format!("{e}: {names}"),
             });
@@ -270,11 +275,20 @@ impl Drop for EthercatSegment {
             return;
         };
         let md = &self.maindevice;
-        let _ = pollster::block_on(async {
+        let _ = block_on(self.link.as_mut(), async {
             let g = group.into_safe_op(md).await?;
             let g = g.into_pre_op(md).await?;
             g.into_init(md).await
         });
+    }
+}
+
+/// Drives `fut` to completion on this thread: through the emulated wire when there is one (its
+/// frames pumped from within the same poll), else with the frame task on its own thread.
+fn block_on<F: std::future::Future>(link: Option<&mut Link>, fut: F) -> F::Output {
+    match link {
+        Some(l) => l.block_on(fut),
+        None => pollster::block_on(fut),
     }
 }
 

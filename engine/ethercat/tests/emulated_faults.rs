@@ -220,6 +220,29 @@ fn a_clock_that_runs_away_in_op_drops_the_drive_to_safe_op_with_a_synchronisatio
 }
 
 #[test]
+fn a_pause_shorter_than_the_watchdog_keeps_the_drives_in_op_and_in_sync() {
+    let ring = common::ring();
+    let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");
+    enable(&mut seg);
+    // The locked clocks run at the reference's rate: 100 ms without frames moves none of them off
+    // (unlocked, drive 6's 35 ppm relative to drive 1 would be 3.5 us).
+    std::thread::sleep(Duration::from_millis(100));
+    for _ in 0..3 {
+        seg.exchange(&[RxPdo::default(); 6]).expect("still in OP");
+    }
+    let r = ring.lock();
+    for d in &r.drives {
+        assert_eq!(d.al_state(), state::OP, "drive {}", d.number);
+        assert!(
+            d.dc_difference_ns().abs() < 100,
+            "drive {}: {}",
+            d.number,
+            d.dc_difference_ns()
+        );
+    }
+}
+
+#[test]
 fn a_short_working_counter_is_an_error_and_the_next_exchange_recovers() {
     let ring = common::ring();
     let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");

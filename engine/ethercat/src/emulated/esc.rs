@@ -124,11 +124,7 @@ impl SubDevice {
     }
 
     fn local_time(&self, host_ns: u64) -> u64 {
-        let drift = (host_ns as f64 * self.clock.drift_ppm * 1e-6) as i64;
-        self.clock
-            .boot_ns
-            .wrapping_add(host_ns)
-            .wrapping_add_signed(drift)
+        self.clock.local_ns(host_ns)
     }
 
     fn system_time(&self, host_ns: u64) -> u64 {
@@ -315,6 +311,8 @@ impl SubDevice {
         }
         if overlaps(addr, len, DC_OFFSET, 8) {
             self.clock.correction_ns = 0;
+            self.clock.rebase(t.arrive_ns);
+            self.clock.locked_ppm = None;
         }
         if overlaps(addr, len, SM + 8, 8) {
             // Reconfiguring the read mailbox empties it.
@@ -382,6 +380,10 @@ impl SubDevice {
         self.mem[DC_DIFFERENCE..DC_DIFFERENCE + 4].copy_from_slice(&raw.to_le_bytes());
         if !self.clock.stuck {
             self.clock.correction_ns -= diff / 2;
+            if self.clock.locked_ppm.is_none() && diff.abs() < 1000 {
+                self.clock.rebase(t.arrive_ns);
+                self.clock.locked_ppm = Some(t.reference_ppm);
+            }
         }
     }
 

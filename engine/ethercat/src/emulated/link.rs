@@ -1,87 +1,86 @@
-//! The in-process wire between ethercrab and the emulated segment: a thread takes each frame the
-//! MainDevice queues (ethercrab's `PduTx`), passes it through the six drives and hands the frame
-//! that comes back to ethercrab (`PduRx`), as a NIC would. No socket, no privileges; the frames are
-//! the bytes a raw socket would carry.
+//! The in-process wire between ethercrab and the emulated segment. Whenever the MainDevice's
+//! future is polled, the frames it has queued (ethercrab's `PduTx`) are taken, passed through the
+//! six drives in ring order and handed back (`PduRx`) within the same poll, as a NIC would return
+//! them: no socket, no privileges, no second thread, and the frames are the bytes a raw socket
+//! would carry. A frame the drives lose or refuse never comes back, and ethercrab's own timeout
+//! reports it.
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::task::{Wake, Waker};
-use std::thread::{self, JoinHandle, Thread};
-use std::time::Duration;
+use std::future::Future;
+use std::pin::Pin;
+use std::task::{Context, Poll};
 
 use ethercrab::{PduRx, PduTx};
 
 use super::EmulatedRing;
 
-struct Unpark(Thread);
-
-impl Wake for Unpark {
-    fn wake(self: Arc<Self>) {
-        self.0.unpark();
-    }
-
-    fn wake_by_ref(self: &Arc<Self>) {
-        self.0.unpark();
-    }
-}
-
-/// The running frame thread; dropping it stops and joins the thread.
+/// ethercrab's frame queues connected to the emulated segment.
 pub struct Link {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    tx: PduTx<'static>,
+    rx: PduRx<'static>,
+    ring: EmulatedRing,
+    buf: Vec<u8>,
 }
 
 impl Link {
-    /// Starts the frame thread between ethercrab's frame queues and `ring`.
-    pub fn spawn(
-        ring: EmulatedRing,
-        mut tx: PduTx<'static>,
-        mut rx: PduRx<'static>,
-    ) -> std::io::Result<Link> {
-        let stop = Arc::new(AtomicBool::new(false));
-        let stop_thread = stop.clone();
-        let thread = thread::Builder::new()
-            .name("ethercat-emulated".into())
-            .spawn(move || {
-                let waker = Waker::from(Arc::new(Unpark(thread::current())));
-                let mut buf = Vec::with_capacity(1600);
-                while !stop_thread.load(Ordering::Acquire) && !tx.should_exit() {
-                    tx.replace_waker(&waker);
-                    let mut sent = false;
-                    while let Some(frame) = tx.next_sendable_frame() {
-                        sent = true;
-                        let ok = frame.send_blocking(|bytes| {
-                            buf.clear();
-                            buf.extend_from_slice(bytes);
-                            Ok(bytes.len())
-                        });
-                        if ok.is_err() {
-                            continue;
-                        }
-                        // A frame the drives refuse or lose never comes back: the MainDevice
-                        // times out, as on a wire. The reason is in `Ring::refused`.
-                        if let Ok(true) = ring.lock().process(&mut buf) {
-                            let _ = rx.receive_frame(&buf);
-                        }
-                    }
-                    if !sent {
-                        thread::park_timeout(Duration::from_millis(20));
-                    }
-                }
-            })?;
-        Ok(Link {
-            stop,
-            thread: Some(thread),
+    /// Connects ethercrab's frame queues to `ring`.
+    pub fn new(ring: EmulatedRing, tx: PduTx<'static>, rx: PduRx<'static>) -> Link {
+        Link {
+            tx,
+            rx,
+            ring,
+            buf: Vec::with_capacity(1600),
+        }
+    }
+
+    /// Passes every queued frame through the segment and returns the answers; true if there was one.
+    pub fn pump(&mut self) -> bool {
+        let mut any = false;
+        while let Some(frame) = self.tx.next_sendable_frame() {
+            any = true;
+            let buf = &mut self.buf;
+            let sent = frame.send_blocking(|bytes| {
+                buf.clear();
+                buf.extend_from_slice(bytes);
+                Ok(bytes.len())
+            });
+            if sent.is_err() {
+                continue;
+            }
+            // The reason of a refused frame is kept in `Ring::refused`.
+            if let Ok(true) = self.ring.lock().process(&mut self.buf) {
+                let _ = self.rx.receive_frame(&self.buf);
+            }
+        }
+        any
+    }
+
+    /// Runs `fut` to completion on this thread, pumping frames whenever it waits.
+    pub fn block_on<F: Future>(&mut self, fut: F) -> F::Output {
+        pollster::block_on(Pumped {
+            fut: Box::pin(fut),
+            link: self,
         })
     }
 }
 
-impl Drop for Link {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Release);
-        if let Some(t) = self.thread.take() {
-            t.thread().unpark();
-            let _ = t.join();
+struct Pumped<'a, F: Future> {
+    fut: Pin<Box<F>>,
+    link: &'a mut Link,
+}
+
+impl<F: Future> Future for Pumped<'_, F> {
+    type Output = F::Output;
+
+    fn poll(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<F::Output> {
+        loop {
+            if let Poll::Ready(v) = self.fut.as_mut().poll(cx) {
+                return Poll::Ready(v);
+            }
+            // Frames queued later wake this task, which pumps them on the next poll.
+            self.link.tx.replace_waker(cx.waker());
+            if !self.link.pump() {
+                return Poll::Pending;
+            }
         }
     }
 }

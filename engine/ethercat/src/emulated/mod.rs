@@ -10,8 +10,8 @@
 //! enabled drives command, and its encoders are the drives' positions; the inputs a frame reads are
 //! those latched after the previous frame's period, as on a rig.
 //!
-//! The segment is shared ([`EmulatedRing`]) between the frame thread that connects it to
-//! ethercrab ([`link`]) and a test that injects faults and inspects the drives. Captures of the
+//! The segment is shared ([`EmulatedRing`]) between the wire that connects it to ethercrab
+//! ([`link`], pumped from the MainDevice's own polls) and a test that injects faults and inspects the drives. Captures of the
 //! frames that crossed the wire are written as pcapng ([`pcap`]).
 
 pub mod al;
@@ -159,6 +159,7 @@ impl Ring {
         let reachable = self
             .cut_before
             .map_or(DRIVES, |c| c.clamp(1, DRIVES + 1) - 1);
+        let reference_ppm = self.drives[0].clock().drift_ppm;
         for (k, d) in self.drives[..reachable].iter_mut().enumerate() {
             let port1 = k + 1 < reachable;
             d.set_links(port1);
@@ -166,6 +167,7 @@ impl Ring {
                 arrive_ns: now_ns + k as u64 * HOP_NS,
                 back_ns: now_ns + (2 * (reachable - 1) - k) as u64 * HOP_NS,
                 port1,
+                reference_ppm,
             };
             for dg in &datagrams {
                 d.datagram(frame, dg, &t);
@@ -218,7 +220,7 @@ impl Ring {
     }
 }
 
-/// The emulated segment, shared between its frame thread and the test that drives it.
+/// The emulated segment, shared between its wire and the test that drives it.
 #[derive(Clone)]
 pub struct EmulatedRing {
     inner: Arc<Mutex<Ring>>,

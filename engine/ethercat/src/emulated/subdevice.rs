@@ -75,22 +75,51 @@ pub struct Faults {
     pub skip_process_data: u32,
 }
 
-/// The drive's local clock: it boots at its own time and runs at its own rate; writes of the
-/// system time steer it (the ESC's drift compensation), unless it is stuck.
+/// The drive's local clock: it boots at its own time and runs at its own rate. Writes of the
+/// system time steer it (the ESC's drift compensation): half the difference is corrected per write,
+/// and once the difference is under 1 us the clock runs at the reference's rate (an ideal rate
+/// compensation, so that a pause in the frames does not let it drift off). A stuck clock keeps its
+/// own rate and takes no correction.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Clock {
     /// Local time at the segment's start (ns).
     pub boot_ns: u64,
-    /// Rate error (parts per million).
+    /// Rate error (parts per million) while the clock is not locked to the reference.
     pub drift_ppm: f64,
     /// The drift compensation does not act (a fault: the clock runs away from the reference).
     pub stuck: bool,
     /// Correction the compensation applied (ns).
     pub(super) correction_ns: i64,
+    /// The reference's rate error (ppm) once locked to it.
+    pub(super) locked_ppm: Option<f64>,
+    /// The clock is piecewise linear from (host time, local time).
+    pub(super) base: (u64, u64),
+}
+
+impl Clock {
+    /// The rate (ppm) the clock runs at now.
+    fn rate_ppm(&self) -> f64 {
+        match self.locked_ppm {
+            Some(r) if !self.stuck => r,
+            _ => self.drift_ppm,
+        }
+    }
+
+    /// Local time (ns) at host time `host_ns` (ns since the segment started).
+    pub fn local_ns(&self, host_ns: u64) -> u64 {
+        let dt = host_ns as i64 - self.base.0 as i64;
+        let run = dt as f64 * (1.0 + self.rate_ppm() * 1e-6);
+        self.base.1.wrapping_add_signed(run as i64)
+    }
+
+    /// Starts a new linear piece at `host_ns` (before the rate changes).
+    pub(super) fn rebase(&mut self, host_ns: u64) {
+        self.base = (host_ns, self.local_ns(host_ns));
+    }
 }
 
 /// Times (ns since the segment started) of one frame at this drive.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Times {
     /// The frame reaches port 0.
     pub arrive_ns: u64,
@@ -98,6 +127,8 @@ pub struct Times {
     pub back_ns: u64,
     /// Whether port 1 has a link (a drive after this one).
     pub port1: bool,
+    /// The rate error (ppm) of the reference clock (drive 1), the rate a compensated clock locks to.
+    pub reference_ppm: f64,
 }
 
 /// One emulated AKD.
@@ -156,6 +187,8 @@ impl SubDevice {
                 drift_ppm: number as f64 * 7.0,
                 stuck: false,
                 correction_ns: 0,
+                locked_ppm: None,
+                base: (0, 10_000_000_000 + number as u64 * 700_000_000),
             },
             last_outputs_ns: None,
             outputs_written: false,
@@ -191,6 +224,11 @@ impl SubDevice {
     /// The drive's clock (for fault injection: drift, a stuck compensation).
     pub fn clock_mut(&mut self) -> &mut Clock {
         &mut self.clock
+    }
+
+    /// The drive's clock.
+    pub fn clock(&self) -> &Clock {
+        &self.clock
     }
 
     /// The SDO downloads it accepted, as (index, sub-index, bytes), in order.

@@ -58,7 +58,7 @@ pub fn ring() -> EmulatedRing {
 }
 
 /// A 0.5 ms cycle with a watchdog (200 ms) and a frame timeout (20 ms) long enough for a loaded CI
-/// machine with two cores, where the test thread or the frame thread can wait tens of ms for a core.
+/// machine with two cores, where the test thread can wait tens of ms for a core.
 pub fn config() -> SegmentConfig {
     let mut cfg = SegmentConfig::new("emulated", 0.5e-3);
     cfg.watchdog_s = 0.2;
