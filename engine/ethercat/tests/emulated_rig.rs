@@ -95,9 +95,9 @@ fn pid_on_the_rig_runs_through_the_wire_behind_the_supervisor() {
     // Both quantise the command to the same per mille. The wire adds one period of latency (a
     // frame reads inputs latched before its outputs act; the process image returns them after):
     // at the PID's 40 Hz that is 7 degrees of phase, and the RMS errors agree within the bound the
-    // adapter's own comparison with the direct simulation uses (measured: 0.242 to 0.245 um
-    // against 0.244; the rig also runs for the bring-up's process-data frames, a number that
-    // depends on timing).
+    // adapter's own comparison with the direct simulation uses (measured: 0.242 um against 0.244;
+    // the rig also runs for the bring-up's process-data frames, a number that can depend on
+    // timing).
     assert!((ra - rb).abs() < 0.05e-6, "{ra:e} vs {rb:e}");
     assert!(ring.lock().refused.is_empty());
     assert!(ring.lock().plant_error.is_none());
