@@ -243,6 +243,7 @@ impl EmulatedRing {
 
 #[cfg(test)]
 mod tests {
+    use super::dictionary::abort;
     use super::frame::tests::build;
     use super::*;
 
@@ -355,6 +356,68 @@ mod tests {
         // Unknown states.
         one(&mut r, BWR, 0, 0x0120, &[0x05, 0x00]);
         assert_eq!(r.drives[5].al_status_code(), al_code::UNKNOWN_STATE);
+    }
+
+    /// Writes a mailbox request to drive 1 and returns its response (the first 16 bytes).
+    fn mailbox(r: &mut Ring, request: &[u8]) -> Vec<u8> {
+        let mut m = vec![0u8; usize::from(sii::MBX_LEN)];
+        m[..request.len()].copy_from_slice(request);
+        assert_eq!(one(r, APWR, 0, sii::MBX_OUT_ADDR, &m).1, 1, "written");
+        let (status, _, _) = one(r, APRD, 0, 0x080D, &[0]);
+        assert_eq!(status[0] & 0x08, 0x08, "the read mailbox is full");
+        let (d, wkc, _) = one(r, APRD, 0, sii::MBX_IN_ADDR, &m);
+        assert_eq!(wkc, 1);
+        let (status, _, _) = one(r, APRD, 0, 0x080D, &[0]);
+        assert_eq!(status[0] & 0x08, 0, "read, so empty");
+        d[..16].to_vec()
+    }
+
+    #[test]
+    fn the_coe_mailbox_serves_sdo_uploads_and_downloads_and_aborts_bad_ones() {
+        let mut r = ring();
+        let sms = [
+            0x00, 0x18, 0x00, 0x04, 0x26, 0x00, 0x01, 0x00, 0x00, 0x1C, 0x00, 0x04, 0x22, 0x00,
+            0x01, 0x00,
+        ];
+        assert_eq!(one(&mut r, BWR, 0, 0x0800, &sms).1, 6);
+        one(&mut r, BWR, 0, 0x0120, &[0x02, 0x00]);
+        assert_eq!(r.drives[0].al_state(), state::PRE_OP);
+        let sdo = |ccs: u8, index: u16, sub: u8, data: [u8; 4]| {
+            let [lo, hi] = index.to_le_bytes();
+            vec![
+                10, 0, 0, 0, 0, 0x13, 0x00, 0x20, ccs, lo, hi, sub, data[0], data[1], data[2],
+                data[3],
+            ]
+        };
+        // Upload of 0x6075 (u32, 2000 mA): expedited, size indicated, 4 bytes.
+        let resp = mailbox(&mut r, &sdo(0x40, 0x6075, 0, [0; 4]));
+        assert_eq!(resp[5] & 0x0F, 0x03, "CoE");
+        assert_eq!(resp[7] >> 4, 0x03, "SDO response");
+        assert_eq!(resp[8], 0x43);
+        assert_eq!(&resp[12..16], &2000u32.to_le_bytes());
+        // Download of 0x6060 = 10 (one byte: size field 3).
+        let resp = mailbox(&mut r, &sdo(0x2F, 0x6060, 0, [10, 0, 0, 0]));
+        assert_eq!(resp[8], 0x60);
+        assert_eq!(r.drives[0].od.i32(0x6060, 0), 10);
+        // Aborts: a missing object, a read-only one, a wrong length; each with its code.
+        for (req, code) in [
+            (sdo(0x40, 0x2000, 0, [0; 4]), abort::NO_OBJECT),
+            (sdo(0x2B, 0x6041, 0, [0; 4]), abort::READ_ONLY),
+            (sdo(0x23, 0x6060, 0, [0; 4]), abort::LENGTH),
+            (sdo(0xE0, 0x6060, 0, [0; 4]), abort::COMMAND),
+        ] {
+            let resp = mailbox(&mut r, &req);
+            assert_eq!(resp[8], 0x80, "{req:02X?}");
+            assert_eq!(&resp[9..12], &req[9..12]);
+            assert_eq!(&resp[12..16], &code.to_le_bytes());
+        }
+        assert_eq!(r.drives[0].sdo_log.len(), 5);
+        // Not CoE: a mailbox error (type 0), unsupported protocol.
+        let mut eoe = sdo(0x40, 0x6075, 0, [0; 4]);
+        eoe[5] = 0x12;
+        let resp = mailbox(&mut r, &eoe);
+        assert_eq!(resp[5] & 0x0F, 0x00);
+        assert_eq!(&resp[6..10], &[0x01, 0x00, 0x02, 0x00]);
     }
 
     #[test]
