@@ -83,3 +83,11 @@ fn the_segment_comes_up_to_op_with_the_mapping_written_to_every_drive() {
         assert_eq!(d.al_state(), state::INIT, "drive {}", d.number);
     }
 }
+
+/// The segment (and the emulated one with its wire) can move to another thread.
+#[test]
+fn the_segment_is_send() {
+    fn send<T: Send>() {}
+    send::<EthercatSegment>();
+    send::<sim_ethercat::EmulatedRing>();
+}
