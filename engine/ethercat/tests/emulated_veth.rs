@@ -1,6 +1,7 @@
 //! The transport's raw socket (`EthercatSegment::open`, ethercrab's Linux frame task) against the
 //! six emulated drives on the other end of a veth pair: the real socket path, no hardware. Needs
-//! root (CI runs as root) and `ip`; elsewhere it says why it did not run and passes.
+//! root with CAP_NET_ADMIN and CAP_NET_RAW, and `ip`; without them it says why it did not run and
+//! passes. The pair is in the host's network namespace, named after the process id.
 
 mod common;
 
@@ -109,7 +110,16 @@ fn the_raw_socket_transport_brings_the_emulated_drives_up_over_a_veth_pair() {
     serve(ring.clone(), &veth.drives, stop.clone()).expect("drives' end");
     let mut cfg = common::config();
     cfg.interface = veth.master.clone();
-    let mut seg = EthercatSegment::open(&cfg).expect("bring-up over the raw socket");
+    let mut seg = match EthercatSegment::open(&cfg) {
+        Ok(s) => s,
+        // Root without CAP_NET_RAW (a container that drops it): nothing to test here.
+        Err(e @ sim_ethercat::EthercatError::Socket { .. }) => {
+            eprintln!("{e}; skipped");
+            stop.store(true, Ordering::Release);
+            return;
+        }
+        Err(e) => panic!("bring-up over the raw socket: {e}"),
+    };
     assert_eq!(seg.drives.len(), 6);
     assert_eq!(seg.interface, veth.master);
     {
