@@ -11,8 +11,8 @@
 //! those latched after the previous frame's period, as on a rig.
 //!
 //! The segment is shared ([`EmulatedRing`]) between the wire that connects it to ethercrab
-//! ([`link`], pumped from the MainDevice's own polls) and a test that injects faults and inspects the drives. Captures of the
-//! frames that crossed the wire are written as pcapng ([`pcap`]).
+//! ([`link`], pumped from the MainDevice's own polls) and a test that injects faults and inspects
+//! the drives. Captures of the frames that crossed the wire are written as pcapng ([`pcap`]).
 
 pub mod al;
 pub mod coe;

@@ -82,8 +82,6 @@ pub struct Faults {
 /// own rate and takes no correction.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Clock {
-    /// Local time at the segment's start (ns).
-    pub boot_ns: u64,
     /// Rate error (parts per million) while the clock is not locked to the reference.
     pub drift_ppm: f64,
     /// The drift compensation does not act (a fault: the clock runs away from the reference).
@@ -183,7 +181,6 @@ impl SubDevice {
             al_code: 0,
             mbx_in_full: false,
             clock: Clock {
-                boot_ns: 10_000_000_000 + number as u64 * 700_000_000,
                 drift_ppm: number as f64 * 7.0,
                 stuck: false,
                 correction_ns: 0,
