@@ -40,7 +40,9 @@ impl BackendArg {
 /// The rig's options of `sim run`.
 #[derive(clap::Args, Debug)]
 pub struct RigArgs {
-    /// With --backend ethercat: the network interface the drives hang off, e.g. eth0.
+    /// With --backend ethercat: the network interface the drives hang off, e.g. eth0; `emulated`
+    /// for six AKDs emulated at the frame level on the simulated rig (the whole rig path, gate
+    /// included, without hardware).
     #[arg(long, value_name = "IFACE")]
     pub interface: Option<String>,
     /// With --backend ethercat: enable the drives and run. Without it the run stops after its
@@ -137,6 +139,11 @@ fn margins_line(r: &GateRecord) -> String {
     )
 }
 
+/// The interface name that stands for the emulated segment: six AKDs emulated at the frame level
+/// (`sim_ethercat::emulated`) moving the simulated rig, reached through the same transport,
+/// adapter, supervisor and gate as the real drives; no hardware, no privileges.
+pub const EMULATED_INTERFACE: &str = "emulated";
+
 /// The rig run: checks, the gate, and with `--arm` the run itself.
 pub fn run(
     spec: &RunSpec,
@@ -159,7 +166,10 @@ pub fn run(
         spec.duration_s,
         1.0 / period_s,
     )?;
-    sim_ethercat::check_interface(interface)?;
+    let emulated = interface == EMULATED_INTERFACE;
+    if !emulated {
+        sim_ethercat::check_interface(interface)?;
+    }
     let inputs = gate.inputs(spec);
     let hash = gate_hash(&inputs);
     let segment_cfg = sim_ethercat::SegmentConfig::new(interface, period_s);
@@ -192,8 +202,13 @@ pub fn run(
         margins_line(&passed)
     );
     if !rig.arm {
+        let open = if emulated {
+            "bring up the emulated segment (six AKDs at the frame level on the simulated rig, no hardware)".to_string()
+        } else {
+            format!("open a raw socket on {interface}")
+        };
         say!(
-            "with --arm: open a raw socket on {interface}, bring six drives to OP (PDOs 0x1600/0x1A00, SYNC0 every {} us, drive watchdog {} ms), enable them in torque mode and run {} ticks behind the supervisor (soft stroke, speed {:.3} m/s, force {:.2} N, following error {} mm, model deviation {} N, deadline {} us, heartbeat {} us)",
+            "with --arm: {open}, bring six drives to OP (PDOs 0x1600/0x1A00, SYNC0 every {} us, drive watchdog {} ms), enable them in torque mode and run {} ticks behind the supervisor (soft stroke, speed {:.3} m/s, force {:.2} N, following error {} mm, model deviation {} N, deadline {} us, heartbeat {} us)",
             period_s * 1e6,
             segment_cfg.watchdog_s * 1e3,
             ((spec.hold_s + spec.duration_s) / period_s).round(),
@@ -236,9 +251,27 @@ fn armed_record(
     period_s: f64,
     segment_cfg: &sim_ethercat::SegmentConfig,
 ) -> Result<RunRecord> {
-    let segment = sim_ethercat::EthercatSegment::open(segment_cfg)?;
+    // Everything slow (checks, the controller's compilation) before the bring-up: the drives'
+    // watchdog expects cyclic frames within a few periods of OP.
+    let prepared = sim_lab::Prepared::new(spec, period_s)?;
     let scaling =
         sim_lab::emulated::akd_scaling(&spec.platform, spec.rig.instruments.encoder.resolution_m);
+    let segment = if segment_cfg.interface == EMULATED_INTERFACE {
+        // The simulated rig behind six drives emulated at the frame level: every frame the
+        // transport sends is processed as the AKDs would, and the drives move the rig.
+        let plan = spec.plan();
+        let rig = sim_plant::Rig::new(
+            &spec.platform,
+            &spec.rig,
+            &plan.start_pose(),
+            &nalgebra::Vector6::zeros(),
+        )?;
+        let ring = sim_ethercat::EmulatedRing::new(sim_lab::emulated::RigPlant(rig), scaling);
+        say!("EtherCAT segment: six AKDs emulated at the frame level on the simulated rig");
+        sim_ethercat::EthercatSegment::open_emulated(segment_cfg, &ring)?
+    } else {
+        sim_ethercat::EthercatSegment::open(segment_cfg)?
+    };
     for (i, d) in segment.drives.iter().enumerate() {
         // 1 mA of 0x6075 against the platform's rated current: the per-mille scaling must agree.
         if (d.rated_current_a - scaling.rated_current_a).abs() > 1e-3 {
@@ -264,7 +297,7 @@ fn armed_record(
     );
     let plan = std::sync::Arc::new(spec.plan());
     let mut b = Supervisor::new(drives, limits.clone(), Some(plan));
-    let record = sim_lab::run_on_backend(spec, &mut b)?;
+    let record = prepared.run(spec, &mut b)?;
     for t in &b.trips {
         say!("trip at t = {:.4} s: {:?}", t.time_s, t.reason);
     }
@@ -306,7 +339,9 @@ pub fn experiment(
             "--backend ethercat needs --interface IFACE, the port the drives hang off (e.g. eth0)"
         );
     };
-    sim_ethercat::check_interface(&interface)?;
+    if interface != EMULATED_INTERFACE {
+        sim_ethercat::check_interface(&interface)?;
+    }
     let mut refused = Vec::new();
     let mut period = None;
     for p in exp

@@ -21,4 +21,4 @@ pub mod run;
 pub use backend::SimBackend;
 pub use choice::ControllerChoice;
 pub use record::{RunRecord, Sample, Seen, SliderSummary, Summary};
-pub use run::{BackendChoice, LabError, RunSpec, run_motion, run_on_backend};
+pub use run::{BackendChoice, LabError, Prepared, RunSpec, run_motion, run_on_backend};

@@ -160,16 +160,56 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
 /// true pose: those columns are NaN (the interferometer and accelerometer are read by the lab's own
 /// acquisition).
 pub fn run_on_backend<B: Backend>(spec: &RunSpec, backend: &mut B) -> Result<RunRecord, LabError> {
-    let dt = backend.period_s();
-    let params = checked(spec, dt)?;
-    let plan = Arc::new(spec.plan());
-    let mut controller = spec.controller.build(&params, &plan, dt)?;
-    let steps = ((spec.hold_s + spec.duration_s) / dt).round() as usize;
-    let (samples, outcome) = drive_loop(backend, controller.as_mut(), &plan, steps, |_| {
-        Seen::unmeasured()
-    });
-    let name = backend.name().to_string();
-    Ok(record(spec, &params, dt, name, samples, outcome))
+    let prepared = Prepared::new(spec, backend.period_s())?;
+    prepared.run(spec, backend)
+}
+
+/// A run made ready for a back end: everything checked and the controller compiled, so that what
+/// takes time is done before a segment is brought up (a drive's watchdog expects the first cyclic
+/// frame within a few periods of bring-up, not after a script's compilation).
+pub struct Prepared {
+    params: sim_control::Params,
+    plan: Arc<Plan>,
+    controller: Box<dyn sim_control::Controller + Send>,
+    dt: f64,
+}
+
+impl Prepared {
+    /// Checks `spec` at servo period `dt` and builds its controller.
+    pub fn new(spec: &RunSpec, dt: f64) -> Result<Prepared, LabError> {
+        let params = checked(spec, dt)?;
+        let plan = Arc::new(spec.plan());
+        let controller = spec.controller.build(&params, &plan, dt)?;
+        Ok(Prepared {
+            params,
+            plan,
+            controller,
+            dt,
+        })
+    }
+
+    /// Runs on `backend` (whose period must be the one prepared for) and records it.
+    pub fn run<B: Backend>(
+        mut self,
+        spec: &RunSpec,
+        backend: &mut B,
+    ) -> Result<RunRecord, LabError> {
+        let dt = self.dt;
+        if (backend.period_s() - dt).abs() > 1e-12 {
+            return Err(LabError::Invalid {
+                what: "back end's servo period",
+                expected: "the period the run was prepared for",
+                found: format!("{} us against {} us", backend.period_s() * 1e6, dt * 1e6),
+            });
+        }
+        let steps = ((spec.hold_s + spec.duration_s) / dt).round() as usize;
+        let (samples, outcome) =
+            drive_loop(backend, self.controller.as_mut(), &self.plan, steps, |_| {
+                Seen::unmeasured()
+            });
+        let name = backend.name().to_string();
+        Ok(record(spec, &self.params, dt, name, samples, outcome))
+    }
 }
 
 /// The back end's own conditions at servo period `dt` (s): the emulated drives run only at the
