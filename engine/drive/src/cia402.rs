@@ -125,11 +125,12 @@ impl TorqueMode {
         }
     }
 
-    /// CST if the drive reports it in 0x6502 (bit 9), else profile torque (bit 2), else none.
+    /// CST if the drive reports it in 0x6502 (bit 9), else profile torque (bit 3; bit 2 is
+    /// profile velocity, CiA 402 object 0x6502), else none.
     pub fn choose(supported_modes: u32) -> Option<TorqueMode> {
         if supported_modes & (1 << 9) != 0 {
             Some(TorqueMode::CyclicSyncTorque)
-        } else if supported_modes & (1 << 2) != 0 {
+        } else if supported_modes & (1 << 3) != 0 {
             Some(TorqueMode::ProfileTorque)
         } else {
             None
@@ -171,10 +172,12 @@ mod tests {
     #[test]
     fn modes_prefer_cyclic_synchronous_torque() {
         assert_eq!(
-            TorqueMode::choose((1 << 9) | (1 << 2)),
+            TorqueMode::choose((1 << 9) | (1 << 3)),
             Some(TorqueMode::CyclicSyncTorque)
         );
-        assert_eq!(TorqueMode::choose(1 << 2), Some(TorqueMode::ProfileTorque));
+        assert_eq!(TorqueMode::choose(1 << 3), Some(TorqueMode::ProfileTorque));
+        // Bit 2 is profile velocity: no torque mode.
+        assert_eq!(TorqueMode::choose(1 << 2), None);
         assert_eq!(TorqueMode::choose(1 << 8), None);
     }
 }

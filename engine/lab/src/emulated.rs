@@ -52,8 +52,8 @@ pub fn emulated_drives(
         AdapterConfig {
             scaling,
             period_s,
-            // 0x6502: cyclic synchronous torque (bit 9) and profile torque (bit 2), as an AKD reports.
-            supported_modes: (1 << 9) | (1 << 2),
+            // 0x6502: cyclic synchronous torque (bit 9) and profile torque (bit 3), as an AKD reports.
+            supported_modes: (1 << 9) | (1 << 3),
         },
         "emulated EtherCAT drives",
     )
