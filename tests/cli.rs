@@ -540,3 +540,102 @@ fn the_emulated_segment_runs_the_rig_path_end_to_end() {
     }
     std::fs::remove_dir_all(&gate).expect("clean up");
 }
+
+/// `--emulated-fault`: each fault injected on the emulated wire from the command line trips the
+/// supervisor, names the drive (where the wire can tell) and the cause, ramps down and keeps the
+/// record up to then (timeseries.csv written). A scheduling gap can trip the heartbeat before the
+/// fault strikes (the emulated rig runs in real time); that stop is accepted only if it came
+/// before the injection. Misuse is refused with one line.
+#[test]
+fn faults_injected_on_the_emulated_wire_trip_and_name_the_drive() {
+    let gate = std::env::temp_dir().join(format!("sim-cli-gate-fault-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!("sim-cli-fault-out-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&gate);
+    let (gate_s, out_s) = (gate.display().to_string(), out.display().to_string());
+    let common = [
+        "run",
+        "--plant",
+        "reduced",
+        "--period",
+        "0.5ms",
+        "--duration",
+        "0.4s",
+        "--hold",
+        "0.2s",
+        "--gate",
+        &gate_s,
+    ];
+    let mut a = common.to_vec();
+    a.extend_from_slice(&["--backend", "emulated"]);
+    let (ok, o, e) = sim(&a);
+    assert!(ok, "{o}{e}");
+    for (fault, cause) in [
+        ("fault:5@0.05", "drive 5 is in fault, error code 0x7305"),
+        ("leave:4@0.05", "drive 4 does not answer"),
+        ("short-wkc:3@0.05", "working counter 15, expected 18"),
+        (
+            "drift:2@0.05",
+            "drive 2 in SAFE-OP with AL status code 0x001a",
+        ),
+        ("lost-frame@0.05", "no process data"),
+        ("sdo-abort:5", "drive 5: SDO download of 0x1C12:00 failed"),
+    ] {
+        let _ = std::fs::remove_dir_all(&out);
+        let mut a = common.to_vec();
+        a.extend_from_slice(&[
+            "--backend",
+            "ethercat",
+            "--interface",
+            "emulated",
+            "--arm",
+            "--emulated-fault",
+            fault,
+            "--out",
+            &out_s,
+        ]);
+        let (ok, o, e) = sim(&a);
+        assert!(!ok, "{fault}: the run did not stop: {o}");
+        if fault.starts_with("sdo-abort") {
+            assert!(e.contains(cause) && e.contains("aborted"), "{fault}: {e}");
+            continue;
+        }
+        let early = e.contains("tripped (Heartbeat") && !o.contains("injected on the wire");
+        if early {
+            eprintln!("{fault}: a scheduling gap tripped the heartbeat before the fault: {e}");
+            continue;
+        }
+        assert!(
+            o.contains("injected on the wire") && e.contains(cause) && e.contains("ramped to zero"),
+            "{fault}: {o}{e}"
+        );
+        assert!(
+            out.join("timeseries.csv").exists(),
+            "{fault}: no record kept"
+        );
+    }
+    let mut a = common.to_vec();
+    a.extend_from_slice(&[
+        "--backend",
+        "emulated",
+        "--emulated-fault",
+        "lost-frame@0.1",
+    ]);
+    let (ok, _, e) = sim(&a);
+    assert!(!ok && e.contains("--emulated-fault goes only with"), "{e}");
+    let mut a = common.to_vec();
+    a.extend_from_slice(&[
+        "--backend",
+        "ethercat",
+        "--interface",
+        "emulated",
+        "--emulated-fault",
+        "leave:9@1",
+    ]);
+    let (ok, _, e) = sim(&a);
+    assert!(
+        !ok && e.contains("drive `9`") && e.lines().count() == 1,
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&gate);
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -53,12 +53,122 @@ pub struct RigArgs {
     /// only with a passed record of the same hash.
     #[arg(long, value_name = "DIR", default_value = "gate")]
     pub gate: PathBuf,
+    /// With --interface emulated: a fault on the wire, KIND[:DRIVE][@SECONDS] (repeatable):
+    /// lost-frame@T, short-wkc:D@T (drive D's process data not answered), leave:D@T (the cable
+    /// cut before drive D), fault:D@T (drive D in FAULT, 0x603F = 0x7305), drift:D@T (drive D's
+    /// clock runs away), sdo-abort:D (drive D aborts the mapping's first download at bring-up).
+    /// T is seconds of run time, hold included.
+    #[arg(long = "emulated-fault", value_name = "SPEC")]
+    pub emulated_faults: Vec<String>,
+}
+
+/// The error code (0x603F) a drive put in FAULT by `--emulated-fault fault:D@T` reports:
+/// CiA 402's 0x7305, incremental sensor 1 fault.
+const INJECTED_FAULT_CODE: u16 = 0x7305;
+
+/// A fault on the emulated wire, from `--emulated-fault`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum WireFault {
+    LostFrame,
+    ShortWorkingCounter(usize),
+    Leave(usize),
+    DriveFault(usize),
+    Drift(usize),
+    SdoAbort(usize),
+}
+
+/// A fault and when it strikes (s of run time; None: at bring-up).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimedFault {
+    pub fault: WireFault,
+    pub at_s: Option<f64>,
+}
+
+impl TimedFault {
+    /// Parses KIND[:DRIVE][@SECONDS]; the error says what is expected.
+    pub fn parse(spec: &str) -> Result<TimedFault, String> {
+        let usage = "expected KIND[:DRIVE][@SECONDS] with KIND one of lost-frame, short-wkc, leave, fault, drift (each @SECONDS) or sdo-abort (at bring-up), DRIVE 1-6";
+        let (head, at) = match spec.split_once('@') {
+            Some((h, t)) => {
+                let t: f64 = t
+                    .trim_end_matches('s')
+                    .parse()
+                    .map_err(|_| format!("--emulated-fault {spec}: time `{t}`: {usage}"))?;
+                if !(t.is_finite() && t >= 0.0) {
+                    return Err(format!(
+                        "--emulated-fault {spec}: the time must be 0 s or later"
+                    ));
+                }
+                (h, Some(t))
+            }
+            None => (spec, None),
+        };
+        let (kind, drive) = match head.split_once(':') {
+            Some((k, d)) => {
+                let d: usize = d
+                    .parse()
+                    .ok()
+                    .filter(|d| (1..=6).contains(d))
+                    .ok_or_else(|| format!("--emulated-fault {spec}: drive `{d}`: {usage}"))?;
+                (k, Some(d))
+            }
+            None => (head, None),
+        };
+        let need = |d: Option<usize>| {
+            d.ok_or_else(|| format!("--emulated-fault {spec}: {kind} needs a drive: {usage}"))
+        };
+        let fault = match kind {
+            "lost-frame" => WireFault::LostFrame,
+            "short-wkc" => WireFault::ShortWorkingCounter(need(drive)?),
+            "leave" => WireFault::Leave(need(drive)?),
+            "fault" => WireFault::DriveFault(need(drive)?),
+            "drift" => WireFault::Drift(need(drive)?),
+            "sdo-abort" => WireFault::SdoAbort(need(drive)?),
+            _ => return Err(format!("--emulated-fault {spec}: kind `{kind}`: {usage}")),
+        };
+        match (fault, at) {
+            (WireFault::SdoAbort(_), Some(_)) => Err(format!(
+                "--emulated-fault {spec}: sdo-abort strikes at bring-up, without @SECONDS"
+            )),
+            (WireFault::SdoAbort(_), None) => Ok(TimedFault { fault, at_s: None }),
+            (_, None) => Err(format!("--emulated-fault {spec}: when? {usage}")),
+            (_, at) => Ok(TimedFault { fault, at_s: at }),
+        }
+    }
+
+    /// Applies the fault to the emulated segment now.
+    fn apply(&self, ring: &mut sim_ethercat::emulated::Ring) {
+        match self.fault {
+            WireFault::LostFrame => ring.lose_frames += 1,
+            WireFault::ShortWorkingCounter(d) => ring.drive(d).faults.skip_process_data += 1,
+            WireFault::Leave(d) => ring.cut_before = Some(d),
+            WireFault::DriveFault(d) => ring.drive(d).drive.fault(INJECTED_FAULT_CODE),
+            WireFault::Drift(d) => {
+                let c = ring.drive(d).clock_mut();
+                c.stuck = true;
+                c.drift_ppm = 5000.0;
+            }
+            WireFault::SdoAbort(d) => {
+                ring.drive(d).faults.sdo_abort = Some((0x1C12, 0, 0x0800_0021));
+            }
+        }
+    }
 }
 
 impl RigArgs {
     /// Refuses `--arm` and `--interface` on a run that does not go to the rig: silently accepted,
     /// they let a user believe the drives were armed, or that a dry run reached them.
     pub fn refuse_off_rig(&self, on_rig: bool) -> anyhow::Result<()> {
+        if !self.emulated_faults.is_empty()
+            && (!on_rig || self.interface.as_deref() != Some(EMULATED_INTERFACE))
+        {
+            anyhow::bail!(
+                "--emulated-fault goes only with --backend ethercat --interface {EMULATED_INTERFACE} (a fault injected into the emulated wire)"
+            );
+        }
+        for f in &self.emulated_faults {
+            TimedFault::parse(f).map_err(|e| anyhow::anyhow!(e))?;
+        }
         if on_rig {
             return Ok(());
         }
@@ -87,10 +197,12 @@ pub fn simulation_command(args: &[String]) -> String {
     while let Some(a) = it.next() {
         match a.as_str() {
             "--arm" => {}
-            "--interface" | "--backend" => {
+            "--interface" | "--backend" | "--emulated-fault" => {
                 it.next();
             }
-            _ if a.starts_with("--interface=") || a.starts_with("--backend=") => {}
+            _ if a.starts_with("--interface=")
+                || a.starts_with("--backend=")
+                || a.starts_with("--emulated-fault=") => {}
             _ => out.push(a.clone()),
         }
     }
@@ -221,7 +333,12 @@ pub fn run(
         );
         return Ok(());
     }
-    armed(spec, &gate, &segment_cfg, out)
+    let faults = rig
+        .emulated_faults
+        .iter()
+        .map(|f| TimedFault::parse(f).map_err(|e| anyhow::anyhow!(e)))
+        .collect::<Result<Vec<_>>>()?;
+    armed(spec, &gate, &segment_cfg, &faults, out)
 }
 
 /// Brings the segment up, checks the drives' rated current against the platform's scaling, and
@@ -230,9 +347,10 @@ fn armed(
     spec: &RunSpec,
     gate: &SpecGate,
     segment_cfg: &sim_ethercat::SegmentConfig,
+    faults: &[TimedFault],
     out: &crate::run::Outputs,
 ) -> Result<()> {
-    let record = armed_record(spec, &gate.limits, gate.servo_period_s, segment_cfg)?;
+    let record = armed_record(spec, &gate.limits, gate.servo_period_s, segment_cfg, faults)?;
     crate::run::print_sliders(&record.summary.sliders);
     crate::run::write_outputs(&record, spec, out)?;
     if let Some(e) = &record.summary.error {
@@ -250,12 +368,14 @@ fn armed_record(
     limits: &sim_drive::Limits,
     period_s: f64,
     segment_cfg: &sim_ethercat::SegmentConfig,
+    faults: &[TimedFault],
 ) -> Result<RunRecord> {
     // Everything slow (checks, the controller's compilation) before the bring-up: the drives'
     // watchdog expects cyclic frames within a few periods of OP.
     let prepared = sim_lab::Prepared::new(spec, period_s)?;
     let scaling =
         sim_lab::emulated::akd_scaling(&spec.platform, spec.rig.instruments.encoder.resolution_m);
+    let mut emulated_ring = None;
     let segment = if segment_cfg.interface == EMULATED_INTERFACE {
         // The simulated rig behind six drives emulated at the frame level: every frame the
         // transport sends is processed as the AKDs would, and the drives move the rig.
@@ -268,7 +388,12 @@ fn armed_record(
         )?;
         let ring = sim_ethercat::EmulatedRing::new(sim_lab::emulated::RigPlant(rig), scaling);
         say!("EtherCAT segment: six AKDs emulated at the frame level on the simulated rig");
-        sim_ethercat::EthercatSegment::open_emulated(segment_cfg, &ring)?
+        for f in faults.iter().filter(|f| f.at_s.is_none()) {
+            f.apply(&mut ring.lock());
+        }
+        let segment = sim_ethercat::EthercatSegment::open_emulated(segment_cfg, &ring)?;
+        emulated_ring = Some(ring);
+        segment
     } else {
         sim_ethercat::EthercatSegment::open(segment_cfg)?
     };
@@ -297,7 +422,45 @@ fn armed_record(
     );
     let plan = std::sync::Arc::new(spec.plan());
     let mut b = Supervisor::new(drives, limits.clone(), Some(plan));
-    let record = prepared.run(spec, &mut b)?;
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let record = std::thread::scope(|scope| {
+        if let Some(ring) = &emulated_ring {
+            // The timed faults strike at their run time on the wall clock: the emulated segment
+            // runs in real time, one cycle per period.
+            let mut timed: Vec<TimedFault> = faults
+                .iter()
+                .filter(|f| f.at_s.is_some())
+                .copied()
+                .collect();
+            timed.sort_by(|a, b| {
+                a.at_s
+                    .partial_cmp(&b.at_s)
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            });
+            let stop = &stop;
+            scope.spawn(move || {
+                let start = std::time::Instant::now();
+                for f in timed {
+                    let at = std::time::Duration::from_secs_f64(f.at_s.unwrap_or(0.0));
+                    while start.elapsed() < at {
+                        if stop.load(std::sync::atomic::Ordering::Acquire) {
+                            return;
+                        }
+                        std::thread::sleep(std::time::Duration::from_millis(1));
+                    }
+                    say!(
+                        "injected on the wire at t = {:.3} s: {:?}",
+                        start.elapsed().as_secs_f64(),
+                        f.fault
+                    );
+                    f.apply(&mut ring.lock());
+                }
+            });
+        }
+        let r = prepared.run(spec, &mut b);
+        stop.store(true, std::sync::atomic::Ordering::Release);
+        r
+    })?;
     for t in &b.trips {
         say!("trip at t = {:.4} s: {:?}", t.time_s, t.reason);
     }
@@ -389,9 +552,14 @@ pub fn experiment(
         return Ok(None);
     }
     let cfg = sim_ethercat::SegmentConfig::new(&interface, period_s);
+    let faults = rig
+        .emulated_faults
+        .iter()
+        .map(|f| TimedFault::parse(f).map_err(|e| anyhow::anyhow!(e)))
+        .collect::<Result<Vec<_>>>()?;
     let runner = move |spec: &RunSpec| -> Result<RunRecord, String> {
         let limits = sim_lab::gate::rig_limits(&spec.platform, period_s);
-        armed_record(spec, &limits, period_s, &cfg).map_err(|e| format!("{e:#}"))
+        armed_record(spec, &limits, period_s, &cfg, &faults).map_err(|e| format!("{e:#}"))
     };
     Ok(Some(Box::new(runner)))
 }
