@@ -599,7 +599,18 @@ fn faults_injected_on_the_emulated_wire_trip_and_name_the_drive() {
             assert!(e.contains(cause) && e.contains("aborted"), "{fault}: {e}");
             continue;
         }
-        let early = e.contains("tripped (Heartbeat") && !o.contains("injected on the wire");
+        // A heartbeat trip before the fault's 0.05 s (the injector may still print afterwards).
+        let heartbeat_at = o
+            .lines()
+            .find(|l| l.starts_with("trip at t = ") && l.contains("Heartbeat"))
+            .and_then(|l| {
+                l["trip at t = ".len()..]
+                    .split(' ')
+                    .next()?
+                    .parse::<f64>()
+                    .ok()
+            });
+        let early = heartbeat_at.is_some_and(|t| t < 0.05);
         if early {
             eprintln!("{fault}: a scheduling gap tripped the heartbeat before the fault: {e}");
             continue;
