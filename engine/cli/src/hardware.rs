@@ -256,6 +256,18 @@ fn margins_line(r: &GateRecord) -> String {
 /// adapter, supervisor and gate as the real drives; no hardware, no privileges.
 pub const EMULATED_INTERFACE: &str = "emulated";
 
+/// The transport's settings for `interface`. On the emulated segment the frame timeout is 50 ms
+/// instead of 2 ms: its frames are answered within the poll that sends them, so the timeout only
+/// has the host's scheduling to absorb (a loaded machine stalled the bring-up past 2 ms); the
+/// drives' watchdog and the supervisor's real-time checks stay the rig's.
+fn segment_config(interface: &str, period_s: f64) -> sim_ethercat::SegmentConfig {
+    let mut cfg = sim_ethercat::SegmentConfig::new(interface, period_s);
+    if interface == EMULATED_INTERFACE {
+        cfg.frame_timeout_s = 50e-3;
+    }
+    cfg
+}
+
 /// The rig run: checks, the gate, and with `--arm` the run itself.
 pub fn run(
     spec: &RunSpec,
@@ -284,7 +296,7 @@ pub fn run(
     }
     let inputs = gate.inputs(spec);
     let hash = gate_hash(&inputs);
-    let segment_cfg = sim_ethercat::SegmentConfig::new(interface, period_s);
+    let segment_cfg = segment_config(interface, period_s);
     let mode = if rig.arm {
         "armed"
     } else {
@@ -551,7 +563,7 @@ pub fn experiment(
         );
         return Ok(None);
     }
-    let cfg = sim_ethercat::SegmentConfig::new(&interface, period_s);
+    let cfg = segment_config(&interface, period_s);
     let faults = rig
         .emulated_faults
         .iter()
