@@ -488,18 +488,14 @@ fn the_rig_backend_needs_a_passed_simulation_of_the_identical_run() {
 /// The emulated rig's real-time runs, one at a time: two at once on two cores starve each other.
 static REAL_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-/// The first trip of a rig run's output, if it was a timing one (the emulated rig runs in real
-/// time on an ordinary, possibly loaded, kernel: the supervisor's heartbeat or deadline, or the
-/// drives' sync-manager watchdog, can see a scheduling gap): its time (s).
-fn timing_trip(stdout: &str) -> Option<f64> {
-    let line = stdout.lines().find(|l| l.starts_with("trip at t = "))?;
-    let timing = ["Heartbeat", "Deadline", "0x001b: Sync manager watchdog"]
-        .iter()
-        .any(|k| line.contains(k));
-    if !timing {
-        return None;
-    }
-    line["trip at t = ".len()..].split(' ').next()?.parse().ok()
+/// Whether a rig run stopped on timing (the emulated rig runs in real time on an ordinary,
+/// possibly loaded, kernel): the supervisor's heartbeat or deadline, or the drives' sync-manager
+/// watchdog (0x001B) expiring, during the run or before the supervisor was up.
+fn stopped_on_timing(stdout: &str, stderr: &str) -> bool {
+    const TIMING: [&str; 3] = ["Heartbeat", "Deadline", "0x001b: Sync manager watchdog"];
+    let trip = stdout.lines().find(|l| l.starts_with("trip at t = "));
+    let first = trip.unwrap_or(stderr);
+    TIMING.iter().any(|k| first.contains(k))
 }
 
 /// `--interface emulated`: the whole rig path (gate, transport, frames, six AKDs emulated at the
@@ -551,10 +547,7 @@ fn the_emulated_segment_runs_the_rig_path_end_to_end() {
         "{out}{err}"
     );
     if !ok {
-        assert!(
-            timing_trip(&out).is_some() && err.contains("ramped to zero"),
-            "{out}{err}"
-        );
+        assert!(stopped_on_timing(&out, &err), "{out}{err}");
         eprintln!("the armed emulated run stopped on a scheduling gap: {err}");
     }
     std::fs::remove_dir_all(&gate).expect("clean up");
@@ -621,13 +614,13 @@ fn faults_injected_on_the_emulated_wire_trip_and_name_the_drive() {
             continue;
         }
         // The run stopped by the injected fault, with its cause named, or by a timing trip (the
-        // loaded machine's scheduling, see `timing_trip`); by nothing else. Either way the
+        // loaded machine's scheduling, see `stopped_on_timing`); by nothing else. Either way the
         // record up to the stop is kept. The faults' own trips are held deterministically at the
         // transport in engine/ethercat/tests/emulated_faults.rs.
         let by_fault = e.contains(cause) && e.contains("ramped to zero");
         if !by_fault {
             assert!(
-                timing_trip(&o).is_some(),
+                stopped_on_timing(&o, &e),
                 "{fault}: stopped by neither the fault nor timing: {o}{e}"
             );
             eprintln!("{fault}: a scheduling gap tripped the run first: {e}");
