@@ -156,6 +156,14 @@ impl TimedFault {
 }
 
 impl RigArgs {
+    /// The `--emulated-fault` options, parsed; the first bad one is the error.
+    pub fn faults(&self) -> anyhow::Result<Vec<TimedFault>> {
+        self.emulated_faults
+            .iter()
+            .map(|f| TimedFault::parse(f).map_err(|e| anyhow::anyhow!(e)))
+            .collect()
+    }
+
     /// Refuses `--arm` and `--interface` on a run that does not go to the rig: silently accepted,
     /// they let a user believe the drives were armed, or that a dry run reached them.
     pub fn refuse_off_rig(&self, on_rig: bool) -> anyhow::Result<()> {
@@ -166,9 +174,7 @@ impl RigArgs {
                 "--emulated-fault goes only with --backend ethercat --interface {EMULATED_INTERFACE} (a fault injected into the emulated wire)"
             );
         }
-        for f in &self.emulated_faults {
-            TimedFault::parse(f).map_err(|e| anyhow::anyhow!(e))?;
-        }
+        self.faults()?;
         if on_rig {
             return Ok(());
         }
@@ -345,11 +351,7 @@ pub fn run(
         );
         return Ok(());
     }
-    let faults = rig
-        .emulated_faults
-        .iter()
-        .map(|f| TimedFault::parse(f).map_err(|e| anyhow::anyhow!(e)))
-        .collect::<Result<Vec<_>>>()?;
+    let faults = rig.faults()?;
     armed(spec, &gate, &segment_cfg, &faults, out)
 }
 
@@ -564,11 +566,7 @@ pub fn experiment(
         return Ok(None);
     }
     let cfg = segment_config(&interface, period_s);
-    let faults = rig
-        .emulated_faults
-        .iter()
-        .map(|f| TimedFault::parse(f).map_err(|e| anyhow::anyhow!(e)))
-        .collect::<Result<Vec<_>>>()?;
+    let faults = rig.faults()?;
     let runner = move |spec: &RunSpec| -> Result<RunRecord, String> {
         let limits = sim_lab::gate::rig_limits(&spec.platform, period_s);
         armed_record(spec, &limits, period_s, &cfg, &faults).map_err(|e| format!("{e:#}"))

@@ -30,19 +30,10 @@ fn calibration_point(c: &mut Criterion) {
     });
     let cal = calibration::calibrate(&spec, &record, 0, 0.5, 1000).expect("calibrates");
     let sources = &spec.rig.machine.measurement;
-    let noise = budget::Noise {
-        voltage_v: 20e-6,
-        displacement_m: 5e-12,
-        ground_level: sources.ground_noise_level,
-    };
+    let noise = calibration::noise(&spec);
     let inputs = budget::inputs(sources, &cal.observation, &noise);
-    let model = budget::Model {
-        obs: &cal.observation,
-        n_lab: 1.00027,
-        wavelength_m: 632.8e-9,
-        reference_temperature_c: sources.reference_temperature_c,
-        frame: sources.frame.is_some(),
-    };
+    let wavelength_m = spec.rig.instruments.interferometer.wavelength_m;
+    let model = budget::Model::for_laboratory(&cal.observation, sources, wavelength_m);
     g.bench_function("GUM and Monte Carlo alone, 1000 trials", |b| {
         b.iter(|| black_box(budget::evaluate(&model, &inputs, 1000, 1)))
     });

@@ -6,13 +6,11 @@
 
 use nalgebra::Matrix3;
 use sim_lab::calibration::{
-    self, Model, Noise, Observation, Setup, Signals, World, budget, observe, world,
+    self, Model, Observation, Setup, Signals, World, budget, observe, world,
 };
 use sim_lab::experiment::Experiment;
 use sim_lab::{RunRecord, RunSpec, run_motion};
-use sim_plant::as_built::measurement::air_refractive_index;
 use sim_plant::as_built::{Frame, MeasurementSources, Quantity};
-use sim_plant::instruments::Butterworth2;
 
 /// One calibration point on the reduced plant (the shipped declaration, shortened to one point).
 fn point(rig: &str, axis: &str, f: f64, amplitude_mm: f64, extra: &[&str]) -> (RunSpec, RunRecord) {
@@ -48,18 +46,10 @@ struct Lab {
 fn lab(spec: RunSpec, record: &RunRecord) -> Lab {
     let sine = &spec.motion.sines[0];
     let (ideal, from) = calibration::signals(&spec, record, sine.freq_hz).expect("signals");
-    let acc = &spec.rig.instruments.accelerometer;
-    let s = acc.sensitivity_mv_per_m_s2;
-    let main = sine.axis.index();
-    let filter = Butterworth2::new(acc.cutoff_hz, spec.rig.settings.rapier.dt_s);
-    let truth = s[main][main] * 1e-3 * filter.discrete_response(sine.freq_hz).norm();
-    let setup = Setup {
-        sensor_v_per_m_s2: Matrix3::from_fn(|r, c| s[r][c] * 1e-3),
-        filter,
-        main,
-        wavelength_m: spec.rig.instruments.interferometer.wavelength_m,
-        gravity_m_s2: spec.platform.gravity_m_per_s2.norm(),
-    };
+    let setup = Setup::for_run(&spec, sine.axis.index());
+    let main = setup.main;
+    let s = spec.rig.instruments.accelerometer.sensitivity_mv_per_m_s2;
+    let truth = s[main][main] * 1e-3 * setup.filter.discrete_response(sine.freq_hz).norm();
     Lab {
         ideal,
         from,
@@ -85,29 +75,7 @@ impl Lab {
     }
 
     fn model<'a>(&self, obs: &'a Observation, sources: &MeasurementSources) -> Model<'a> {
-        Model {
-            obs,
-            n_lab: air_refractive_index(
-                self.setup.wavelength_m,
-                sources.air_temperature_c.value,
-                sources.air_pressure_pa.value,
-                sources.air_humidity_percent.value,
-            ),
-            wavelength_m: self.setup.wavelength_m,
-            reference_temperature_c: sources.reference_temperature_c,
-            frame: sources.frame.is_some(),
-        }
-    }
-
-    fn noise(&self, sources: &MeasurementSources) -> Noise {
-        let acc = &self.spec.rig.instruments.accelerometer;
-        let step = acc.adc_range_v / 2f64.powi(acc.adc_bits as i32 - 1);
-        let q = &self.spec.rig.instruments.interferometer;
-        Noise {
-            voltage_v: (acc.noise_std_v.powi(2) + step * step / 12.0).sqrt(),
-            displacement_m: q.quadrature_noise_std * q.wavelength_m / (4.0 * std::f64::consts::PI),
-            ground_level: sources.ground_noise_level,
-        }
+        Model::for_laboratory(obs, sources, self.setup.wavelength_m)
     }
 
     /// The model's sensitivity at the world's own values (the laboratory knowing everything).
@@ -117,7 +85,7 @@ impl Lab {
         knows: &MeasurementSources,
     ) -> (nalgebra::Complex<f64>, Observation) {
         let obs = self.observe(world, knows);
-        let inputs = budget::inputs(knows, &obs, &self.noise(knows));
+        let inputs = budget::inputs(knows, &obs, &calibration::noise(&self.spec));
         let mut x: Vec<f64> = inputs.iter().map(|i| i.estimate).collect();
         // The world's values in the model's order (noise inputs stay 0).
         let w = world;
@@ -347,7 +315,7 @@ fn gum_and_monte_carlo_agree_where_the_model_is_linear() {
     let lab = lab(spec, &record);
     let world = World::stated(&sources, 5);
     let obs = lab.observe(&world, &sources);
-    let mut inputs = budget::inputs(&sources, &obs, &lab.noise(&sources));
+    let mut inputs = budget::inputs(&sources, &obs, &calibration::noise(&lab.spec));
     let model = lab.model(&obs, &sources);
     let all = budget::evaluate(&model, &inputs, 20_000, 11);
     for i in inputs.iter_mut() {
@@ -400,7 +368,7 @@ fn the_truth_lies_in_the_monte_carlo_interval_about_95_percent_of_the_time() {
             // A world of its own for each point and seed: 120 independent draws.
             let world = World::draw(&sources, 1000 + 100 * k as u64 + seed);
             let obs = lab.observe(&world, &sources);
-            let inputs = budget::inputs(&sources, &obs, &lab.noise(&sources));
+            let inputs = budget::inputs(&sources, &obs, &calibration::noise(&lab.spec));
             let b = budget::evaluate(&lab.model(&obs, &sources), &inputs, 2000, seed);
             let [lo, hi] = b.monte_carlo.interval_v_per_m_s2;
             total += 1;

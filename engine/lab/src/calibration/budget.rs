@@ -349,7 +349,29 @@ pub struct Model<'a> {
     pub frame: bool,
 }
 
-impl Model<'_> {
+impl<'a> Model<'a> {
+    /// The model of a laboratory that knows `sources`, for a laser of vacuum wavelength
+    /// `wavelength_m`: the index it assumed from its estimates of the air, its reference
+    /// temperature, and a frame if it states one.
+    pub fn for_laboratory(
+        obs: &'a Observation,
+        sources: &MeasurementSources,
+        wavelength_m: f64,
+    ) -> Model<'a> {
+        Model {
+            obs,
+            n_lab: air_refractive_index(
+                wavelength_m,
+                sources.air_temperature_c.value,
+                sources.air_pressure_pa.value,
+                sources.air_humidity_percent.value,
+            ),
+            wavelength_m,
+            reference_temperature_c: sources.reference_temperature_c,
+            frame: sources.frame.is_some(),
+        }
+    }
+
     /// The complex sensitivity (V/(m/s^2)) for input values `x` (in [`inputs`]' order).
     pub fn eval(&self, x: &[f64]) -> Complex<f64> {
         let o = self.obs;

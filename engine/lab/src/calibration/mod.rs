@@ -12,10 +12,8 @@ pub use budget::{Budget, Group, Input, Model, MonteCarlo, Noise};
 pub use observe::Observation;
 pub use world::{Setup, Signals, World};
 
-use nalgebra::{Matrix3, Vector6};
+use nalgebra::Vector6;
 use sim_control::run::Phase;
-use sim_plant::as_built::measurement::air_refractive_index;
-use sim_plant::instruments::Butterworth2;
 
 use crate::record::RunRecord;
 use crate::run::RunSpec;
@@ -34,6 +32,21 @@ pub struct PointCalibration {
     pub window_from: usize,
     pub observation: Observation,
     pub budget: Budget,
+}
+
+/// The instruments' noise per sample, as the budget takes it: the accelerometer channel's own
+/// noise with its ADC's quantisation, the interferometer's displacement noise (its quadrature
+/// noise over the phase per metre), and the rig's floor.
+pub fn noise(spec: &RunSpec) -> Noise {
+    let acc = &spec.rig.instruments.accelerometer;
+    let adc_step = acc.adc_range_v / 2f64.powi(acc.adc_bits as i32 - 1);
+    let q = &spec.rig.instruments.interferometer;
+    Noise {
+        voltage_v: (acc.noise_std_v.powi(2) + adc_step * adc_step / 12.0).sqrt(),
+        displacement_m: q.quadrature_noise_std * q.wavelength_m
+            / (4.0 * std::f64::consts::PI * q.air_refractive_index),
+        ground_level: spec.rig.machine.measurement.ground_noise_level,
+    }
 }
 
 /// The record's readings from the start of control on, with the motion behind them.
@@ -82,43 +95,17 @@ pub fn calibrate(
     let (ideal, from) = signals(spec, record, freq_hz)?;
     let ins = &spec.rig.instruments;
     let acc = &ins.accelerometer;
-    let dt = spec.rig.settings.rapier.dt_s;
-    let s = acc.sensitivity_mv_per_m_s2;
-    let sensor = Matrix3::from_fn(|r, c| s[r][c] * 1e-3);
-    let setup = Setup {
-        sensor_v_per_m_s2: sensor,
-        filter: Butterworth2::new(acc.cutoff_hz, dt),
-        main,
-        wavelength_m: ins.interferometer.wavelength_m,
-        gravity_m_s2: spec.platform.gravity_m_per_s2.norm(),
-    };
+    let setup = Setup::for_run(spec, main);
+    let sensor = setup.sensor_v_per_m_s2;
     let sources = &spec.rig.machine.measurement;
     let world = World::stated(sources, spec.rig.seed);
     let seen = world::chain(&ideal, &setup, &world, sources);
     let orientation =
         sim_model::kinematics::rotation(&nalgebra::Vector3::from(acc.orientation_in_platform_rad));
     let obs = observe::observe(&seen, from, &setup, &spec.platform, &orientation, &sensor).ok()?;
-    let adc_step = acc.adc_range_v / 2f64.powi(acc.adc_bits as i32 - 1);
-    let q = &ins.interferometer;
-    let noise = Noise {
-        voltage_v: (acc.noise_std_v.powi(2) + adc_step * adc_step / 12.0).sqrt(),
-        displacement_m: q.quadrature_noise_std * q.wavelength_m
-            / (4.0 * std::f64::consts::PI * q.air_refractive_index),
-        ground_level: sources.ground_noise_level,
-    };
+    let noise = noise(spec);
     let inputs = budget::inputs(sources, &obs, &noise);
-    let model = Model {
-        obs: &obs,
-        n_lab: air_refractive_index(
-            q.wavelength_m,
-            sources.air_temperature_c.value,
-            sources.air_pressure_pa.value,
-            sources.air_humidity_percent.value,
-        ),
-        wavelength_m: q.wavelength_m,
-        reference_temperature_c: sources.reference_temperature_c,
-        frame: sources.frame.is_some(),
-    };
+    let model = Model::for_laboratory(&obs, sources, ins.interferometer.wavelength_m);
     let budget = budget::evaluate(&model, &inputs, trials, spec.rig.seed ^ 0x00B0_D6E7);
     Some(PointCalibration {
         signals: seen,

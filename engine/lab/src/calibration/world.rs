@@ -67,6 +67,19 @@ pub struct Setup {
 }
 
 impl Setup {
+    /// The setup of a run's instruments and platform, excited along `main`.
+    pub fn for_run(spec: &crate::run::RunSpec, main: usize) -> Setup {
+        let ins = &spec.rig.instruments;
+        let s = ins.accelerometer.sensitivity_mv_per_m_s2;
+        Setup {
+            sensor_v_per_m_s2: Matrix3::from_fn(|r, c| s[r][c] * 1e-3),
+            filter: Butterworth2::new(ins.accelerometer.cutoff_hz, spec.rig.settings.rapier.dt_s),
+            main,
+            wavelength_m: ins.interferometer.wavelength_m,
+            gravity_m_s2: spec.platform.gravity_m_per_s2.norm(),
+        }
+    }
+
     /// The two transverse axes of the main axis, in cyclic order.
     pub fn transverse(&self) -> [usize; 2] {
         [(self.main + 1) % 3, (self.main + 2) % 3]
