@@ -6,8 +6,8 @@ mod common;
 
 use std::time::Duration;
 
-use sim_drive::cia402::{DriveState, Goal, next_controlword};
-use sim_drive::{ProcessImage, RxPdo, TransportError, TxPdo};
+use sim_drive::cia402::DriveState;
+use sim_drive::{ProcessImage, RxPdo, TransportError};
 use sim_ethercat::emulated::{Ring, al_code, dictionary::abort, state};
 use sim_ethercat::{EthercatError, EthercatSegment, SegmentConfig};
 
@@ -15,29 +15,6 @@ fn quick() -> SegmentConfig {
     let mut cfg = common::config();
     cfg.settle_s = 0.3;
     cfg
-}
-
-/// Walks every drive to "operation enabled" through the wire.
-fn enable(seg: &mut EthercatSegment) -> [TxPdo; 6] {
-    let mut tx = seg.read_only();
-    for _ in 0..10 {
-        let rx: [RxPdo; 6] = std::array::from_fn(|i| RxPdo {
-            controlword: next_controlword(
-                DriveState::from_statusword(tx[i].statusword),
-                Goal::Enabled,
-                false,
-            ),
-            mode: 10,
-            ..RxPdo::default()
-        });
-        tx = seg.exchange(&rx).expect("exchange");
-    }
-    assert!(
-        tx.iter()
-            .all(|t| DriveState::from_statusword(t.statusword) == DriveState::OperationEnabled),
-        "{tx:?}"
-    );
-    tx
 }
 
 #[test]
@@ -188,7 +165,7 @@ fn a_clock_that_drifts_beyond_the_tolerance_is_named() {
 fn a_clock_that_runs_away_in_op_drops_the_drive_to_safe_op_with_a_synchronisation_error() {
     let ring = common::ring();
     let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");
-    enable(&mut seg);
+    common::enable(&mut seg);
     {
         let mut r = ring.lock();
         let c = r.drive(4).clock_mut();
@@ -223,7 +200,7 @@ fn a_clock_that_runs_away_in_op_drops_the_drive_to_safe_op_with_a_synchronisatio
 fn a_pause_shorter_than_the_watchdog_keeps_the_drives_in_op_and_in_sync() {
     let ring = common::ring();
     let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");
-    enable(&mut seg);
+    common::enable(&mut seg);
     // The locked clocks run at the reference's rate: 100 ms without frames moves none of them off
     // (unlocked, drive 6's 35 ppm relative to drive 1 would be 3.5 us).
     std::thread::sleep(Duration::from_millis(100));
@@ -297,7 +274,7 @@ fn a_drive_leaving_the_segment_is_named() {
 fn without_frames_the_watchdog_drops_the_drives_to_safe_op_and_faults_them() {
     let ring = common::ring();
     let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");
-    enable(&mut seg);
+    common::enable(&mut seg);
     // The MainDevice stops sending for longer than the 200 ms watchdog.
     std::thread::sleep(Duration::from_millis(500));
     let e = seg.exchange(&[RxPdo::default(); 6]).expect_err("watchdog");

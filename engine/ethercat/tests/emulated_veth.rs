@@ -11,8 +11,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use pnet_datalink::Channel;
-use sim_drive::cia402::{DriveState, Goal, next_controlword};
-use sim_drive::{ProcessImage, RxPdo};
 use sim_ethercat::emulated::state;
 use sim_ethercat::{EmulatedRing, EthercatSegment};
 
@@ -129,24 +127,7 @@ fn the_raw_socket_transport_brings_the_emulated_drives_up_over_a_veth_pair() {
             assert_eq!(d.downloads().len(), 22, "drive {}", d.number);
         }
     }
-    let mut tx = seg.read_only();
-    for _ in 0..10 {
-        let rx: [RxPdo; 6] = std::array::from_fn(|i| RxPdo {
-            controlword: next_controlword(
-                DriveState::from_statusword(tx[i].statusword),
-                Goal::Enabled,
-                false,
-            ),
-            mode: 10,
-            ..RxPdo::default()
-        });
-        tx = seg.exchange(&rx).expect("exchange over the raw socket");
-    }
-    assert!(
-        tx.iter()
-            .all(|t| DriveState::from_statusword(t.statusword) == DriveState::OperationEnabled),
-        "{tx:?}"
-    );
+    common::enable(&mut seg);
     drop(seg);
     stop.store(true, Ordering::Release);
     assert!(ring.lock().refused.is_empty());

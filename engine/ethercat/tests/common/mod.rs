@@ -2,8 +2,9 @@
 
 #![allow(dead_code)]
 
-use sim_drive::{EmulatedPlant, Scaling};
-use sim_ethercat::{EmulatedRing, SegmentConfig};
+use sim_drive::cia402::{DriveState, Goal, next_controlword};
+use sim_drive::{EmulatedPlant, ProcessImage, RxPdo, Scaling, TxPdo};
+use sim_ethercat::{EmulatedRing, EthercatSegment, SegmentConfig};
 
 /// Six free sliders of 2 kg each, integrated over one servo period per step.
 pub struct Sliders {
@@ -65,4 +66,27 @@ pub fn config() -> SegmentConfig {
     cfg.frame_timeout_s = 20e-3;
     cfg.settle_s = 2.0;
     cfg
+}
+
+/// Walks every drive to "operation enabled" through the wire.
+pub fn enable(seg: &mut EthercatSegment) -> [TxPdo; 6] {
+    let mut tx = seg.read_only();
+    for _ in 0..10 {
+        let rx: [RxPdo; 6] = std::array::from_fn(|i| RxPdo {
+            controlword: next_controlword(
+                DriveState::from_statusword(tx[i].statusword),
+                Goal::Enabled,
+                false,
+            ),
+            mode: 10,
+            ..RxPdo::default()
+        });
+        tx = seg.exchange(&rx).expect("exchange");
+    }
+    assert!(
+        tx.iter()
+            .all(|t| DriveState::from_statusword(t.statusword) == DriveState::OperationEnabled),
+        "{tx:?}"
+    );
+    tx
 }
