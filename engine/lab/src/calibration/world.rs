@@ -313,7 +313,7 @@ fn floor_motion(world: &World, t_s: &[f64]) -> [Vec<(f64, f64, f64)>; 3] {
     std::array::from_fn(|axis| {
         let g = Ground::new(
             level,
-            seed ^ (axis as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            sim_plant::instruments::instrument_seed(seed, axis as u64 + 1),
         );
         let mut out = vec![(0.0, 0.0, 0.0); 2 * n];
         for &(w, a, ph) in &g.components {
