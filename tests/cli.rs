@@ -656,3 +656,421 @@ fn faults_injected_on_the_emulated_wire_trip_and_name_the_drive() {
     let _ = std::fs::remove_dir_all(&gate);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Width and height of a PNG file, from its IHDR chunk.
+fn png_size(path: &std::path::Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(
+        &bytes[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{} is not a PNG",
+        path.display()
+    );
+    let be = |i: usize| u32::from_be_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+    (be(16), be(20))
+}
+
+#[test]
+fn run_draws_figures_and_writes_a_recording_that_reads_back() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-pictures-{}", std::process::id()));
+    let out = dir.to_str().expect("utf-8 path");
+    let rrd = dir.join("run.rrd");
+    let (ok, stdout, err) = sim(&[
+        "run",
+        "--controller",
+        "native:pid",
+        "--hold",
+        "0.2s",
+        "--duration",
+        "0.6s",
+        "--out",
+        out,
+        "--rerun",
+        rrd.to_str().expect("utf-8"),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("wrote 2 figures"), "{stdout}\n{err}");
+    for name in [
+        "01-following-error-per-slider.png",
+        "02-force-command-and-its-feedforward-part.png",
+    ] {
+        let (w, h) = png_size(&dir.join("figures").join(name));
+        assert_eq!(w, 1600, "{name}");
+        assert!(h > 1000, "{name}: six panels need the height, found {h}");
+    }
+    let contents = sim_rerun::read_back(&rrd).expect("a recording");
+    // 0.8 s of poses at 50 Hz: 41 rows (0, 0.02, ..., 0.8 s), whatever the servo rate.
+    assert_eq!(contents.time_rows("run/world/base/platform"), 41);
+    assert!(contents.time_rows("run/series/slider_1/following_error_um") > 300);
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+#[test]
+fn exp_draws_the_declared_figures_into_the_report_and_says_why_when_it_cannot() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-expfig-{}", std::process::id()));
+    let out = dir.to_str().expect("utf-8 path");
+    let sets = [
+        "--set",
+        "motion.cycles=1",
+        "--set",
+        "hold_s=0.2",
+        "--set",
+        "sweep.motion.amplitude_mm=[10,60]",
+    ];
+    let mut args = vec!["exp", "experiments/feedforward.rhai", "--out", out];
+    args.extend(sets);
+    let (ok, stdout, err) = sim(&args);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("wrote 4 figures"), "{stdout}\n{err}");
+    let report = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
+    let pictures: Vec<&str> = report.lines().filter(|l| l.starts_with("![")).collect();
+    assert_eq!(pictures.len(), 4, "{report}");
+    for line in pictures {
+        let file = line
+            .rsplit('(')
+            .next()
+            .expect("(path)")
+            .trim_end_matches(')');
+        let (w, _) = png_size(&dir.join(file));
+        assert_eq!(w, 1600, "{file}");
+    }
+    // No adapter (a backend this build has none of): every number still written, and the reason
+    // said on the console and in the report.
+    std::fs::remove_dir_all(&dir).expect("clean up");
+    let out_cmd = Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(&args)
+        .env("WGPU_BACKEND", "metal")
+        .output()
+        .expect("run sim");
+    let err = String::from_utf8_lossy(&out_cmd.stderr);
+    assert!(out_cmd.status.success(), "{err}");
+    assert!(
+        err.contains("figures skipped: no graphics adapter"),
+        "{err}"
+    );
+    assert!(dir.join("results.json").exists() && !dir.join("figures").exists());
+    let report = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
+    assert!(
+        report.contains("Figures were skipped: no graphics adapter"),
+        "{report}"
+    );
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+#[test]
+fn view_renders_a_screenshot_without_a_display() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-view-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let png = dir.join("viewer.png");
+    let (ok, stdout, err) = sim(&[
+        "view",
+        "--controller",
+        "pid",
+        "--run-for",
+        "0.5s",
+        "--screenshot",
+        png.to_str().expect("utf-8"),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("1280x800"), "{stdout}");
+    assert_eq!(png_size(&png), (1280, 800));
+    let (ok, _, err) = sim(&[
+        "view",
+        "--results",
+        "nope/results.json",
+        "--screenshot",
+        png.to_str().expect("utf-8"),
+    ]);
+    assert!(!ok && err.contains("nope/results.json"), "{err}");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+#[test]
+fn an_experiment_reaches_the_rig_only_through_the_gate_of_every_point() {
+    if !std::path::Path::new("/sys/class/net/lo").exists() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("sim-e2e-expgate-{}", std::process::id()));
+    let gate = dir.join("gate");
+    let (out, gate_s) = (
+        dir.join("out").display().to_string(),
+        gate.display().to_string(),
+    );
+    let sets = [
+        "--set",
+        "motion.cycles=1",
+        "--set",
+        "hold_s=0.2",
+        "--set",
+        "servo_period_s=0.5e-3",
+        "--set",
+        "sweep.motion.amplitude_mm=[10,20]",
+        "--set",
+        r#"controllers=[{"label":"PID","script":"pid"}]"#,
+        "--set",
+        "report=null",
+        "--set",
+        "figures=[]",
+        "--set",
+        "rig=\"ideal\"",
+        "--set",
+        "trajectory=\"exact\"",
+    ];
+    let with = |extra: &[&str]| {
+        let mut a = vec![
+            "exp",
+            "experiments/feedforward.rhai",
+            "--out",
+            &out,
+            "--gate",
+            &gate_s,
+            "--no-figures",
+        ];
+        a.extend(sets);
+        a.extend_from_slice(extra);
+        sim(&a)
+    };
+    // Not rehearsed: both points refused, and the command that rehearses them named.
+    let (ok, stdout, err) = with(&["--backend", "ethercat", "--interface", "lo"]);
+    assert!(!ok, "{stdout}");
+    assert!(
+        err.contains("2 points have not passed in simulation"),
+        "{err}"
+    );
+    assert!(
+        err.contains("--backend emulated") && err.contains("--arm would be refused"),
+        "{err}"
+    );
+    // The rehearsal on the emulated drives writes a gate record per point ...
+    let (ok, stdout, err) = with(&["--backend", "emulated"]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("wrote 2 gate records"), "{stdout}");
+    // ... which opens the gate: the dry run passes every point and sends nothing.
+    let (ok, stdout, err) = with(&["--backend", "ethercat", "--interface", "lo"]);
+    assert!(ok, "{err}");
+    assert_eq!(stdout.matches("gate ok").count(), 2, "{stdout}");
+    assert!(stdout.contains("with --arm"), "{stdout}");
+    // Armed, the points go to the segment one by one; on the loopback no drive answers, and each
+    // point fails with that, and the run with them.
+    let (ok, stdout, err) = with(&["--backend", "ethercat", "--interface", "lo", "--arm"]);
+    assert!(!ok, "{stdout}");
+    assert!(
+        err.contains("no EtherCAT device answered on lo")
+            || err.contains("cannot open a raw socket on lo"),
+        "{err}"
+    );
+    // Another parameter is another run: refused again.
+    let (ok, _, err) = with(&[
+        "--backend",
+        "ethercat",
+        "--interface",
+        "lo",
+        "--set",
+        "params.kp_n_per_m=1e5",
+    ]);
+    assert!(
+        !ok && err.contains("have not passed in simulation"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+#[test]
+fn identify_from_a_run_record_gives_the_rig_back_and_refuses_bad_data_writing_nothing() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-identify-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = dir.join("run");
+    let (ok, _, err) = sim(&[
+        "exp",
+        "experiments/excitation.rhai",
+        "--series",
+        "--set",
+        "plant=reduced",
+        "--set",
+        "motion.cycles=1",
+        "--out",
+        run.to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(ok, "{err}");
+    let record = run.join("points/p0000/timeseries.csv");
+    let out = dir.join("identified");
+    let (ok, stdout, err) = sim(&[
+        "identify",
+        "--from",
+        record.to_str().expect("a UTF-8 path"),
+        "--rig",
+        "ideal",
+        "--simulated",
+        "--out",
+        out.to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("identified"), "{stdout}");
+    // The ideal rig comes back: its 2 kg sliders within 1e-4 kg (the reduced plant holds the loads
+    // exactly as --simulated says; what remains is the encoder count and the filter), and the rig
+    // file written loads as any rig does.
+    let rig = std::fs::read_to_string(out.join("rig.toml")).expect("rig.toml");
+    let masses = rig
+        .lines()
+        .find(|l| l.starts_with("moving_mass_kg"))
+        .expect("the masses")
+        .split('#')
+        .next()
+        .and_then(|v| v.split('[').nth(1))
+        .expect("a list of six")
+        .trim()
+        .trim_end_matches(']')
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().expect("a number"))
+        .collect::<Vec<_>>();
+    assert_eq!(masses.len(), 6, "{rig}");
+    assert!(masses.iter().all(|m| (m - 2.0).abs() < 1e-4), "{masses:?}");
+    assert!(out.join("report.md").exists());
+    let (ok, _, err) = sim(&[
+        "check",
+        "--rig",
+        out.join("rig.toml").to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(ok, "the identified rig does not load: {err}");
+
+    // A record in millimetres (its column misnamed for it): one line naming the file and the
+    // column, and nothing written.
+    let text = std::fs::read_to_string(&record).expect("record");
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, text.replacen("q_3_m", "q_3_mm", 1)).expect("write");
+    let nothing = dir.join("nothing");
+    let (ok, _, err) = sim(&[
+        "identify",
+        "--from",
+        bad.to_str().expect("a UTF-8 path"),
+        "--out",
+        nothing.to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(!ok);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("bad.csv") && err.contains("q_3_m"), "{err}");
+    assert!(!nothing.exists());
+    // A too short record: what it has and what it needs.
+    let short: String = text.lines().take(400).map(|l| format!("{l}\n")).collect();
+    std::fs::write(&bad, short).expect("write");
+    let (ok, _, err) = sim(&[
+        "identify",
+        "--from",
+        bad.to_str().expect("a UTF-8 path"),
+        "--out",
+        nothing.to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(!ok);
+    assert!(err.contains("bad.csv"), "{err}");
+    assert!(!nothing.exists());
+    // A table without its amplitude column: the file and the column.
+    let table = dir.join("table.csv");
+    let paper =
+        std::fs::read_to_string("experiments/data/paper_table2_peak_error.csv").expect("data");
+    std::fs::write(&table, paper.replacen("amplitude_mm", "amp", 1)).expect("write");
+    let (ok, _, err) = sim(&[
+        "identify",
+        "--tables",
+        table.to_str().expect("a UTF-8 path"),
+        "--out",
+        nothing.to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("table.csv") && err.contains("amplitude_mm"),
+        "{err}"
+    );
+    assert!(!nothing.exists());
+    // Both routes at once, or neither: refused by the command line.
+    let (ok, _, _) = sim(&["identify", "--out", nothing.to_str().expect("a UTF-8 path")]);
+    assert!(!ok);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn invdyn_refuses_a_duration_it_cannot_count_and_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-invdyn-long-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let out = dir.join("forces.csv");
+    // 1e16 s at 2500 Hz overflowed the sample count: "wrote 0 samples", exit 0. 1e6 s would run
+    // for hours and fill gigabytes.
+    for duration in ["1e16s", "1e6s"] {
+        let (ok, _, err) = sim(&[
+            "invdyn",
+            "--axis",
+            "z",
+            "--amplitude",
+            "10mm",
+            "--frequency",
+            "0.5Hz",
+            "--duration",
+            duration,
+            "--rate",
+            "2500Hz",
+            "--out",
+            out.to_str().expect("a UTF-8 path"),
+        ]);
+        assert!(!ok, "{duration}: {err}");
+        assert!(
+            err.contains("samples") && err.contains("shorten the duration"),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
+    // `sim run` says it once (the refusal was printed twice, as message and as its source).
+    let (ok, _, err) = sim(&["run", "--controller", "native:pid", "--duration", "1e9s"]);
+    assert!(!ok);
+    assert_eq!(err.matches("motion refused").count(), 1, "{err}");
+    assert!(err.contains("shorten the duration"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn arm_and_interface_are_refused_off_the_rig() {
+    for extra in [&["--arm"][..], &["--interface", "eth0"][..]] {
+        let mut args = vec!["run", "--controller", "native:pid", "--duration", "0.1s"];
+        args.extend_from_slice(extra);
+        let (ok, _, err) = sim(&args);
+        assert!(!ok, "{extra:?} accepted");
+        assert!(
+            err.contains(extra[0]) && err.contains("--backend ethercat"),
+            "{err}"
+        );
+    }
+    let (ok, _, err) = sim(&["exp", "experiments/feedforward.rhai", "--arm", "--dry-run"]);
+    assert!(!ok);
+    assert!(
+        err.contains("--arm") && err.contains("--backend ethercat"),
+        "{err}"
+    );
+    // The drives' cycle: a usage error before anything runs (the run stopped at t = 0 before),
+    // and the dry run of an experiment refuses its points.
+    let (ok, out, err) = sim(&[
+        "run",
+        "--backend",
+        "emulated",
+        "--controller",
+        "native:pid",
+        "--duration",
+        "0.1s",
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("--period") && err.contains("62.5 us") && err.contains("400 us"),
+        "{err}"
+    );
+    assert!(!out.contains("slider"), "it ran: {out}");
+    let (ok, out, err) = sim(&[
+        "exp",
+        "experiments/feedforward.rhai",
+        "--backend",
+        "emulated",
+        "--dry-run",
+    ]);
+    assert!(!ok);
+    assert!(
+        out.contains("servo period for the emulated drives") && err.contains("cannot run"),
+        "{out}{err}"
+    );
+}
