@@ -492,7 +492,11 @@ static REAL_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// possibly loaded, kernel): the supervisor's heartbeat or deadline, or the drives' sync-manager
 /// watchdog (0x001B) expiring, during the run or before the supervisor was up.
 fn stopped_on_timing(stdout: &str, stderr: &str) -> bool {
-    const TIMING: [&str; 3] = ["Heartbeat", "Deadline", "0x001b: Sync manager watchdog"];
+    const TIMING: [&str; 3] = [
+        "missed heartbeat",
+        "past the deadline",
+        "0x001b: Sync manager watchdog",
+    ];
     let trip = stdout.lines().find(|l| l.starts_with("trip at t = "));
     let first = trip.unwrap_or(stderr);
     TIMING.iter().any(|k| first.contains(k))
@@ -1018,11 +1022,12 @@ fn invdyn_refuses_a_duration_it_cannot_count_and_writes_nothing() {
         );
         assert!(!out.exists());
     }
-    // `sim run` says it once (the refusal was printed twice, as message and as its source).
+    // `sim run` says it once (the refusal was printed twice, as message and as its source); a run
+    // this long is refused by its tick limit before its motion is walked.
     let (ok, _, err) = sim(&["run", "--controller", "native:pid", "--duration", "1e9s"]);
     assert!(!ok);
-    assert_eq!(err.matches("motion refused").count(), 1, "{err}");
-    assert!(err.contains("shorten the duration"), "{err}");
+    assert_eq!(err.matches("the run is too long").count(), 1, "{err}");
+    assert!(err.contains("shorten the run"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -1073,4 +1078,252 @@ fn arm_and_interface_are_refused_off_the_rig() {
         out.contains("servo period for the emulated drives") && err.contains("cannot run"),
         "{out}{err}"
     );
+}
+
+/// Work nothing bounded (issue 15, item 11): a servo period of 1 ns, a hold of 1e30 s, a run of
+/// 2.75e6 ticks (1,100 s at 0.4 ms) and an experiment of 11,000 points each ran for hours or
+/// filled memory; each is refused at once with the numbers, and a limit raised on purpose lets
+/// the same work through its check. Nothing is written.
+#[test]
+fn unbounded_work_is_refused_before_it_starts() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-work-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("o");
+    let out_s = out.to_str().expect("utf-8");
+    for (args, why) in [
+        (
+            &["--period", "1e-9s"][..],
+            "expected a servo period from 10 us to 10 ms",
+        ),
+        (&["--period", "1s"][..], "found 1 s"),
+        (&["--hold", "1e30s"][..], "1.000e30 s of hold"),
+        (
+            &["--hold", "1000s", "--duration", "100s"][..],
+            "2.750e6 ticks",
+        ),
+    ] {
+        let mut all = vec!["run", "--controller", "native:pid", "--out", out_s];
+        all.extend(args);
+        let (ok, _, err) = sim(&all);
+        assert!(!ok && err.contains(why), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?}: nothing written");
+    }
+    // The experiment: 11 x 1000 points against the 10,000 limit, refused before a point is built.
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let exp = dir.join("big.rhai");
+    std::fs::write(
+        &exp,
+        r#"fn experiment() {
+  let seeds = [];
+  for i in 0..1000 { seeds.push(i); }
+  #{ name: "big", motion: #{ axis: "z", amplitude_mm: 10.0, frequency_hz: 0.5, cycles: 1.0 },
+     controllers: [#{ label: "pid", script: "native:pid" }],
+     sweep: #{ seed: seeds, "motion.amplitude_mm": [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0] } }
+}
+"#,
+    )
+    .expect("experiment");
+    let exp_s = exp.to_str().expect("utf-8");
+    let (ok, _, err) = sim(&["exp", exp_s, "--dry-run"]);
+    assert!(
+        !ok && err.contains("11000 points") && err.contains("`max_points`"),
+        "{err}"
+    );
+    // Raised on purpose, the count passes, and the check goes on to the points, whose tick limit
+    // (lowered to 100 here) refuses each with its numbers.
+    let (ok, out_text, err) = sim(&[
+        "exp",
+        exp_s,
+        "--dry-run",
+        "--set",
+        "max_points=11000",
+        "--set",
+        "sweep.seed=[0]",
+        "--set",
+        "max_ticks=100",
+    ]);
+    assert!(!ok, "{out_text}");
+    assert!(
+        out_text.contains("the run is too long") && out_text.contains("the limit is 100 ticks"),
+        "{out_text}\n{err}"
+    );
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+/// Two runs into one output folder (issue 15, item 7): the second is refused while the first
+/// writes, naming the first (its pid and command); `sim run --out` and `sim merge` take the same
+/// lock. After the first has finished, the folder is free again.
+#[test]
+fn a_second_run_into_a_folder_being_written_is_refused() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-lock-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out_s = dir.to_str().expect("utf-8").to_string();
+    let first = Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args([
+            "exp",
+            "experiments/feedforward.rhai",
+            "--out",
+            &out_s,
+            "--set",
+            "motion.cycles=2",
+            "--set",
+            "plant=reduced",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("first run");
+    // Wait until the first holds the folder (its lock file names it).
+    let lock = dir.join(".sim-lock");
+    let pid = format!("pid {}", first.id());
+    let t0 = std::time::Instant::now();
+    while !std::fs::read_to_string(&lock).is_ok_and(|t| t.contains(&pid)) {
+        assert!(
+            t0.elapsed().as_secs() < 60,
+            "the first run never took the folder"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let (ok, _, err) = sim(&["exp", "experiments/feedforward.rhai", "--out", &out_s]);
+    assert!(!ok, "{err}");
+    assert!(
+        err.contains("is being written by another run")
+            && err.contains(&pid)
+            && err.contains("experiments/feedforward.rhai"),
+        "{err}"
+    );
+    let (ok, _, err) = sim(&[
+        "run",
+        "--controller",
+        "native:pid",
+        "--duration",
+        "0.1s",
+        "--out",
+        &out_s,
+    ]);
+    assert!(!ok && err.contains("being written by another run"), "{err}");
+    let mut first = first;
+    assert!(first.wait().expect("first run").success());
+    let (ok, _, err) = sim(&[
+        "run",
+        "--controller",
+        "native:pid",
+        "--duration",
+        "0.1s",
+        "--hold",
+        "0.1s",
+        "--out",
+        &out_s,
+        "--no-figures",
+    ]);
+    assert!(ok, "free again: {err}");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+/// Messages (issue 15, item 14): `nanmm` said "found ``"; a NaN in an experiment read as a
+/// missing field ("a translation takes amplitude_mm"); an error whose message holds its cause was
+/// followed by the cause again (`--rerun` into a file's place printed it twice).
+#[test]
+fn messages_say_what_is_wrong_once() {
+    for bad in ["nanmm", "NaNmm", "infmm"] {
+        let (ok, _, err) = sim(&["run", "--amplitude", bad]);
+        assert!(
+            !ok && err.contains("found a NaN or an infinity"),
+            "{bad}: {err}"
+        );
+    }
+    let dir = std::env::temp_dir().join(format!("sim-e2e-msg-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let exp = dir.join("nan.rhai");
+    std::fs::write(
+        &exp,
+        "fn experiment() { #{ name: \"nan\", motion: #{ axis: \"z\", amplitude_mm: 0.0 / 0.0, frequency_hz: 1.0, cycles: 1.0 }, controllers: [#{ label: \"pid\", script: \"native:pid\" }] } }\n",
+    )
+    .expect("experiment");
+    let (ok, _, err) = sim(&["exp", exp.to_str().expect("utf-8"), "--dry-run"]);
+    assert!(
+        !ok && err.contains("`motion.amplitude_mm` is NaN: expected a finite number"),
+        "{err}"
+    );
+    // A file where the recording's folder should be.
+    let file = dir.join("a-file");
+    std::fs::write(&file, "x").expect("file");
+    let rrd = file.join("run.rrd");
+    let (ok, _, err) = sim(&[
+        "run",
+        "--controller",
+        "native:pid",
+        "--duration",
+        "0.1s",
+        "--hold",
+        "0s",
+        "--rerun",
+        rrd.to_str().expect("utf-8"),
+    ]);
+    assert!(!ok, "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("error:"))
+        .expect("an error line");
+    assert_eq!(line.matches("os error").count(), 1, "{line}");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+/// What the dry run approves, the run accepts, and nothing is ignored (issue 15, items 5 and 8):
+/// a misspelt `params.NAME` in `--set` or in a sweep changed nothing and exited 0; `hold_s: -1`
+/// passed the dry run and failed at once when run. Each is refused with the name or the value.
+#[test]
+fn misspelt_parameters_and_what_a_run_refuses_are_refused_by_the_dry_run() {
+    let (ok, _, err) = sim(&[
+        "exp",
+        "experiments/feedforward.rhai",
+        "--dry-run",
+        "--set",
+        "params.kp_n_per_mm=1",
+    ]);
+    assert!(
+        !ok && err.contains("--set params.kp_n_per_mm: no controller of this experiment declares a parameter `kp_n_per_mm`")
+            && err.contains("kp_n_per_m,"),
+        "{err}"
+    );
+    let (ok, _, err) = sim(&[
+        "exp",
+        "experiments/controllers.rhai",
+        "--dry-run",
+        "--set",
+        "sweep.params.integral_limt_n=[10, 20]",
+    ]);
+    assert!(
+        !ok && err.contains("field `sweep.params.integral_limt_n`"),
+        "{err}"
+    );
+    // Spelt right, it is taken.
+    let (ok, _, err) = sim(&[
+        "exp",
+        "experiments/feedforward.rhai",
+        "--dry-run",
+        "--set",
+        "params.kp_n_per_m=1e5",
+    ]);
+    assert!(ok, "{err}");
+    for (set, why) in [
+        (
+            "hold_s=-1",
+            "hold: expected zero or a positive time in s, found -1",
+        ),
+        ("max_ticks=10", "the limit is 10 ticks"),
+    ] {
+        let (ok, out, _) = sim(&[
+            "exp",
+            "experiments/feedforward.rhai",
+            "--dry-run",
+            "--set",
+            set,
+        ]);
+        assert!(
+            !ok && out.contains("FAIL") && out.contains(why),
+            "{set}: {out}"
+        );
+    }
 }

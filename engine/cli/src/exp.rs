@@ -117,6 +117,8 @@ pub fn run(args: Args) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&exp.base.name));
+    // Held until the report and the figures are written: one run per folder.
+    let _lock = sim_lab::lock::OutputLock::acquire(&out, &command_line())?;
     let opts = RunOptions {
         out: out.clone(),
         shard,
@@ -139,8 +141,9 @@ pub fn run(args: Args) -> Result<()> {
             to_run,
             kept,
         } => {
+            let (ticks, simulated_s) = exp.work();
             eprintln!(
-                "{}: {total} points, {to_run} to run{}",
+                "{}: {total} points ({ticks:.3e} servo ticks, {simulated_s:.0} s simulated in all), {to_run} to run{}",
                 exp.source,
                 if kept > 0 {
                     format!(", {kept} kept from the previous run")
@@ -459,6 +462,7 @@ pub fn merge_run(args: MergeArgs) -> Result<()> {
         .map(|d| read_results(&d.join("results.json")))
         .collect::<Result<Vec<_>, _>>()?;
     let merged = merge(&parts)?;
+    let _lock = sim_lab::lock::OutputLock::acquire(&args.out, &command_line())?;
     merged.write(&args.out)?;
     let missing = merged.points_total - merged.points.len();
     say!(
@@ -472,6 +476,11 @@ pub fn merge_run(args: MergeArgs) -> Result<()> {
         bail!("{missing} points are missing: a shard did not finish (rerun it with --resume)");
     }
     Ok(())
+}
+
+/// This process's command line, for the lock file (who holds an output folder).
+pub(crate) fn command_line() -> String {
+    std::env::args().collect::<Vec<_>>().join(" ")
 }
 
 /// `1 point`, `2 points`.

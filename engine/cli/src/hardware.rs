@@ -246,10 +246,11 @@ fn verdict(r: &GateRecord) -> String {
 fn margins_line(r: &GateRecord) -> String {
     let m = &r.margins;
     let pc = |x: &sim_lab::gate::Margin| format!("{:.0} %", x.ratio * 100.0);
+    let stroke = m.stroke_clearance_mm.map_or("no samples".into(), |c| {
+        format!("{c:.1} mm (slider {})", m.stroke_slider)
+    });
     format!(
-        "stroke clearance {:.1} mm (slider {}), of the limits: speed {}, force {}, following error {}, model deviation {}",
-        m.stroke_clearance_mm,
-        m.stroke_slider,
+        "stroke clearance {stroke}, of the limits: speed {}, force {}, following error {}, model deviation {}",
         pc(&m.speed_m_per_s),
         pc(&m.force_n),
         pc(&m.following_error_m),
@@ -325,7 +326,7 @@ pub fn run(
         };
         anyhow::anyhow!("{what}: {e}; run it in simulation first: {rehearse}")
     };
-    let passed = check_gate(&rig.gate, &hash).map_err(refused)?;
+    let passed = check_gate(&rig.gate, &inputs).map_err(refused)?;
     say!(
         "gate {hash}: passed in simulation on {} ({})",
         passed.simulated_on,
@@ -476,7 +477,7 @@ fn armed_record(
         r
     })?;
     for t in &b.trips {
-        say!("trip at t = {:.4} s: {:?}", t.time_s, t.reason);
+        say!("trip at t = {:.4} s: {}", t.time_s, t.reason);
     }
     Ok(record)
 }
@@ -532,8 +533,9 @@ pub fn experiment(
             gate.servo_period_s,
         )?)?;
         period = Some(gate.servo_period_s);
-        let hash = gate_hash(&gate.inputs(&spec));
-        match check_gate(&rig.gate, &hash) {
+        let inputs = gate.inputs(&spec);
+        let hash = gate_hash(&inputs);
+        match check_gate(&rig.gate, &inputs) {
             Ok(r) => say!(
                 "gate ok   point {:>4}: {hash} ({})",
                 p.index,

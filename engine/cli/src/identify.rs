@@ -100,7 +100,8 @@ fn rig_text(rig: &str) -> Result<String> {
     {
         return Ok((*t).to_string());
     }
-    std::fs::read_to_string(rig).with_context(|| format!("reading the rig {rig}"))
+    sim_model::files::read_bounded(std::path::Path::new(rig), sim_model::files::MAX_ASSET_BYTES)
+        .with_context(|| format!("reading the rig {rig}"))
 }
 
 pub fn run(args: Args) -> Result<()> {

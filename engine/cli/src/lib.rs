@@ -85,8 +85,52 @@ pub fn main() {
         Command::Identify(args) => identify::run(args),
     };
     if let Err(e) = result {
-        // One line: the chain of contexts, outermost first.
-        eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
+        eprintln!("error: {}", error_line(&e));
         std::process::exit(1);
+    }
+}
+
+/// One line for an error: its chain of contexts, outermost first, each cause said once (an
+/// error whose message already holds its source's text, as many do, is not followed by it again).
+pub fn error_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string().replace('\n', " ");
+        if !line.contains(&text) {
+            if !line.is_empty() {
+                line.push_str(": ");
+            }
+            line.push_str(&text);
+        }
+    }
+    line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_cause_is_said_once() {
+        #[derive(Debug)]
+        struct Folder(std::io::Error);
+        impl std::fmt::Display for Folder {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                write!(f, "x.rrd: cannot create the folder: {}", self.0)
+            }
+        }
+        impl std::error::Error for Folder {
+            fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+                Some(&self.0)
+            }
+        }
+        let io = std::io::Error::new(std::io::ErrorKind::AlreadyExists, "File exists");
+        let e = anyhow::Error::new(Folder(io)).context("writing the recording");
+        assert_eq!(
+            error_line(&e),
+            "writing the recording: x.rrd: cannot create the folder: File exists"
+        );
+        let plain = anyhow::anyhow!("a").context("b");
+        assert_eq!(error_line(&plain), "b: a");
     }
 }

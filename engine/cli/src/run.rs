@@ -67,6 +67,10 @@ pub struct Args {
     /// Servo period with unit, e.g. 0.4ms (the paper's) or 0.5ms.
     #[arg(long, default_value = "0.4ms")]
     pub period: Measure,
+    /// The most servo ticks (hold and motion) the run may take; a longer run is refused before it
+    /// starts, with the memory its record would need. Raise it for a long run you mean.
+    #[arg(long, value_name = "N", default_value_t = sim_lab::run::MAX_TICKS)]
+    pub max_ticks: usize,
     /// Folder for timeseries.csv, summary.json and figures/; nothing is written when omitted.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -166,6 +170,7 @@ pub fn run(args: Args) -> Result<()> {
         },
         rig,
         backend: args.backend.lab(),
+        max_ticks: args.max_ticks,
     };
     let outputs = Outputs {
         out: args.out.clone(),
@@ -174,6 +179,14 @@ pub fn run(args: Args) -> Result<()> {
     };
     args.rig_args
         .refuse_off_rig(args.backend == BackendArg::Ethercat)?;
+    // One run per output folder, held from before the run until its files are written.
+    let _lock = match &outputs.out {
+        Some(dir) => Some(sim_lab::lock::OutputLock::acquire(
+            dir,
+            &crate::exp::command_line(),
+        )?),
+        None => None,
+    };
     if args.backend == BackendArg::Ethercat {
         return crate::hardware::run(&spec, &args.controller, &args.rig_args, &outputs);
     }

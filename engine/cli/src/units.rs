@@ -30,6 +30,9 @@ const UNITS: &[(&str, Kind, f64)] = &[
     ("m", Kind::Length, 1.0),
     ("mm", Kind::Length, 1e-3),
     ("um", Kind::Length, 1e-6),
+    // The micro sign and the Greek mu, as the tables print it.
+    ("\u{b5}m", Kind::Length, 1e-6),
+    ("\u{3bc}m", Kind::Length, 1e-6),
     ("rad", Kind::Angle, 1.0),
     ("mrad", Kind::Angle, 1e-3),
     ("deg", Kind::Angle, std::f64::consts::PI / 180.0),
@@ -53,22 +56,44 @@ impl std::str::FromStr for Measure {
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let s = s.trim();
-        let split = s
-            .find(|c: char| c.is_ascii_alphabetic() && c != 'e' && c != 'E')
-            .ok_or_else(|| {
-                format!("`{s}` has no unit; write it with one, e.g. 10mm, 2deg, 0.5Hz, 2s")
-            })?;
+        let lower = s.to_ascii_lowercase();
+        if [
+            "nan",
+            "inf",
+            "+inf",
+            "-inf",
+            "infinity",
+            "+infinity",
+            "-infinity",
+        ]
+        .iter()
+        .any(|w| lower.starts_with(w))
+        {
+            return Err(format!(
+                "`{s}`: expected a finite number before the unit, found a NaN or an infinity"
+            ));
+        }
+        let split = number_prefix(s);
         let (num, unit) = s.split_at(split);
-        let value: f64 = num.trim().parse().map_err(|_| {
-            format!(
-                "`{s}`: expected a number before the unit, found `{}`",
-                num.trim()
-            )
-        })?;
-        if !value.is_finite() {
-            return Err(format!("`{s}`: expected a finite number"));
+        if num.is_empty() {
+            return Err(format!(
+                "`{s}`: expected a number before the unit, e.g. 10mm, 2deg, 0.5Hz, 2s"
+            ));
         }
         let unit = unit.trim();
+        if unit.is_empty() {
+            return Err(format!(
+                "`{s}` has no unit; write it with one, e.g. 10mm, 2deg, 0.5Hz, 2s"
+            ));
+        }
+        let value: f64 = num
+            .parse()
+            .map_err(|_| format!("`{s}`: expected a number before the unit, found `{num}`"))?;
+        if !value.is_finite() {
+            return Err(format!(
+                "`{s}`: expected a finite number, found `{num}` (beyond the range of a number)"
+            ));
+        }
         let (_, kind, factor) = UNITS.iter().find(|(u, _, _)| *u == unit).ok_or_else(|| {
             let known: Vec<&str> = UNITS.iter().map(|u| u.0).collect();
             format!(
@@ -81,6 +106,38 @@ impl std::str::FromStr for Measure {
             kind: *kind,
         })
     }
+}
+
+/// The length of the longest leading number in `s`: sign, digits, a point, digits, and an
+/// exponent only when digits follow it (so `2e` leaves `e` to the unit).
+fn number_prefix(s: &str) -> usize {
+    let b = s.as_bytes();
+    let digits = |mut i: usize| {
+        while i < b.len() && b[i].is_ascii_digit() {
+            i += 1;
+        }
+        i
+    };
+    let mut i = usize::from(matches!(b.first(), Some(b'+' | b'-')));
+    let start = i;
+    i = digits(i);
+    if b.get(i) == Some(&b'.') {
+        i = digits(i + 1);
+    }
+    if i == start || (i == start + 1 && b[start] == b'.') {
+        return 0;
+    }
+    if matches!(b.get(i), Some(b'e' | b'E')) {
+        let mut j = i + 1;
+        if matches!(b.get(j), Some(b'+' | b'-')) {
+            j += 1;
+        }
+        let k = digits(j);
+        if k > j {
+            i = k;
+        }
+    }
+    i
 }
 
 impl Measure {
@@ -130,6 +187,21 @@ mod tests {
                 .expect_err("must fail")
                 .contains("unknown unit `in`")
         );
+        for (bad, why) in [
+            ("nanmm", "NaN or an infinity"),
+            ("NaNmm", "NaN or an infinity"),
+            ("-infs", "NaN or an infinity"),
+            ("mm", "expected a number before the unit"),
+            ("1e999mm", "beyond the range"),
+            ("1.2.3mm", "unknown unit `.3mm`"),
+        ] {
+            let e = bad.parse::<Measure>().expect_err(bad);
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+        assert_eq!(m("10\u{b5}m"), m("10um"));
+        assert_eq!(m("10\u{3bc}m"), m("10um"));
+        assert_eq!(m("2e-3s").si, 2e-3);
+        assert_eq!(m("-90deg").kind, Kind::Angle);
         assert!(
             m("10mm")
                 .expect(Kind::Angle, "--amplitude")

@@ -8,11 +8,14 @@ use crate::command::Command;
 
 /// Lifecycle states, as ros2_control's: unconfigured -> (configure) -> inactive -> (activate) ->
 /// active -> (deactivate) -> inactive. Reading is allowed once configured; writing only when active.
+/// A safety trip ends in `Error` (ros2_control's `on_error`): the drives are disabled and stay so
+/// until a deliberate reset.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Lifecycle {
     Unconfigured,
     Inactive,
     Active,
+    Error,
 }
 
 /// What the drives report at one servo tick.
@@ -78,6 +81,11 @@ pub trait Backend {
     fn read(&mut self) -> Result<BackendState, BackendError>;
     /// Sends six force commands; they act for one servo period, after which the next `read` reports.
     fn write(&mut self, command: &Command) -> Result<(), BackendError>;
+    /// The time the forces are ramped to zero over after a failure (s): the supervisor's limit
+    /// on a supervised back end, [`crate::run::DEFAULT_RAMP_DOWN_S`] otherwise.
+    fn ramp_down_s(&self) -> f64 {
+        crate::run::DEFAULT_RAMP_DOWN_S
+    }
 }
 
 /// The lifecycle bookkeeping every back end needs: checks each transition and names the refused one.

@@ -14,6 +14,23 @@ use crate::plan::Plan;
 /// (time constants from 0.18 s), so the platform barely moves while the force goes.
 pub const DEFAULT_RAMP_DOWN_S: f64 = 0.02;
 
+/// The number of servo ticks a ramp of `duration_s` takes at period `period_s`: at least one.
+/// The one rule for every ramp-down, the loop's after a controller failure and the supervisor's
+/// after a trip, so the two write the same commands.
+pub fn ramp_steps(duration_s: f64, period_s: f64) -> usize {
+    (duration_s / period_s).ceil().max(1.0) as usize
+}
+
+/// The command at tick `k` (1-based) of a ramp of `steps` ticks from `from` to zero: linear, zero
+/// at the last tick.
+pub fn ramp_command(from: &Command, k: usize, steps: usize) -> Command {
+    let scale = 1.0 - k as f64 / steps as f64;
+    Command {
+        feedback_n: from.feedback_n * scale,
+        feedforward_n: from.feedforward_n * scale,
+    }
+}
+
 /// Why a closed loop stopped early.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum RunError {
@@ -25,6 +42,12 @@ pub enum RunError {
     Reference {
         time_s: f64,
         reason: KinematicsError,
+    },
+    /// The run failed, and the ramp-down after it failed too: both are said.
+    #[error("{cause}; the ramp-down after it failed too: {ramp}")]
+    RampDown {
+        cause: Box<RunError>,
+        ramp: Box<RunError>,
     },
 }
 
@@ -50,6 +73,8 @@ pub struct Tick {
 pub struct ClosedLoop<'a> {
     plan: &'a Plan,
     previous: Command,
+    /// Time of the last reading (s), for a ramp tick whose reading fails.
+    read_at_s: Option<f64>,
 }
 
 impl<'a> ClosedLoop<'a> {
@@ -57,13 +82,18 @@ impl<'a> ClosedLoop<'a> {
         ClosedLoop {
             plan,
             previous: Command::default(),
+            read_at_s: None,
         }
     }
 
     /// A loop that goes on from a command written before (a run advanced in pieces, as the
     /// viewer does frame by frame).
     pub fn resume(plan: &'a Plan, previous: Command) -> ClosedLoop<'a> {
-        ClosedLoop { plan, previous }
+        ClosedLoop {
+            plan,
+            previous,
+            read_at_s: None,
+        }
     }
 
     /// The last command written.
@@ -90,6 +120,7 @@ impl<'a> ClosedLoop<'a> {
     ) -> Result<Tick, RunError> {
         let state = backend.read()?;
         let time_s = state.time_s;
+        self.read_at_s = Some(time_s);
         let reference = self
             .plan
             .at(time_s)
@@ -115,28 +146,42 @@ impl<'a> ClosedLoop<'a> {
         })
     }
 
-    /// Ramps the last good command linearly to zero over `duration_s`, then deactivates the back end.
-    /// Each ramp tick goes to `record` with what `observe` saw of the back end just before it, so the
-    /// record shows what the plant did meanwhile.
+    /// Ramps the last good command linearly to zero over the back end's ramp time
+    /// ([`Backend::ramp_down_s`]), then deactivates the back end. Each ramp tick goes to `record`
+    /// with what `observe` saw of the back end just before it, so the record shows what the plant
+    /// did meanwhile. A supervised back end that tripped writes its own ramp, by the same rule
+    /// ([`ramp_command`]), so what is recorded is what it wrote. A reading that fails (a drive in
+    /// fault, lost process data) does not stop the ramp, which is what keeps the other drives
+    /// safe: that tick is recorded with its readings as NaN (not read), one period on. Nor does a
+    /// write that fails (a drive adapter reports a faulted drive after the frame went out to the
+    /// others): the ramp goes on to zero, and the first failure is returned at the end.
     pub fn ramp_down<B: Backend, X>(
         &mut self,
         backend: &mut B,
-        duration_s: f64,
         mut observe: impl FnMut(&B) -> X,
         mut record: impl FnMut(&Tick, &X),
     ) -> Result<(), RunError> {
         let dt = backend.period_s();
-        let steps = (duration_s / dt).ceil().max(1.0) as usize;
+        let steps = ramp_steps(backend.ramp_down_s(), dt);
         let last = self.previous;
+        let mut failure = None;
         for k in 1..=steps {
             let seen = observe(backend);
-            let state = backend.read()?;
-            let scale = 1.0 - k as f64 / steps as f64;
-            let command = Command {
-                feedback_n: last.feedback_n * scale,
-                feedforward_n: last.feedforward_n * scale,
+            let state = match backend.read() {
+                Ok(s) => s,
+                Err(_) => BackendState {
+                    time_s: self.read_at_s.map_or(0.0, |t| t + dt),
+                    q_m: Vector6::repeat(f64::NAN),
+                    q_dot_m_per_s: Vector6::repeat(f64::NAN),
+                    current_a: Vector6::repeat(f64::NAN),
+                    current_limited: [false; 6],
+                },
             };
-            backend.write(&command)?;
+            self.read_at_s = Some(state.time_s);
+            let command = ramp_command(&last, k, steps);
+            if let Err(e) = backend.write(&command) {
+                failure.get_or_insert(RunError::from(e));
+            }
             let reference = self.plan.at(state.time_s).unwrap_or_default();
             let tick = Tick {
                 phase: Phase::RampDown,
@@ -155,22 +200,23 @@ impl<'a> ClosedLoop<'a> {
             record(&tick, &seen);
             self.previous = command;
         }
-        backend.deactivate()?;
-        Ok(())
+        if let Err(e) = backend.deactivate() {
+            failure.get_or_insert(RunError::from(e));
+        }
+        failure.map_or(Ok(()), Err)
     }
 }
 
 /// Runs `controller` on `backend` along `plan` for `steps` servo periods. Before each tick
 /// `observe` looks at the back end (the instruments of a simulated rig, say) and `record` gets the
-/// tick with what was seen. On a failure the command is ramped down over `ramp_down_s` (those ticks
-/// recorded too), the back end deactivated, and the failure returned; everything recorded so far
-/// stays with the caller.
+/// tick with what was seen. On a failure the command is ramped down over the back end's ramp time
+/// (those ticks recorded too), the back end deactivated, and the failure returned; everything
+/// recorded so far stays with the caller. A failure of the ramp itself is added to the error.
 pub fn run_closed_loop<B: Backend, X>(
     backend: &mut B,
     controller: &mut dyn Controller,
     plan: &Plan,
     steps: usize,
-    ramp_down_s: f64,
     mut observe: impl FnMut(&B) -> X,
     mut record: impl FnMut(&Tick, &X),
 ) -> Result<usize, RunError> {
@@ -181,9 +227,13 @@ pub fn run_closed_loop<B: Backend, X>(
         match lp.tick(backend, controller) {
             Ok(tick) => record(&tick, &seen),
             Err(e) => {
-                // The failure is the result; a second failure while ramping down is secondary.
-                let _ = lp.ramp_down(backend, ramp_down_s, &mut observe, &mut record);
-                return Err(e);
+                return Err(match lp.ramp_down(backend, &mut observe, &mut record) {
+                    Ok(()) => e,
+                    Err(ramp) => RunError::RampDown {
+                        cause: Box::new(e),
+                        ramp: Box::new(ramp),
+                    },
+                });
             }
         }
     }

@@ -14,6 +14,7 @@
 //! hardware e-stop chain to the drives' safe torque off is still required.
 
 use nalgebra::Vector6;
+use sim_control::run::{ramp_command, ramp_steps};
 use sim_control::{Backend, BackendError, BackendState, Command, Lifecycle, Plan};
 use sim_model::Platform;
 use sim_model::dynamics::inverse_dynamics;
@@ -61,7 +62,7 @@ impl Limits {
             model_deviation_n: 50.0,
             deadline_s: None,
             heartbeat_s: None,
-            ramp_down_s: 0.02,
+            ramp_down_s: sim_control::run::DEFAULT_RAMP_DOWN_S,
         }
     }
 
@@ -120,6 +121,61 @@ pub enum TripReason {
     },
 }
 
+impl std::fmt::Display for TripReason {
+    /// The reason as a message: the quantity, the slider, the value in the unit a user reads.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TripReason::Stroke { slider, stop_at_m } => write!(
+                f,
+                "slider {slider} could not stop inside its soft stroke limits (it would stop at {:.3} mm)",
+                stop_at_m * 1e3
+            ),
+            TripReason::Speed {
+                slider,
+                speed_m_per_s,
+            } => write!(
+                f,
+                "slider {slider} moved at {speed_m_per_s:.4} m/s, past the speed limit"
+            ),
+            TripReason::Force { slider, force_n } => write!(
+                f,
+                "the command asked slider {slider} for {force_n:.3} N, past the force limit"
+            ),
+            TripReason::NonFinite { slider } => {
+                write!(f, "the command for slider {slider} is not a finite number")
+            }
+            TripReason::FollowingError { slider, error_m } => write!(
+                f,
+                "slider {slider}'s following error reached {:.1} um",
+                error_m * 1e6
+            ),
+            TripReason::ModelDeviation {
+                slider,
+                deviation_n,
+            } => write!(
+                f,
+                "the command for slider {slider} deviates {deviation_n:.3} N from the model's force for the plan"
+            ),
+            TripReason::Deadline { elapsed_s } => write!(
+                f,
+                "the command came {:.1} us after its reading, past the deadline",
+                elapsed_s * 1e6
+            ),
+            TripReason::Heartbeat { gap_s, limit_s } => write!(
+                f,
+                "missed heartbeat: readings {:.1} us apart, against {:.1} us",
+                gap_s * 1e6,
+                limit_s * 1e6
+            ),
+            TripReason::Stale { time_s, previous_s } => write!(
+                f,
+                "stale process data: the reading after a write is at t = {time_s:.6} s, the one before at {previous_s:.6} s"
+            ),
+            TripReason::Backend { message } => write!(f, "{message}"),
+        }
+    }
+}
+
 /// One trip: when, why, and what the ramp-down did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trip {
@@ -149,7 +205,31 @@ impl Clock for WallClock {
     }
 }
 
+/// Where the supervisor stands: watching, ramping down after a trip, or latched.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Safety {
+    /// Every reading and command is checked.
+    Watching,
+    /// A trip: each write sends the next step of the ramp from `from` (whatever was asked), each
+    /// read passes the back end's reading on unchecked; after the last step the drives are disabled.
+    Ramping {
+        from: Command,
+        step: usize,
+        steps: usize,
+    },
+    /// Disabled after a trip; only [`Supervisor::reset`] leaves it.
+    Latched,
+}
+
 /// A [`Backend`] behind the safety checks.
+///
+/// A trip ramps the last good command to zero over [`Limits::ramp_down_s`] by
+/// [`sim_control::run::ramp_command`], one step per servo tick: the loop that called keeps
+/// ticking (`ClosedLoop::ramp_down`, so every ramp tick is in the run's record, with what the
+/// plant did), and whatever it writes meanwhile is replaced by the ramp. If the caller stops
+/// instead, [`Backend::deactivate`], [`Supervisor::reset`] and dropping the supervisor finish
+/// the ramp first. Then the drives are disabled and the supervisor reports
+/// [`Lifecycle::Error`] until reset.
 pub struct Supervisor<B: Backend> {
     inner: B,
     limits: Limits,
@@ -161,7 +241,7 @@ pub struct Supervisor<B: Backend> {
     read_at_s: Option<f64>,
     /// A command went out since the last reading: the next reading must be newer.
     written: bool,
-    latched: bool,
+    safety: Safety,
     /// Every trip so far, oldest first.
     pub trips: Vec<Trip>,
 }
@@ -181,7 +261,7 @@ impl<B: Backend> Supervisor<B> {
             last_good: Command::default(),
             read_at_s: None,
             written: false,
-            latched: false,
+            safety: Safety::Watching,
             trips: Vec::new(),
         }
     }
@@ -199,55 +279,105 @@ impl<B: Backend> Supervisor<B> {
         &self.inner
     }
 
+    /// Whether a trip has happened and not been reset (ramping down, or latched after it).
     pub fn is_latched(&self) -> bool {
-        self.latched
+        self.safety != Safety::Watching
     }
 
-    /// Clears a latched fault: the back end must be configured and activated again.
-    pub fn reset(&mut self) {
-        self.latched = false;
+    /// Clears a latched fault, finishing a ramp still under way first: the back end must be
+    /// activated again. The error is the ramp's or the disabling's, if either failed.
+    pub fn reset(&mut self) -> Result<(), BackendError> {
+        let finished = self.finish_ramp();
+        self.safety = Safety::Watching;
+        finished
     }
 
     fn latched_error(&self) -> BackendError {
         let why = self.trips.last().map_or("?".to_string(), |t| {
-            format!("{:?} at t = {:.4} s", t.reason, t.time_s)
+            format!("{} at t = {:.4} s", t.reason, t.time_s)
         });
+        let after = match self.safety {
+            Safety::Ramping { .. } => "ramping down, then latched until reset",
+            _ => "latched until reset",
+        };
         BackendError::Failed {
             backend: self.name.clone(),
-            message: format!("tripped ({why}); latched until reset"),
+            message: format!("tripped: {why}; {after}"),
             time_s: self.last_state.map_or(0.0, |s| s.time_s),
         }
     }
 
-    /// Ramps the last good command to zero, quick-stops and disables, latches.
+    /// Records the trip and starts the ramp from the last good command (or latches at once if the
+    /// drives are not enabled). Nothing is written here: the ramp goes one step per write.
     fn trip(&mut self, reason: TripReason) -> BackendError {
         let time_s = self.last_state.map_or(0.0, |s| s.time_s);
-        let mut ramp = Vec::new();
-        if self.inner.lifecycle() == Lifecycle::Active {
-            let steps = (self.limits.ramp_down_s / self.inner.period_s())
-                .ceil()
-                .max(1.0) as usize;
-            for k in 1..=steps {
-                let scale = 1.0 - k as f64 / steps as f64;
-                let cmd = Command {
-                    feedback_n: self.last_good.feedback_n * scale,
-                    feedforward_n: self.last_good.feedforward_n * scale,
-                };
-                let t = self.inner.read().map_or(time_s, |s| s.time_s);
-                if self.inner.write(&cmd).is_err() {
-                    break;
-                }
-                ramp.push((t, cmd));
-            }
-            let _ = self.inner.deactivate();
-        }
-        self.latched = true;
         self.trips.push(Trip {
             time_s,
             reason,
-            ramp,
+            ramp: Vec::new(),
         });
+        self.safety = if self.inner.lifecycle() == Lifecycle::Active {
+            Safety::Ramping {
+                from: self.last_good,
+                step: 0,
+                steps: ramp_steps(self.limits.ramp_down_s, self.inner.period_s()),
+            }
+        } else {
+            Safety::Latched
+        };
         self.latched_error()
+    }
+
+    /// One step of the ramp under way: writes it, and after the last disables the drives and
+    /// latches. A failed write does not end the ramp (the frame may have reached the drives that
+    /// are well): the step counts, and the failure is returned.
+    fn ramp_step(&mut self) -> Result<(), BackendError> {
+        let Safety::Ramping { from, step, steps } = self.safety else {
+            return Ok(());
+        };
+        let cmd = ramp_command(&from, step + 1, steps);
+        let t = self.last_state.map_or(0.0, |s| s.time_s);
+        let written = self.inner.write(&cmd);
+        if let Some(trip) = self.trips.last_mut() {
+            trip.ramp.push((t, cmd));
+        }
+        let disabled = if step + 1 == steps {
+            self.safety = Safety::Latched;
+            self.disable()
+        } else {
+            self.safety = Safety::Ramping {
+                from,
+                step: step + 1,
+                steps,
+            };
+            Ok(())
+        };
+        written.and(disabled)
+    }
+
+    /// Runs the rest of a ramp under way on its own (reading before each step, as a loop would;
+    /// a failed reading or write does not stop it). The first failure is returned.
+    fn finish_ramp(&mut self) -> Result<(), BackendError> {
+        let mut failure = Ok(());
+        while let Safety::Ramping { .. } = self.safety {
+            if let Ok(s) = self.inner.read() {
+                self.last_state = Some(s);
+            }
+            let step = self.ramp_step();
+            if failure.is_ok() {
+                failure = step;
+            }
+        }
+        failure
+    }
+
+    /// Disables the drives if they are enabled.
+    fn disable(&mut self) -> Result<(), BackendError> {
+        if self.inner.lifecycle() == Lifecycle::Active {
+            self.inner.deactivate()
+        } else {
+            Ok(())
+        }
     }
 
     fn check_state(&self, s: &BackendState) -> Option<TripReason> {
@@ -346,18 +476,25 @@ impl<B: Backend> Backend for Supervisor<B> {
     }
 
     fn lifecycle(&self) -> Lifecycle {
-        self.inner.lifecycle()
+        match self.safety {
+            Safety::Latched => Lifecycle::Error,
+            _ => self.inner.lifecycle(),
+        }
+    }
+
+    fn ramp_down_s(&self) -> f64 {
+        self.limits.ramp_down_s
     }
 
     fn configure(&mut self) -> Result<(), BackendError> {
-        if self.latched {
+        if self.is_latched() {
             return Err(self.latched_error());
         }
         self.inner.configure()
     }
 
     fn activate(&mut self) -> Result<(), BackendError> {
-        if self.latched {
+        if self.is_latched() {
             return Err(self.latched_error());
         }
         self.last_good = Command::default();
@@ -368,12 +505,24 @@ impl<B: Backend> Backend for Supervisor<B> {
     }
 
     fn deactivate(&mut self) -> Result<(), BackendError> {
-        self.inner.deactivate()
+        match self.safety {
+            Safety::Watching => self.inner.deactivate(),
+            Safety::Ramping { .. } => self.finish_ramp(),
+            Safety::Latched => self.disable(),
+        }
     }
 
     fn read(&mut self) -> Result<BackendState, BackendError> {
-        if self.latched {
-            return Err(self.latched_error());
+        match self.safety {
+            Safety::Watching => {}
+            Safety::Ramping { .. } => {
+                // Unchecked; a failed reading does not stop the ramp (the other drives still
+                // need it): the next write sends the next step all the same.
+                let s = self.inner.read()?;
+                self.last_state = Some(s);
+                return Ok(s);
+            }
+            Safety::Latched => return Err(self.latched_error()),
         }
         let s = match self.inner.read() {
             Ok(s) => s,
@@ -397,8 +546,10 @@ impl<B: Backend> Backend for Supervisor<B> {
     }
 
     fn write(&mut self, command: &Command) -> Result<(), BackendError> {
-        if self.latched {
-            return Err(self.latched_error());
+        match self.safety {
+            Safety::Watching => {}
+            Safety::Ramping { .. } => return self.ramp_step(),
+            Safety::Latched => return Err(self.latched_error()),
         }
         if let (Some(deadline), Some(at)) = (self.limits.deadline_s, self.read_at_s) {
             let elapsed_s = self.clock.now_s() - at;
@@ -417,5 +568,14 @@ impl<B: Backend> Backend for Supervisor<B> {
         self.last_good = *command;
         self.written = true;
         Ok(())
+    }
+}
+
+impl<B: Backend> Drop for Supervisor<B> {
+    /// A ramp still under way is finished before the drives are let go.
+    fn drop(&mut self) {
+        if let Err(e) = self.finish_ramp() {
+            eprintln!("{}: the ramp-down after a trip failed: {e}", self.name);
+        }
     }
 }

@@ -24,7 +24,7 @@ use crate::record::{RunRecord, write_atomic};
 use crate::run::RunSpec;
 
 /// Version of the gate record's layout and of the hashed text; a change closes every gate.
-pub const GATE_SCHEMA_VERSION: u32 = 1;
+pub const GATE_SCHEMA_VERSION: u32 = 2;
 
 /// A gate that does not open, or a record that cannot be written.
 #[derive(Debug, thiserror::Error)]
@@ -75,10 +75,11 @@ pub fn controller_source(controller: &str) -> Result<String, GateError> {
     if let Some((_, src)) = BUILTIN_SCRIPTS.iter().find(|(n, _)| *n == controller) {
         return Ok(src.to_string());
     }
-    std::fs::read_to_string(controller).map_err(|e| GateError::Controller {
-        controller: controller.to_string(),
-        problem: format!("cannot read its source for the gate hash: {e}"),
-    })
+    sim_model::files::read_bounded(Path::new(controller), sim_model::files::MAX_SCRIPT_BYTES)
+        .map_err(|e| GateError::Controller {
+            controller: controller.to_string(),
+            problem: format!("cannot read its source for the gate hash: {e}"),
+        })
 }
 
 /// The text the hash is taken of: one line per input, numbers in Rust's shortest round-trip form,
@@ -183,13 +184,21 @@ pub struct Covered {
     pub limits: String,
 }
 
+/// A number that JSON writes as `null` when it is not finite (serde_json's way) reads back as NaN,
+/// so a record of a run that went wrong stays readable.
+fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// How close a run came to one limit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Margin {
-    /// The peak reached (SI unit of the limit).
+    /// The peak reached (SI unit of the limit); NaN (null in the file) if the run went non-finite.
+    #[serde(deserialize_with = "null_as_nan")]
     pub peak: f64,
     pub limit: f64,
     /// peak / limit: below 1 keeps clear of the trip.
+    #[serde(deserialize_with = "null_as_nan")]
     pub ratio: f64,
     /// The slider (1-6) where the peak was.
     pub slider: usize,
@@ -209,8 +218,9 @@ impl Margin {
 /// The margins to every supervisor limit over a simulated run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Margins {
-    /// Closest approach of a slider to its soft stroke limit (mm); negative past it.
-    pub stroke_clearance_mm: f64,
+    /// Closest approach of a slider to its soft stroke limit (mm); negative past it; none for a
+    /// record without a sample.
+    pub stroke_clearance_mm: Option<f64>,
     /// The slider of the closest approach (1-6).
     pub stroke_slider: usize,
     /// Peak slider speed (m/s) against the limit.
@@ -242,6 +252,23 @@ pub struct GateRecord {
     pub verdict: Verdict,
     /// Why it failed: the run's error, or the limits it came to.
     pub reason: Option<String>,
+    /// FNV-1a of the record's JSON with this field empty ([`seal`]): a record edited by hand
+    /// (its hash, its verdict, a margin) no longer matches it. It tells an edit from the record
+    /// as written; it is no signature, and does not stop a forger who recomputes it.
+    pub seal: String,
+}
+
+/// The seal of `record`: the hash of its JSON with the seal left empty.
+pub fn seal(record: &GateRecord) -> String {
+    let unsealed = GateRecord {
+        seal: String::new(),
+        ..record.clone()
+    };
+    fnv1a_hex(
+        serde_json::to_string(&unsealed)
+            .unwrap_or_default()
+            .as_bytes(),
+    )
 }
 
 /// The margins of `record` to `limits`, with the model's force along `plan`.
@@ -276,7 +303,7 @@ pub fn margins(record: &RunRecord, plan: &Plan, limits: &Limits) -> Margins {
         }
     }
     Margins {
-        stroke_clearance_mm: stroke.0 * 1e3,
+        stroke_clearance_mm: stroke.0.is_finite().then_some(stroke.0 * 1e3),
         stroke_slider: stroke.1,
         speed_m_per_s: Margin::new(speed.0, limits.speed_m_per_s, speed.1),
         force_n: Margin::new(force.0, limits.force_n, force.1),
@@ -290,11 +317,13 @@ pub fn gate_record(g: &GateInputs, record: &RunRecord) -> GateRecord {
     let plan = Plan::new(g.platform.clone(), g.motion.clone(), g.hold_s);
     let m = margins(record, &plan, g.limits);
     let mut over: Vec<String> = Vec::new();
-    if m.stroke_clearance_mm <= 0.0 {
-        over.push(format!(
+    match m.stroke_clearance_mm {
+        Some(c) if c > 0.0 => {}
+        Some(c) => over.push(format!(
             "slider {} reached {:.3} mm past its soft stroke limit",
-            m.stroke_slider, -m.stroke_clearance_mm
-        ));
+            m.stroke_slider, -c
+        )),
+        None => over.push("the record has no sample".into()),
     }
     for (name, x) in [
         ("speed", &m.speed_m_per_s),
@@ -317,7 +346,7 @@ pub fn gate_record(g: &GateInputs, record: &RunRecord) -> GateRecord {
         None if !over.is_empty() => Some(over.join("; ")),
         None => None,
     };
-    GateRecord {
+    let mut sealed = GateRecord {
         schema_version: GATE_SCHEMA_VERSION,
         hash: gate_hash(g),
         covers: covered(g),
@@ -329,7 +358,10 @@ pub fn gate_record(g: &GateInputs, record: &RunRecord) -> GateRecord {
             Verdict::Failed
         },
         reason,
-    }
+        seal: String::new(),
+    };
+    sealed.seal = seal(&sealed);
+    sealed
 }
 
 fn covered(g: &GateInputs) -> Covered {
@@ -369,41 +401,57 @@ pub fn write_gate(dir: &Path, record: &GateRecord) -> Result<PathBuf, GateError>
     Ok(path)
 }
 
-/// Opens the gate for `hash`: the record in `dir` must exist, be for this hash and have passed.
-pub fn check_gate(dir: &Path, hash: &str) -> Result<GateRecord, GateError> {
-    let path = gate_path(dir, hash);
+/// Opens the gate for the run of `inputs`: the record `dir/<hash>.json` must exist, be of this
+/// schema, carry this hash, cover what these inputs are (controller and its source, parameters,
+/// motion, times, limits, period; the platform file's path may differ), be sealed as written (not
+/// edited since), and have passed.
+pub fn check_gate(dir: &Path, inputs: &GateInputs) -> Result<GateRecord, GateError> {
+    let hash = gate_hash(inputs);
+    let path = gate_path(dir, &hash);
     let shown = path.display().to_string();
-    let text = match std::fs::read_to_string(&path) {
+    let unreadable = |problem: String| GateError::Unreadable {
+        path: shown.clone(),
+        problem,
+    };
+    let text = match sim_model::files::read_bounded(&path, sim_model::files::MAX_ASSET_BYTES) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(GateError::Missing {
-                hash: hash.to_string(),
-                path: shown,
-            });
+            return Err(GateError::Missing { hash, path: shown });
         }
-        Err(e) => {
-            return Err(GateError::Unreadable {
-                path: shown,
-                problem: e.to_string(),
-            });
-        }
+        Err(e) => return Err(unreadable(e.to_string())),
     };
-    let record: GateRecord = serde_json::from_str(&text).map_err(|e| GateError::Unreadable {
-        path: shown.clone(),
-        problem: format!("not a gate record: {e}"),
+    let record: GateRecord = serde_json::from_str(&text).map_err(|e| {
+        unreadable(format!(
+            "not a gate record of schema {GATE_SCHEMA_VERSION}: {e}"
+        ))
     })?;
     if record.schema_version != GATE_SCHEMA_VERSION || record.hash != hash {
-        return Err(GateError::Unreadable {
-            path: shown,
-            problem: format!(
-                "expected schema {GATE_SCHEMA_VERSION} and hash {hash}, found schema {} and hash {}",
-                record.schema_version, record.hash
-            ),
-        });
+        return Err(unreadable(format!(
+            "expected schema {GATE_SCHEMA_VERSION} and hash {hash}, found schema {} and hash {}",
+            record.schema_version, record.hash
+        )));
+    }
+    if record.seal != seal(&record) {
+        return Err(unreadable(format!(
+            "the record was edited after it was written (its seal is {}, its contents give {}); run the simulation again",
+            record.seal,
+            seal(&record)
+        )));
+    }
+    let blank_platform = |c: &Covered| Covered {
+        platform: String::new(),
+        ..c.clone()
+    };
+    let want = covered(inputs);
+    if blank_platform(&record.covers) != blank_platform(&want) {
+        return Err(unreadable(format!(
+            "the record covers another run than this one ({}); run the simulation again",
+            first_difference(&record.covers, &want)
+        )));
     }
     if record.verdict != Verdict::Passed {
         return Err(GateError::Failed {
-            hash: hash.to_string(),
+            hash,
             path: shown,
             reason: record
                 .reason
@@ -412,4 +460,36 @@ pub fn check_gate(dir: &Path, hash: &str) -> Result<GateRecord, GateError> {
         });
     }
     Ok(record)
+}
+
+/// The first field in which what a record covers differs from a run, as `field: record vs run`.
+fn first_difference(record: &Covered, run: &Covered) -> String {
+    let fields = [
+        ("controller", &record.controller, &run.controller),
+        (
+            "controller_source_hash",
+            &record.controller_source_hash,
+            &run.controller_source_hash,
+        ),
+        ("motion", &record.motion, &run.motion),
+        ("limits", &record.limits, &run.limits),
+    ];
+    if let Some((name, a, b)) = fields.iter().find(|(_, a, b)| a != b) {
+        return format!("{name}: `{a}` in the record, `{b}` in the run");
+    }
+    if record.parameters != run.parameters {
+        return format!(
+            "parameters: {:?} in the record, {:?} in the run",
+            record.parameters, run.parameters
+        );
+    }
+    format!(
+        "hold, duration or period: {} s, {} s, {} s in the record, {} s, {} s, {} s in the run",
+        record.hold_s,
+        record.duration_s,
+        record.servo_period_s,
+        run.hold_s,
+        run.duration_s,
+        run.servo_period_s
+    )
 }

@@ -13,6 +13,7 @@ pub mod choice;
 pub mod emulated;
 pub mod experiment;
 pub mod gate;
+pub mod lock;
 pub mod machine;
 pub mod metrics;
 pub mod record;

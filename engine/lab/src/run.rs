@@ -2,7 +2,7 @@
 
 use sim_control::Backend;
 use sim_control::plan::Trajectory;
-use sim_control::run::{DEFAULT_RAMP_DOWN_S, Phase, RunError, run_closed_loop};
+use sim_control::run::{Phase, RunError, run_closed_loop};
 use sim_control::{ControlError, Param, Plan};
 use sim_drive::{Limits, Supervisor};
 use sim_model::motion::check_motion;
@@ -37,7 +37,19 @@ pub struct RunSpec {
     /// What the controller drives: the simulated rig directly, or the drive adapter over six
     /// emulated CiA 402 drives moving the same rig (behind the safety supervisor).
     pub backend: BackendChoice,
+    /// The most servo ticks (hold and motion) the run may take: [`MAX_TICKS`] unless raised.
+    pub max_ticks: usize,
 }
+
+/// The most servo ticks a run takes unless its spec raises `max_ticks`: 2.5e6, 1,000 s at the
+/// paper's 0.4 ms. Its record holds about 1.2 GB; a longer run is more likely a unit mistake
+/// (`--hold 1e30s`, `--period 1e-9s`) than a wish, and is refused before anything runs.
+pub const MAX_TICKS: usize = 2_500_000;
+
+/// The shortest and the longest servo period a run takes (s): 10 us (100 kHz, beyond any servo
+/// loop of this kind) to 10 ms (a servo slower than that is not what a plant step of this size
+/// was made for).
+pub const SERVO_PERIOD_RANGE_S: [f64; 2] = [1e-5, 1e-2];
 
 impl RunSpec {
     /// The plan the controller follows: the motion after the hold, as the trajectory makes it.
@@ -47,16 +59,52 @@ impl RunSpec {
     }
 }
 
-/// Plant settings for a servo period (s): above zero and at most 10 ms (a servo slower than that
-/// is not what a plant step of this size was made for).
+/// Plant settings for a servo period (s), within [`SERVO_PERIOD_RANGE_S`].
 pub fn servo_settings(period_s: f64) -> Result<sim_plant::PlantSettings, String> {
-    if period_s > 0.0 && period_s <= 0.01 {
+    let [lo, hi] = SERVO_PERIOD_RANGE_S;
+    if (lo..=hi).contains(&period_s) {
         Ok(sim_plant::PlantSettings::with_dt(period_s))
     } else {
         Err(format!(
-            "expected a servo period up to 10 ms, found {period_s} s"
+            "expected a servo period from {} us to {} ms, found {period_s} s",
+            lo * 1e6,
+            hi * 1e3
         ))
     }
+}
+
+/// The servo ticks of a run of `hold_s + duration_s` at `dt`, refused beyond `max_ticks` with
+/// the numbers: the ticks, the memory the record would take, the limit and how to raise it.
+pub fn checked_ticks(
+    hold_s: f64,
+    duration_s: f64,
+    dt: f64,
+    max_ticks: usize,
+) -> Result<usize, LabError> {
+    let ticks = ((hold_s + duration_s) / dt).round();
+    if ticks.is_finite() && ticks <= max_ticks as f64 {
+        return Ok(ticks as usize);
+    }
+    let gb = ticks * std::mem::size_of::<crate::record::Sample>() as f64 / 1e9;
+    // Plain numbers where they are readable, powers of ten where they are not.
+    let short = |x: f64| {
+        if x.abs() >= 1e6 {
+            format!("{x:.3e}")
+        } else {
+            format!("{}", (x * 1e6).round() / 1e6)
+        }
+    };
+    Err(LabError::TooLong {
+        message: format!(
+            "{} s of hold and {} s of motion at a {} us servo period are {} ticks, whose record would take {} GB; the limit is {max_ticks} ticks ({} s at this period): shorten the run, or raise the limit (`--max-ticks`, or `max_ticks` in an experiment) if you mean it",
+            short(hold_s),
+            short(duration_s),
+            short(dt * 1e6),
+            short(ticks),
+            short((gb * 100.0).round() / 100.0),
+            short(max_ticks as f64 * dt)
+        ),
+    })
 }
 
 /// The back end of a run.
@@ -98,6 +146,9 @@ pub enum LabError {
     RigFile(#[from] sim_plant::as_built::RigFileError),
     #[error(transparent)]
     Platform(#[from] sim_model::DescriptionError),
+    /// A run that would take more ticks than its limit.
+    #[error("the run is too long: {message}")]
+    TooLong { message: String },
     #[error("{what}: expected {expected}, found {found}")]
     Invalid {
         what: &'static str,
@@ -130,7 +181,7 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
         &nalgebra::Vector6::zeros(),
     )?;
     let mut controller = spec.controller.build(&params, &plan, dt)?;
-    let steps = ((spec.hold_s + spec.duration_s) / dt).round() as usize;
+    let steps = checked_ticks(spec.hold_s, spec.duration_s, dt, spec.max_ticks)?;
     let (samples, outcome, backend_name) = match spec.backend {
         BackendChoice::Sim => {
             let mut b = SimBackend::new(rig, spec.rig.plant.name());
@@ -202,7 +253,7 @@ impl Prepared {
                 found: format!("{} us against {} us", backend.period_s() * 1e6, dt * 1e6),
             });
         }
-        let steps = ((spec.hold_s + spec.duration_s) / dt).round() as usize;
+        let steps = checked_ticks(spec.hold_s, spec.duration_s, dt, spec.max_ticks)?;
         let (samples, outcome) =
             drive_loop(backend, self.controller.as_mut(), &self.plan, steps, |_| {
                 Seen::unmeasured()
@@ -226,9 +277,10 @@ pub fn check_backend(spec: &RunSpec, dt: f64) -> Result<(), LabError> {
     Ok(())
 }
 
-/// The times, the motion at servo period `dt` and the controller's parameters (defaults with the
-/// overrides), checked before anything runs.
-fn checked(spec: &RunSpec, dt: f64) -> Result<sim_control::Params, LabError> {
+/// The times, the run's length in ticks, the motion at servo period `dt` and the controller's
+/// parameters (defaults with the overrides), checked before anything runs: by every run, and by
+/// an experiment's dry run, which thus approves exactly what would start.
+pub(crate) fn checked(spec: &RunSpec, dt: f64) -> Result<sim_control::Params, LabError> {
     check_backend(spec, dt)?;
     for (what, v) in [
         ("duration", spec.duration_s),
@@ -243,6 +295,7 @@ fn checked(spec: &RunSpec, dt: f64) -> Result<sim_control::Params, LabError> {
             });
         }
     }
+    checked_ticks(spec.hold_s, spec.duration_s, dt, spec.max_ticks)?;
     check_motion(&spec.platform, &spec.motion, spec.duration_s, 1.0 / dt)?;
     let mut params = spec.controller.defaults()?;
     params
@@ -317,7 +370,6 @@ fn drive_loop<B: Backend>(
         controller,
         plan,
         steps,
-        DEFAULT_RAMP_DOWN_S,
         instruments,
         |tick, seen| samples.push(Sample::from_tick(tick, seen)),
     );

@@ -82,6 +82,7 @@ fn spec(
         trajectory: Default::default(),
         rig,
         backend: sim_lab::BackendChoice::Sim,
+        max_ticks: sim_lab::run::MAX_TICKS,
     }
 }
 

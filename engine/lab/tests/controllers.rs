@@ -34,6 +34,7 @@ fn paper_spec(controller: &str, amplitude_m: f64, duration_s: f64, set: &[&str])
         trajectory: Default::default(),
         rig,
         backend: sim_lab::BackendChoice::Sim,
+        max_ticks: sim_lab::run::MAX_TICKS,
     }
 }
 

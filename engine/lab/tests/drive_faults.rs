@@ -71,10 +71,25 @@ fn run<B: Backend>(
         inject(k, backend);
         match lp.tick(backend, c.as_mut()) {
             Ok(t) => errors.push(t.observation.reference.q_m[0] - t.observation.q_m[0]),
-            Err(e) => return (errors, Some(e.to_string())),
+            Err(e) => {
+                // As run_closed_loop does: the ramp goes through the loop, a tick at a time (a
+                // faulted drive's reading or write fails in it; the ramp goes on).
+                let _ramp = lp.ramp_down(backend, |_| (), |_, _| ());
+                return (errors, Some(e.to_string()));
+            }
         }
     }
     (errors, None)
+}
+
+/// After a trip's ramp: the drives disabled, the supervisor in its error state until reset.
+fn assert_disabled_and_latched<B: Backend>(s: &Supervisor<B>) {
+    assert_eq!(s.lifecycle(), sim_control::Lifecycle::Error, "latched");
+    assert_eq!(
+        s.inner_ref().lifecycle(),
+        sim_control::Lifecycle::Inactive,
+        "disabled"
+    );
 }
 
 fn rms(x: &[f64]) -> f64 {
@@ -287,7 +302,9 @@ fn a_limit_breach_trips_before_the_limit_and_ramps_down() {
     assert!(trip.ramp[n - 1].1.total_n().amax() < 1e-12);
     assert!(trip.ramp[0].1.total_n().amax() > trip.ramp[n / 2].1.total_n().amax());
     assert!(s.configure().is_err(), "latched");
-    s.reset();
+    assert_eq!(s.lifecycle(), sim_control::Lifecycle::Error);
+    s.reset().expect("reset");
+    assert_eq!(s.lifecycle(), sim_control::Lifecycle::Inactive);
     assert!(s.read().is_ok());
 }
 
@@ -321,6 +338,9 @@ fn a_nan_or_an_over_limit_command_is_never_sent() {
             feedforward_n: Vector6::zeros(),
         });
         assert!(e.is_err());
+        // The caller stops here: disabling finishes the ramp the trip started.
+        s.deactivate().expect("the ramp finishes");
+        assert_eq!(s.lifecycle(), sim_control::Lifecycle::Error);
         let trip = s.trips.last().expect("trip");
         assert!(
             format!("{:?}", trip.reason).starts_with(expect),
@@ -394,7 +414,7 @@ fn a_short_working_counter_trips_as_stale_process_data() {
     assert_eq!(trip.ramp.len(), 40, "20 ms of ramp at 0.5 ms");
     assert!(trip.ramp.last().expect("ramp").1.total_n().amax() < 1e-12);
     assert!(s.is_latched());
-    assert_eq!(s.lifecycle(), sim_control::Lifecycle::Inactive, "disabled");
+    assert_disabled_and_latched(&s);
 }
 
 /// A back end whose readings stop advancing after `freeze_at` writes: the data it returns are old.
@@ -498,7 +518,8 @@ fn a_loop_that_misses_its_heartbeat_trips() {
     // The controller stalls for 2.5 ms: the next reading is 2.6 ms after the last.
     *now.lock().expect("clock") += 2.5e-3;
     let e = s.read().expect_err("heartbeat missed").to_string();
-    assert!(e.contains("Heartbeat"), "{e}");
+    assert!(e.contains("missed heartbeat"), "{e}");
+    s.deactivate().expect("the ramp finishes");
     let trip = s.trips.last().expect("a trip");
     let TripReason::Heartbeat { gap_s, limit_s } = trip.reason else {
         panic!("{:?}", trip.reason);
@@ -509,7 +530,7 @@ fn a_loop_that_misses_its_heartbeat_trips() {
     );
     assert_eq!(trip.ramp.len(), 40);
     assert!((trip.ramp[0].1.feedback_n - statics * (1.0 - 1.0 / 40.0)).amax() < 1e-12);
-    assert_eq!(s.lifecycle(), sim_control::Lifecycle::Inactive, "disabled");
+    assert_disabled_and_latched(&s);
     assert!(s.is_latched());
 }
 

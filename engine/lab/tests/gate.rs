@@ -127,6 +127,7 @@ fn spec() -> RunSpec {
         trajectory: Default::default(),
         rig,
         backend: BackendChoice::EmulatedDrives,
+        max_ticks: sim_lab::run::MAX_TICKS,
     }
 }
 
@@ -157,22 +158,20 @@ fn a_passed_simulation_opens_the_gate_and_nothing_else_does() {
         assert!(x.ratio > 0.0 && x.ratio < 1.0, "{x:?}");
     }
     // 10 mm of stroke about home against soft limits at least 10 mm beyond it.
-    assert!(m.stroke_clearance_mm > 0.0, "{}", m.stroke_clearance_mm);
+    assert!(
+        m.stroke_clearance_mm.is_some_and(|c| c > 0.0),
+        "{:?}",
+        m.stroke_clearance_mm
+    );
     let dir = scratch("passed");
     let path = write_gate(&dir, &passed).expect("write");
     assert_eq!(path, dir.join(format!("{}.json", passed.hash)));
-    let back = check_gate(&dir, &passed.hash).expect("the gate opens");
+    let back = check_gate(&dir, &inputs).expect("the gate opens");
     assert_eq!(back, passed, "read back as written");
-
-    let other = "0123456789abcdef";
-    match check_gate(&dir, other) {
-        Err(e @ GateError::Missing { .. }) => assert!(e.to_string().contains(other), "{e}"),
-        r => panic!("{r:?}"),
-    }
 
     let mut tight = gate.clone();
     tight.limits.following_error_m = m.following_error_m.peak / 2.0;
-    let mut failed = gate_record(&tight.inputs(&spec), &record);
+    let failed = gate_record(&tight.inputs(&spec), &record);
     assert_eq!(failed.verdict, Verdict::Failed);
     assert!(
         failed
@@ -182,17 +181,26 @@ fn a_passed_simulation_opens_the_gate_and_nothing_else_does() {
         "{:?}",
         failed.reason
     );
-    // Written under the passed run's hash, as a failed rerun of the same inputs would be.
-    failed.hash = passed.hash.clone();
-    write_gate(&dir, &failed).expect("write");
-    match check_gate(&dir, &passed.hash) {
-        Err(e @ GateError::Failed { .. }) => assert!(e.to_string().contains("following error")),
+    // Another run (other limits, another hash) has no record.
+    match check_gate(&dir, &tight.inputs(&spec)) {
+        Err(e @ GateError::Missing { .. }) => assert!(e.to_string().contains(&failed.hash), "{e}"),
+        r => panic!("{r:?}"),
+    }
+    // A failed rerun of the same inputs overwrites the record and shuts the gate.
+    let mut stopped = record.clone();
+    stopped.summary.status = "failed".into();
+    stopped.summary.error = Some("stopped by hand".into());
+    let rerun = gate_record(&inputs, &stopped);
+    assert_eq!(rerun.hash, passed.hash);
+    write_gate(&dir, &rerun).expect("write");
+    match check_gate(&dir, &inputs) {
+        Err(e @ GateError::Failed { .. }) => assert!(e.to_string().contains("stopped by hand")),
         r => panic!("{r:?}"),
     }
 
     std::fs::write(dir.join(format!("{}.json", passed.hash)), "{ not json").expect("corrupt");
     assert!(matches!(
-        check_gate(&dir, &passed.hash),
+        check_gate(&dir, &inputs),
         Err(GateError::Unreadable { .. })
     ));
     let _ = std::fs::remove_dir_all(&dir);
@@ -266,4 +274,161 @@ fn the_rig_loop_on_emulated_drives_is_the_simulated_run() {
         );
         assert!(a.interferometer_m.is_nan() && a.pose.iter().all(|x| x.is_nan()));
     }
+}
+
+/// A script that holds the platform on the model's force with a stiff PD, and adds 80 N to slider
+/// 3 from `kick_at_s` on: 80 N off the model's force trips the supervisor's 50 N model deviation.
+const KICK: &str = r#"
+fn params() { #{ kick_at_s: 0.1 } }
+fn init(p) { #{ model: model() } }
+fn step(obs, p) {
+    let r = obs.reference;
+    let f = this.model.inverse_dynamics(r.pose, r.twist, r.accel)
+        + (r.q_m - obs.q_m) * 2.0e5 - obs.q_dot_m_per_s * 2.0e3;
+    if obs.time_s >= p.kick_at_s { f[2] = f[2] + 80.0; }
+    command(f, zeros())
+}
+"#;
+
+/// A supervisor trip's ramp-down is in the run's record as a controller failure's is: 40 ramp
+/// ticks at 0.5 ms (20 ms), from the last command the supervisor let through to zero by the one
+/// ramp rule, with the plant's readings; a trip at the first tick leaves those ticks too (the
+/// record was its header alone before). The gate record of that run reads back as a failed
+/// run, not as an unreadable file.
+#[test]
+fn a_supervisor_trip_ramps_down_in_the_record_and_its_gate_record_reads_back() {
+    let dir = scratch("trip");
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let script = dir.join("kick.rhai");
+    std::fs::write(&script, KICK).expect("script");
+    // The emulated drives take three cycles to enable, so the first tick is at 1.5 ms: the kick at
+    // 0.1 s comes at tick 197, whose command is refused.
+    for (kick_at_s, control_ticks) in [(0.1, 197), (0.0, 0)] {
+        let mut spec = spec();
+        spec.controller = ControllerChoice::parse(script.to_str().expect("utf-8")).expect("kick");
+        spec.overrides = vec![format!("kick_at_s={kick_at_s}")];
+        let record = run_motion(&spec).expect("runs");
+        assert_eq!(record.summary.status, "failed");
+        let error = record.summary.error.clone().expect("an error");
+        assert!(
+            error.contains("slider 3 deviates") && error.contains("from the model's force"),
+            "{error}"
+        );
+        let control: Vec<_> = record
+            .samples
+            .iter()
+            .filter(|s| s.phase == sim_control::run::Phase::Control)
+            .collect();
+        let ramp: Vec<_> = record
+            .samples
+            .iter()
+            .filter(|s| s.phase == sim_control::run::Phase::RampDown)
+            .collect();
+        assert_eq!(control.len(), control_ticks, "kick at {kick_at_s} s");
+        assert_eq!(ramp.len(), 40, "20 ms of ramp at 0.5 ms");
+        let last = control
+            .last()
+            .map_or_else(sim_control::Command::default, |s| sim_control::Command {
+                feedback_n: s.feedback_n,
+                feedforward_n: s.feedforward_n,
+            });
+        for (k, s) in ramp.iter().enumerate() {
+            let want = sim_control::run::ramp_command(&last, k + 1, 40);
+            assert_eq!(s.feedback_n, want.feedback_n, "ramp tick {}", k + 1);
+            assert_eq!(s.feedforward_n, want.feedforward_n);
+            assert!(s.q_m.iter().all(|q| q.is_finite()), "the plant's reading");
+        }
+        assert_eq!(ramp[39].feedback_n, nalgebra::Vector6::zeros());
+        // The ramp ticks follow on in time, one period apart.
+        assert!((ramp[1].time_s - ramp[0].time_s - PERIOD_S).abs() < 1e-12);
+        let gate = SpecGate::of(&spec, script.to_str().expect("utf-8")).expect("gate inputs");
+        let g = gate_record(&gate.inputs(&spec), &record);
+        write_gate(&dir, &g).expect("written");
+        match check_gate(&dir, &gate.inputs(&spec)) {
+            Err(GateError::Failed { reason, .. }) => {
+                assert!(reason.contains("deviates"), "{reason}")
+            }
+            other => panic!("a failed run's record, read back: {other:?}"),
+        }
+    }
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+/// A record without a single sample (a run that stopped before its first tick) has margins that
+/// say so (no stroke clearance), and its gate record reads back as failed.
+#[test]
+fn a_record_without_samples_gives_a_gate_record_that_reads_back() {
+    let dir = scratch("empty");
+    let spec = spec();
+    let mut record = run_motion(&spec).expect("runs");
+    record.samples.clear();
+    record.summary.status = "failed".into();
+    record.summary.error = Some("stopped before its first tick".into());
+    let gate = SpecGate::of(&spec, "native:pid").expect("gate inputs");
+    let g = gate_record(&gate.inputs(&spec), &record);
+    assert_eq!(g.margins.stroke_clearance_mm, None);
+    write_gate(&dir, &g).expect("written");
+    let back = check_gate(&dir, &gate.inputs(&spec));
+    assert!(matches!(back, Err(GateError::Failed { .. })), "{back:?}");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+/// A record edited by hand does not open the gate: a failed record whose verdict was set to
+/// passed, another run's passed record renamed to this run's hash with its `hash` field edited,
+/// and the same with its seal recomputed too (then what it covers is not this run). Each is
+/// refused with what is wrong; the record as written still opens it.
+#[test]
+fn a_gate_record_edited_by_hand_is_refused() {
+    let spec = spec();
+    let record = run_motion(&spec).expect("runs");
+    let gate = SpecGate::of(&spec, "native:pid").expect("gate");
+    let inputs = gate.inputs(&spec);
+    let passed = gate_record(&inputs, &record);
+    assert_eq!(passed.verdict, Verdict::Passed, "{:?}", passed.reason);
+    let dir = scratch("edited");
+    let path = write_gate(&dir, &passed).expect("write");
+    let text = std::fs::read_to_string(&path).expect("read");
+
+    let refused = |edited: &str, why: &str| {
+        std::fs::write(&path, edited).expect("edit");
+        match check_gate(&dir, &inputs) {
+            Err(e @ GateError::Unreadable { .. }) => assert!(e.to_string().contains(why), "{e}"),
+            r => panic!("expected a refusal naming `{why}`, found {r:?}"),
+        }
+    };
+    // A failed run, its verdict edited.
+    let mut stopped = record.clone();
+    stopped.summary.status = "failed".into();
+    stopped.summary.error = Some("a trip".into());
+    let failed = serde_json::to_string_pretty(&gate_record(&inputs, &stopped)).expect("json");
+    refused(
+        &failed.replace("\"failed\"", "\"passed\""),
+        "edited after it was written",
+    );
+    // A margin edited.
+    let m = passed.margins.force_n.peak.to_string();
+    assert!(text.contains(&m));
+    refused(&text.replacen(&m, "1.0", 1), "edited after it was written");
+    // Another run's passed record (a 1 s longer hold), renamed to this hash, `hash` edited.
+    let mut longer = spec.clone();
+    longer.hold_s += 1.0;
+    let other = gate_record(&gate.inputs(&longer), &run_motion(&longer).expect("runs"));
+    assert_eq!(other.verdict, Verdict::Passed);
+    assert_ne!(other.hash, passed.hash);
+    let mut forged = other.clone();
+    forged.hash = passed.hash.clone();
+    refused(
+        &serde_json::to_string_pretty(&forged).expect("json"),
+        "edited after it was written",
+    );
+    // The same with the seal recomputed: it covers another run.
+    forged.seal = sim_lab::gate::seal(&forged);
+    refused(
+        &serde_json::to_string_pretty(&forged).expect("json"),
+        "covers another run",
+    );
+    // As written, it opens.
+    std::fs::write(&path, &text).expect("restore");
+    assert_eq!(check_gate(&dir, &inputs).expect("opens"), passed);
+    std::fs::remove_dir_all(&dir).expect("clean up");
 }

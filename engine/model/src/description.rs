@@ -18,6 +18,19 @@ pub const DEFAULT_PLATFORM_NAME: &str = "assets/platform.toml (built in)";
 /// (about 1e-16) but far tighter than any real mistake (a typo changes |e| by more than 1e-3).
 const UNIT_VECTOR_TOLERANCE: f64 = 1e-9;
 
+/// The closest two sliders' tracks may come (m): the centre lines of two carriages 50 mm apart
+/// still pass each other; closer (or on one rail with overlapping strokes) they would collide.
+pub const MIN_SLIDER_TRACK_DISTANCE_M: f64 = 0.05;
+
+/// The most a rail may rise out of the base's x-y plane (rad, about 5.7 degrees). The machine
+/// described here has horizontal rails: its models were checked against each other for those,
+/// and a steep rail makes the drive carry the slider's weight, a different machine.
+pub const MAX_RAIL_INCLINATION_RAD: f64 = 0.1;
+
+/// How far a stroke end may lie from its rail origin (m): a linear-motor rail is a few metres at
+/// most; beyond this a number is a unit mistake, and positions lose their precision.
+pub const MAX_STROKE_END_M: f64 = 10.0;
+
 mod raw {
     use serde::Deserialize;
 
@@ -309,7 +322,7 @@ impl Platform {
 /// Reads an asset file; the second value is the name errors give it. Shared by every TOML asset loader.
 pub fn read_text(path: &Path) -> Result<(String, String), DescriptionError> {
     let source = path.display().to_string();
-    match std::fs::read_to_string(path) {
+    match crate::files::read_bounded(path, crate::files::MAX_ASSET_BYTES) {
         Ok(text) => Ok((text, source)),
         Err(e) => Err(DescriptionError::Io {
             file: source,
@@ -580,8 +593,19 @@ fn build(r: raw::Description, file: &str) -> Result<Platform, DescriptionError> 
     }
 
     let l = &r.limits;
-    check_finite(file, "limits.translation_range_m", &l.translation_range_m)?;
-    check_finite(file, "limits.rotation_range_rad", &l.rotation_range_rad)?;
+    for (field, values) in [
+        ("limits.translation_range_m", &l.translation_range_m),
+        ("limits.rotation_range_rad", &l.rotation_range_rad),
+    ] {
+        check_finite(file, field, values)?;
+        if let Some(v) = values.iter().find(|v| **v <= 0.0) {
+            return Err(err(
+                file,
+                field,
+                format!("expected a positive range (+- about home) on each axis, found {v}"),
+            ));
+        }
+    }
     for (field, v) in [
         ("limits.platform_speed_m_per_s", l.platform_speed_m_per_s),
         (
@@ -637,6 +661,29 @@ fn build(r: raw::Description, file: &str) -> Result<Platform, DescriptionError> 
                 file,
                 &field("stroke_m"),
                 format!("expected [min, max] with min < max, found {:?}", j.stroke_m),
+            ));
+        }
+        if j.stroke_m.iter().any(|s| s.abs() > MAX_STROKE_END_M) {
+            return Err(err(
+                file,
+                &field("stroke_m"),
+                format!(
+                    "expected stroke ends within +-{MAX_STROKE_END_M} m of the rail origin (a linear-motor rail is a few metres at most), found {:?} m",
+                    j.stroke_m
+                ),
+            ));
+        }
+        let inclination = e.z.abs().min(1.0).asin();
+        if inclination > MAX_RAIL_INCLINATION_RAD {
+            return Err(err(
+                file,
+                &field("rail_dir"),
+                format!(
+                    "the rails of this machine are horizontal: expected a direction within {:.1} deg of the base's x-y plane, found one {:.1} deg out of it ({:?})",
+                    MAX_RAIL_INCLINATION_RAD.to_degrees(),
+                    inclination.to_degrees(),
+                    j.rail_dir
+                ),
             ));
         }
         joints.push(Joint {
@@ -729,7 +776,103 @@ pub(crate) fn finish(mut p: Platform) -> Result<Platform, DescriptionError> {
         ));
     }
     p.home_q_m = cfg.q_m();
+    check_tracks(&p)?;
+    check_holding(&p)?;
     Ok(p)
+}
+
+/// Two sliders whose tracks (the centre line over the stroke) come closer than
+/// [`MIN_SLIDER_TRACK_DISTANCE_M`] would collide: refused with the pair and the distance.
+fn check_tracks(p: &Platform) -> Result<(), DescriptionError> {
+    let track = |j: &Joint| {
+        (
+            j.rail_origin_in_base_m + j.rail_dir_in_base * j.stroke_m[0],
+            j.rail_origin_in_base_m + j.rail_dir_in_base * j.stroke_m[1],
+        )
+    };
+    for a in 0..6 {
+        for b in a + 1..6 {
+            let d = segment_distance(track(&p.joints[a]), track(&p.joints[b]));
+            if d < MIN_SLIDER_TRACK_DISTANCE_M {
+                return Err(err(
+                    &p.source,
+                    &format!("joint[{}]", b + 1),
+                    format!(
+                        "sliders {} and {} would collide: their tracks over the stroke come {:.1} mm close, expected at least {:.0} mm",
+                        a + 1,
+                        b + 1,
+                        d * 1e3,
+                        MIN_SLIDER_TRACK_DISTANCE_M * 1e3
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The shortest distance between two segments (each by its ends), by the clamped closest points.
+fn segment_distance(
+    (p0, p1): (Vector3<f64>, Vector3<f64>),
+    (q0, q1): (Vector3<f64>, Vector3<f64>),
+) -> f64 {
+    let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
+    let (a, e, f) = (d1.dot(&d1), d2.dot(&d2), d2.dot(&r));
+    let (c, b) = (d1.dot(&r), d1.dot(&d2));
+    let denom = a * e - b * b;
+    // Parallel (or degenerate) segments: any point of the first; the clamps below find the rest.
+    let mut s = if denom > 1e-12 * a * e {
+        ((b * f - c * e) / denom).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let mut t = (b * s + f) / e;
+    if t < 0.0 {
+        t = 0.0;
+        s = (-c / a).clamp(0.0, 1.0);
+    } else if t > 1.0 {
+        t = 1.0;
+        s = ((b - c) / a).clamp(0.0, 1.0);
+    }
+    ((p0 + d1 * s) - (q0 + d2 * t)).norm()
+}
+
+/// The drives must be able to hold the platform at home: each slider's static force within the
+/// drive chain's force limit. Refused with the force, the limit and what weighs.
+fn check_holding(p: &Platform) -> Result<(), DescriptionError> {
+    let limit = p.actuation.force_limit_n();
+    let statics = crate::dynamics::static_forces(p, &p.home).map_err(|e| {
+        err(
+            &p.source,
+            "platform.home_pose",
+            format!("no static forces at home: {e}"),
+        )
+    })?;
+    let i = statics.iamax();
+    let f = statics[i];
+    // Plain where readable, powers of ten where not (1.8e300 N does not fit a column).
+    let num = |x: f64| {
+        if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+            format!("{}", (x * 1e3).round() / 1e3)
+        } else {
+            format!("{x:.4e}")
+        }
+    };
+    if !(f.is_finite() && f.abs() <= limit) {
+        return Err(err(
+            &p.source,
+            "platform",
+            format!(
+                "the drives cannot hold the platform at home: slider {} needs {} N, the drive chain gives at most {limit} N (plate {} kg, payload {} kg, gravity {} m/s^2)",
+                i + 1,
+                num(f),
+                num(p.plate.mass_kg),
+                num(p.payload.mass_kg),
+                num(p.gravity_m_per_s2.norm())
+            ),
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -832,6 +975,104 @@ mod tests {
         assert!(
             m.contains("joint[1].stroke_m") && m.contains("home position"),
             "{m}"
+        );
+    }
+
+    /// What the machine can hold and what its parts can be (issue 15, item 10): each input that
+    /// `sim check` called valid, and one more of each kind, refused with the field and numbers.
+    #[test]
+    fn a_machine_that_cannot_be_built_or_hold_itself_is_refused() {
+        for (from, to, field, why) in [
+            // Two sliders on one rail 51 mm apart; two rails 40 mm apart.
+            (
+                "rail_origin_m = [0.8150176757693907, 0.1, 0.0]",
+                "rail_origin_m = [0.8660176757693907, -0.1, 0.0]",
+                "joint[2]",
+                "sliders 1 and 2 would collide: their tracks over the stroke come 0.0 mm close",
+            ),
+            (
+                "rail_origin_m = [0.8150176757693907, 0.1, 0.0]",
+                "rail_origin_m = [0.8150176757693907, -0.06, 0.0]",
+                "joint[2]",
+                "come 40.0 mm close, expected at least 50 mm",
+            ),
+            // A vertical rail; one 10 degrees up.
+            (
+                "rail_dir = [-1.0, 0.0, 0.0]",
+                "rail_dir = [0.0, 0.0, 1.0]",
+                "joint[1].rail_dir",
+                "found one 90.0 deg out of it",
+            ),
+            (
+                "rail_dir = [-1.0, 0.0, 0.0]",
+                "rail_dir = [-0.984807753012208, 0.0, 0.17364817766693033]",
+                "joint[1].rail_dir",
+                "found one 10.0 deg out of it",
+            ),
+            // Negative ranges.
+            (
+                "translation_range_m = [0.175, 0.175, 0.125]",
+                "translation_range_m = [-0.175, 0.175, 0.125]",
+                "limits.translation_range_m",
+                "expected a positive range",
+            ),
+            (
+                "rotation_range_rad = [0.17453292519943295,",
+                "rotation_range_rad = [0.0,",
+                "limits.rotation_range_rad",
+                "found 0",
+            ),
+            // A stroke of +-1e300 m; of 20 m.
+            (
+                "stroke_m = [-0.2, 0.2]",
+                "stroke_m = [-1e300, 1e300]",
+                "joint[1].stroke_m",
+                "within +-10 m",
+            ),
+            (
+                "stroke_m = [-0.2, 0.2]",
+                "stroke_m = [-0.2, 20.0]",
+                "joint[1].stroke_m",
+                "within +-10 m",
+            ),
+            // A 1e300 kg plate; gravity of 1e6 m/s^2; a 60 kg plate (the limit is 108.75 N).
+            (
+                "mass_kg = 4.0",
+                "mass_kg = 1e300",
+                "platform",
+                "slider 1 needs 1.8198e300 N, the drive chain gives at most 108.75 N",
+            ),
+            (
+                "gravity_m_per_s2 = [0.0, 0.0, -9.81]",
+                "gravity_m_per_s2 = [0.0, 0.0, -1e6]",
+                "platform",
+                "needs 964612.917 N",
+            ),
+            (
+                "mass_kg = 4.0",
+                "mass_kg = 60.0",
+                "platform",
+                "cannot hold the platform at home",
+            ),
+        ] {
+            let m = message(with_edit(from, to));
+            assert!(
+                m.contains(&format!("field `{field}`")) && m.contains(why),
+                "{to}: {m}"
+            );
+        }
+        // A heavy payload through the transform is checked the same way.
+        let p = Platform::default_platform().expect("default");
+        let heavy = p.with_payload(MassProperties::principal(
+            100.0,
+            Vector3::new(0.0, 0.0, 0.081),
+            Vector3::new(1.0, 1.0, 1.0),
+        ));
+        assert!(
+            heavy
+                .expect_err("100 kg")
+                .to_string()
+                .contains("cannot hold the platform at home")
         );
     }
 

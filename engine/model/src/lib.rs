@@ -17,6 +17,7 @@ pub mod as_built;
 pub mod description;
 pub mod dynamics;
 pub mod error;
+pub mod files;
 pub mod kinematics;
 pub mod motion;
 

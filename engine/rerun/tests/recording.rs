@@ -78,6 +78,7 @@ fn simulate(axis: Axis, amplitude: f64, duration_s: f64, hold_s: f64) -> (Platfo
         trajectory: Default::default(),
         rig: RigConfig::default_for(&platform).expect("default rig"),
         backend: BackendChoice::Sim,
+        max_ticks: sim_lab::run::MAX_TICKS,
         platform: platform.clone(),
     };
     let record = run_motion(&spec).expect("the run starts");

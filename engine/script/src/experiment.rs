@@ -14,7 +14,7 @@ use crate::sandbox::held::{MAX_HELD_BYTES, held_bytes};
 /// Evaluates `experiment()` of the script at `path` and returns its declaration as JSON.
 pub fn load_experiment(path: &Path) -> Result<serde_json::Value, ControlError> {
     let name = path.display().to_string();
-    let source = std::fs::read_to_string(path)
+    let source = sim_model::files::read_bounded(path, sim_model::files::MAX_SCRIPT_BYTES)
         .map_err(|e| script_error(&name, Position::NONE, format!("cannot read: {e}"), None))?;
     experiment_from_source(&name, &source)
 }
@@ -58,6 +58,12 @@ pub fn experiment_from_source(name: &str, source: &str) -> Result<serde_json::Va
             value.type_name()
         )));
     }
+    // JSON has no NaN or infinity: converted, they would be null and the field read as missing.
+    if let Some((path, x)) = non_finite(&value, "") {
+        return Err(whole(format!(
+            "experiment(): `{path}` is {x}: expected a finite number"
+        )));
+    }
     Sandbox::guarded(|| rhai::serde::from_dynamic::<serde_json::Value>(&value))
         .map_err(|m| {
             whole(format!(
@@ -65,4 +71,29 @@ pub fn experiment_from_source(name: &str, source: &str) -> Result<serde_json::Va
             ))
         })?
         .map_err(|e| whole(format!("experiment(): {e}")))
+}
+
+/// The first number in `value` that is NaN or infinite, with its dotted path (`[i]` for an
+/// array's element).
+fn non_finite(value: &Dynamic, path: &str) -> Option<(String, f64)> {
+    if let Some(x) = value.clone().try_cast::<f64>() {
+        return (!x.is_finite()).then(|| (path.to_string(), x));
+    }
+    if let Some(map) = value.read_lock::<rhai::Map>() {
+        return map.iter().find_map(|(k, v)| {
+            let inner = if path.is_empty() {
+                k.to_string()
+            } else {
+                format!("{path}.{k}")
+            };
+            non_finite(v, &inner)
+        });
+    }
+    if let Some(array) = value.read_lock::<rhai::Array>() {
+        return array
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| non_finite(v, &format!("{path}[{i}]")));
+    }
+    None
 }

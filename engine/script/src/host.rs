@@ -85,7 +85,7 @@ impl Script {
     /// Loads and compiles a script file.
     pub fn load(path: &Path) -> Result<Script, ControlError> {
         let name = path.display().to_string();
-        let source = std::fs::read_to_string(path)
+        let source = sim_model::files::read_bounded(path, sim_model::files::MAX_SCRIPT_BYTES)
             .map_err(|e| script_error(&name, Position::NONE, format!("cannot read: {e}"), None))?;
         Script::compile(&name, &source)
     }

@@ -226,3 +226,33 @@ fn shipped_scripts_run_inside_the_limits() {
         }
     }
 }
+
+/// JSON has no NaN or infinity: a declaration holding one became `null` and the field read as
+/// missing (a NaN amplitude was reported as "a translation takes amplitude_mm"). It is refused
+/// with its path, in a map, deeper in an array, and as an infinity.
+#[test]
+fn a_non_finite_number_in_a_declaration_is_refused_with_its_path() {
+    for (value, path, shown) in [
+        (
+            "#{ motion: #{ amplitude_mm: 0.0 / 0.0 } }",
+            "motion.amplitude_mm",
+            "NaN",
+        ),
+        (
+            "#{ sweep: #{ \"motion.frequency_hz\": [1.0, 1.0e308 * 10.0] } }",
+            "sweep.motion.frequency_hz[1]",
+            "inf",
+        ),
+        ("#{ hold_s: -1.0 / 0.0 }", "hold_s", "-inf"),
+    ] {
+        let source = format!("fn experiment() {{ {value} }}\n");
+        let err = experiment_from_source("exp.rhai", &source).expect_err(value);
+        let text = err.to_string();
+        assert!(
+            text.contains(&format!("`{path}` is {shown}: expected a finite number")),
+            "{value}: {text}"
+        );
+    }
+    let fine = experiment_from_source("exp.rhai", "fn experiment() { #{ hold_s: 1.0 } }\n");
+    assert!(fine.is_ok(), "{fine:?}");
+}

@@ -188,8 +188,11 @@ impl Live {
                     }
                 }
                 Err(e) => {
-                    let _ = lp.ramp_down(&mut self.backend, 0.02, |_| (), |_, _| ());
-                    self.status = Status::Stopped(e.to_string());
+                    self.status =
+                        Status::Stopped(match lp.ramp_down(&mut self.backend, |_| (), |_, _| ()) {
+                            Ok(()) => e.to_string(),
+                            Err(ramp) => format!("{e}; the ramp-down after it failed too: {ramp}"),
+                        });
                     break;
                 }
             }

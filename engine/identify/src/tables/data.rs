@@ -83,10 +83,11 @@ impl Tables {
         let mut t = Tables::default();
         for p in paths {
             let file = p.display().to_string();
-            let text = std::fs::read_to_string(p).map_err(|e| TableError::File {
-                file: file.clone(),
-                problem: e.to_string(),
-            })?;
+            let text = sim_model::files::read_bounded(p, sim_model::files::MAX_ASSET_BYTES)
+                .map_err(|e| TableError::File {
+                    file: file.clone(),
+                    problem: e.to_string(),
+                })?;
             t.add(&text, &file)?;
         }
         if t.cells.is_empty() {

@@ -109,10 +109,11 @@ impl TimeSeries {
     /// Reads a `timeseries.csv`.
     pub fn read(path: &Path) -> Result<TimeSeries, IdentifyError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| IdentifyError::Io {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        let text = sim_model::files::read_bounded(path, sim_model::files::MAX_RECORD_BYTES)
+            .map_err(|e| IdentifyError::Io {
+                file: file.clone(),
+                message: e.to_string(),
+            })?;
         TimeSeries::parse(&text, &file)
     }
 

@@ -66,7 +66,8 @@ fn output_error(path: &Path, problem: impl std::fmt::Display) -> ExperimentError
 
 /// Reads a `results.json`.
 pub fn read_results(path: &Path) -> Result<Results, ExperimentError> {
-    let text = std::fs::read_to_string(path).map_err(|e| output_error(path, e))?;
+    let text = sim_model::files::read_bounded(path, sim_model::files::MAX_RECORD_BYTES)
+        .map_err(|e| output_error(path, e))?;
     serde_json::from_str(&text).map_err(|e| output_error(path, e))
 }
 

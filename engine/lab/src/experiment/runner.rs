@@ -2,7 +2,6 @@
 
 use rayon::prelude::*;
 use serde_json::{Map, Value};
-use sim_model::motion::check_motion;
 use sim_model::{Axis, Motion};
 use sim_plant::drive::DriveConfig;
 use sim_plant::instruments::InstrumentsConfig;
@@ -98,6 +97,59 @@ pub struct Experiment {
 /// Most Monte Carlo trials a point's budget may ask for: a million (GUM S1's figure for two
 /// significant digits) take about a second per point.
 const MAX_TRIALS: usize = 1_000_000;
+
+/// A declaration's tick limit as a count: a positive whole number.
+fn max_ticks(v: f64) -> Result<usize, String> {
+    if v.is_finite() && v >= 1.0 && v.fract() == 0.0 && v <= 1e15 {
+        Ok(v as usize)
+    } else {
+        Err(format!(
+            "expected a whole number of ticks from 1 to 1e15, found {v}"
+        ))
+    }
+}
+
+/// `params.NAME` (from `--set` or a sweep) goes to every controller that declares NAME: a name
+/// that none of the experiment's controllers declares is a mistake (a misspelling would
+/// otherwise change nothing, silently), refused with the names they do declare.
+fn check_shared_params(
+    points: &[Point],
+    controllers: &BTreeMap<String, ControllerChoice>,
+    sets: &[String],
+    source: &str,
+) -> Result<(), ExperimentError> {
+    let mut declared = std::collections::BTreeSet::new();
+    for choice in controllers.values() {
+        declared.extend(choice.defaults()?.0.into_keys());
+    }
+    let shared = points
+        .iter()
+        .flat_map(|p| p.controller.params.keys())
+        .filter_map(|k| k.strip_prefix('?'));
+    for name in shared {
+        if declared.contains(name) {
+            continue;
+        }
+        let key = format!("params.{name}");
+        let problem = format!(
+            "no controller of this experiment declares a parameter `{name}`; theirs are: {}",
+            declared.iter().cloned().collect::<Vec<_>>().join(", ")
+        );
+        let from_set = sets
+            .iter()
+            .any(|s| s.split_once('=').is_some_and(|(k, _)| k.trim() == key));
+        return Err(if from_set {
+            ExperimentError::Set { key, problem }
+        } else {
+            ExperimentError::Field {
+                context: source.to_string(),
+                path: format!("sweep.{key}"),
+                problem,
+            }
+        });
+    }
+    Ok(())
+}
 
 fn point_error(p: &Point, problem: impl std::fmt::Display) -> ExperimentError {
     ExperimentError::Point {
@@ -277,6 +329,7 @@ impl Experiment {
                 controllers.insert(c.script.clone(), ControllerChoice::parse(&c.script)?);
             }
         }
+        check_shared_params(&points, &controllers, sets, source)?;
         let hash = fnv1a_hex(declaration.to_string().as_bytes());
         Ok(Experiment {
             source: source.to_string(),
@@ -408,8 +461,20 @@ impl Experiment {
             },
             rig,
             backend,
+            max_ticks: max_ticks(d.max_ticks).map_err(|e| err(&format!("max_ticks: {e}")))?,
         };
         Ok(spec)
+    }
+
+    /// The work of the points: how many servo ticks they take in all and the simulated time (s),
+    /// from their declarations (hold and motion over the servo period), as an estimate before
+    /// anything runs.
+    pub fn work(&self) -> (f64, f64) {
+        self.points.iter().fold((0.0, 0.0), |(ticks, seconds), p| {
+            let d = &p.decl;
+            let s = d.hold_s + (d.motion.cycles + d.motion.discard_cycles) / d.motion.frequency_hz;
+            (ticks + s / d.servo_period_s, seconds + s)
+        })
     }
 
     /// Checks every point without running it: the run's spec, the motion against the platform's
@@ -420,13 +485,8 @@ impl Experiment {
             .map(|p| {
                 let spec = self.run_spec(p)?;
                 let dt = spec.rig.settings.rapier.dt_s;
-                crate::run::check_backend(&spec, dt).map_err(|e| point_error(p, e))?;
-                check_motion(&spec.platform, &spec.motion, spec.duration_s, 1.0 / dt)
-                    .map_err(|e| point_error(p, e))?;
-                let mut params = spec.controller.defaults().map_err(|e| point_error(p, e))?;
-                params
-                    .apply(&spec.overrides)
-                    .map_err(|e| point_error(p, e))?;
+                // What every run checks before it starts, then the controller built with it.
+                let params = crate::run::checked(&spec, dt).map_err(|e| point_error(p, e))?;
                 let plan = Arc::new(spec.plan());
                 spec.controller
                     .build(&params, &plan, dt)
@@ -436,7 +496,8 @@ impl Experiment {
                     p.index,
                     p.controller.label,
                     spec.motion_label,
-                    spec.hold_s + spec.duration_s,
+                    // Rounded to the nanosecond: 0.1 + 0.2 s is 0.3 s, not 0.30000000000000004.
+                    ((spec.hold_s + spec.duration_s) * 1e9).round() / 1e9,
                     spec.hold_s,
                     spec.discard_s
                 ))

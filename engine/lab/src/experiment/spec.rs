@@ -258,6 +258,14 @@ pub struct PointDecl {
     /// Time the start pose is held before the motion (s).
     #[serde(default = "default_hold")]
     pub hold_s: f64,
+    /// The most servo ticks (hold and motion) a point may take; a longer point is refused before
+    /// the experiment starts. Default `sim_lab::run::MAX_TICKS` (2.5e6).
+    #[serde(default = "default_max_ticks")]
+    pub max_ticks: f64,
+    /// The most points the experiment may have (sweeps, points, controllers and repeats
+    /// multiplied); more are refused before any is built. Default [`MAX_POINTS`].
+    #[serde(default = "default_max_points")]
+    pub max_points: f64,
     pub motion: MotionSpec,
     pub controllers: Vec<ControllerSpec>,
     /// Drive settings that differ from the platform's (fields of the drive model, SI).
@@ -290,6 +298,19 @@ pub struct PointDecl {
     pub sweep: BTreeMap<String, Vec<Value>>,
     #[serde(default)]
     pub points: Vec<BTreeMap<String, Value>>,
+}
+
+/// The most points an experiment has unless it raises `max_points`: 10,000 (the shipped ones
+/// have up to 120). Each point holds its declaration, and each runs for seconds to minutes: a
+/// sweep of 1e5 points took 980 MB and 20 s before the first point ran, with no word of it.
+pub const MAX_POINTS: usize = 10_000;
+
+fn default_max_points() -> f64 {
+    MAX_POINTS as f64
+}
+
+fn default_max_ticks() -> f64 {
+    crate::run::MAX_TICKS as f64
 }
 
 fn default_plant() -> String {
@@ -449,6 +470,44 @@ pub fn expand(decl_json: &Value) -> Result<Vec<Point>, ExperimentError> {
             context: "experiment".into(),
             path: "controllers".into(),
             problem: "expected at least one controller".into(),
+        });
+    }
+    // Counted before anything is built: the grid, its points entries, the controllers, repeats.
+    let sizes: Vec<String> = base
+        .sweep
+        .iter()
+        .map(|(k, v)| format!("{} of {k}", v.len()))
+        .collect();
+    let count = base.sweep.values().map(|v| v.len() as f64).product::<f64>()
+        * base.points.len().max(1) as f64
+        * base.controllers.len() as f64
+        * base.repeats.max(1) as f64;
+    if !(base.max_points.is_finite() && base.max_points >= 1.0) {
+        return Err(ExperimentError::Field {
+            context: "experiment".into(),
+            path: "max_points".into(),
+            problem: format!(
+                "expected a positive number of points, found {}",
+                base.max_points
+            ),
+        });
+    }
+    if count > base.max_points {
+        return Err(ExperimentError::Field {
+            context: "experiment".into(),
+            path: "sweep".into(),
+            problem: format!(
+                "{count:.0} points ({}, {} points entries, {} controllers, {} repeats) against the limit of {} (`max_points`): sweep fewer values, or raise max_points if you mean it",
+                if sizes.is_empty() {
+                    "no sweep".to_string()
+                } else {
+                    sizes.join(" x ")
+                },
+                base.points.len().max(1),
+                base.controllers.len(),
+                base.repeats.max(1),
+                base.max_points
+            ),
         });
     }
     let mut grid: Vec<BTreeMap<String, Value>> = vec![BTreeMap::new()];

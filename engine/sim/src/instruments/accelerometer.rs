@@ -24,6 +24,9 @@ use super::{
     check_non_negative, check_period, check_positive, invalid,
 };
 
+/// Standard gravity (m/s^2, CGPM 1901), for the check that an ADC range holds the sensor at rest.
+const STANDARD_GRAVITY_M_PER_S2: f64 = 9.80665;
+
 /// Parameters of the triaxial accelerometer and its acquisition channel.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -84,7 +87,25 @@ impl AccelerometerConfig {
         check_non_negative(file, &field("noise_std_v"), self.noise_std_v)?;
         check_positive(file, &field("cutoff_hz"), self.cutoff_hz)?;
         check_bits(file, &field("adc_bits"), self.adc_bits)?;
-        check_positive(file, &field("adc_range_v"), self.adc_range_v)
+        check_positive(file, &field("adc_range_v"), self.adc_range_v)?;
+        // The range must hold the sensor at rest: 1 g on its most sensitive axis. And an
+        // acquisition card's input range is at most +-100 V.
+        let one_g_v = (0..3)
+            .map(|i| self.sensitivity_mv_per_m_s2[i][i].abs())
+            .fold(0.0, f64::max)
+            * 1e-3
+            * STANDARD_GRAVITY_M_PER_S2;
+        if !(one_g_v < self.adc_range_v && self.adc_range_v <= 100.0) {
+            return Err(invalid(
+                file,
+                &field("adc_range_v"),
+                format!(
+                    "expected a range above the output at rest ({one_g_v:.4} V at 1 g on the most sensitive axis) and at most 100 V, found {} V",
+                    self.adc_range_v
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -25,6 +25,18 @@ impl EncoderConfig {
     /// Checks every field; errors name `file` and `encoder.<field>`.
     pub fn validate(&self, file: &str) -> Result<(), InstrumentsError> {
         check_positive(file, "encoder.resolution_m", self.resolution_m)?;
+        // A linear scale resolves between a picometre (interpolated interferential scales reach
+        // a few) and a millimetre; beyond, a number is a unit mistake.
+        if !(1e-12..=1e-3).contains(&self.resolution_m) {
+            return Err(super::invalid(
+                file,
+                "encoder.resolution_m",
+                format!(
+                    "expected a resolution from 1e-12 m to 1e-3 m per count (the paper's scale: 1e-6 m), found {} m",
+                    self.resolution_m
+                ),
+            ));
+        }
         check_positive(file, "encoder.velocity_filter_hz", self.velocity_filter_hz)
     }
 }

@@ -371,6 +371,48 @@ mod tests {
         );
     }
 
+    /// What the instruments can be (issue 15, item 10): an encoder of 1e300 m or 1 cm per count,
+    /// an ADC range of 1e-9 V (every reading saturated) or one below the output at rest, and one
+    /// of 1 kV, each refused with the field and numbers.
+    #[test]
+    fn instruments_that_cannot_be_are_refused() {
+        for (from, to, field, why) in [
+            (
+                "resolution_m = 1.0e-7",
+                "resolution_m = 1.0e300",
+                "encoder.resolution_m",
+                "from 1e-12 m to 1e-3 m",
+            ),
+            (
+                "resolution_m = 1.0e-7",
+                "resolution_m = 0.01",
+                "encoder.resolution_m",
+                "found 0.01 m",
+            ),
+            (
+                "adc_range_v = 10.0",
+                "adc_range_v = 1.0e-9",
+                "accelerometer.adc_range_v",
+                "above the output at rest",
+            ),
+            (
+                "adc_range_v = 10.0",
+                "adc_range_v = 0.5",
+                "accelerometer.adc_range_v",
+                "found 0.5 V",
+            ),
+            (
+                "adc_range_v = 10.0",
+                "adc_range_v = 1000.0",
+                "accelerometer.adc_range_v",
+                "at most 100 V",
+            ),
+        ] {
+            let m = message(with_edit(from, to));
+            assert!(m.contains(field) && m.contains(why), "{to}: {m}");
+        }
+    }
+
     #[test]
     fn parse_error_has_line_and_column() {
         let m = message(with_edit(
