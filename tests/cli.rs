@@ -1327,3 +1327,58 @@ fn misspelt_parameters_and_what_a_run_refuses_are_refused_by_the_dry_run() {
         );
     }
 }
+
+/// A run whose command saturates the drives on every tick exited 0 without a word (issue 16): it
+/// warns, naming the slider and the share of ticks; a run that does not saturate says nothing.
+#[test]
+fn a_run_that_saturates_the_drives_warns() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-sat-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let script = dir.join("dither.rhai");
+    // Holds the platform on the model's force and adds +-150 N every other tick, while the
+    // platform moves by micrometres. The stiff damping answers the dither: the commands settle at
+    // +202 N and -91 N, so every other command is past the chain's 108.75 N: half the ticks.
+    std::fs::write(
+        &script,
+        r#"fn params() { #{} }
+fn init(p) { #{ model: model(), k: 0 } }
+fn step(obs, p) {
+    let r = obs.reference;
+    let f = this.model.inverse_dynamics(r.pose, r.twist, r.accel)
+        + (r.q_m - obs.q_m) * 2.0e5 - obs.q_dot_m_per_s * 2.0e3;
+    this.k += 1;
+    let d = if this.k % 2 == 0 { 150.0 } else { -150.0 };
+    let v = zeros();
+    for i in 0..6 { v[i] = d; }
+    command(f + v, zeros())
+}
+"#,
+    )
+    .expect("script");
+    let args = |c: &str| {
+        vec![
+            "run".to_string(),
+            "--controller".into(),
+            c.into(),
+            "--duration".into(),
+            "0.2s".into(),
+            "--hold".into(),
+            "0.1s".into(),
+        ]
+    };
+    let run = |c: &str| {
+        let a = args(c);
+        sim(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let (ok, _, err) = run(script.to_str().expect("utf-8"));
+    assert!(ok, "{err}");
+    assert_eq!(err.matches("warning: slider").count(), 6, "{err}");
+    assert!(
+        err.contains("limited its current on 50 % of the measured ticks (250 of 500)"),
+        "{err}"
+    );
+    let (ok, _, err) = run("native:pid");
+    assert!(ok && !err.contains("warning"), "{err}");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}

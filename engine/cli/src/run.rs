@@ -203,6 +203,7 @@ pub fn run(args: Args) -> Result<()> {
         s.servo_period_s * 1e3
     );
     print_sliders(&s.sliders);
+    warn_saturation(&record, spec.platform.actuation.force_limit_n());
     write_outputs(&record, &spec, &outputs)?;
     crate::hardware::write_gate_record(&spec, &args.controller, &record, &args.rig_args)?;
     if let Some(e) = &s.error {
@@ -261,6 +262,37 @@ pub fn write_outputs(record: &RunRecord, spec: &RunSpec, outputs: &Outputs) -> R
         );
     }
     Ok(())
+}
+
+/// The share of the measured ticks past which a drive's current limit is worth a warning: 10 %.
+/// Beyond it the run shows the drive's limit more than the controller's law.
+const SATURATION_WARNING_SHARE: f64 = 0.1;
+
+/// Warns on stderr of each slider whose drive limited its current on more than
+/// [`SATURATION_WARNING_SHARE`] of the measured ticks (a run that saturates exits 0 otherwise).
+pub fn warn_saturation(record: &RunRecord, force_limit_n: f64) {
+    let measured = record
+        .samples
+        .iter()
+        .filter(|s| {
+            s.phase == sim_control::run::Phase::Control
+                && s.time_s >= record.summary.window_s[0] - 1e-9
+        })
+        .count();
+    if measured == 0 {
+        return;
+    }
+    for sl in &record.summary.sliders {
+        let share = sl.current_limit_ticks as f64 / measured as f64;
+        if share > SATURATION_WARNING_SHARE {
+            eprintln!(
+                "warning: slider {}'s drive limited its current on {:.0} % of the measured ticks ({} of {measured}): the command asks for more than the chain's {force_limit_n} N, so the run shows the drive's limit more than the controller's law",
+                sl.slider,
+                share * 100.0,
+                sl.current_limit_ticks
+            );
+        }
+    }
 }
 
 /// The per-slider table of a run (µm and A), as `sim run` prints it for a simulation and a rig.
