@@ -271,14 +271,7 @@ const SATURATION_WARNING_SHARE: f64 = 0.1;
 /// Warns on stderr of each slider whose drive limited its current on more than
 /// [`SATURATION_WARNING_SHARE`] of the measured ticks (a run that saturates exits 0 otherwise).
 pub fn warn_saturation(record: &RunRecord, force_limit_n: f64) {
-    let measured = record
-        .samples
-        .iter()
-        .filter(|s| {
-            s.phase == sim_control::run::Phase::Control
-                && s.time_s >= record.summary.window_s[0] - 1e-9
-        })
-        .count();
+    let measured = sim_lab::record::measured(&record.samples, record.summary.window_s[0]).count();
     if measured == 0 {
         return;
     }

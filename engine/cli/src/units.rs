@@ -56,19 +56,9 @@ impl std::str::FromStr for Measure {
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let s = s.trim();
-        let lower = s.to_ascii_lowercase();
-        if [
-            "nan",
-            "inf",
-            "+inf",
-            "-inf",
-            "infinity",
-            "+infinity",
-            "-infinity",
-        ]
-        .iter()
-        .any(|w| lower.starts_with(w))
-        {
+        // What f64's parser takes for NaN and infinity (`nan`, `inf`, `infinity`, any case and sign).
+        let unsigned = s.trim_start_matches(['+', '-']).to_ascii_lowercase();
+        if unsigned.starts_with("nan") || unsigned.starts_with("inf") {
             return Err(format!(
                 "`{s}`: expected a finite number before the unit, found a NaN or an infinity"
             ));

@@ -431,11 +431,11 @@ pub fn check_gate(dir: &Path, inputs: &GateInputs) -> Result<GateRecord, GateErr
             record.schema_version, record.hash
         )));
     }
-    if record.seal != seal(&record) {
+    let contents = seal(&record);
+    if record.seal != contents {
         return Err(unreadable(format!(
-            "the record was edited after it was written (its seal is {}, its contents give {}); run the simulation again",
-            record.seal,
-            seal(&record)
+            "the record was edited after it was written (its seal is {}, its contents give {contents}); run the simulation again",
+            record.seal
         )));
     }
     let blank_platform = |c: &Covered| Covered {

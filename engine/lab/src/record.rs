@@ -128,13 +128,17 @@ pub struct RunRecord {
 /// rounding of a time accumulated over 10^5 periods (~1e-12 s).
 pub const WINDOW_TOLERANCE_S: f64 = 1e-9;
 
+/// The measured ticks of a record: those under control at or after `from_s` (a window's start).
+pub fn measured(samples: &[Sample], from_s: f64) -> impl Iterator<Item = &Sample> {
+    samples
+        .iter()
+        .filter(move |s| s.phase == Phase::Control && s.time_s >= from_s - WINDOW_TOLERANCE_S)
+}
+
 /// The per-slider figures over the control ticks at or after `from_s`; none when no tick is (a run
 /// that stopped before its window measured nothing, and must not report zeros).
 pub fn slider_figures(samples: &[Sample], from_s: f64) -> Vec<SliderSummary> {
-    let window: Vec<&Sample> = samples
-        .iter()
-        .filter(|s| s.phase == Phase::Control && s.time_s >= from_s - WINDOW_TOLERANCE_S)
-        .collect();
+    let window: Vec<&Sample> = measured(samples, from_s).collect();
     if window.is_empty() {
         return Vec::new();
     }

@@ -171,17 +171,19 @@ fn param_json(p: &Param) -> serde_json::Value {
 /// the summary says what failed and when.
 pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
     let dt = spec.rig.servo_period_s();
-    let params = checked(spec, dt)?;
-    let plan = Arc::new(spec.plan());
-    let start = plan.start_pose();
+    let Prepared {
+        params,
+        plan,
+        mut controller,
+        steps,
+        ..
+    } = Prepared::new(spec, dt)?;
     let rig = Rig::new(
         &spec.platform,
         &spec.rig,
-        &start,
+        &plan.start_pose(),
         &nalgebra::Vector6::zeros(),
     )?;
-    let mut controller = spec.controller.build(&params, &plan, dt)?;
-    let steps = checked_ticks(spec.hold_s, spec.duration_s, dt, spec.max_ticks)?;
     let (samples, outcome, backend_name) = match spec.backend {
         BackendChoice::Sim => {
             let mut b = SimBackend::new(rig, spec.rig.plant.name());
@@ -223,12 +225,16 @@ pub struct Prepared {
     plan: Arc<Plan>,
     controller: Box<dyn sim_control::Controller + Send>,
     dt: f64,
+    /// The run's servo ticks, hold and motion.
+    steps: usize,
 }
 
 impl Prepared {
-    /// Checks `spec` at servo period `dt` and builds its controller.
+    /// Checks `spec` at servo period `dt` and builds its controller: what every run does before
+    /// it starts, and all an experiment's dry run does, which thus approves exactly what would
+    /// start.
     pub fn new(spec: &RunSpec, dt: f64) -> Result<Prepared, LabError> {
-        let params = checked(spec, dt)?;
+        let (params, steps) = checked(spec, dt)?;
         let plan = Arc::new(spec.plan());
         let controller = spec.controller.build(&params, &plan, dt)?;
         Ok(Prepared {
@@ -236,6 +242,7 @@ impl Prepared {
             plan,
             controller,
             dt,
+            steps,
         })
     }
 
@@ -253,11 +260,13 @@ impl Prepared {
                 found: format!("{} us against {} us", backend.period_s() * 1e6, dt * 1e6),
             });
         }
-        let steps = checked_ticks(spec.hold_s, spec.duration_s, dt, spec.max_ticks)?;
-        let (samples, outcome) =
-            drive_loop(backend, self.controller.as_mut(), &self.plan, steps, |_| {
-                Seen::unmeasured()
-            });
+        let (samples, outcome) = drive_loop(
+            backend,
+            self.controller.as_mut(),
+            &self.plan,
+            self.steps,
+            |_| Seen::unmeasured(),
+        );
         let name = backend.name().to_string();
         Ok(record(spec, &self.params, dt, name, samples, outcome))
     }
@@ -278,9 +287,9 @@ pub fn check_backend(spec: &RunSpec, dt: f64) -> Result<(), LabError> {
 }
 
 /// The times, the run's length in ticks, the motion at servo period `dt` and the controller's
-/// parameters (defaults with the overrides), checked before anything runs: by every run, and by
-/// an experiment's dry run, which thus approves exactly what would start.
-pub(crate) fn checked(spec: &RunSpec, dt: f64) -> Result<sim_control::Params, LabError> {
+/// parameters (defaults with the overrides), checked before anything runs ([`Prepared::new`]);
+/// the parameters and the ticks.
+fn checked(spec: &RunSpec, dt: f64) -> Result<(sim_control::Params, usize), LabError> {
     check_backend(spec, dt)?;
     for (what, v) in [
         ("duration", spec.duration_s),
@@ -295,7 +304,7 @@ pub(crate) fn checked(spec: &RunSpec, dt: f64) -> Result<sim_control::Params, La
             });
         }
     }
-    checked_ticks(spec.hold_s, spec.duration_s, dt, spec.max_ticks)?;
+    let steps = checked_ticks(spec.hold_s, spec.duration_s, dt, spec.max_ticks)?;
     check_motion(&spec.platform, &spec.motion, spec.duration_s, 1.0 / dt)?;
     let mut params = spec.controller.defaults()?;
     params
@@ -304,7 +313,7 @@ pub(crate) fn checked(spec: &RunSpec, dt: f64) -> Result<sim_control::Params, La
             controller: spec.controller.name(),
             reason,
         })?;
-    Ok(params)
+    Ok((params, steps))
 }
 
 /// The record of a run: its samples and their summary.

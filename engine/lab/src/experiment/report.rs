@@ -1,7 +1,6 @@
 //! Per-point metrics from a run's record, and the comparisons printed after an experiment.
 
 use nalgebra::Complex;
-use sim_control::run::Phase;
 use sim_plant::instruments::Butterworth2;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
@@ -12,7 +11,7 @@ use crate::metrics::{
     harmonic_distortion_of_acceleration, harmonic_fit, iso16063_method3, phasor, reduction_percent,
     sine_fit, transverse_ratio, whole_periods,
 };
-use crate::record::{RunRecord, WINDOW_TOLERANCE_S};
+use crate::record::{RunRecord, measured};
 use crate::run::RunSpec;
 
 /// The paper's Table 2 (peak following error, mm), shipped as data.
@@ -110,11 +109,7 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord, trials: usize) -> BTree
     if sine.axis.is_rotation() || spec.motion.sines.len() > 1 || s.status != "completed" {
         return m;
     }
-    let window: Vec<_> = record
-        .samples
-        .iter()
-        .filter(|x| x.phase == Phase::Control && x.time_s >= s.window_s[0] - WINDOW_TOLERANCE_S)
-        .collect();
+    let window: Vec<_> = measured(&record.samples, s.window_s[0]).collect();
     // A rig's record has no instruments (NaN): only the following-error metrics apply.
     if window.iter().any(|x| {
         !x.interferometer_m.is_finite() || x.accelerometer_v.iter().any(|v| !v.is_finite())

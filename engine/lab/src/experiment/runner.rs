@@ -485,12 +485,8 @@ impl Experiment {
             .map(|p| {
                 let spec = self.run_spec(p)?;
                 let dt = spec.rig.settings.rapier.dt_s;
-                // What every run checks before it starts, then the controller built with it.
-                let params = crate::run::checked(&spec, dt).map_err(|e| point_error(p, e))?;
-                let plan = Arc::new(spec.plan());
-                spec.controller
-                    .build(&params, &plan, dt)
-                    .map_err(|e| point_error(p, e))?;
+                // What every run does before it starts: the checks, the controller built.
+                crate::run::Prepared::new(&spec, dt).map_err(|e| point_error(p, e))?;
                 Ok(format!(
                     "{:>4}  {:<24} {:<28} {} s (hold {} s, discard {:.3} s)",
                     p.index,
