@@ -3,15 +3,7 @@
 use std::process::Command;
 
 fn sim(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_sim"))
-        .args(args)
-        .output()
-        .expect("run sim");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    sim_in(std::path::Path::new("."), args)
 }
 
 #[test]
@@ -1380,5 +1372,143 @@ fn step(obs, p) {
     );
     let (ok, _, err) = run("native:pid");
     assert!(ok && !err.contains("warning"), "{err}");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+#[test]
+fn a_successful_run_with_figures_keeps_stderr_clean_without_a_display() {
+    // As on CI, Slurm or under nohup: no session, so Mesa's Vulkan device-select layer would
+    // print "XDG_RUNTIME_DIR is invalid" twice while the figures are drawn.
+    let dir = std::env::temp_dir().join(format!("sim-e2e-quiet-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(["run", "--controller", "native:pid", "--hold", "0.1s"])
+        .args(["--duration", "0.2s", "--out", dir.to_str().expect("utf-8")])
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("NODEVICE_SELECT")
+        .env_remove("WGPU_BACKEND")
+        .output()
+        .expect("run sim");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stdout.contains("wrote 2 figures"), "{stdout}");
+    assert_eq!(stderr, "", "a successful run says nothing on stderr");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+/// Runs `sim` in `cwd`.
+fn sim_in(cwd: &std::path::Path, args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("run sim");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The first slider's peak following error from `sim run`'s table, as printed.
+fn first_peak(stdout: &str) -> String {
+    stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("1 "))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .unwrap_or_else(|| panic!("no slider row in {stdout}"))
+        .to_string()
+}
+
+#[test]
+fn a_local_copy_of_a_shipped_file_is_what_runs_and_every_run_says_which() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let dir = std::env::temp_dir().join(format!("sim-e2e-local-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    for sub in ["scripts", "assets/rigs"] {
+        std::fs::create_dir_all(dir.join(sub)).expect("scratch");
+    }
+    let short = ["run", "--hold", "0.1s", "--duration", "0.2s"];
+    let run = |extra: &[&str]| {
+        let args: Vec<&str> = short.iter().chain(extra).copied().collect();
+        sim_in(&dir, &args)
+    };
+    // Nothing local: the built-in copies, and the run says so for each kind of file.
+    let (ok, builtin, err) = run(&[]);
+    assert!(ok, "{err}");
+    assert!(
+        builtin.contains(
+            "files: controller scripts/pid.rhai (built in), platform assets/platform.toml \
+             (built in), rig assets/rigs/ideal.toml (built in), instruments \
+             assets/instruments.toml (built in)"
+        ),
+        "{builtin}"
+    );
+    // A student edits scripts/pid.rhai (a 20 Hz loop): `--controller pid` runs the edit.
+    let pid = std::fs::read_to_string(format!("{root}/scripts/pid.rhai")).expect("pid.rhai");
+    let bandwidth = "let w = 2.0 * PI() * 40.0;";
+    assert!(pid.contains(bandwidth), "the edit below needs {bandwidth}");
+    let edited = pid.replace(bandwidth, "let w = 2.0 * PI() * 20.0;");
+    std::fs::write(dir.join("scripts/pid.rhai"), edited).expect("edit");
+    let (ok, local, err) = run(&[]);
+    assert!(ok, "{err}");
+    assert!(
+        local.contains("files: controller scripts/pid.rhai, "),
+        "{local}"
+    );
+    assert_ne!(first_peak(&local), first_peak(&builtin), "the edit ran");
+    // builtin: takes the shipped copy back, whatever is local.
+    let (ok, forced, err) = run(&["--controller", "builtin:pid"]);
+    assert!(ok, "{err}");
+    assert!(
+        forced.contains("controller scripts/pid.rhai (built in)"),
+        "{forced}"
+    );
+    assert_eq!(first_peak(&forced), first_peak(&builtin));
+    // The platform, a rig and the instruments follow the same rule.
+    for (from, to) in [
+        ("assets/platform.toml", "assets/platform.toml"),
+        ("assets/rigs/ideal.toml", "assets/rigs/ideal.toml"),
+        ("assets/instruments.toml", "assets/instruments.toml"),
+    ] {
+        std::fs::copy(format!("{root}/{from}"), dir.join(to)).expect("copy");
+    }
+    let (ok, files, err) = run(&["--controller", "builtin:pid"]);
+    assert!(ok, "{err}");
+    assert!(
+        files.contains(
+            "files: controller scripts/pid.rhai (built in), platform assets/platform.toml, rig \
+             assets/rigs/ideal.toml, instruments assets/instruments.toml\n"
+        ),
+        "{files}"
+    );
+    assert_eq!(first_peak(&files), first_peak(&builtin), "identical copies");
+    // A broken local rig is refused with its path, not passed over for the built-in one.
+    std::fs::write(
+        dir.join("assets/rigs/ideal.toml"),
+        "[slider]\nmoving_mass_kg = -1\n",
+    )
+    .expect("break");
+    let (ok, _, err) = run(&[]);
+    assert!(!ok);
+    assert!(err.contains("assets/rigs/ideal.toml"), "{err}");
+    let (ok, _, err) = run(&["--rig", "builtin:ideal"]);
+    assert!(ok, "{err}");
+    std::fs::remove_file(dir.join("assets/rigs/ideal.toml")).expect("unbreak");
+    // An experiment names its controllers' files before it runs.
+    let (ok, out, err) = sim_in(
+        &dir,
+        &[
+            "exp",
+            &format!("{root}/experiments/controllers.rhai"),
+            "--dry-run",
+        ],
+    );
+    assert!(ok, "{err}");
+    assert!(out.contains("pid = scripts/pid.rhai\n"), "{out}");
+    assert!(
+        out.contains("feedforward = scripts/feedforward.rhai (built in)"),
+        "{out}"
+    );
     std::fs::remove_dir_all(&dir).expect("clean up");
 }

@@ -71,6 +71,13 @@ pub fn run(args: Args) -> Result<()> {
     args.rig
         .refuse_off_rig(args.backend == Some(BackendArg::Ethercat))?;
     let exp = Experiment::load(&args.file, &sets)?;
+    // Which file each named controller is (the shipped-file rule: a local copy wins).
+    let files: Vec<String> = exp
+        .controller_files()
+        .into_iter()
+        .map(|(spec, file)| format!("{spec} = {file}"))
+        .collect();
+    say!("controllers: {}", files.join(", "));
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
     let rig_runner = if args.backend == Some(BackendArg::Ethercat) {
         let rehearse = std::iter::once(format!("sim exp {}", args.file.display()))

@@ -93,15 +93,9 @@ fn leave_out_filter(words: &[String]) -> Result<impl Fn(&sim_identify::tables::C
     })
 }
 
-fn rig_text(rig: &str) -> Result<String> {
-    if let Some((_, t)) = sim_plant::as_built::BUILTIN_RIGS
-        .iter()
-        .find(|(n, _)| *n == rig)
-    {
-        return Ok((*t).to_string());
-    }
-    sim_model::files::read_bounded(std::path::Path::new(rig), sim_model::files::MAX_ASSET_BYTES)
-        .with_context(|| format!("reading the rig {rig}"))
+/// The rig's text as `--rig` resolves it (the shipped-file rule).
+fn rig_text(rig: &str) -> Result<sim_plant::as_built::RigText> {
+    sim_plant::as_built::RigText::resolve(rig).with_context(|| format!("reading the rig {rig}"))
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -201,7 +195,7 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     let command = std::env::args().collect::<Vec<_>>().join(" ");
-    let rig = fit.rig_toml(&rig_text(&sim.rig)?, &all.sources, &command);
+    let rig = fit.rig_toml(&rig_text(&sim.rig)?.text, &all.sources, &command);
     let figures = table_figures(&fit, &predicted, &title);
     write_outputs(&args.out, &rig, &report, &figures)?;
     let worst = fit
@@ -293,14 +287,8 @@ fn from_record(from: &Path, args: &Args) -> Result<()> {
         known.source
     );
     let fit = identify(&record, &drawing, &known, &opts)?;
-    let text = if sim_plant::as_built::BUILTIN_RIGS
-        .iter()
-        .any(|(n, _)| *n == rig)
-    {
-        None
-    } else {
-        Some(rig_text(rig)?)
-    };
+    let text = rig_text(rig)?;
+    let text = (!text.builtin).then_some(text.text);
     let rig_out = fit.rig_toml(text.as_deref());
     write_outputs(&args.out, &rig_out, &fit.report_markdown(), &[])?;
     let count = |st: Status| fit.estimates.iter().filter(|e| e.status == st).count();

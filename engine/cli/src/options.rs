@@ -74,7 +74,7 @@ pub fn load_platform(
 ) -> Result<Platform> {
     let platform = match path {
         Some(path) => Platform::load(path)?,
-        None => Platform::default_platform()?,
+        None => Platform::shipped()?,
     };
     match payload_mass {
         None => Ok(platform),

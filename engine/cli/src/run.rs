@@ -187,6 +187,14 @@ pub fn run(args: Args) -> Result<()> {
         )?),
         None => None,
     };
+    // Which file of each kind this run reads (the shipped-file rule: a local copy wins).
+    say!(
+        "files: controller {}, platform {}, rig {}, instruments {}",
+        spec.controller.name(),
+        spec.platform.source,
+        spec.rig.machine.source,
+        spec.rig.instruments_source
+    );
     if args.backend == BackendArg::Ethercat {
         return crate::hardware::run(&spec, &args.controller, &args.rig_args, &outputs);
     }

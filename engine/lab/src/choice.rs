@@ -15,7 +15,9 @@ pub enum ControllerChoice {
 }
 
 impl ControllerChoice {
-    /// `native:NAME`, a shipped script's name, or a path to a `.rhai` file.
+    /// `native:NAME`, a shipped script's name (`scripts/NAME.rhai` under the working directory
+    /// when there, else the built-in copy: [`sim_model::files::local_copy`]), `builtin:NAME` (the
+    /// built-in copy), or a path to a `.rhai` file.
     pub fn parse(spec: &str) -> Result<ControllerChoice, ControlError> {
         if let Some(name) = spec.strip_prefix("native:") {
             if NATIVE_CONTROLLERS.contains(&name) {
@@ -30,17 +32,35 @@ impl ControllerChoice {
                 time_s: None,
             });
         }
+        let names = || {
+            let names: Vec<_> = BUILTIN_SCRIPTS.iter().map(|(n, _)| *n).collect();
+            names.join(", ")
+        };
+        if let Some(name) = spec.strip_prefix(sim_model::files::BUILTIN_PREFIX) {
+            return match Script::builtin(name) {
+                Some(script) => script.map(ControllerChoice::Script),
+                None => Err(ControlError::Script {
+                    location: spec.to_string(),
+                    message: format!("no built-in controller `{name}`; they are: {}", names()),
+                    time_s: None,
+                }),
+            };
+        }
         if let Some(script) = Script::builtin(spec) {
-            return script.map(ControllerChoice::Script);
+            // The shipped-file rule: scripts/NAME.rhai here, when there, is what runs.
+            return match sim_model::files::local_copy(&format!("scripts/{spec}.rhai")) {
+                Some(local) => Script::load(&local),
+                None => script,
+            }
+            .map(ControllerChoice::Script);
         }
         let path = Path::new(spec);
         if !path.exists() {
-            let names: Vec<_> = BUILTIN_SCRIPTS.iter().map(|(n, _)| *n).collect();
             return Err(ControlError::Script {
                 location: spec.to_string(),
                 message: format!(
                     "no such file, and not a shipped controller ({}) or native:{}",
-                    names.join(", "),
+                    names(),
                     NATIVE_CONTROLLERS.join(", native:")
                 ),
                 time_s: None,
@@ -54,6 +74,15 @@ impl ControllerChoice {
         match self {
             ControllerChoice::Native(n) => format!("native:{n}"),
             ControllerChoice::Script(s) => s.name.clone(),
+        }
+    }
+
+    /// What the controller runs: a script's source text exactly as compiled, or a native
+    /// controller's name (its code is the binary's).
+    pub fn source(&self) -> String {
+        match self {
+            ControllerChoice::Native(n) => format!("native:{n}"),
+            ControllerChoice::Script(s) => s.source().to_string(),
         }
     }
 

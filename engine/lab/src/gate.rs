@@ -16,7 +16,6 @@ use sim_control::{Param, Plan};
 use sim_drive::Limits;
 use sim_model::dynamics::inverse_dynamics;
 use sim_model::{Motion, Platform};
-use sim_script::BUILTIN_SCRIPTS;
 use std::path::{Path, PathBuf};
 
 use crate::experiment::fnv1a_hex;
@@ -64,22 +63,6 @@ pub struct GateInputs<'a> {
 /// platform's, with the real-time checks.
 pub fn rig_limits(p: &Platform, period_s: f64) -> Limits {
     Limits::for_platform(p).real_time(period_s)
-}
-
-/// The source text of a controller as `sim run --controller` resolves it: a native controller's
-/// name, a shipped script's text, or a file's.
-pub fn controller_source(controller: &str) -> Result<String, GateError> {
-    if controller.starts_with("native:") {
-        return Ok(controller.to_string());
-    }
-    if let Some((_, src)) = BUILTIN_SCRIPTS.iter().find(|(n, _)| *n == controller) {
-        return Ok(src.to_string());
-    }
-    sim_model::files::read_bounded(Path::new(controller), sim_model::files::MAX_SCRIPT_BYTES)
-        .map_err(|e| GateError::Controller {
-            controller: controller.to_string(),
-            problem: format!("cannot read its source for the gate hash: {e}"),
-        })
 }
 
 /// The text the hash is taken of: one line per input, numbers in Rust's shortest round-trip form,
@@ -145,7 +128,9 @@ impl SpecGate {
         let servo_period_s = spec.rig.servo_period_s();
         Ok(SpecGate {
             controller: controller.to_string(),
-            source: controller_source(controller)?,
+            // The text compiled for this run, not the file re-read: a script edited after the
+            // dry run is another run.
+            source: spec.controller.source(),
             parameters,
             limits: rig_limits(&spec.platform, servo_period_s),
             servo_period_s,

@@ -79,7 +79,7 @@ pub fn drawing(
     };
     let p = match &named {
         Some(path) => Platform::load(path)?,
-        None => Platform::default_platform()?,
+        None => Platform::shipped()?,
     };
     match payload_kg {
         Some(kg) => Ok(p.with_payload(p.rated_payload_scaled(kg))?),

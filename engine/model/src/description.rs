@@ -275,6 +275,16 @@ impl Platform {
         Self::from_toml_str(DEFAULT_PLATFORM_TOML, DEFAULT_PLATFORM_NAME)
     }
 
+    /// The default platform by the shipped-file rule ([`crate::files::local_copy`]):
+    /// `assets/platform.toml` under the working directory when one is there, else the built-in
+    /// copy.
+    pub fn shipped() -> Result<Platform, DescriptionError> {
+        match crate::files::local_copy("assets/platform.toml") {
+            Some(path) => Self::load(&path),
+            None => Self::default_platform(),
+        }
+    }
+
     /// Loads and validates a description file.
     pub fn load(path: &Path) -> Result<Platform, DescriptionError> {
         let (text, source) = read_text(path)?;

@@ -3,7 +3,24 @@
 //! (`/dev/zero`) or a file of the wrong kind must be refused, not read until memory runs out.
 
 use std::io::Read;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The prefix that asks for the copy of a shipped file built into the binary: `builtin:pid`,
+/// `builtin:zhai2024`.
+pub const BUILTIN_PREFIX: &str = "builtin:";
+
+/// Where a shipped file named by its name is read from, the one rule for every kind of them (a
+/// controller `pid` is `scripts/pid.rhai`, a rig `zhai2024` is `assets/rigs/zhai2024.toml`, the
+/// default platform is `assets/platform.toml`, the default instruments `assets/instruments.toml`):
+/// the file at `relative` under the working directory when one is there, so that a student who
+/// edits the file the README points to runs what they edited; else the copy built into the
+/// binary, so that the names work from any folder. `builtin:NAME` takes the built-in copy even
+/// when a local file exists. A file read is named by its path in every message and record, a
+/// built-in copy by its path and "(built in)", so each run says which one it used.
+pub fn local_copy(relative: &str) -> Option<PathBuf> {
+    let path = Path::new(relative);
+    path.is_file().then(|| path.to_path_buf())
+}
 
 /// The largest asset (platform, rig, instruments, tables, gate record) read: 16 MiB. The shipped
 /// ones are a few kilobytes.

@@ -169,7 +169,7 @@ pub fn log_run(
     let instruments = match &opts.instruments {
         Some(i) => i,
         None => {
-            built_in = InstrumentsConfig::default_config()?;
+            built_in = InstrumentsConfig::shipped()?.0;
             &built_in
         }
     };

@@ -98,6 +98,11 @@ impl Script {
             .map(|(n, src)| Script::compile(&format!("scripts/{n}.rhai (built in)"), src))
     }
 
+    /// The source text this script was compiled from, exactly.
+    pub fn source(&self) -> &str {
+        &self.source
+    }
+
     /// The script's parameters and their defaults, from its `params()`.
     pub fn defaults(&self) -> Result<Params, ControlError> {
         self.declarations().map(|d| d.params)

@@ -26,6 +26,8 @@ pub struct RigConfig {
     pub settings: PlantSettings,
     pub drive: DriveConfig,
     pub instruments: InstrumentsConfig,
+    /// Where the instruments were read from: a path, or `assets/instruments.toml (built in)`.
+    pub instruments_source: String,
     /// Seed of every noise source: the same seed gives the same run, bit for bit.
     pub seed: u64,
     /// The machine as built; the ideal one by default.
@@ -36,14 +38,17 @@ pub struct RigConfig {
 }
 
 impl RigConfig {
-    /// The default rig for a platform: rapier plant at 0.4 ms, the platform's drives, the built-in
-    /// instruments, seed 0.
+    /// The default rig for a platform: rapier plant at 0.4 ms, the platform's drives, the default
+    /// instruments (`assets/instruments.toml` here, else the built-in copy:
+    /// [`sim_model::files::local_copy`]), seed 0.
     pub fn default_for(p: &Platform) -> Result<RigConfig, RigError> {
+        let (instruments, instruments_source) = InstrumentsConfig::shipped()?;
         Ok(RigConfig {
             plant: PlantKind::default(),
             settings: PlantSettings::default(),
             drive: DriveConfig::from_platform(p),
-            instruments: InstrumentsConfig::default_config()?,
+            instruments,
+            instruments_source,
             seed: 0,
             machine: Arc::new(MachineAsBuilt::ideal()),
             calibration_instruments: true,

@@ -111,12 +111,12 @@ impl Viewer {
         }
     }
 
-    /// Loads `platform_path` (the built-in platform when empty) for the next start; its payload
+    /// Loads `platform_path` (the default platform, `assets/platform.toml` here or built in, when empty) for the next start; its payload
     /// becomes the setup's. A bad file goes to `message` with its field or line.
     pub fn load_platform(&mut self) {
         let path = self.platform_path.trim();
         let loaded = if path.is_empty() {
-            Platform::default_platform()
+            Platform::shipped()
         } else {
             Platform::load(Path::new(path))
         };

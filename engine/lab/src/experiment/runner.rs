@@ -94,6 +94,17 @@ pub struct Experiment {
     controllers: BTreeMap<String, ControllerChoice>,
 }
 
+impl Experiment {
+    /// Each controller the experiment names, with the file it was compiled from (a path, or
+    /// `scripts/NAME.rhai (built in)`; the shipped-file rule: [`sim_model::files::local_copy`]).
+    pub fn controller_files(&self) -> Vec<(String, String)> {
+        self.controllers
+            .iter()
+            .map(|(spec, c)| (spec.clone(), c.name()))
+            .collect()
+    }
+}
+
 /// Most Monte Carlo trials a point's budget may ask for: a million (GUM S1's figure for two
 /// significant digits) take about a second per point.
 const MAX_TRIALS: usize = 1_000_000;
@@ -419,6 +430,7 @@ impl Experiment {
         rig.drive.validate().map_err(|e| err(&e))?;
         if let Some(file) = &d.instruments_file {
             rig.instruments = InstrumentsConfig::load(Path::new(file)).map_err(|e| err(&e))?;
+            rig.instruments_source = file.clone();
         }
         rig.instruments = instruments_for(&rig.instruments, d, axis).map_err(|e| err(&e))?;
         let choice = self

@@ -46,12 +46,68 @@ pub enum RigFileError {
     Unknown { name: String },
 }
 
+/// A rig's text as `--rig SPEC` names it, by the shipped-file rule
+/// ([`sim_model::files::local_copy`]): a shipped rig's name reads `assets/rigs/NAME.toml` under
+/// the working directory when there, else the built-in copy; `builtin:NAME` the built-in copy; any
+/// other spec is a file.
+#[derive(Clone, Debug)]
+pub struct RigText {
+    pub text: String,
+    /// Its name in messages and records: the path, or `assets/rigs/NAME.toml (built in)`.
+    pub source: String,
+    /// The folder its platform path resolves against (none for a built-in copy).
+    pub folder: Option<PathBuf>,
+    /// Whether it is a built-in copy.
+    pub builtin: bool,
+}
+
+impl RigText {
+    /// Finds and reads the rig `spec` names.
+    pub fn resolve(spec: &str) -> Result<RigText, RigFileError> {
+        let builtin = |name: &str| {
+            BUILTIN_RIGS
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(n, text)| RigText {
+                    text: (*text).to_string(),
+                    source: format!("assets/rigs/{n}.toml (built in)"),
+                    folder: None,
+                    builtin: true,
+                })
+        };
+        let file = |path: &Path| -> Result<RigText, RigFileError> {
+            let (text, source) = read_text(path)?;
+            Ok(RigText {
+                text,
+                source,
+                folder: path.parent().map(Path::to_path_buf),
+                builtin: false,
+            })
+        };
+        if let Some(name) = spec.strip_prefix(sim_model::files::BUILTIN_PREFIX) {
+            return builtin(name).ok_or_else(|| RigFileError::Unknown { name: spec.into() });
+        }
+        if let Some(shipped) = builtin(spec) {
+            return match sim_model::files::local_copy(&format!("assets/rigs/{spec}.toml")) {
+                Some(local) => file(&local),
+                None => Ok(shipped),
+            };
+        }
+        let path = Path::new(spec);
+        if !path.exists() {
+            return Err(RigFileError::Unknown { name: spec.into() });
+        }
+        file(path)
+    }
+}
+
 /// The drawing a rig was built to.
 #[derive(Clone, Debug, PartialEq)]
 pub enum RigPlatform {
     /// The file names none: the platform of the run (any drawing, as the ideal rig).
     Given,
-    /// The built-in default platform (`assets/platform.toml`).
+    /// The default platform (`assets/platform.toml`, by the shipped-file rule: the working
+    /// directory's copy when there, else the built-in one).
     Builtin,
     /// A platform file, resolved against the rig file's folder.
     File(PathBuf),
@@ -323,16 +379,8 @@ impl MachineAsBuilt {
     /// [`MachineAsBuilt::load`] with `overrides` merged into the file's tables first (maps merge,
     /// anything else replaces), then checked as the file is.
     pub fn load_with(spec: &str, overrides: &toml::Table) -> Result<MachineAsBuilt, RigFileError> {
-        if let Some((name, text)) = BUILTIN_RIGS.iter().find(|(n, _)| *n == spec) {
-            let source = format!("assets/rigs/{name}.toml (built in)");
-            return MachineAsBuilt::from_toml_str(text, &source, None, overrides);
-        }
-        let path = Path::new(spec);
-        if !path.exists() {
-            return Err(RigFileError::Unknown { name: spec.into() });
-        }
-        let (text, source) = read_text(path)?;
-        MachineAsBuilt::from_toml_str(&text, &source, path.parent(), overrides)
+        let text = RigText::resolve(spec)?;
+        MachineAsBuilt::from_toml_str(&text.text, &text.source, text.folder.as_deref(), overrides)
     }
 
     /// Parses and checks a rig file's text; `folder` resolves its platform path.

@@ -13,7 +13,7 @@ pub mod measurement;
 mod per_slider;
 pub mod slider;
 
-pub use description::{BUILTIN_RIGS, RigFileError, RigPlatform};
+pub use description::{BUILTIN_RIGS, RigFileError, RigPlatform, RigText};
 pub use friction::{Friction, FrictionModel, FrictionState};
 pub use measurement::{Frame, MeasurementSources, Quantity};
 pub use per_slider::PerSlider;

@@ -135,6 +135,19 @@ impl InstrumentsConfig {
         Self::from_toml_str(DEFAULT_INSTRUMENTS_TOML, DEFAULT_INSTRUMENTS_NAME)
     }
 
+    /// The default instruments by the shipped-file rule ([`sim_model::files::local_copy`]):
+    /// `assets/instruments.toml` under the working directory when there, else the built-in copy;
+    /// with the name messages and records give it.
+    pub fn shipped() -> Result<(Self, String), InstrumentsError> {
+        match sim_model::files::local_copy("assets/instruments.toml") {
+            Some(path) => Ok((Self::load(&path)?, path.display().to_string())),
+            None => Ok((
+                Self::default_config()?,
+                DEFAULT_INSTRUMENTS_NAME.to_string(),
+            )),
+        }
+    }
+
     /// Loads and validates an instrument file.
     pub fn load(path: &Path) -> Result<Self, InstrumentsError> {
         let (text, source) = read_text(path)?;
