@@ -88,7 +88,7 @@ fn invdyn_writes_csv_that_matches_the_library() {
     assert_eq!(
         lines.next(),
         Some(
-            "time_s,q1_m,q2_m,q3_m,q4_m,q5_m,q6_m,force1_n,force2_n,force3_n,force4_n,force5_n,force6_n"
+            "time_s,q_1_m,q_2_m,q_3_m,q_4_m,q_5_m,q_6_m,force_1_n,force_2_n,force_3_n,force_4_n,force_5_n,force_6_n"
         )
     );
     let rows: Vec<Vec<f64>> = lines

@@ -126,8 +126,8 @@ pub fn run_figures(record: &RunRecord) -> Vec<Figure> {
     let subtitle = format!(
         "{} on {}, {}, period {} ms{}",
         s.controller,
-        s.backend,
-        s.motion,
+        s.backend.name,
+        s.motion.label,
         s.servo_period_s * 1e3,
         if s.status == "completed" {
             String::new()

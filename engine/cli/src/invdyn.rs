@@ -23,7 +23,7 @@ pub struct Args {
     /// Sample rate with unit, e.g. 2500Hz (the paper's servo rate).
     #[arg(long, default_value = "2500Hz")]
     pub rate: Measure,
-    /// CSV file to write (columns: time_s, q1_m..q6_m, force1_n..force6_n); standard output if omitted.
+    /// CSV file to write (columns: time_s, q_1_m..q_6_m, force_1_n..force_6_n; docs/outputs.md); standard output if omitted.
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
 }
@@ -35,7 +35,8 @@ pub fn run(args: Args) -> Result<()> {
     // Refuse before anything is written: reach, stroke, angles, speed, acceleration, force.
     let report = check_motion(&platform, &motion, duration_s, rate)?;
     let mut text = String::with_capacity(report.samples * 200);
-    text.push_str("time_s,q1_m,q2_m,q3_m,q4_m,q5_m,q6_m,force1_n,force2_n,force3_n,force4_n,force5_n,force6_n\n");
+    text.push_str(&sim_lab::schema::names(&sim_lab::schema::invdyn()).join(","));
+    text.push('\n');
     for k in 0..report.samples {
         let t = k as f64 / rate;
         let s = motion.sample(t);

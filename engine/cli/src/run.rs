@@ -203,7 +203,7 @@ pub fn run(args: Args) -> Result<()> {
     say!(
         "{} on {}, {} plant, {label}, {} s after a {} s hold ({} ticks of {} ms)",
         s.controller,
-        s.backend,
+        s.backend.name,
         args.plant.name(),
         duration_s,
         hold_s,

@@ -335,7 +335,7 @@ pub fn gate_record(g: &GateInputs, record: &RunRecord) -> GateRecord {
         schema_version: GATE_SCHEMA_VERSION,
         hash: gate_hash(g),
         covers: covered(g),
-        simulated_on: record.summary.backend.clone(),
+        simulated_on: record.summary.backend.name.clone(),
         margins: m,
         verdict: if reason.is_none() {
             Verdict::Passed

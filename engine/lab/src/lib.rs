@@ -3,8 +3,8 @@
 //! Owns the simulation back end ([`SimBackend`]: the plant, drives and instruments of `sim-plant`
 //! behind `sim-control`'s [`sim_control::Backend`]), choosing a controller by name or file
 //! ([`ControllerChoice`]), running one motion ([`run_motion`]) and its record: the time series, the
-//! summary (peak and RMS following error, eq. 28; current limit hits) and their files. The experiment
-//! runner (sweeps, metrics, reports) will live here too. It knows every engine crate below the
+//! summary (peak and RMS following error, eq. 28; current limit hits) and their files, whose columns
+//! [`schema`] declares; and the experiment runner (sweeps, metrics, reports). It knows every engine crate below the
 //! command line; it parses no command line.
 
 pub mod backend;
@@ -18,6 +18,7 @@ pub mod machine;
 pub mod metrics;
 pub mod record;
 pub mod run;
+pub mod schema;
 
 pub use backend::SimBackend;
 pub use choice::ControllerChoice;

@@ -8,7 +8,8 @@ use std::io::Write;
 use std::path::Path;
 
 /// Version of the summary's JSON layout; bumped when a field changes meaning or goes away.
-pub const SUMMARY_SCHEMA_VERSION: u32 = 1;
+/// 2: `backend`, `plant` and `motion` are structured, `rig` and `instruments` added.
+pub const SUMMARY_SCHEMA_VERSION: u32 = 2;
 
 /// One servo tick of a run.
 #[derive(Clone, Debug, PartialEq)]
@@ -95,14 +96,73 @@ pub struct SliderSummary {
     pub current_limit_ticks: usize,
 }
 
+/// What a run ran on.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BackendSummary {
+    /// `sim` (the simulated rig), `emulated` (the drive adapter over emulated drives) or `rig`
+    /// (a back end outside the lab: the EtherCAT drives).
+    pub kind: &'static str,
+    /// The back end's own name, e.g. `sim (rapier)`.
+    pub name: String,
+}
+
+/// One sine of a run's motion: `A cos(2 pi f t + phase)` on `axis`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SineSummary {
+    /// `x`, `y`, `z`, `alpha`, `beta` or `gamma`.
+    pub axis: &'static str,
+    /// In `unit`.
+    pub amplitude: f64,
+    /// `m` for x, y, z; `rad` for alpha, beta, gamma.
+    pub unit: &'static str,
+    pub frequency_hz: f64,
+    pub phase_rad: f64,
+}
+
+/// A run's motion: its centre pose and sines, and the label the tables print.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MotionSummary {
+    /// e.g. `z 10 mm 0.5 Hz phase 0 deg`.
+    pub label: String,
+    /// x, y, z (m), alpha, beta, gamma (rad).
+    pub centre: [f64; 6],
+    pub sines: Vec<SineSummary>,
+}
+
+impl MotionSummary {
+    pub fn of(motion: &sim_model::Motion, label: &str) -> MotionSummary {
+        MotionSummary {
+            label: label.to_string(),
+            centre: motion.centre.into(),
+            sines: motion
+                .sines
+                .iter()
+                .map(|s| SineSummary {
+                    axis: s.axis.name(),
+                    amplitude: s.amplitude,
+                    unit: if s.axis.is_rotation() { "rad" } else { "m" },
+                    frequency_hz: s.freq_hz,
+                    phase_rad: s.phase_rad,
+                })
+                .collect(),
+        }
+    }
+}
+
 /// The summary of one run, as written to `summary.json`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Summary {
     pub schema_version: u32,
     pub controller: String,
-    pub backend: String,
+    pub backend: BackendSummary,
+    /// `rapier` or `reduced`; none on a back end outside the lab.
+    pub plant: Option<&'static str>,
     pub platform: String,
-    pub motion: String,
+    /// The machine as built: the rig file's name (`assets/rigs/ideal.toml (built in)`).
+    pub rig: String,
+    /// The instruments' file.
+    pub instruments: String,
+    pub motion: MotionSummary,
     pub parameters: serde_json::Map<String, serde_json::Value>,
     pub servo_period_s: f64,
     pub hold_s: f64,
@@ -183,38 +243,29 @@ fn push_vec(line: &mut String, v: &Vector6<f64>, digits: usize) {
 }
 
 impl RunRecord {
-    /// The time series as CSV: one row per tick, SI units in every column name.
+    /// Which part of the run a sample is in, as `timeseries.csv`'s `phase` column says it
+    /// ([`crate::schema::PHASES`]): the hold, the discarded motion, the measured window, or the
+    /// ramp-down after a failure.
+    pub fn phase_of(&self, s: &Sample) -> &'static str {
+        let [hold, discard, measure, ramp] = crate::schema::PHASES;
+        if s.phase == Phase::RampDown {
+            ramp
+        } else if s.time_s < self.summary.hold_s - WINDOW_TOLERANCE_S {
+            hold
+        } else if s.time_s < self.summary.window_s[0] - WINDOW_TOLERANCE_S {
+            discard
+        } else {
+            measure
+        }
+    }
+
+    /// The time series as CSV: one row per tick, the columns of [`crate::schema::timeseries`].
     pub fn csv(&self) -> String {
         let mut out = String::with_capacity(self.samples.len() * 400 + 512);
-        out.push_str("time_s,phase");
-        for name in [
-            "q_ref",
-            "q",
-            "q_dot",
-            "error",
-            "feedback",
-            "feedforward",
-            "current",
-        ] {
-            let unit = match name {
-                "feedback" | "feedforward" => "n",
-                "current" => "a",
-                "q_dot" => "m_per_s",
-                _ => "m",
-            };
-            for i in 1..=6 {
-                out.push_str(&format!(",{name}_{i}_{unit}"));
-            }
-        }
-        for i in 1..=6 {
-            out.push_str(&format!(",current_limited_{i}"));
-        }
-        out.push_str(",interferometer_m,accelerometer_x_v,accelerometer_y_v,accelerometer_z_v\n");
+        out.push_str(&crate::schema::names(&crate::schema::timeseries()).join(","));
+        out.push('\n');
         for s in &self.samples {
-            let phase = match s.phase {
-                Phase::Control => "control",
-                Phase::RampDown => "ramp_down",
-            };
+            let phase = self.phase_of(s);
             let mut line = format!("{:.6},{phase}", s.time_s);
             for v in [&s.q_ref_m, &s.q_m, &s.q_dot_m_per_s, &s.error_m] {
                 push_vec(&mut line, v, 9);

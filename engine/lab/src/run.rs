@@ -13,7 +13,10 @@ use std::sync::Arc;
 use crate::backend::SimBackend;
 use crate::choice::ControllerChoice;
 use crate::emulated::emulated_drives;
-use crate::record::{RunRecord, SUMMARY_SCHEMA_VERSION, Sample, Seen, Summary, slider_figures};
+use crate::record::{
+    BackendSummary, MotionSummary, RunRecord, SUMMARY_SCHEMA_VERSION, Sample, Seen, Summary,
+    slider_figures,
+};
 
 /// Everything that defines one run.
 #[derive(Clone, Debug)]
@@ -188,7 +191,7 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
         BackendChoice::Sim => {
             let mut b = SimBackend::new(rig, spec.rig.plant.name());
             let (s, o) = drive_loop(&mut b, controller.as_mut(), &plan, steps, |b| seen(b.rig()));
-            (s, o, sim_control::Backend::name(&b).to_string())
+            (s, o, backend_summary("sim", &b))
         }
         BackendChoice::EmulatedDrives => {
             let drives = emulated_drives(
@@ -201,7 +204,7 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
             let (s, o) = drive_loop(&mut b, controller.as_mut(), &plan, steps, |b| {
                 seen(&b.inner_ref().process_ref().plant.0)
             });
-            (s, o, sim_control::Backend::name(&b).to_string())
+            (s, o, backend_summary("emulated", &b))
         }
     };
     Ok(record(spec, &params, dt, backend_name, samples, outcome))
@@ -267,8 +270,8 @@ impl Prepared {
             self.steps,
             |_| Seen::unmeasured(),
         );
-        let name = backend.name().to_string();
-        Ok(record(spec, &self.params, dt, name, samples, outcome))
+        let backend = backend_summary("rig", backend);
+        Ok(record(spec, &self.params, dt, backend, samples, outcome))
     }
 }
 
@@ -316,12 +319,20 @@ fn checked(spec: &RunSpec, dt: f64) -> Result<(sim_control::Params, usize), LabE
     Ok((params, steps))
 }
 
+/// What `backend` is, for the summary: `kind` and its own name.
+fn backend_summary<B: Backend>(kind: &'static str, backend: &B) -> BackendSummary {
+    BackendSummary {
+        kind,
+        name: backend.name().to_string(),
+    }
+}
+
 /// The record of a run: its samples and their summary.
 fn record(
     spec: &RunSpec,
     params: &sim_control::Params,
     dt: f64,
-    backend: String,
+    backend: BackendSummary,
     samples: Vec<Sample>,
     outcome: Result<(), RunError>,
 ) -> RunRecord {
@@ -329,9 +340,12 @@ fn record(
     let summary = Summary {
         schema_version: SUMMARY_SCHEMA_VERSION,
         controller: spec.controller.name(),
+        plant: (backend.kind != "rig").then(|| spec.rig.plant.name()),
         backend,
         platform: spec.platform.source.clone(),
-        motion: spec.motion_label.clone(),
+        rig: spec.rig.machine.source.clone(),
+        instruments: spec.rig.instruments_source.clone(),
+        motion: MotionSummary::of(&spec.motion, &spec.motion_label),
         parameters: params
             .0
             .iter()

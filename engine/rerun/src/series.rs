@@ -114,7 +114,7 @@ fn summary_markdown(s: &Summary) -> String {
     let mut md = format!(
         "# {} on {}\n\n\
          - motion: {}\n- platform: {}\n- status: **{}**\n",
-        s.controller, s.backend, s.motion, s.platform, s.status
+        s.controller, s.backend.name, s.motion.label, s.platform, s.status
     );
     if let Some(e) = &s.error {
         md += &format!("- error: {e}\n");
@@ -173,7 +173,7 @@ pub(crate) fn log_events(
     let mut events: Vec<(f64, &str, String)> = vec![(
         s.hold_s,
         TextLogLevel::INFO,
-        format!("motion starts: {}", s.motion),
+        format!("motion starts: {}", s.motion.label),
     )];
     if s.status == "failed" {
         let failed_at_s = record

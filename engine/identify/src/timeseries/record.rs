@@ -165,8 +165,20 @@ impl TimeSeries {
             let fields: Vec<&str> = row.split(',').collect();
             if let Some(p) = phase {
                 // Rows under control only: a ramp-down after a failure is not the loop's motion.
-                if fields.get(p).map(|s| s.trim()) != Some("control") {
-                    continue;
+                // `control` is what records before the hold and the window were marked say.
+                match fields.get(p).map_or("", |s| s.trim()) {
+                    "hold" | "discard" | "measure" | "control" => {}
+                    "ramp_down" => continue,
+                    other => {
+                        return Err(IdentifyError::BadValue {
+                            file: source.into(),
+                            line,
+                            column: "phase".into(),
+                            problem: format!(
+                                "expected hold, discard, measure or ramp_down, found `{other}`"
+                            ),
+                        });
+                    }
                 }
             }
             for (v, (column, at)) in values.iter_mut().zip(&index) {

@@ -82,71 +82,74 @@ impl Results {
         write_atomic(&path, self.summary_csv().as_bytes()).map_err(|e| output_error(&path, e))
     }
 
-    /// One row per point: its swept values, status, and each slider's peak and RMS error (m).
+    /// One row per point, the columns of [`crate::schema::summary_csv`]: its swept values,
+    /// status, each slider's peak and RMS error, peak current and current-limit ticks, the
+    /// metrics and the error; quoted where a label or a message needs it (RFC 4180).
     pub fn summary_csv(&self) -> String {
-        let keys: Vec<String> = {
-            let mut k: Vec<String> = self
-                .points
-                .iter()
-                .flat_map(|p| p.values.keys().cloned())
-                .collect();
+        let sorted = |names: Vec<String>| {
+            let mut k = names;
             k.sort();
             k.dedup();
             k
         };
-        let metrics: Vec<String> = {
-            let mut m: Vec<String> = self
-                .points
+        let keys = sorted(
+            self.points
+                .iter()
+                .flat_map(|p| p.values.keys().cloned())
+                .collect(),
+        );
+        let metrics = sorted(
+            self.points
                 .iter()
                 .flat_map(|p| p.metrics.keys().cloned())
-                .collect();
-            m.sort();
-            m.dedup();
-            m
-        };
-        let mut out = String::from("index");
-        for k in &keys {
-            out.push_str(&format!(",{k}"));
+                .collect(),
+        );
+        let mut header = Vec::new();
+        for c in crate::schema::summary_csv() {
+            match c.name {
+                "<swept keys>" => header.extend(keys.iter().cloned()),
+                "<metrics>" => header.extend(metrics.iter().cloned()),
+                _ => header.extend(crate::schema::names(std::slice::from_ref(&c))),
+            }
         }
-        out.push_str(",status");
-        for i in 1..=6 {
-            out.push_str(&format!(",peak_error_{i}_m,rms_error_{i}_m"));
-        }
-        for m in &metrics {
-            out.push_str(&format!(",{m}"));
-        }
-        out.push_str(",error\n");
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let mut rows = vec![header];
         for p in &self.points {
-            out.push_str(&p.index.to_string());
+            let mut row = vec![p.index.to_string()];
             for k in &keys {
-                let v = match p.values.get(k) {
+                row.push(match p.values.get(k) {
                     Some(Value::String(s)) => s.clone(),
                     Some(v) => v.to_string(),
                     None => String::new(),
-                };
-                out.push_str(&format!(",{}", v.replace(',', ";")));
+                });
             }
-            out.push_str(&format!(",{}", p.status));
-            for s in &p.sliders {
-                out.push_str(&format!(",{:.6e},{:.6e}", s.peak_error_m, s.rms_error_m));
-            }
-            for _ in p.sliders.len()..6 {
-                out.push_str(",,");
-            }
+            row.push(p.status.clone());
+            let per_slider = |f: &dyn Fn(&SliderSummary) -> String| -> Vec<String> {
+                (0..6)
+                    .map(|i| p.sliders.get(i).map(f).unwrap_or_default())
+                    .collect()
+            };
+            row.extend(per_slider(&|s| format!("{:.6e}", s.peak_error_m)));
+            row.extend(per_slider(&|s| format!("{:.6e}", s.rms_error_m)));
+            row.extend(per_slider(&|s| format!("{:.6e}", s.peak_current_a)));
+            row.extend(per_slider(&|s| s.current_limit_ticks.to_string()));
             for m in &metrics {
-                match p.metrics.get(m) {
-                    Some(v) => out.push_str(&format!(",{v:.9e}")),
-                    None => out.push(','),
-                }
+                row.push(
+                    p.metrics
+                        .get(m)
+                        .map(|v| format!("{v:.9e}"))
+                        .unwrap_or_default(),
+                );
             }
-            let err = p
-                .error
-                .clone()
-                .unwrap_or_default()
-                .replace([',', '\n'], ";");
-            out.push_str(&format!(",{err}\n"));
+            row.push(p.error.clone().unwrap_or_default());
+            rows.push(row);
         }
-        out
+        for row in rows {
+            // Writing into memory cannot fail but for a row of another length, which the loop
+            // above cannot make.
+            w.write_record(&row).expect("a row of the header's length");
+        }
+        String::from_utf8(w.into_inner().expect("in memory")).expect("UTF-8 fields")
     }
 }
 
