@@ -190,6 +190,16 @@ fn validate_passes_every_bound_at_the_default_settings() {
         out.contains("all 14 checks passed") && !out.contains("FAIL"),
         "{out}"
     );
+    // The same checks as JSON: each figure beside its bound, as the text gives them.
+    let (v, err) = json_of(&["validate", "--json"]);
+    let checks = v["checks"].as_array().expect("checks");
+    assert_eq!(checks.len(), 14, "{err}");
+    for c in checks {
+        let (value, bound) = (c["value"].as_f64(), c["bound"].as_f64());
+        assert!(value <= bound && c["passed"] == true, "{c}");
+        let name = c["name"].as_str().expect("name");
+        assert!(out.contains(name), "{name} is a check the text prints");
+    }
 }
 
 /// `sim run` with the shipped feedforward script: the table, the CSV (one row per tick, SI column
@@ -1511,4 +1521,105 @@ fn a_local_copy_of_a_shipped_file_is_what_runs_and_every_run_says_which() {
         "{out}"
     );
     std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+/// Standard output under `--json` is one JSON document; the human text is on standard error.
+fn json_of(args: &[&str]) -> (serde_json::Value, String) {
+    let (ok, out, err) = sim(args);
+    assert!(ok, "{args:?}: {err}");
+    let v = serde_json::from_str(&out)
+        .unwrap_or_else(|e| panic!("{args:?}: stdout is not one JSON document ({e}): {out}"));
+    (v, err)
+}
+
+#[test]
+fn json_outputs_parse_back_with_the_numbers_the_text_gives() {
+    let (v, err) = json_of(&[
+        "run",
+        "--json",
+        "--controller",
+        "native:pid",
+        "--hold",
+        "0.1s",
+        "--duration",
+        "0.2s",
+    ]);
+    let s = &v["summary"];
+    assert_eq!(s["status"], "completed");
+    assert_eq!(s["schema_version"], 2);
+    assert_eq!(s["motion"]["sines"][0]["axis"], "z");
+    assert_eq!(s["motion"]["sines"][0]["amplitude"], 0.01);
+    assert_eq!(s["backend"]["kind"], "sim");
+    assert_eq!(s["sliders"].as_array().map(Vec::len), Some(6));
+    // The table on stderr says the same peak (printed in um with three decimals).
+    let row = err
+        .lines()
+        .find(|l| l.trim_start().starts_with("1 "))
+        .unwrap_or_else(|| panic!("the human table goes to stderr: {err}"));
+    let printed: f64 = row
+        .split_whitespace()
+        .nth(1)
+        .expect("peak")
+        .parse()
+        .expect("um");
+    let peak_um = s["sliders"][0]["peak_error_m"].as_f64().expect("number") * 1e6;
+    assert!(
+        (printed - peak_um).abs() <= 0.0005 + 1e-12,
+        "{printed} against {peak_um}"
+    );
+
+    let (v, _) = json_of(&["check", "--json"]);
+    assert_eq!(v["ranges"].as_array().map(Vec::len), Some(6));
+    // README: 9.463 N per slider at home without payload, 18.562 N with the rated 5 kg.
+    let f0 = v["static_forces_n"]["no_payload"][0]
+        .as_f64()
+        .expect("number");
+    let f5 = v["static_forces_n"]["rated_payload"][0]
+        .as_f64()
+        .expect("number");
+    assert!(
+        (f0 - 9.463).abs() < 5e-4 && (f5 - 18.562).abs() < 5e-4,
+        "{f0} {f5}"
+    );
+
+    let (v, _) = json_of(&["bench", "--json", "--seconds", "0.05"]);
+    let names: Vec<&str> = v["measurements"]
+        .as_array()
+        .expect("measurements")
+        .iter()
+        .map(|m| m["name"].as_str().expect("name"))
+        .collect();
+    for n in [
+        "inverse_kinematics",
+        "plant_rapier",
+        "plant_reduced",
+        "closed_loop_pid",
+    ] {
+        assert!(names.contains(&n), "{n} in {names:?}");
+    }
+
+    let dir = std::env::temp_dir().join(format!("sim-e2e-json-{}", std::process::id()));
+    let (v, _) = json_of(&[
+        "exp",
+        "experiments/feedforward.rhai",
+        "--json",
+        "--no-figures",
+        "--set",
+        "motion.cycles=1",
+        "--set",
+        "sweep.motion.amplitude_mm=[10]",
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    let on_disk: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("results.json")).expect("results.json"),
+    )
+    .expect("json");
+    assert_eq!(v["results"], on_disk, "the document is results.json");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+
+    // A command without a JSON output says so instead of printing something else.
+    let (ok, out, err) = sim(&["invdyn", "--json"]);
+    assert!(!ok && out.is_empty(), "{out}");
+    assert!(err.contains("sim invdyn (its output is CSV"), "{err}");
 }

@@ -68,6 +68,12 @@ pub fn run(args: Args) -> Result<()> {
         "  inverse kinematics, six legs   {:>8.3} us   (target <= 0.2 us)",
         ik * 1e6
     );
+    let mut json = vec![measure(
+        "inverse_kinematics",
+        ik,
+        "s_per_call",
+        Some(0.2e-6),
+    )];
     let id = per_call(11, 20_000, || {
         let _ = black_box(inverse_dynamics(
             black_box(&p),
@@ -80,10 +86,12 @@ pub fn run(args: Args) -> Result<()> {
         "  inverse dynamics               {:>8.3} us   (target <= 2 us)",
         id * 1e6
     );
+    json.push(measure("inverse_dynamics", id, "s_per_call", Some(2e-6)));
     let ts = per_call(11, 20_000, || {
         let _ = black_box(task_space_terms(black_box(&p), &sample.pose, &sample.twist));
     });
     say!("  M_X, V_X X_dot, G_X assembled  {:>8.3} us", ts * 1e6);
+    json.push(measure("task_space_terms", ts, "s_per_call", None));
     // Open loop over 0.5 s windows (the mechanism is unstable; the model keeps it on its path that long),
     // forces precomputed so only set_forces + step are timed.
     let window = (0.5 / s.rapier.dt_s).round() as usize;
@@ -115,13 +123,32 @@ pub fn run(args: Args) -> Result<()> {
             per_step * 1e6,
             s.rapier.dt_s / per_step
         );
+        json.push(measure(
+            &format!("plant_{}", kind.name()),
+            1.0 / per_step,
+            "steps_per_s",
+            Some(target),
+        ));
     }
-    closed_loop(&p, &m, args.seconds)
+    json.extend(closed_loop(&p, &m, args.seconds)?);
+    crate::emit_json(&serde_json::json!({ "measurements": json }));
+    Ok(())
+}
+
+/// One measurement for `--json`: what, the value in `unit`, and the target it is held to (a
+/// most for a time, a least for a rate).
+fn measure(name: &str, value: f64, unit: &str, target: Option<f64>) -> serde_json::Value {
+    serde_json::json!({ "name": name, "value": value, "unit": unit, "target": target })
 }
 
 /// The whole loop on the rapier plant (read, controller, write: drives, plant, instruments) for each
 /// controller, and the controller's own cost per tick on recorded observations.
-fn closed_loop(p: &sim_model::Platform, m: &sim_model::Motion, seconds: f64) -> Result<()> {
+fn closed_loop(
+    p: &sim_model::Platform,
+    m: &sim_model::Motion,
+    seconds: f64,
+) -> Result<Vec<serde_json::Value>> {
+    let mut json = Vec::new();
     let plan = Arc::new(Plan::new(p.clone(), m.clone(), 0.0));
     let dt = PlantSettings::default().rapier.dt_s;
     let ticks = (seconds / dt).round().max(1.0) as usize;
@@ -173,6 +200,13 @@ fn closed_loop(p: &sim_model::Platform, m: &sim_model::Motion, seconds: f64) -> 
             dt / per_tick,
             law * 1e6
         );
+        json.push(measure(
+            &format!("closed_loop_{name}"),
+            1.0 / per_tick,
+            "steps_per_s",
+            Some(10_000.0),
+        ));
+        json.push(measure(&format!("law_{name}"), law, "s_per_tick", None));
     }
-    Ok(())
+    Ok(json)
 }

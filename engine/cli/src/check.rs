@@ -130,6 +130,15 @@ pub fn run(args: Args) -> Result<()> {
         sim_lab::machine::RigSelection::named(rig).machine()?;
     }
     let a = &p.actuation;
+    let v6 = |v: &Vector6<f64>| v.iter().copied().collect::<Vec<f64>>();
+    let mut json = serde_json::json!({
+        "platform": p.source,
+        "force_limit_n": a.force_limit_n(),
+        "current_limit_a": a.current_limit_a(),
+        "home_pose": v6(&p.home),
+        "home_q_m": v6(&p.home_q_m),
+    });
+    let mut ranges = Vec::new();
     say!("platform: {} (valid)", p.source);
     say!(
         "moving bodies: plate {:.3} kg, payload {:.3} kg, 6 sliders x {:.3} kg, 6 legs x {:.3} kg ({:.3} m long)",
@@ -216,17 +225,30 @@ pub fn run(args: Args) -> Result<()> {
         } else {
             "  (short of Table 1)"
         };
+        let (minus_why, plus_why) = (
+            edge_reason(&p, axis, -lo - 1e-4 * span),
+            edge_reason(&p, axis, hi + 1e-4 * span),
+        );
         say!(
-            "{:<6} {:>8.1} {unit:<3}{:>8.1} {unit:<3}{:>6.0} {unit:<3} {:>10.3} {:>9.3}  {} | {}{mark}",
+            "{:<6} {:>8.1} {unit:<3}{:>8.1} {unit:<3}{:>6.0} {unit:<3} {:>10.3} {:>9.3}  {minus_why} | {plus_why}{mark}",
             axis.name(),
             -lo * scale,
             hi * scale,
             table * scale,
             min_cos,
             max_cond,
-            edge_reason(&p, axis, -lo - 1e-4 * span),
-            edge_reason(&p, axis, hi + 1e-4 * span),
         );
+        ranges.push(serde_json::json!({
+            "axis": axis.name(),
+            // m for x, y, z; rad for alpha, beta, gamma.
+            "unit": if axis.is_rotation() { "rad" } else { "m" },
+            "minus": -lo,
+            "plus": hi,
+            "table_1": table,
+            "min_leg_rail_cos": min_cos,
+            "max_condition_number": max_cond,
+            "limited_by": [minus_why, plus_why],
+        }));
     }
     say!(
         "over all single-axis ranges: min |n.e| {worst_cos:.3}, max condition number {worst_cond:.3}"
@@ -255,9 +277,21 @@ pub fn run(args: Args) -> Result<()> {
             fmt6(&static_forces(&p, &p.home)?, 1.0, 3)
         );
     }
+    json["ranges"] = ranges.into();
+    json["min_leg_rail_cos"] = worst_cos.into();
+    json["max_condition_number"] = worst_cond.into();
+    json["static_forces_n"] = serde_json::json!({
+        "no_payload": v6(&static_forces(&empty, &empty.home)?),
+        "rated_payload_kg": rated_mass,
+        "rated_payload": v6(&static_forces(&rated, &rated.home)?),
+        "file_payload_kg": p.payload.mass_kg,
+        "file_payload": v6(&static_forces(&p, &p.home)?),
+    });
     if let Some(rig) = &args.rig {
         say!("");
         print_rig(rig, args.platform.as_deref())?;
+        json["rig"] = rig.as_str().into();
     }
+    crate::emit_json(&json);
     Ok(())
 }

@@ -326,6 +326,7 @@ pub fn run(args: Args) -> Result<()> {
         started.elapsed().as_secs_f64(),
         out.display()
     );
+    crate::emit_json(&serde_json::json!({ "out": out.display().to_string(), "results": &results }));
     let failed: Vec<_> = results
         .points
         .iter()

@@ -11,8 +11,35 @@ macro_rules! say {
     };
 }
 
-/// Writes one line to standard output; a closed pipe ends the process quietly with success.
+/// Whether `--json` was given: standard output then holds one JSON document, and the human text
+/// goes to standard error.
+static JSON: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+fn json_mode() -> bool {
+    JSON.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Writes one line of human text: to standard output, or to standard error under `--json`; a
+/// closed pipe ends the process quietly with success.
 pub(crate) fn say_line(line: &str) {
+    if json_mode() {
+        eprintln!("{line}");
+        return;
+    }
+    write_stdout(line);
+}
+
+/// Under `--json`, writes `value` as the command's one JSON document on standard output.
+pub(crate) fn emit_json(value: &serde_json::Value) {
+    if json_mode() {
+        match serde_json::to_string_pretty(value) {
+            Ok(text) => write_stdout(&text),
+            Err(e) => eprintln!("error: the JSON output: {e}"),
+        }
+    }
+}
+
+fn write_stdout(line: &str) {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
     if let Err(e) = writeln!(out, "{line}") {
@@ -44,6 +71,10 @@ use clap::{Parser, Subcommand};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Write one JSON document to standard output (run, exp, check, validate, bench; the human
+    /// text goes to standard error). docs/outputs.md gives each command's fields.
+    #[arg(long, global = true)]
+    json: bool,
 }
 
 #[derive(Subcommand)]
@@ -73,6 +104,22 @@ enum Command {
 /// Entry point of the `sim` binary (the root package's `src/main.rs` calls it).
 pub fn main() {
     let cli = Cli::parse();
+    if cli.json {
+        let without = match &cli.command {
+            Command::Invdyn(_) => Some("invdyn (its output is CSV: --out FILE)"),
+            Command::Merge(_) => Some("merge (it writes results.json)"),
+            Command::View(_) => Some("view"),
+            Command::Identify(_) => Some("identify (it writes rig.toml and report.md)"),
+            _ => None,
+        };
+        if let Some(c) = without {
+            eprintln!(
+                "error: --json: sim {c} has no JSON output; run, exp, check, validate and bench have"
+            );
+            std::process::exit(2);
+        }
+        JSON.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
     let result = match cli.command {
         Command::Check(args) => check::run(args),
         Command::Invdyn(args) => invdyn::run(args),

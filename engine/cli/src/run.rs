@@ -214,6 +214,10 @@ pub fn run(args: Args) -> Result<()> {
     warn_saturation(&record, spec.platform.actuation.force_limit_n());
     write_outputs(&record, &spec, &outputs)?;
     crate::hardware::write_gate_record(&spec, &args.controller, &record, &args.rig_args)?;
+    crate::emit_json(&serde_json::json!({
+        "summary": &record.summary,
+        "out": outputs.out.as_ref().map(|d| d.display().to_string()),
+    }));
     if let Some(e) = &s.error {
         bail!(
             "the run stopped: {e} (the commands were ramped to zero; the record up to then is kept)"

@@ -46,12 +46,26 @@ pub fn run(args: Args) -> Result<()> {
             show(c.bound, c.unit)
         );
     }
+    let mut substeps = Vec::new();
     if args.substeps {
         say!("\nrapier open loop, z = 10 mm cos(pi t), 0.5 s, against substeps:");
         for (n, e) in substep_study(&p, &settings, &[1, 2, 4, 8, 16])? {
             say!("  {n:>2} substeps: {:.4} um", e * 1e6);
+            substeps.push(serde_json::json!({ "substeps": n, "deviation_m": e }));
         }
     }
+    crate::emit_json(&serde_json::json!({
+        "platform": p.source,
+        "checks": checks.iter().map(|c| serde_json::json!({
+            "name": c.name,
+            "value": c.value,
+            "bound": c.bound,
+            // "" is a fraction.
+            "unit": c.unit,
+            "passed": c.passed(),
+        })).collect::<Vec<_>>(),
+        "substeps": substeps,
+    }));
     if failed > 0 {
         bail!("{failed} of {} checks failed", checks.len());
     }
