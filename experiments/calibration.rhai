@@ -50,7 +50,7 @@ fn experiment() {
             #{ kind: "metric", title: "Table 3: sensitivity magnitude against frequency",
                x: "motion.frequency_hz", y: "corrected_sensitivity_v_per_m_s2", panel: "motion.axis", log_x: true,
                error: "sensitivity_expanded_uncertainty_v_per_m_s2",
-               reference: "true_sensitivity_v_per_m_s2" },
+               reference: "true_sensitivity_v_per_m_s2", paper: "table3_sensitivity" },
             #{ kind: "metric", title: "Table 3: sensitivity phase against frequency",
                x: "motion.frequency_hz", y: "corrected_phase_rad", panel: "motion.axis", log_x: true,
                error: "sensitivity_phase_expanded_uncertainty_rad", reference: "true_phase_rad" },

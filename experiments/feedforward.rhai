@@ -53,9 +53,9 @@ fn experiment() {
         // Drawn into out/feedforward/figures/ after the run.
         figures: [
             #{ kind: "metric", title: "Table 2: peak following error against amplitude",
-               x: "motion.amplitude_mm", y: "peak_error_mean_m", log_y: true },
-            #{ kind: "metric", title: "Table 2: RMS following error against amplitude",
-               x: "motion.amplitude_mm", y: "rms_error_mean_m", log_y: true },
+               x: "motion.amplitude_mm", y: "peak_error_mean_m", log_y: true, paper: "table2_peak" },
+            #{ kind: "metric", title: "Fig. 7: RMS following error of slider 1 against amplitude",
+               x: "motion.amplitude_mm", y: "rms_error_1_m", log_y: true, paper: "fig7_rms_slider1" },
             #{ kind: "series", title: "Fig. 7: following error per slider at 60 mm",
                y: "following_error", where: #{ "motion.amplitude_mm": 60.0, "rig": "zhai2024" } },
             #{ kind: "series", title: "Fig. 6: force command and its feedforward part at 60 mm",

@@ -704,6 +704,40 @@ fn run_draws_figures_and_writes_a_recording_that_reads_back() {
         assert_eq!(w, 1600, "{name}");
         assert!(h > 1000, "{name}: six panels need the height, found {h}");
     }
+    // Each figure's data beside it: slider 1's following error as drawn (um) is the time
+    // series' error over the measured window.
+    let data = std::fs::read_to_string(dir.join("figures/01-following-error-per-slider.csv"))
+        .expect("the figure's data");
+    let mut rows = data.lines();
+    assert_eq!(
+        rows.next(),
+        Some("panel,series,x_label,y_label,x,y,y_error")
+    );
+    let drawn: Vec<f64> = rows
+        .filter(|r| r.starts_with("slider 1,"))
+        .map(|r| r.split(',').nth(5).expect("y").parse().expect("number"))
+        .collect();
+    let series = std::fs::read_to_string(dir.join("timeseries.csv")).expect("timeseries");
+    let header: Vec<&str> = series.lines().next().expect("header").split(',').collect();
+    let (phase, e1) = (
+        header.iter().position(|h| *h == "phase").expect("phase"),
+        header
+            .iter()
+            .position(|h| *h == "error_1_m")
+            .expect("error_1_m"),
+    );
+    let measured: Vec<f64> = series
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|f| f[phase] == "measure")
+        .map(|f| f[e1].parse::<f64>().expect("number") * 1e6)
+        .collect();
+    assert_eq!(drawn.len(), measured.len());
+    for (d, m) in drawn.iter().zip(&measured) {
+        // The time series is written with 9 decimals of a metre (1e-3 um).
+        assert!((d - m).abs() <= 1e-3, "{d} against {m}");
+    }
     let contents = sim_rerun::read_back(&rrd).expect("a recording");
     // 0.8 s of poses at 50 Hz: 41 rows (0, 0.02, ..., 0.8 s), whatever the servo rate.
     assert_eq!(contents.time_rows("run/world/base/platform"), 41);
@@ -754,10 +788,24 @@ fn exp_draws_the_declared_figures_into_the_report_and_says_why_when_it_cannot() 
         err.contains("figures skipped: no graphics adapter"),
         "{err}"
     );
-    assert!(dir.join("results.json").exists() && !dir.join("figures").exists());
+    // The figures' data need no adapter: each CSV is there, and no PNG.
+    assert!(dir.join("results.json").exists());
+    let files: Vec<String> = std::fs::read_dir(dir.join("figures"))
+        .expect("the figures' data")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        !files.is_empty() && files.iter().all(|f| f.ends_with(".csv")),
+        "{files:?}"
+    );
+    assert!(
+        err.contains("each figure's data too (figures/*.csv)"),
+        "{err}"
+    );
     let report = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
     assert!(
-        report.contains("Figures were skipped: no graphics adapter"),
+        report.contains("Figures were skipped: no graphics adapter")
+            && report.contains("Each figure's data: [figures/01-"),
         "{report}"
     );
     std::fs::remove_dir_all(&dir).expect("clean up");

@@ -17,6 +17,8 @@ use sim_lab::experiment::{Experiment, FigureSpec, Point, Results, describe};
 pub struct Written {
     /// (title, file) of every figure written.
     pub files: Vec<(String, PathBuf)>,
+    /// Each figure's data (`NN-<slug>.csv`), written whether or not the figures could be drawn.
+    pub data: Vec<PathBuf>,
     /// Why figures were not drawn (no adapter, a write failing), if they were not.
     pub skipped: Option<String>,
     /// The adapter that drew them.
@@ -25,11 +27,26 @@ pub struct Written {
     pub notes: Vec<String>,
 }
 
-/// Renders `figures` into `dir/figures/NN-<slug>.png`.
+/// Renders `figures` into `dir/figures/NN-<slug>.png`, each with its data beside it as
+/// `NN-<slug>.csv` (written first: the data need no graphics adapter).
 pub fn write(figures: &[Figure], dir: &Path) -> Written {
     let mut out = Written::default();
     if figures.is_empty() {
         return out;
+    }
+    let folder = dir.join("figures");
+    if let Err(e) = std::fs::create_dir_all(&folder) {
+        out.skipped = Some(format!("{}: {e}", folder.display()));
+        return out;
+    }
+    let stem = |i: usize, fig: &Figure| folder.join(format!("{:02}-{}", i + 1, slug(&fig.title)));
+    for (i, fig) in figures.iter().enumerate() {
+        let file = stem(i, fig).with_extension("csv");
+        if let Err(e) = sim_lab::record::write_atomic(&file, fig.csv().as_bytes()) {
+            out.skipped = Some(format!("{}: {e}", file.display()));
+            return out;
+        }
+        out.data.push(file);
     }
     let mut off = match Offscreen::new() {
         Ok(o) => o,
@@ -39,13 +56,8 @@ pub fn write(figures: &[Figure], dir: &Path) -> Written {
         }
     };
     out.adapter = Some(off.adapter.clone());
-    let folder = dir.join("figures");
-    if let Err(e) = std::fs::create_dir_all(&folder) {
-        out.skipped = Some(format!("{}: {e}", folder.display()));
-        return out;
-    }
     for (i, fig) in figures.iter().enumerate() {
-        let file = folder.join(format!("{:02}-{}.png", i + 1, slug(&fig.title)));
+        let file = stem(i, fig).with_extension("png");
         match sim_figures::save_figure(&mut off, fig, &file) {
             Ok(_) => out.files.push((fig.title.clone(), file)),
             Err(e) => {
@@ -163,7 +175,26 @@ pub fn markdown(w: &Written, dir: &Path) -> String {
     }
     for (title, file) in &w.files {
         let rel = file.strip_prefix(dir).unwrap_or(file);
-        md.push_str(&format!("![{title}]({})\n\n", rel.display()));
+        let data = rel.with_extension("csv");
+        md.push_str(&format!(
+            "![{title}]({})\n\nData: [{}]({})\n\n",
+            rel.display(),
+            data.display(),
+            data.display()
+        ));
+    }
+    if w.files.is_empty() && !w.data.is_empty() {
+        md.push_str("Each figure's data: ");
+        let links: Vec<String> = w
+            .data
+            .iter()
+            .map(|f| {
+                let rel = f.strip_prefix(dir).unwrap_or(f);
+                format!("[{}]({})", rel.display(), rel.display())
+            })
+            .collect();
+        md.push_str(&links.join(", "));
+        md.push_str("\n\n");
     }
     if let Some(a) = &w.adapter {
         md.push_str(&format!("Rendered offscreen with wgpu on {a}.\n"));
@@ -177,10 +208,17 @@ pub fn report(w: &Written) {
         eprintln!("figure left out: {n}");
     }
     if let Some(why) = &w.skipped {
-        eprintln!("figures skipped: {why}; the numbers are all written");
+        eprintln!(
+            "figures skipped: {why}; the numbers are all written{}",
+            if w.data.is_empty() {
+                ""
+            } else {
+                ", each figure's data too (figures/*.csv)"
+            }
+        );
     } else if !w.files.is_empty() {
         say!(
-            "wrote {} figures ({})",
+            "wrote {} figures with their data beside them as CSV ({})",
             w.files.len(),
             w.adapter.clone().unwrap_or_default()
         );

@@ -18,6 +18,14 @@ pub const MAX_SERIES_POINTS: usize = 4000;
 /// How a metric is shown: its axis label (with the unit) and the factor from its SI value.
 pub fn metric_axis(name: &str) -> (String, f64) {
     let named = |label: &str, unit: &str, scale: f64| (format!("{label} ({unit})"), scale);
+    if let Some((i, peak)) = sim_lab::experiment::slider_quantity(name) {
+        let what = if peak { "peak" } else { "RMS" };
+        return named(
+            &format!("{what} following error, slider {}", i + 1),
+            "µm",
+            1e6,
+        );
+    }
     match name {
         "peak_error_max_m" => named("peak following error, worst slider", "µm", 1e6),
         "rms_error_max_m" => named("RMS following error, worst slider", "µm", 1e6),
@@ -192,7 +200,9 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
                     let mut points = Vec::new();
                     let mut error = Vec::new();
                     for p in ps {
-                        if let (Some(x), Some(y)) = (x_of(p), p.metrics.get(&spec.y)) {
+                        if let (Some(x), Some(y)) =
+                            (x_of(p), sim_lab::experiment::point_value(p, &spec.y))
+                        {
                             points.push([x, y * y_scale]);
                             let e = spec
                                 .error
@@ -229,6 +239,30 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
                     error: Vec::new(),
                     style: Style::Dashed,
                 });
+            }
+            if let Some(paper) = spec.paper {
+                // The paper's numbers of this panel (its axis), as open markers.
+                let value = spec
+                    .panel
+                    .as_ref()
+                    .and_then(|k| points.first()?.values.get(k).map(value_text));
+                for ps in sim_lab::experiment::paper_series(paper) {
+                    if ps.panel != value {
+                        continue;
+                    }
+                    series.push(Series {
+                        // The paper's grey; each series its own open marker.
+                        color: 6,
+                        points: ps
+                            .points
+                            .iter()
+                            .map(|p| [p[0] * x_scale, p[1] * y_scale])
+                            .collect(),
+                        name: ps.name,
+                        error: Vec::new(),
+                        style: Style::Markers,
+                    });
+                }
             }
             Panel {
                 title,
@@ -492,6 +526,7 @@ pub fn default_figure_spec(results: &Results) -> Option<FigureSpec> {
         log_y: false,
         error: None,
         reference: None,
+        paper: None,
     })
 }
 

@@ -3,8 +3,8 @@
 
 use egui::{Color32, Ui, Vec2};
 use egui_plot::{
-    AxisHints, Bar, BarChart, GridInput, GridMark, Legend, Line, LineStyle, MarkerShape, Plot,
-    PlotPoints, Points,
+    AxisHints, Bar, BarChart, GridInput, GridMark, Line, LineStyle, MarkerShape, Plot, PlotPoints,
+    Points,
 };
 
 /// One figure: a title over a grid of panels.
@@ -39,8 +39,10 @@ pub enum Style {
     Line,
     /// Markers joined by a line: measured points.
     LineMarkers,
-    /// A dashed line: a reference (the configured sensor, the paper).
+    /// A dashed line: a reference (the configured sensor).
     Dashed,
+    /// Open markers without a line: published numbers (the paper's) beside simulated ones.
+    Markers,
     /// Bars at category positions, the series of one category side by side.
     Bars,
     /// Bars in the slot of the bar series before it, in their own colour: two series that never
@@ -81,6 +83,39 @@ impl Figure {
     /// Rows of panels.
     pub fn rows(&self) -> usize {
         self.panels.len().div_ceil(self.columns.max(1))
+    }
+
+    /// The figure's data, one row per plotted point in the axes' units (as drawn, before a log
+    /// axis takes the logarithm): `panel, series, x_label, y_label, x, y, y_error` (`y_error`
+    /// empty without error bars), so that a reader can redraw the figure from it.
+    pub fn csv(&self) -> String {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let header = ["panel", "series", "x_label", "y_label", "x", "y", "y_error"];
+        let mut rows: Vec<Vec<String>> = vec![header.iter().map(|h| h.to_string()).collect()];
+        for p in &self.panels {
+            for s in &p.series {
+                for (i, pt) in s.points.iter().enumerate() {
+                    let x = match p.x_categories.get(pt[0] as usize) {
+                        Some(c) if !p.x_categories.is_empty() => c.clone(),
+                        _ => format!("{:?}", pt[0]),
+                    };
+                    rows.push(vec![
+                        p.title.clone(),
+                        s.name.clone(),
+                        p.x_label.clone(),
+                        p.y_label.clone(),
+                        x,
+                        format!("{:?}", pt[1]),
+                        s.error.get(i).map(|e| format!("{e:?}")).unwrap_or_default(),
+                    ]);
+                }
+            }
+        }
+        for r in rows {
+            // Into memory, every row of the header's length: cannot fail.
+            w.write_record(&r).expect("a row of seven fields");
+        }
+        String::from_utf8(w.into_inner().expect("in memory")).expect("UTF-8 fields")
     }
 
     /// Whether any panel has a point to draw.
@@ -192,7 +227,202 @@ pub fn tick_label(v: f64) -> String {
     }
 }
 
-/// Draws `fig` into the space `ui` has (the title, then the panels in a grid).
+/// One entry of a figure's legend: a series' name with how it is drawn.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LegendEntry {
+    pub name: String,
+    pub color: usize,
+    pub style: Style,
+}
+
+impl Figure {
+    /// The legend: each named series once (the same name in several panels is one thing), in
+    /// the order they first appear.
+    pub fn legend(&self) -> Vec<LegendEntry> {
+        let mut out: Vec<LegendEntry> = Vec::new();
+        for s in self.panels.iter().flat_map(|p| &p.series) {
+            if !s.name.is_empty() && !out.iter().any(|e| e.name == s.name) {
+                out.push(LegendEntry {
+                    name: s.name.clone(),
+                    color: s.color,
+                    style: s.style,
+                });
+            }
+        }
+        out
+    }
+
+    /// The y range every panel shows when the panels plot one quantity (the same y label and
+    /// axis kind): the panels of a figure compare at a glance only on one scale. None when
+    /// there is one panel, or the panels differ.
+    fn shared_y(&self) -> Option<(f64, f64)> {
+        let first = self.panels.first()?;
+        if self.panels.len() < 2
+            || self
+                .panels
+                .iter()
+                .any(|p| p.y_label != first.y_label || p.log_y != first.log_y)
+        {
+            return None;
+        }
+        let log_y = first.log_y;
+        let values = self
+            .panels
+            .iter()
+            .flat_map(|p| &p.series)
+            .flat_map(|s| {
+                s.points.iter().enumerate().flat_map(move |(i, p)| {
+                    let e = s.error.get(i).copied().filter(|e| e.is_finite() && !log_y);
+                    let e = e.unwrap_or(0.0).abs();
+                    [p[1] - e, p[1] + e]
+                })
+            })
+            .filter(|v| v.is_finite() && (!log_y || *v > 0.0))
+            .map(|v| if log_y { v.log10() } else { v });
+        let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+        (lo <= hi).then_some((lo, hi))
+    }
+}
+
+/// The marker of palette entry `i`: a shape of its own as well as a colour, so that two series
+/// that coincide stay apart (and apart in grey).
+fn marker(i: usize) -> MarkerShape {
+    const SHAPES: [MarkerShape; 8] = [
+        MarkerShape::Circle,
+        MarkerShape::Square,
+        MarkerShape::Diamond,
+        MarkerShape::Up,
+        MarkerShape::Down,
+        MarkerShape::Cross,
+        MarkerShape::Plus,
+        MarkerShape::Asterisk,
+    ];
+    SHAPES[i % SHAPES.len()]
+}
+
+/// Paints `shape` of radius `r` at `c`, as egui_plot draws its markers.
+fn paint_marker(painter: &egui::Painter, c: egui::Pos2, r: f32, shape: MarkerShape, col: Color32) {
+    let p = |dx: f32, dy: f32| egui::pos2(c.x + dx * r, c.y + dy * r);
+    let filled = |pts: Vec<egui::Pos2>| {
+        painter.add(egui::Shape::convex_polygon(pts, col, egui::Stroke::NONE));
+    };
+    let stroke = egui::Stroke::new(1.5, col);
+    match shape {
+        MarkerShape::Circle => {
+            painter.circle_filled(c, r, col);
+        }
+        MarkerShape::Square => filled(vec![p(-0.8, -0.8), p(0.8, -0.8), p(0.8, 0.8), p(-0.8, 0.8)]),
+        MarkerShape::Diamond => filled(vec![p(0.0, -1.0), p(1.0, 0.0), p(0.0, 1.0), p(-1.0, 0.0)]),
+        MarkerShape::Up => filled(vec![p(0.0, -1.0), p(0.9, 0.7), p(-0.9, 0.7)]),
+        MarkerShape::Down => filled(vec![p(-0.9, -0.7), p(0.9, -0.7), p(0.0, 1.0)]),
+        MarkerShape::Plus => {
+            painter.line_segment([p(-1.0, 0.0), p(1.0, 0.0)], stroke);
+            painter.line_segment([p(0.0, -1.0), p(0.0, 1.0)], stroke);
+        }
+        _ => {
+            painter.line_segment([p(-0.8, -0.8), p(0.8, 0.8)], stroke);
+            painter.line_segment([p(-0.8, 0.8), p(0.8, -0.8)], stroke);
+            if shape == MarkerShape::Asterisk {
+                painter.line_segment([p(0.0, -1.0), p(0.0, 1.0)], stroke);
+            }
+        }
+    }
+}
+
+/// The open marker of the `k`-th published series of a panel (they share the paper's grey).
+fn open_marker(k: usize) -> MarkerShape {
+    [
+        MarkerShape::Circle,
+        MarkerShape::Square,
+        MarkerShape::Diamond,
+        MarkerShape::Up,
+    ][k % 4]
+}
+
+/// Draws the legend as one row under the title, outside every plot, so that no entry covers data.
+fn show_legend(ui: &mut Ui, entries: &[LegendEntry]) {
+    if entries.is_empty() {
+        return;
+    }
+    let swatch = Vec2::new(26.0, 12.0);
+    let gap = ui.spacing().item_spacing.x;
+    let font = egui::TextStyle::Body.resolve(ui.style());
+    let text_color = ui.visuals().text_color();
+    let widths: Vec<f32> = entries
+        .iter()
+        .map(|e| {
+            let galley =
+                ui.fonts_mut(|f| f.layout_no_wrap(e.name.clone(), font.clone(), text_color));
+            swatch.x + gap + galley.size().x + 3.0 * gap
+        })
+        .collect();
+    // Rows that fit the width (with a margin clear of the axis labels), each centred.
+    let avail = ui.available_width();
+    let room = avail * 0.9;
+    let mut rows: Vec<(usize, usize, f32)> = Vec::new();
+    for (i, w) in widths.iter().enumerate() {
+        match rows.last_mut() {
+            Some((_, end, width)) if *width + w <= room => {
+                *end = i + 1;
+                *width += w;
+            }
+            _ => rows.push((i, i + 1, *w)),
+        }
+    }
+    let mut published = 0;
+    for (start, end, width) in rows {
+        ui.horizontal(|ui| {
+            ui.add_space(((avail - width) / 2.0).max(0.0));
+            for e in &entries[start..end] {
+                let (rect, _) = ui.allocate_exact_size(swatch, egui::Sense::hover());
+                let painter = ui.painter_at(rect);
+                let col = color(e.color);
+                let mid = rect.center();
+                let stroke = egui::Stroke::new(2.0, col);
+                match e.style {
+                    Style::Bars | Style::BarsSharedSlot => {
+                        painter.rect_filled(rect.shrink2(Vec2::new(4.0, 1.0)), 1.0, col);
+                    }
+                    Style::Dashed => {
+                        let n = 3;
+                        let seg = rect.width() / (2 * n - 1) as f32;
+                        for k in 0..n {
+                            let x0 = rect.left() + 2.0 * k as f32 * seg;
+                            painter.line_segment(
+                                [egui::pos2(x0, mid.y), egui::pos2(x0 + seg, mid.y)],
+                                stroke,
+                            );
+                        }
+                    }
+                    Style::Line | Style::LineMarkers => {
+                        painter.line_segment(
+                            [
+                                egui::pos2(rect.left(), mid.y),
+                                egui::pos2(rect.right(), mid.y),
+                            ],
+                            stroke,
+                        );
+                        if e.style == Style::LineMarkers {
+                            paint_marker(&painter, mid, 4.0, marker(e.color), col);
+                        }
+                    }
+                    Style::Markers => {
+                        let shape = open_marker(published);
+                        published += 1;
+                        paint_marker(&painter, mid, 5.5, shape, col);
+                        paint_marker(&painter, mid, 3.5, shape, ui.visuals().extreme_bg_color);
+                    }
+                }
+                ui.label(&e.name);
+                ui.add_space(2.0 * gap);
+            }
+        });
+    }
+}
+
+/// Draws `fig` into the space `ui` has (the title, the legend, then the panels in a grid).
 pub fn show(ui: &mut Ui, fig: &Figure) {
     ui.vertical_centered(|ui| {
         ui.heading(&fig.title);
@@ -200,6 +430,8 @@ pub fn show(ui: &mut Ui, fig: &Figure) {
             ui.label(&fig.subtitle);
         }
     });
+    show_legend(ui, &fig.legend());
+    let shared_y = fig.shared_y();
     let columns = fig.columns.max(1);
     let rows = fig.rows().max(1);
     let spacing = ui.spacing().item_spacing;
@@ -214,7 +446,7 @@ pub fn show(ui: &mut Ui, fig: &Figure) {
                 ui.allocate_ui(Vec2::new(w, h + title_h), |ui| {
                     ui.vertical(|ui| {
                         ui.vertical_centered(|ui| ui.strong(&panel.title));
-                        show_panel(ui, panel, (&fig.title, r * columns + c), w, h);
+                        show_panel(ui, panel, (&fig.title, r * columns + c), w, h, shared_y);
                     });
                 });
             }
@@ -237,7 +469,14 @@ fn log_label(m: GridMark) -> String {
 /// end, none below it.
 const AXIS_LABEL_SPACING: std::ops::RangeInclusive<f32> = 28.0..=36.0;
 
-fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
+fn show_panel(
+    ui: &mut Ui,
+    panel: &Panel,
+    id: (&str, usize),
+    w: f32,
+    h: f32,
+    shared_y: Option<(f64, f64)>,
+) {
     let log_x = panel.log_x;
     let log_y = panel.log_y;
     let x = |v: f64| if log_x { v.log10() } else { v };
@@ -289,9 +528,9 @@ fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
         .allow_zoom(false)
         .allow_scroll(false)
         .allow_boxed_zoom(false);
-    // One legend per figure: on its first panel (the series are the same in every panel).
-    if id.1 == 0 {
-        plot = plot.legend(Legend::default().position(egui_plot::Corner::RightTop));
+    // The legend is the figure's, drawn above the panels (`show_legend`).
+    if let Some((lo, hi)) = shared_y {
+        plot = plot.include_y(lo).include_y(hi);
     }
     plot = if log_y {
         plot.y_grid_spacer(log_marks)
@@ -315,21 +554,11 @@ fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
     }
     let n_slots = slots.last().map_or(1, |k| k + 1) as f64;
     if !bars.is_empty() {
-        // Room above the tallest bar for the legend, which sits at the top of the first panel:
-        // about an eighth of the panel's height per entry.
+        // Bars stand on zero, with a little room above the tallest.
         let values = || bars.iter().flat_map(|s| s.points.iter().map(|p| p[1]));
         let top = values().fold(0.0, f64::max);
         let bottom = values().fold(0.0, f64::min);
-        let entries = if id.1 == 0 {
-            let mut names: Vec<&str> = panel.series.iter().map(|s| s.name.as_str()).collect();
-            names.sort_unstable();
-            names.dedup();
-            names.len()
-        } else {
-            2
-        };
-        let room = (top - bottom) * (0.05 + 0.13 * entries as f64);
-        plot = plot.include_y(0.0).include_y(top + room);
+        plot = plot.include_y(0.0).include_y(top + 0.05 * (top - bottom));
     }
     plot = if !panel.x_categories.is_empty() {
         // One labelled mark per category.
@@ -386,6 +615,21 @@ fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
                             .style(LineStyle::dashed_loose()),
                     );
                 }
+                Style::Markers => {
+                    let k = panel
+                        .series
+                        .iter()
+                        .take_while(|o| !std::ptr::eq(*o, s))
+                        .filter(|o| o.style == Style::Markers)
+                        .count();
+                    plot_ui.points(
+                        Points::new(s.name.clone(), PlotPoints::from(pts.clone()))
+                            .color(col)
+                            .radius(6.0)
+                            .shape(open_marker(k))
+                            .filled(false),
+                    );
+                }
                 Style::LineMarkers => {
                     plot_ui.line(
                         Line::new(s.name.clone(), PlotPoints::from(pts.clone()))
@@ -396,7 +640,7 @@ fn show_panel(ui: &mut Ui, panel: &Panel, id: (&str, usize), w: f32, h: f32) {
                         Points::new("", PlotPoints::from(pts.clone()))
                             .color(col)
                             .radius(3.5)
-                            .shape(MarkerShape::Circle)
+                            .shape(marker(s.color))
                             .filled(true),
                     );
                 }
@@ -489,6 +733,43 @@ mod tests {
         assert_eq!(nice_step(0.33), 0.5);
         assert_eq!(nice_step(7.0), 5.0);
         assert_eq!(nice_step(8.0), 10.0);
+    }
+
+    fn panel(y_label: &str, name: &str, ys: &[f64]) -> Panel {
+        Panel {
+            title: String::new(),
+            x_label: "x".into(),
+            y_label: y_label.into(),
+            log_x: false,
+            log_y: false,
+            x_categories: Vec::new(),
+            series: vec![Series {
+                name: name.into(),
+                points: ys.iter().enumerate().map(|(i, y)| [i as f64, *y]).collect(),
+                error: Vec::new(),
+                style: Style::Line,
+                color: 0,
+            }],
+        }
+    }
+
+    #[test]
+    fn panels_of_one_quantity_share_their_scale_and_the_legend_names_each_series_once() {
+        let mut fig = Figure {
+            title: "t".into(),
+            subtitle: String::new(),
+            panels: vec![
+                panel("e (µm)", "a", &[1.0, 2.0]),
+                panel("e (µm)", "a", &[-3.0, 0.5]),
+            ],
+            columns: 2,
+        };
+        assert_eq!(fig.shared_y(), Some((-3.0, 2.0)));
+        assert_eq!(fig.legend().len(), 1, "one name in two panels is one entry");
+        fig.panels[1].y_label = "F (N)".into();
+        assert_eq!(fig.shared_y(), None, "two quantities keep their own scales");
+        fig.panels.truncate(1);
+        assert_eq!(fig.shared_y(), None);
     }
 
     #[test]

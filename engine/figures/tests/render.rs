@@ -176,3 +176,41 @@ fn a_png_is_written_and_reads_back_at_its_size() {
     assert_eq!(sim_figures::png_size(&fig), (img.width, img.height));
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
+
+#[test]
+fn the_legend_stands_outside_the_data() {
+    // A line rising into the top right corner, where a legend inside the plot would sit over it.
+    let mut off = offscreen();
+    let mut named = one_line(
+        (0..=20).map(|i| [f64::from(i), f64::from(i)]).collect(),
+        false,
+    );
+    let unnamed = named.clone();
+    named.panels[0].series[0].name = "rising".into();
+    let c = PALETTE[0];
+    let render = |off: &mut Offscreen, fig: &Figure| {
+        off.render(600, 400, 1.0, |ui| sim_figures::figure::show(ui, fig))
+            .expect("rendered")
+    };
+    let bare = pixels_of(&render(&mut off, &unnamed), c);
+    let with_legend = pixels_of(&render(&mut off, &named), c);
+    let right = |px: &[(f64, f64)]| px.iter().map(|p| p.0).fold(f64::MIN, f64::max);
+    // The line still reaches as far right: nothing covers its end.
+    assert!(
+        (right(&bare) - right(&with_legend)).abs() <= 2.0,
+        "the line ends at x = {} without a legend and at x = {} with one",
+        right(&bare),
+        right(&with_legend)
+    );
+    // And the legend is there: its swatch, above every pixel of the line.
+    let line_top = with_legend
+        .iter()
+        .filter(|p| p.0 > right(&with_legend) - 20.0)
+        .map(|p| p.1)
+        .fold(f64::MAX, f64::min);
+    let swatch = with_legend.iter().filter(|p| p.1 < line_top - 10.0).count();
+    assert!(
+        swatch > 10,
+        "no legend swatch above the plot ({swatch} pixels)"
+    );
+}

@@ -160,7 +160,9 @@ fn axis_index(axis: &str) -> usize {
 }
 
 /// The paper's Table 3 as (frequency, [x, y, z] mV/(m/s^2)).
-fn paper_table3() -> Vec<(f64, [f64; 3])> {
+/// The paper's Table 3 from the shipped data: frequency (Hz) and the x, y, z sensitivities
+/// (mV/(m/s^2)).
+pub(super) fn paper_table3() -> Vec<(f64, [f64; 3])> {
     data_rows(PAPER_TABLE3_CSV)
         .filter(|r| r.len() == 5)
         .map(|r| (r[0], [r[2], r[3], r[4]]))

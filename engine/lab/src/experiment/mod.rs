@@ -14,16 +14,16 @@ pub use certificate::{
     calibration_report, calibration_rows,
 };
 pub use report::{
-    Agreement, METRIC_NAMES, PaperTable2, ablation_report, paper_table2_comparison,
-    paper_table2_report,
+    Agreement, METRIC_NAMES, PaperSeries, PaperTable2, ablation_report, is_figure_quantity,
+    paper_series, paper_table2_comparison, paper_table2_report, point_value, slider_quantity,
 };
 /// The content hash the results and the dry-run gate (`crate::gate`) use.
 pub(crate) use results::fnv1a_hex;
 pub use results::{PointResult, Results, merge, read_results};
 pub use runner::{Experiment, PointRunner, Progress, RecordSink, RunOptions, Shard};
 pub use spec::{
-    ConditionsSpec, EXPERIMENT_SCHEMA_VERSION, FigureSpec, Point, PointDecl, ReportSpec, describe,
-    expand, parse_value, set_path, values_match,
+    ConditionsSpec, EXPERIMENT_SCHEMA_VERSION, FigureSpec, PaperData, Point, PointDecl, ReportSpec,
+    describe, expand, parse_value, set_path, values_match,
 };
 
 /// What is wrong with an experiment, its points, its options or its outputs.

@@ -60,6 +60,110 @@ pub const METRIC_NAMES: &[&str] = &[
 ];
 
 /// Whether `name` is one of [`METRIC_NAMES`] (`<g>` a budget group's name).
+/// A slider's own figure as a figure can plot it: `peak_error_<i>_m` or `rms_error_<i>_m`
+/// (i = 1..6), read off the point's sliders; the slider's index and which.
+pub fn slider_quantity(name: &str) -> Option<(usize, bool)> {
+    let (peak, rest) = if let Some(r) = name.strip_prefix("peak_error_") {
+        (true, r)
+    } else {
+        (false, name.strip_prefix("rms_error_")?)
+    };
+    let i: usize = rest.strip_suffix("_m")?.parse().ok()?;
+    (1..=6).contains(&i).then_some((i - 1, peak))
+}
+
+/// What a figure may plot of a point: a metric, or a slider's own figure ([`slider_quantity`]).
+pub fn is_figure_quantity(name: &str) -> bool {
+    is_metric_name(name) || slider_quantity(name).is_some()
+}
+
+/// The value `name` ([`is_figure_quantity`]) of point `p`, if it has one.
+pub fn point_value(p: &super::PointResult, name: &str) -> Option<f64> {
+    match slider_quantity(name) {
+        Some((i, peak)) => p
+            .sliders
+            .get(i)
+            .map(|s| if peak { s.peak_error_m } else { s.rms_error_m }),
+        None => p.metrics.get(name).copied(),
+    }
+}
+
+/// One series of the paper's numbers for a figure, in SI: its name, the panel it belongs to
+/// (the value of the figure's panel key, e.g. the axis `z`; none for a figure of one panel) and
+/// its points (x in the figure's key's unit, y in the quantity's SI unit).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PaperSeries {
+    pub name: String,
+    pub panel: Option<String>,
+    pub points: Vec<[f64; 2]>,
+}
+
+/// The paper's numbers `which` (shipped in `experiments/data/`) as series.
+pub fn paper_series(which: super::spec::PaperData) -> Vec<PaperSeries> {
+    use super::spec::PaperData;
+    let series = |name: &str, panel: Option<&str>, points: Vec<[f64; 2]>| PaperSeries {
+        name: name.to_string(),
+        panel: panel.map(str::to_string),
+        points,
+    };
+    match which {
+        PaperData::Table2Peak => {
+            // The mean of the six sliders at each amplitude, as the metric is.
+            let rows = paper_table2();
+            let mut amps: Vec<f64> = rows.iter().map(|r| r.amplitude_mm).collect();
+            amps.sort_by(f64::total_cmp);
+            amps.dedup();
+            let mean = |a: f64, f: &dyn Fn(&PaperTable2) -> f64| {
+                let v: Vec<f64> = rows.iter().filter(|r| r.amplitude_mm == a).map(f).collect();
+                v.iter().sum::<f64>() / v.len() as f64 * 1e-3
+            };
+            vec![
+                series(
+                    "paper: without feedforward",
+                    None,
+                    amps.iter()
+                        .map(|&a| [a, mean(a, &|r| r.peak_without_ff_mm)])
+                        .collect(),
+                ),
+                series(
+                    "paper: with feedforward",
+                    None,
+                    amps.iter()
+                        .map(|&a| [a, mean(a, &|r| r.peak_with_ff_mm)])
+                        .collect(),
+                ),
+            ]
+        }
+        PaperData::Fig7RmsSlider1 => {
+            let rows: Vec<Vec<f64>> = data_rows(PAPER_RMS_CSV).filter(|r| r.len() >= 3).collect();
+            vec![
+                series(
+                    "paper: without feedforward",
+                    None,
+                    rows.iter().map(|r| [r[0], r[1] * 1e-3]).collect(),
+                ),
+                series(
+                    "paper: with feedforward",
+                    None,
+                    rows.iter().map(|r| [r[0], r[2] * 1e-3]).collect(),
+                ),
+            ]
+        }
+        PaperData::Table3Sensitivity => ["x", "y", "z"]
+            .iter()
+            .enumerate()
+            .map(|(c, axis)| {
+                // mV/(m/s^2) in the table.
+                let points = super::certificate::paper_table3()
+                    .iter()
+                    .map(|(f, s)| [*f, s[c] * 1e-3])
+                    .collect();
+                series("paper: the prototype", Some(axis), points)
+            })
+            .collect(),
+    }
+}
+
 pub fn is_metric_name(name: &str) -> bool {
     METRIC_NAMES.iter().any(|m| {
         if let Some((head, tail)) = m.split_once("<c>") {

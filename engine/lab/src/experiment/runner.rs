@@ -713,13 +713,13 @@ fn check_figures(
             }
         };
         let metric = |name: &str, m: &str| {
-            if report::is_metric_name(m) {
+            if report::is_figure_quantity(m) {
                 Ok(())
             } else {
                 Err(field(
                     name,
                     format!(
-                        "expected a metric name ({}), found `{m}`",
+                        "expected a metric name ({}) or a slider's peak_error_<i>_m or rms_error_<i>_m, found `{m}`",
                         METRIC_NAMES.join(", ")
                     ),
                 ))
@@ -736,6 +736,24 @@ fn check_figures(
                 for (name, m) in [("error", &f.error), ("reference", &f.reference)] {
                     if let Some(m) = m {
                         metric(name, m)?;
+                    }
+                }
+                if let Some(paper) = f.paper {
+                    let (y, x, panel) = paper.axes();
+                    if (f.y.as_str(), f.x.as_str(), f.panel.as_deref()) != (y, x, panel) {
+                        return Err(field(
+                            "paper",
+                            format!(
+                                "the paper's {paper:?} is {y} against {x}{}; this figure plots {} against {}{}",
+                                panel.map(|p| format!(" per {p}")).unwrap_or_default(),
+                                f.y,
+                                f.x,
+                                f.panel
+                                    .as_ref()
+                                    .map(|p| format!(" per {p}"))
+                                    .unwrap_or_default()
+                            ),
+                        ));
                     }
                 }
             }
@@ -756,6 +774,15 @@ fn check_figures(
                     format!("expected \"metric\", \"bars\" or \"series\", found \"{other}\""),
                 ));
             }
+        }
+        if f.paper.is_some() && f.kind != "metric" {
+            return Err(field(
+                "paper",
+                format!(
+                    "only a \"metric\" figure draws the paper's numbers, not \"{}\"",
+                    f.kind
+                ),
+            ));
         }
         for k in &f.series {
             key("series", k)?;

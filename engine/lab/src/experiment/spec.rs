@@ -187,6 +187,42 @@ pub struct FigureSpec {
     /// sensor's true value).
     #[serde(default)]
     pub reference: Option<String>,
+    /// metric: the paper's published numbers of the same quantity drawn beside the simulated
+    /// ones, as markers.
+    #[serde(default)]
+    pub paper: Option<PaperData>,
+}
+
+/// The paper's numbers a figure can draw (shipped in `experiments/data/`), each for the one
+/// quantity and axes it is: a figure declaring one must plot that quantity against that key.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PaperData {
+    /// Table 2: peak following error against amplitude, without and with feedforward, the mean
+    /// of the six sliders (for `y: "peak_error_mean_m"`, `x: "motion.amplitude_mm"`).
+    Table2Peak,
+    /// Fig. 7: RMS following error of slider 1 against amplitude, without and with feedforward
+    /// (for `y: "rms_error_1_m"`, `x: "motion.amplitude_mm"`).
+    Fig7RmsSlider1,
+    /// Table 3: the prototype's sensitivity against frequency, per axis (for
+    /// `y: "corrected_sensitivity_v_per_m_s2"`, `x: "motion.frequency_hz"`,
+    /// `panel: "motion.axis"`).
+    Table3Sensitivity,
+}
+
+impl PaperData {
+    /// The metric, x key and panel key the data are of.
+    pub fn axes(self) -> (&'static str, &'static str, Option<&'static str>) {
+        match self {
+            PaperData::Table2Peak => ("peak_error_mean_m", "motion.amplitude_mm", None),
+            PaperData::Fig7RmsSlider1 => ("rms_error_1_m", "motion.amplitude_mm", None),
+            PaperData::Table3Sensitivity => (
+                "corrected_sensitivity_v_per_m_s2",
+                "motion.frequency_hz",
+                Some("motion.axis"),
+            ),
+        }
+    }
 }
 
 fn default_figure_series() -> Vec<String> {
