@@ -354,10 +354,19 @@ impl Viewer {
                     &sliders,
                     |s, i| s.error_m[i] * 1e6,
                 );
+                // The accelerometer reads gravity (about 1 V on z) under millivolts of
+                // vibration: drawn less its mean over the plotted window (as an oscilloscope's
+                // AC coupling), so that the autoscaled axis shows the vibration, not the offset.
                 let channels = ["x", "y", "z"].map(String::from);
-                live_plot(ui, "accelerometer (V)", (w, h), live, &channels, |s, c| {
-                    s.accelerometer_v[c]
-                });
+                let mean = accelerometer_mean_v(live);
+                live_plot(
+                    ui,
+                    "accelerometer less its mean over the plot (mV)",
+                    (w, h),
+                    live,
+                    &channels,
+                    |s, c| (s.accelerometer_v[c] - mean[c]) * 1e3,
+                );
             });
         });
     }
@@ -385,29 +394,28 @@ impl Viewer {
         ui.horizontal(|ui| {
             let list_w = (ui.available_width() * 0.45).max(200.0);
             ui.allocate_ui(egui::vec2(list_w, ui.available_height()), |ui| {
-                egui::ScrollArea::vertical()
-                    .id_salt("points")
-                    .show(ui, |ui| {
-                        for p in &r.points {
-                            let text = format!(
-                                "{:>4}  {}  {}",
-                                p.index,
-                                if p.status == "completed" {
-                                    "ok    "
-                                } else {
-                                    "FAILED"
-                                },
-                                describe(&p.values)
-                            );
-                            let selected = self.selected_point == Some(p.index);
-                            if ui
-                                .selectable_label(selected, RichText::new(text).monospace())
-                                .clicked()
-                            {
-                                self.selected_point = Some(p.index);
-                            }
+                // Both ways: a point's values make a long row, which is scrolled to, not cut.
+                egui::ScrollArea::both().id_salt("points").show(ui, |ui| {
+                    for p in &r.points {
+                        let text = format!(
+                            "{:>4}  {}  {}",
+                            p.index,
+                            if p.status == "completed" {
+                                "ok    "
+                            } else {
+                                "FAILED"
+                            },
+                            describe(&p.values)
+                        );
+                        let selected = self.selected_point == Some(p.index);
+                        if ui
+                            .selectable_label(selected, RichText::new(text).monospace())
+                            .clicked()
+                        {
+                            self.selected_point = Some(p.index);
                         }
-                    });
+                    }
+                });
             });
             ui.vertical(|ui| {
                 if let Some(p) = self
@@ -446,6 +454,19 @@ impl Viewer {
     }
 }
 
+/// The accelerometer's mean reading (V, x, y, z) over the run's kept history: gravity and the
+/// sensor's bias, which its live plot takes off.
+pub fn accelerometer_mean_v(live: &Live) -> [f64; 3] {
+    let n = live.history.len().max(1) as f64;
+    let mut mean = [0.0; 3];
+    for s in &live.history {
+        for (m, v) in mean.iter_mut().zip(s.accelerometer_v) {
+            *m += v / n;
+        }
+    }
+    mean
+}
+
 /// A titled plot of the run's kept history over time: one line per name, `value(sample, line)`.
 fn live_plot(
     ui: &mut Ui,
@@ -460,7 +481,8 @@ fn live_plot(
         .width(w)
         .height(h)
         .x_axis_label("time (s)")
-        .legend(Legend::default())
+        // Top left: the newest samples come in on the right, where a legend would hide them.
+        .legend(Legend::default().position(egui_plot::Corner::LeftTop))
         .show(ui, |p| {
             for (i, name) in names.iter().enumerate() {
                 let points: Vec<[f64; 2]> = live

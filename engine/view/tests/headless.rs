@@ -72,6 +72,26 @@ fn frames_run_before_and_during_a_run_and_the_platform_follows() {
         .map(|s| (s.pose[2] - live.platform.home[2]).abs())
         .fold(0.0, f64::max);
     assert!(dz > 1e-3 && dz < 10.5e-3, "z moved {dz} m");
+    // The accelerometer's plot takes off its mean over the plot: gravity on z (about 1 V at
+    // 0.1 V/(m/s^2)), which would otherwise fill the autoscaled axis. What is left after the
+    // servo's start is the vibration: A w^2 = 10 mm x pi^2 = 0.099 m/s^2, about 10 mV, with the
+    // servo's own noise.
+    let mean = sim_view::app::accelerometer_mean_v(live);
+    assert!(
+        (0.9..1.1).contains(&mean[2]),
+        "z reads {} V on average",
+        mean[2]
+    );
+    let change_mv = live
+        .history
+        .iter()
+        .filter(|s| s.time_s > 0.1)
+        .map(|s| (s.accelerometer_v[2] - mean[2]).abs() * 1e3)
+        .fold(0.0, f64::max);
+    assert!(
+        (3.0..40.0).contains(&change_mv),
+        "the vibration seen: {change_mv} mV"
+    );
 }
 
 #[test]
