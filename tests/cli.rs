@@ -1671,3 +1671,62 @@ fn json_outputs_parse_back_with_the_numbers_the_text_gives() {
     assert!(!ok && out.is_empty(), "{out}");
     assert!(err.contains("sim invdyn (its output is CSV"), "{err}");
 }
+
+#[test]
+fn every_command_takes_the_platform_as_a_flag() {
+    let (ok, positional, err) = sim(&["check", "assets/platform.toml"]);
+    assert!(ok, "{err}");
+    let (ok, flag, err) = sim(&["check", "--platform", "assets/platform.toml"]);
+    assert!(ok, "{err}");
+    assert_eq!(positional, flag);
+    let (ok, _, err) = sim(&["check", "assets/platform.toml", "--platform", "other.toml"]);
+    assert!(!ok && err.contains("cannot be used with"), "{err}");
+    // sim exp: every point's platform, as --set platform=FILE; a missing file is named.
+    let (ok, out, err) = sim(&[
+        "exp",
+        "experiments/controllers.rhai",
+        "--platform",
+        "assets/platform.toml",
+        "--dry-run",
+    ]);
+    assert!(ok && out.contains("all points can run"), "{out}{err}");
+    let (ok, out, _) = sim(&[
+        "exp",
+        "experiments/controllers.rhai",
+        "--platform",
+        "no-such-platform.toml",
+        "--dry-run",
+    ]);
+    assert!(
+        !ok && out.contains("no-such-platform.toml: No such file"),
+        "{out}"
+    );
+}
+
+#[test]
+fn a_closed_standard_output_stops_the_printing_not_the_work() {
+    // `sim exp ... | head -3`: the reader goes away after a few lines; the experiment still
+    // writes its results, report and figures' data, and succeeds.
+    let dir = std::env::temp_dir().join(format!("sim-e2e-pipe-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(["exp", "experiments/feedforward.rhai", "--no-figures"])
+        .args([
+            "--set",
+            "motion.cycles=1",
+            "--set",
+            "sweep.motion.amplitude_mm=[10]",
+        ])
+        .args(["--out", dir.to_str().expect("utf-8")])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("run sim");
+    drop(child.stdout.take());
+    let status = child.wait().expect("waits");
+    assert!(status.success(), "{status}");
+    for f in ["results.json", "summary.csv", "report.md"] {
+        assert!(dir.join(f).exists(), "{f} was not written");
+    }
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}

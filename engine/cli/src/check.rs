@@ -11,8 +11,12 @@ use sim_model::{Axis, Platform};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Platform description (TOML); the built-in assets/platform.toml when omitted.
+    /// Platform description (TOML); assets/platform.toml (here, else built in) when omitted.
+    #[arg(value_name = "PLATFORM", conflicts_with = "platform_flag")]
     pub platform: Option<PathBuf>,
+    /// The same, as the other commands take it.
+    #[arg(long = "platform", value_name = "FILE")]
+    pub platform_flag: Option<PathBuf>,
     /// Also check a rig (a shipped one, ideal or zhai2024, or a rig file) and print how the
     /// machine as built differs from the drawing.
     #[arg(long)]
@@ -123,7 +127,10 @@ fn edge_reason(p: &Platform, axis: Axis, offset: f64) -> String {
     }
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(mut args: Args) -> Result<()> {
+    if args.platform.is_none() {
+        args.platform = args.platform_flag.take();
+    }
     let p = crate::options::load_platform(args.platform.as_deref(), None)?;
     // A bad rig is refused before anything is printed.
     if let Some(rig) = &args.rig {

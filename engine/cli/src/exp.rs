@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use sim_lab::experiment::{
-    Experiment, Progress, Results, RunOptions, Shard, calibration_report, describe, merge,
-    paper_table2_report, parse_value, read_results, values_match,
+    Block, Experiment, Progress, Results, RunOptions, Shard, Table, calibration_report, describe,
+    merge, paper_table2_report, parse_value, read_results, values_match,
 };
 
 /// Runs an experiment: every point checked first, then run in parallel; results.json, summary.csv
@@ -21,6 +21,10 @@ pub struct Args {
     /// sweep.motion.amplitude_mm=[10,60], params.kp_n_per_m=2e5, controllers.PID.params.ki_n_per_m_s=0).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Platform description (TOML) of every point, as the other commands take it: the same as
+    /// `--set platform=FILE`.
+    #[arg(long, value_name = "FILE")]
+    pub platform: Option<PathBuf>,
     /// Check every point (reach, limits, controllers and parameters) and print the plan; run nothing.
     #[arg(long)]
     pub dry_run: bool,
@@ -61,6 +65,13 @@ pub fn run(args: Args) -> Result<()> {
     use crate::hardware::BackendArg;
     // The rig's points are rehearsed on the emulated drives: the declaration is loaded as that.
     let mut sets = args.set.clone();
+    if let Some(p) = &args.platform {
+        // As text, whatever the file's name looks like.
+        sets.push(format!(
+            "platform={}",
+            serde_json::Value::from(p.display().to_string())
+        ));
+    }
     if let Some(b) = args.backend {
         let name = match b.lab() {
             sim_lab::BackendChoice::Sim => "sim",
@@ -277,8 +288,8 @@ pub fn run(args: Args) -> Result<()> {
             path.display()
         );
     }
-    let text = report(&exp, &results);
-    say!("{text}");
+    let blocks = report(&exp, &results);
+    say!("{}", sim_lab::experiment::table::text(&blocks));
     let figures = if args.no_figures {
         crate::figures::Written::default()
     } else {
@@ -289,7 +300,12 @@ pub fn run(args: Args) -> Result<()> {
         w
     };
     crate::figures::report(&figures);
-    let mut md = report_md(&exp, &results, &sets, &text)?;
+    let mut md = report_md(
+        &exp,
+        &results,
+        &sets,
+        &sim_lab::experiment::table::markdown(&blocks),
+    )?;
     if !args.no_figures {
         md.push('\n');
         md.push_str(&crate::figures::markdown(&figures, &out));
@@ -362,7 +378,7 @@ fn budget_csv(r: &Results) -> String {
 
 /// `report.md`: what was run and how to run it again (version, file, `--set`, declaration hash and
 /// the declaration itself, seeds), then the tables.
-fn report_md(exp: &Experiment, r: &Results, sets: &[String], text: &str) -> Result<String> {
+fn report_md(exp: &Experiment, r: &Results, sets: &[String], results_md: &str) -> Result<String> {
     let mut seeds: Vec<u64> = exp.points.iter().map(|p| p.decl.seed).collect();
     seeds.sort_unstable();
     seeds.dedup();
@@ -378,7 +394,7 @@ fn report_md(exp: &Experiment, r: &Results, sets: &[String], text: &str) -> Resu
          - noise seeds: {:?}\n\
          - points: {} of {}{}\n\
          - to reproduce: `{rerun}`\n\n\
-         ## Results\n\n```text\n{text}\n```\n\n\
+         ## Results\n\n{results_md}\n\n\
          ## Declaration (after --set)\n\n```json\n{declaration}\n```\n",
         r.experiment,
         r.title,
@@ -396,26 +412,23 @@ fn report_md(exp: &Experiment, r: &Results, sets: &[String], text: &str) -> Resu
 }
 
 /// The summary table of every point, then the experiment's named comparison.
-fn report(exp: &Experiment, r: &Results) -> String {
+fn report(exp: &Experiment, r: &Results) -> Vec<Block> {
     let title = if r.title.is_empty() {
         String::new()
     } else {
         format!(" ({})", r.title)
     };
-    let mut out = format!(
-        "{}{title}, {}{}\n{:>5} {:>10} {:>10} {:>9} {:>9}  {}\n",
-        r.experiment,
-        count(r.points.len(), "point", "points"),
-        r.shard
-            .as_ref()
-            .map(|s| format!(", shard {s}"))
-            .unwrap_or_default(),
-        "point",
-        "peak (um)",
-        "RMS (um)",
-        "HD %",
-        "TR %",
-        "values"
+    let mut points = Table::new(
+        format!(
+            "{}{title}, {}{}",
+            r.experiment,
+            count(r.points.len(), "point", "points"),
+            r.shard
+                .as_ref()
+                .map(|s| format!(", shard {s}"))
+                .unwrap_or_default(),
+        ),
+        &["point", "peak (um)", "RMS (um)", "HD %", "TR %", "values"],
     );
     for p in &r.points {
         let m = |k: &str, scale: f64| {
@@ -424,32 +437,34 @@ fn report(exp: &Experiment, r: &Results) -> String {
                 .map(|v| format!("{:.4}", v * scale))
                 .unwrap_or_else(|| "-".into())
         };
-        out.push_str(&format!(
-            "{:>5} {:>10} {:>10} {:>9} {:>9}  {}{}\n",
-            p.index,
+        points.row(vec![
+            p.index.to_string(),
             m("peak_error_max_m", 1e6),
             m("rms_error_max_m", 1e6),
             m("harmonic_distortion", 100.0),
             m("transverse_ratio", 100.0),
-            describe(&p.values),
-            p.error
-                .as_ref()
-                .map(|e| format!("  FAILED: {e}"))
-                .unwrap_or_default()
-        ));
+            format!(
+                "{}{}",
+                describe(&p.values),
+                p.error
+                    .as_ref()
+                    .map(|e| format!("  FAILED: {e}"))
+                    .unwrap_or_default()
+            ),
+        ]);
     }
+    let mut blocks = vec![Block::Table(points)];
     // The kind is checked when the experiment loads.
     if let Some(spec) = &exp.base.report {
-        out.push('\n');
         if spec.kind == "calibration" {
-            out.push_str(&calibration_report(r, spec));
+            blocks.push(Block::Text(calibration_report(r, spec)));
         } else if spec.kind == "ablation" {
-            out.push_str(&sim_lab::experiment::ablation_report(r));
+            blocks.push(Block::Text(sim_lab::experiment::ablation_report(r)));
         } else {
-            out.push_str(&paper_table2_report(r, spec));
+            blocks.extend(paper_table2_report(r, spec));
         }
     }
-    out
+    blocks
 }
 
 /// Merges the outputs of `sim exp --shard K/N` runs into one results.json, as an unsharded run.

@@ -20,7 +20,7 @@ fn json_mode() -> bool {
 }
 
 /// Writes one line of human text: to standard output, or to standard error under `--json`; a
-/// closed pipe ends the process quietly with success.
+/// closed pipe stops the printing, not the work.
 pub(crate) fn say_line(line: &str) {
     if json_mode() {
         eprintln!("{line}");
@@ -39,12 +39,21 @@ pub(crate) fn emit_json(value: &serde_json::Value) {
     }
 }
 
+/// Set once standard output is closed (`sim exp ... | head`): the work goes on and its files are
+/// written; only the printing stops.
+static STDOUT_CLOSED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 fn write_stdout(line: &str) {
     use std::io::Write;
+    use std::sync::atomic::Ordering;
+    if STDOUT_CLOSED.load(Ordering::Relaxed) {
+        return;
+    }
     let mut out = std::io::stdout().lock();
     if let Err(e) = writeln!(out, "{line}") {
         if e.kind() == std::io::ErrorKind::BrokenPipe {
-            std::process::exit(0);
+            STDOUT_CLOSED.store(true, Ordering::Relaxed);
+            return;
         }
         eprintln!("error: writing to standard output: {e}");
         std::process::exit(1);

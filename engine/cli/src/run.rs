@@ -219,9 +219,11 @@ pub fn run(args: Args) -> Result<()> {
         "out": outputs.out.as_ref().map(|d| d.display().to_string()),
     }));
     if let Some(e) = &s.error {
-        bail!(
-            "the run stopped: {e} (the commands were ramped to zero; the record up to then is kept)"
-        );
+        let kept = match &outputs.out {
+            Some(dir) => format!("the record up to then is in {}", dir.display()),
+            None => "--out DIR keeps the record up to such a stop".into(),
+        };
+        bail!("the run stopped: {e} (the commands were ramped to zero; {kept})");
     }
     Ok(())
 }

@@ -261,7 +261,8 @@ fn the_feedforward_experiment_shows_the_papers_effect() {
         assert!(pid.metrics.contains_key("transverse_ratio"));
     }
     let spec = exp.base.report.as_ref().expect("report");
-    let (report, agreement) = sim_lab::experiment::paper_table2_comparison(&r, spec);
+    let (blocks, agreement) = sim_lab::experiment::paper_table2_comparison(&r, spec);
+    let report = sim_lab::experiment::table::text(&blocks);
     assert!(report.contains("1069.0"), "{report}");
     assert_eq!(agreement.cells, 56, "{report}");
     // zhai2024 is the fit of these cells (the full experiment on the reduced plant, 53 of 56 within

@@ -13,6 +13,7 @@ pub use certificate::{
     CalibrationRow, PAPER_TABLE3_CSV, calibration_certificate, calibration_repeats,
     calibration_report, calibration_rows,
 };
+pub mod table;
 pub use report::{
     Agreement, METRIC_NAMES, PaperSeries, PaperTable2, ablation_report, is_figure_quantity,
     paper_series, paper_table2_comparison, paper_table2_report, point_value, slider_quantity,
@@ -25,6 +26,7 @@ pub use spec::{
     ConditionsSpec, EXPERIMENT_SCHEMA_VERSION, FigureSpec, PaperData, Point, PointDecl, ReportSpec,
     describe, expand, parse_value, set_path, values_match,
 };
+pub use table::{Block, Table};
 
 /// What is wrong with an experiment, its points, its options or its outputs.
 #[derive(Debug, thiserror::Error)]

@@ -7,6 +7,7 @@ use std::f64::consts::PI;
 
 use super::results::Results;
 use super::spec::ReportSpec;
+use super::table::{Block, Table};
 use crate::metrics::{
     harmonic_distortion_of_acceleration, harmonic_fit, iso16063_method3, phasor, reduction_percent,
     sine_fit, transverse_ratio, whole_periods,
@@ -431,15 +432,31 @@ impl Agreement {
 /// cell with the ratio ours / paper, for `spec.baseline` against the paper's PID and the first of
 /// `spec.compare` against the paper's feedforward; then the other comparisons (and the contrast's)
 /// with their cuts. Returns the text and the agreement over the cells set beside the paper.
-pub fn paper_table2_comparison(results: &Results, spec: &ReportSpec) -> (String, Agreement) {
+pub fn paper_table2_comparison(results: &Results, spec: &ReportSpec) -> (Vec<Block>, Agreement) {
     let mut agreement = Agreement::default();
-    let mut out = String::new();
+    let mut blocks = Vec::new();
     let ff = spec.compare.first().cloned().unwrap_or_default();
-    out.push_str(&format!(
-        "Peak following error (um), z = A cos(pi t): the paper's prototype (Table 2) beside `{}` and `{ff}`\n\
-         {:>6} {:>6} | {:>9} {:>9} {:>6} | {:>9} {:>9} {:>6} | {:>9} {:>9}\n",
-        spec.baseline, "A (mm)", "slider", "paper PID", "ours", "ratio", "paper FF", "ours", "ratio", "cut paper", "cut ours"
-    ));
+    let f1 = |v: f64| format!("{v:.1}");
+    let f2 = |v: f64| format!("{v:.2}");
+    let mut peak = Table::new(
+        format!(
+            "Peak following error (um), z = A cos(pi t): the paper's prototype (Table 2) beside `{}` and `{ff}`",
+            spec.baseline
+        ),
+        &[
+            "A (mm)",
+            "slider",
+            "paper PID",
+            "ours",
+            "ratio",
+            "paper FF",
+            "ours",
+            "ratio",
+            "cut paper %",
+            "cut ours %",
+        ],
+    );
+    peak.breaks = vec![2, 5, 8];
     for row in paper_table2() {
         let at = |label: &str| {
             point_at(results, label, row.amplitude_mm).and_then(|p| p.sliders.get(row.slider - 1))
@@ -452,24 +469,35 @@ pub fn paper_table2_comparison(results: &Results, spec: &ReportSpec) -> (String,
         let (rb, rf) = (agreement.add(ob, pb), agreement.add(of, pf));
         let (cut_paper, cut_ours) = (reduction_percent(pb, pf), reduction_percent(ob, of));
         agreement.worst_cut_points = agreement.worst_cut_points.max((cut_paper - cut_ours).abs());
-        out.push_str(&format!(
-            "{:>6} {:>6} | {pb:>9.1} {ob:>9.1} {rb:>6.2} | {pf:>9.1} {of:>9.1} {rf:>6.2} | {cut_paper:>9.1} {cut_ours:>9.1}\n",
-            row.amplitude_mm, row.slider
-        ));
+        peak.row(vec![
+            row.amplitude_mm.to_string(),
+            row.slider.to_string(),
+            f1(pb),
+            f1(ob),
+            f2(rb),
+            f1(pf),
+            f1(of),
+            f2(rf),
+            f1(cut_paper),
+            f1(cut_ours),
+        ]);
     }
-    out.push_str(&format!(
-        "\nRMS following error of slider 1 (um, eq. 28): the paper (Fig. 7) beside the simulation\n\
-         {:>6} | {:>9} {:>9} {:>6} | {:>9} {:>9} {:>6} | {:>9} {:>9}\n",
-        "A (mm)",
-        "paper PID",
-        "ours",
-        "ratio",
-        "paper FF",
-        "ours",
-        "ratio",
-        "cut paper",
-        "cut ours"
-    ));
+    blocks.push(Block::Table(peak));
+    let mut rms = Table::new(
+        "RMS following error of slider 1 (um, eq. 28): the paper (Fig. 7) beside the simulation",
+        &[
+            "A (mm)",
+            "paper PID",
+            "ours",
+            "ratio",
+            "paper FF",
+            "ours",
+            "ratio",
+            "cut paper %",
+            "cut ours %",
+        ],
+    );
+    rms.breaks = vec![1, 4, 7];
     for r in data_rows(PAPER_RMS_CSV).filter(|r| r.len() == 4) {
         let at = |label: &str| point_at(results, label, r[0]).and_then(|p| p.sliders.first());
         let (Some(b), Some(f)) = (at(&spec.baseline), at(&ff)) else {
@@ -478,21 +506,27 @@ pub fn paper_table2_comparison(results: &Results, spec: &ReportSpec) -> (String,
         let (pb, pf) = (r[1] * 1e3, r[2] * 1e3);
         let (ob, of) = (b.rms_error_m * 1e6, f.rms_error_m * 1e6);
         let (rb, rf) = (agreement.add(ob, pb), agreement.add(of, pf));
-        out.push_str(&format!(
-            "{:>6} | {pb:>9.1} {ob:>9.1} {rb:>6.2} | {pf:>9.1} {of:>9.1} {rf:>6.2} | {:>9.1} {:>9.1}\n",
-            r[0],
-            r[3],
-            reduction_percent(ob, of)
-        ));
+        rms.row(vec![
+            r[0].to_string(),
+            f1(pb),
+            f1(ob),
+            f2(rb),
+            f1(pf),
+            f1(of),
+            f2(rf),
+            f1(r[3]),
+            f1(reduction_percent(ob, of)),
+        ]);
     }
+    blocks.push(Block::Table(rms));
     if agreement.cells > 0 {
-        out.push_str(&format!(
-            "\n{} of {} cells within 30 % of the paper; the largest deviation {:.1} %; the feedforward's cut at most {:.1} points from the paper's\n",
+        blocks.push(Block::Text(format!(
+            "{} of {} cells within 30 % of the paper; the largest deviation {:.1} %; the feedforward's cut at most {:.1} points from the paper's",
             agreement.within_30_percent,
             agreement.cells,
             agreement.worst_ratio_deviation * 100.0,
             agreement.worst_cut_points
-        ));
+        )));
     }
     let mut groups = vec![(
         spec.baseline.clone(),
@@ -505,58 +539,58 @@ pub fn paper_table2_comparison(results: &Results, spec: &ReportSpec) -> (String,
         if compare.is_empty() && baseline == spec.baseline {
             continue;
         }
-        out.push_str(&cuts_table(results, &baseline, &compare));
+        blocks.push(Block::Table(cuts_table(results, &baseline, &compare)));
     }
-    (out, agreement)
+    (blocks, agreement)
 }
 
 /// Peak and RMS error of the worst slider per amplitude for `baseline` and each of `compare`, with
-/// the cut against the baseline.
-fn cuts_table(results: &Results, baseline: &str, compare: &[String]) -> String {
-    let mut out = format!(
-        "\nWorst slider's peak / RMS following error (um) against `{baseline}`\n{:>6} | {:>22}",
-        "A (mm)", baseline
-    );
+/// the cut of the RMS error against the baseline's.
+fn cuts_table(results: &Results, baseline: &str, compare: &[String]) -> Table {
+    let mut header = vec![
+        "A (mm)".to_string(),
+        format!("{baseline}: peak"),
+        "RMS".to_string(),
+    ];
+    let mut breaks = vec![1];
     for c in compare {
-        out.push_str(&format!(" | {c:>30} {:>6}", "cut %"));
+        breaks.push(header.len());
+        header.extend([format!("{c}: peak"), "RMS".into(), "RMS cut %".into()]);
     }
-    out.push('\n');
+    let mut t = Table {
+        title: format!("Worst slider's peak and RMS following error (um) against `{baseline}`"),
+        header,
+        rows: Vec::new(),
+        breaks,
+    };
     let worst = |p: &super::PointResult| {
         p.sliders.iter().fold((0.0f64, 0.0f64), |(a, b), s| {
             (a.max(s.peak_error_m), b.max(s.rms_error_m))
         })
     };
+    let f3 = |v: f64| format!("{:.3}", v * 1e6);
     for amp in [10.0, 20.0, 40.0, 60.0] {
         let Some(b) = point_at(results, baseline, amp) else {
             continue;
         };
         let (bp, br) = worst(b);
-        out.push_str(&format!(
-            "{amp:>6} | {:>10.3} / {:>9.3}",
-            bp * 1e6,
-            br * 1e6
-        ));
+        let mut row = vec![amp.to_string(), f3(bp), f3(br)];
         for c in compare {
             match point_at(results, c, amp) {
                 Some(p) => {
                     let (cp, cr) = worst(p);
-                    out.push_str(&format!(
-                        " | {:>14.3} / {:>13.3} {:>6.1}",
-                        cp * 1e6,
-                        cr * 1e6,
-                        reduction_percent(br, cr)
-                    ));
+                    row.extend([f3(cp), f3(cr), format!("{:.1}", reduction_percent(br, cr))]);
                 }
-                None => out.push_str(&format!(" | {:>30} {:>6}", "-", "-")),
+                None => row.extend(["-".into(), "-".into(), "-".into()]),
             }
         }
-        out.push('\n');
+        t.row(row);
     }
-    out
+    t
 }
 
-/// The report text of [`paper_table2_comparison`].
-pub fn paper_table2_report(results: &Results, spec: &ReportSpec) -> String {
+/// The report of [`paper_table2_comparison`].
+pub fn paper_table2_report(results: &Results, spec: &ReportSpec) -> Vec<Block> {
     paper_table2_comparison(results, spec).0
 }
 
