@@ -51,6 +51,11 @@ fn experiment() {
                x: "motion.frequency_hz", y: "corrected_sensitivity_v_per_m_s2", panel: "motion.axis", log_x: true,
                error: "sensitivity_expanded_uncertainty_v_per_m_s2",
                reference: "true_sensitivity_v_per_m_s2", paper: "table3_sensitivity" },
+            // The calibration's own error: what the laboratory reports against what the simulation
+            // configured, with its expanded uncertainty, in ppm.
+            #{ kind: "metric", title: "Sensitivity's deviation from the configured sensor",
+               x: "motion.frequency_hz", y: "sensitivity_deviation_relative", panel: "motion.axis",
+               log_x: true, error: "sensitivity_expanded_uncertainty_relative" },
             #{ kind: "metric", title: "Table 3: sensitivity phase against frequency",
                x: "motion.frequency_hz", y: "corrected_phase_rad", panel: "motion.axis", log_x: true,
                error: "sensitivity_phase_expanded_uncertainty_rad", reference: "true_phase_rad" },

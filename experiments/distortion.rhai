@@ -33,6 +33,10 @@ fn experiment() {
             #{ kind: "metric", title: "Fig. 9: harmonic distortion against frequency at 1 mm",
                x: "motion.frequency_hz", y: "harmonic_distortion", panel: "motion.axis", log_x: true,
                where: #{ "motion.amplitude_mm": 1.0 } },
+            // Where the distortion comes from: the harmonics in the interferometer's and the
+            // accelerometer's spectra.
+            #{ kind: "series", title: "Spectra on z at 1 Hz and 10 mm", y: "spectrum",
+               where: #{ "motion.axis": "z", "motion.frequency_hz": 1.0, "motion.amplitude_mm": 10.0 } },
         ],
     }
 }

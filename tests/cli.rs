@@ -695,14 +695,32 @@ fn run_draws_figures_and_writes_a_recording_that_reads_back() {
         rrd.to_str().expect("utf-8"),
     ]);
     assert!(ok, "{err}");
-    assert!(stdout.contains("wrote 2 figures"), "{stdout}\n{err}");
+    assert!(stdout.contains("wrote 3 figures"), "{stdout}\n{err}");
     for name in [
         "01-following-error-per-slider.png",
         "02-force-command-and-its-feedforward-part.png",
+        "03-spectra-of-the-interferometer-and-the-accelerometer.png",
     ] {
         let (w, h) = png_size(&dir.join("figures").join(name));
         assert_eq!(w, 1600, "{name}");
-        assert!(h > 1000, "{name}: six panels need the height, found {h}");
+        assert!(h > 1000, "{name}: the panels need the height, found {h}");
+    }
+    // The spectra's data: one panel per instrument channel (the amplitudes themselves are
+    // checked against known sines in sim_figures' unit test).
+    let spectra = std::fs::read_to_string(
+        dir.join("figures/03-spectra-of-the-interferometer-and-the-accelerometer.csv"),
+    )
+    .expect("the spectra's data");
+    for panel in [
+        "interferometer,",
+        "accelerometer x,",
+        "accelerometer y,",
+        "accelerometer z,",
+    ] {
+        assert!(
+            spectra.lines().filter(|r| r.starts_with(panel)).count() > 5,
+            "{panel}"
+        );
     }
     // Each figure's data beside it: slider 1's following error as drawn (um) is the time
     // series' error over the measured window.
@@ -1449,7 +1467,7 @@ fn a_successful_run_with_figures_keeps_stderr_clean_without_a_display() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
-    assert!(stdout.contains("wrote 2 figures"), "{stdout}");
+    assert!(stdout.contains("wrote 3 figures"), "{stdout}");
     assert_eq!(stderr, "", "a successful run says nothing on stderr");
     std::fs::remove_dir_all(&dir).expect("clean up");
 }

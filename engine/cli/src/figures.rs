@@ -132,7 +132,8 @@ pub fn wants_record(exp: &Experiment, p: &Point) -> bool {
 /// The records kept for series figures, by point index.
 pub type Kept = Mutex<BTreeMap<usize, RunRecord>>;
 
-/// The figures of one `sim run`: following error and commands per slider.
+/// The figures of one `sim run`: following error and commands per slider, and the instruments'
+/// spectra.
 pub fn run_figures(record: &RunRecord) -> Vec<Figure> {
     let s = &record.summary;
     let subtitle = format!(
@@ -148,7 +149,7 @@ pub fn run_figures(record: &RunRecord) -> Vec<Figure> {
         }
     );
     let runs = [(s.controller.clone(), record)];
-    vec![
+    let mut figures = vec![
         series_figure(
             "Following error per slider",
             &subtitle,
@@ -161,7 +162,18 @@ pub fn run_figures(record: &RunRecord) -> Vec<Figure> {
             SeriesKind::Command,
             &runs,
         ),
-    ]
+    ];
+    // The instruments' spectra, where they were simulated (they read NaN on the rig).
+    let spectra = series_figure(
+        "Spectra of the interferometer and the accelerometer",
+        &subtitle,
+        SeriesKind::Spectrum,
+        &runs,
+    );
+    if spectra.has_data() {
+        figures.push(spectra);
+    }
+    figures
 }
 
 /// The markdown that shows written figures (paths relative to `dir`).

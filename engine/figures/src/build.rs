@@ -27,6 +27,15 @@ pub fn metric_axis(name: &str) -> (String, f64) {
         );
     }
     match name {
+        "sensitivity_deviation_relative" => {
+            return named("deviation from the configured sensor", "ppm", 1e6);
+        }
+        "sensitivity_expanded_uncertainty_relative" => {
+            return named("expanded uncertainty (k = 2)", "ppm", 1e6);
+        }
+        _ => {}
+    }
+    match name {
         "peak_error_max_m" => named("peak following error, worst slider", "µm", 1e6),
         "rms_error_max_m" => named("RMS following error, worst slider", "µm", 1e6),
         "peak_error_mean_m" => named("peak following error, mean of the sliders", "µm", 1e6),
@@ -63,9 +72,33 @@ pub fn metric_axis(name: &str) -> (String, f64) {
 /// How a swept key is shown on an axis: its label (with the unit) and the factor from its value
 /// as declared.
 pub fn key_axis(key: &str) -> (String, f64) {
+    let (label, unit, scale) = key_parts(key);
+    if unit.is_empty() {
+        (label, scale)
+    } else {
+        (format!("{label} ({unit})"), scale)
+    }
+}
+
+/// A panel's title for the points whose `key` is `value`: "payload 5 kg", "axis z".
+pub fn panel_title(key: &str, value: &Value) -> String {
+    let (label, unit, scale) = key_parts(key);
+    let shown = match value.as_f64() {
+        Some(x) => crate::figure::tick_label(x * scale),
+        None => value_text(value),
+    };
+    if unit.is_empty() {
+        format!("{label} {shown}")
+    } else {
+        format!("{label} {shown} {unit}")
+    }
+}
+
+/// A key's words, its unit as shown and the factor to it.
+fn key_parts(key: &str) -> (String, &'static str, f64) {
     match key {
-        "rig_off" => return ("imperfection switched off".into(), 1.0),
-        "rig_only" => return ("imperfection alone on the drawing".into(), 1.0),
+        "rig_off" => return ("imperfection switched off".into(), "", 1.0),
+        "rig_only" => return ("imperfection alone on the drawing".into(), "", 1.0),
         _ => {}
     }
     let stem = key.rsplit('.').next().unwrap_or(key);
@@ -84,12 +117,7 @@ pub fn key_axis(key: &str) -> (String, f64) {
     } else {
         (stem, "", 1.0)
     });
-    let label = stem.replace('_', " ");
-    if unit.is_empty() {
-        (label, scale)
-    } else {
-        (format!("{label} ({unit})"), scale)
-    }
+    (stem.replace('_', " "), unit, scale)
 }
 
 /// A value as a label shows it.
@@ -113,16 +141,13 @@ pub fn value_text(v: &Value) -> String {
 }
 
 /// The label of a point's series: the values of `keys`, the controller's label as it is and any
-/// other key with its name (`amplitude (mm) 10`).
+/// other key with its name and unit (`amplitude 10 mm`).
 pub fn series_label(keys: &[String], values: &BTreeMap<String, Value>) -> String {
     keys.iter()
-        .map(|k| {
-            let v = values.get(k).map(value_text).unwrap_or_default();
-            if k == "controller" {
-                v
-            } else {
-                format!("{} {v}", key_axis(k).0)
-            }
+        .map(|k| match (k.as_str(), values.get(k)) {
+            ("controller", v) => v.map(value_text).unwrap_or_default(),
+            (_, Some(v)) => panel_title(k, v),
+            (_, None) => key_axis(k).0,
         })
         .collect::<Vec<_>>()
         .join(", ")
@@ -159,11 +184,11 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
     let mut panels: Vec<(String, Vec<&PointResult>)> = Vec::new();
     for p in selected.iter().filter(|p| p.status == "completed") {
         let title = match &spec.panel {
-            Some(k) => format!(
-                "{} {}",
-                key_axis(k).0,
-                p.values.get(k).map(value_text).unwrap_or_default()
-            ),
+            Some(k) => p
+                .values
+                .get(k)
+                .map(|v| panel_title(k, v))
+                .unwrap_or_default(),
             None => String::new(),
         };
         match panels.iter_mut().find(|(t, _)| *t == title) {
@@ -207,7 +232,7 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
                             let e = spec
                                 .error
                                 .as_ref()
-                                .and_then(|e| p.metrics.get(e))
+                                .and_then(|e| sim_lab::experiment::point_value(p, e))
                                 .map_or(0.0, |e| e * y_scale);
                             error.push(e);
                         }
@@ -227,7 +252,9 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
             if let Some(r) = &spec.reference {
                 let mut pts: Vec<[f64; 2]> = points
                     .iter()
-                    .filter_map(|p| Some([x_of(p)?, p.metrics.get(r)? * y_scale]))
+                    .filter_map(|p| {
+                        Some([x_of(p)?, sim_lab::experiment::point_value(p, r)? * y_scale])
+                    })
                     .collect();
                 pts.sort_by(|a, b| a[0].partial_cmp(&b[0]).unwrap_or(std::cmp::Ordering::Equal));
                 pts.dedup_by(|a, b| a[0] == b[0]);
@@ -396,6 +423,8 @@ pub enum SeriesKind {
     FollowingError,
     /// The whole command and its feedforward part (N).
     Command,
+    /// Amplitude spectra of the interferometer (µm) and the accelerometer's channels (mV).
+    Spectrum,
 }
 
 impl SeriesKind {
@@ -403,20 +432,127 @@ impl SeriesKind {
         match s {
             "following_error" => Some(SeriesKind::FollowingError),
             "command" => Some(SeriesKind::Command),
+            "spectrum" => Some(SeriesKind::Spectrum),
             _ => None,
         }
     }
 }
 
+/// The single-sided amplitude spectrum of `x` sampled every `dt` s, at the record's own bins
+/// `k / T` from 1 to `f_max` Hz: the mean taken off, a Hann window, each bin's DFT scaled by twice
+/// the window's sum, so that a sine of amplitude A on a bin reads A. Computed bin by bin (a few
+/// hundred bins of one record: no FFT needed).
+pub fn amplitude_spectrum(x: &[f64], dt: f64, f_max: f64) -> Vec<[f64; 2]> {
+    let n = x.len();
+    if n < 8 || !(dt > 0.0) {
+        return Vec::new();
+    }
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let w: Vec<f64> = (0..n)
+        .map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos())
+        .collect();
+    let gain: f64 = w.iter().sum();
+    let t = n as f64 * dt;
+    let top = ((f_max * t).floor() as usize).min(n / 2);
+    (1..=top)
+        .map(|k| {
+            let step = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+            let (mut re, mut im) = (0.0, 0.0);
+            for (i, (xi, wi)) in x.iter().zip(&w).enumerate() {
+                let v = (xi - mean) * wi;
+                let a = step * i as f64;
+                re += v * a.cos();
+                im -= v * a.sin();
+            }
+            [k as f64 / t, 2.0 * (re * re + im * im).sqrt() / gain]
+        })
+        .collect()
+}
+
+/// The amplitude spectra of each run's measured window: the interferometer's displacement (µm)
+/// and the accelerometer's three channels (mV), up to 20 times the motion's highest frequency
+/// (its harmonics; at most 250 Hz) on a logarithmic amplitude axis. Instruments that were not
+/// simulated (NaN) give no line.
+pub fn spectrum_figure(title: &str, subtitle: &str, runs: &[(String, &RunRecord)]) -> Figure {
+    let mut colors = Colors::default();
+    type Read = fn(&sim_lab::Sample) -> f64;
+    let channels: [(&str, &str, Read); 4] = [
+        ("interferometer", "displacement amplitude (µm)", |s| {
+            s.interferometer_m * 1e6
+        }),
+        ("accelerometer x", "amplitude (mV)", |s| {
+            s.accelerometer_v[0] * 1e3
+        }),
+        ("accelerometer y", "amplitude (mV)", |s| {
+            s.accelerometer_v[1] * 1e3
+        }),
+        ("accelerometer z", "amplitude (mV)", |s| {
+            s.accelerometer_v[2] * 1e3
+        }),
+    ];
+    let panels = channels
+        .iter()
+        .map(|(name, y_label, read)| {
+            let mut series = Vec::new();
+            for (label, record) in runs {
+                let window: Vec<f64> =
+                    sim_lab::record::measured(&record.samples, record.summary.window_s[0])
+                        .map(read)
+                        .collect();
+                if window.is_empty() || window.iter().any(|v| !v.is_finite()) {
+                    continue;
+                }
+                let f0 = record
+                    .summary
+                    .motion
+                    .sines
+                    .iter()
+                    .map(|s| s.frequency_hz)
+                    .fold(0.0, f64::max);
+                let f_max = if f0 > 0.0 {
+                    (20.0 * f0).min(250.0)
+                } else {
+                    250.0
+                };
+                series.push(Series {
+                    color: colors.of(label),
+                    name: label.clone(),
+                    points: amplitude_spectrum(&window, record.summary.servo_period_s, f_max),
+                    error: Vec::new(),
+                    style: Style::Line,
+                });
+            }
+            Panel {
+                title: (*name).into(),
+                x_label: "frequency (Hz)".into(),
+                y_label: (*y_label).into(),
+                log_x: false,
+                log_y: true,
+                x_categories: Vec::new(),
+                series,
+            }
+        })
+        .collect();
+    Figure {
+        title: title.into(),
+        subtitle: format!("{subtitle}; Hann window over the measured window"),
+        panels,
+        columns: 2,
+    }
+}
+
 /// Six panels, one per slider, of `kind` over time for each labelled run: the measurement window
 /// (the hold and the discarded cycles left out), with time from the start of the motion, and the
-/// ramp-down of a failed run included.
+/// ramp-down of a failed run included. A spectrum is [`spectrum_figure`]'s.
 pub fn series_figure(
     title: &str,
     subtitle: &str,
     kind: SeriesKind,
     runs: &[(String, &RunRecord)],
 ) -> Figure {
+    if kind == SeriesKind::Spectrum {
+        return spectrum_figure(title, subtitle, runs);
+    }
     let mut colors = Colors::default();
     let panels = (0..6)
         .map(|i| {
@@ -472,11 +608,13 @@ pub fn series_figure(
                             });
                         }
                     }
+                    // Drawn by spectrum_figure, returned above.
+                    SeriesKind::Spectrum => {}
                 }
             }
             let y_label = match kind {
                 SeriesKind::FollowingError => "following error (µm)",
-                SeriesKind::Command => "slider force command (N)",
+                SeriesKind::Command | SeriesKind::Spectrum => "slider force command (N)",
             };
             Panel {
                 title: format!("slider {}", i + 1),
@@ -630,6 +768,38 @@ mod tests {
     }
 
     #[test]
+    fn a_spectrum_reads_each_sine_s_amplitude_at_its_frequency() {
+        // 4 s at 2500 Hz: bins every 0.25 Hz; 2.0 at 5 Hz and 0.1 at 15 Hz (its third
+        // harmonic), on an offset that the mean takes off.
+        let dt = 0.4e-3;
+        let x: Vec<f64> = (0..10_000)
+            .map(|i| {
+                let t = i as f64 * dt;
+                3.0 + 2.0 * (2.0 * std::f64::consts::PI * 5.0 * t).sin()
+                    + 0.1 * (2.0 * std::f64::consts::PI * 15.0 * t + 0.3).cos()
+            })
+            .collect();
+        let s = amplitude_spectrum(&x, dt, 20.0);
+        assert_eq!(s.len(), 80, "bins of 0.25 Hz up to 20 Hz");
+        let at = |f: f64| {
+            s.iter()
+                .find(|p| (p[0] - f).abs() < 1e-9)
+                .map(|p| p[1])
+                .expect("a bin")
+        };
+        assert!((at(5.0) - 2.0).abs() < 1e-9, "{}", at(5.0));
+        assert!((at(15.0) - 0.1).abs() < 1e-9, "{}", at(15.0));
+        // A Hann window puts half of a sine on each next bin and nothing beyond.
+        assert!((at(5.25) - 1.0).abs() < 1e-9, "{}", at(5.25));
+        assert!(
+            at(5.5) < 1e-9 && at(10.0) < 1e-9,
+            "{} {}",
+            at(5.5),
+            at(10.0)
+        );
+    }
+
+    #[test]
     fn axis_labels_carry_units() {
         assert_eq!(key_axis("motion.frequency_hz").0, "frequency (Hz)");
         assert_eq!(
@@ -645,5 +815,18 @@ mod tests {
             "sensitivity expanded uncertainty (mV/(m/s²))"
         );
         assert_eq!(slug("Fig. 8: transverse ratio"), "fig-8-transverse-ratio");
+        // A panel or a series named by a value: the value with its unit after it.
+        assert_eq!(
+            panel_title("payload_kg", &serde_json::json!(0.0)),
+            "payload 0 kg"
+        );
+        assert_eq!(
+            panel_title("motion.axis", &serde_json::json!("z")),
+            "axis z"
+        );
+        assert_eq!(
+            panel_title("params.model_mass_error", &serde_json::json!(0.1)),
+            "model mass error 10 %"
+        );
     }
 }

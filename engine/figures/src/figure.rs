@@ -131,7 +131,21 @@ impl Figure {
 fn log_marks(input: GridInput) -> Vec<GridMark> {
     let (lo, hi) = input.bounds;
     let mut marks = Vec::new();
-    if !(lo.is_finite() && hi.is_finite()) || hi - lo > 12.0 {
+    if !(lo.is_finite() && hi.is_finite()) || hi - lo > 300.0 {
+        return marks;
+    }
+    if hi - lo > 6.0 {
+        // Over more than six decades, every k-th decade only, at most six of them: closer
+        // decade marks leave their labels no room (egui_plot then draws none).
+        let k = ((hi - lo) / 6.0).ceil() as i32;
+        let mut d = (lo / f64::from(k)).ceil() as i32 * k;
+        while f64::from(d) <= hi {
+            marks.push(GridMark {
+                value: f64::from(d),
+                step_size: f64::from(k),
+            });
+            d += k;
+        }
         return marks;
     }
     let mut decade = lo.floor() as i32 - 1;
@@ -213,18 +227,35 @@ fn linear_marks(input: GridInput, n: f64) -> Vec<GridMark> {
         .collect()
 }
 
-/// A number as an axis shows it: few digits, no trailing zeros.
+/// A number as an axis shows it: few digits, no trailing zeros; powers of ten outside 1e-3 to
+/// 1e5 (`1.5e-5`, `2e-4`).
 pub fn tick_label(v: f64) -> String {
     let a = v.abs();
-    if a == 0.0 {
+    tick_label_as(v, a != 0.0 && !(1e-3..1e5).contains(&a))
+}
+
+/// `v` in powers of ten (`8e-4`) or plainly (`0.0014`): one axis shows all its labels one way,
+/// chosen from its range ([`axis_in_powers`]), never a mix.
+fn tick_label_as(v: f64, powers: bool) -> String {
+    if v == 0.0 {
         "0".into()
-    } else if !(1e-3..1e5).contains(&a) {
-        format!("{v:.1e}")
+    } else if powers {
+        let s = format!("{v:.1e}");
+        // 2.0e-4 -> 2e-4
+        s.replacen(".0e", "e", 1)
     } else {
         let s = format!("{v:.4}");
         let s = s.trim_end_matches('0').trim_end_matches('.');
         s.to_string()
     }
+}
+
+/// Whether an axis spanning `lo..hi` (values) labels in powers of ten: when its largest
+/// magnitude is 1e5 or more, or below 1e-3, or it reaches below 1e-3 on a logarithmic axis.
+fn axis_in_powers(lo: f64, hi: f64, log: bool) -> bool {
+    let big = lo.abs().max(hi.abs());
+    let small = lo.abs().min(hi.abs());
+    big >= 1e5 || (big > 0.0 && big < 1e-3) || (log && small > 0.0 && small < 1e-3)
 }
 
 /// One entry of a figure's legend: a series' name with how it is drawn.
@@ -454,15 +485,22 @@ pub fn show(ui: &mut Ui, fig: &Figure) {
     }
 }
 
-/// A log10 axis's label at mark `m`: only 1, 2 and 5 of each decade.
-fn log_label(m: GridMark) -> String {
+/// A log10 axis's label at mark `m` on an axis over `range` (log10 units): only 1, 2 and 5 of
+/// each decade, all in one format.
+fn log_label(m: GridMark, range: &std::ops::RangeInclusive<f64>) -> String {
     let v = 10f64.powf(m.value);
     let lead = v / 10f64.powf(m.value.floor());
+    let powers = axis_in_powers(10f64.powf(*range.start()), 10f64.powf(*range.end()), true);
     if [1.0, 2.0, 5.0].iter().any(|k| (lead - k).abs() < 1e-6) {
-        tick_label(v)
+        tick_label_as(v, powers)
     } else {
         String::new()
     }
+}
+
+/// A linear axis's label at mark `m` on an axis over `range`, all in one format.
+fn linear_label(m: GridMark, range: &std::ops::RangeInclusive<f64>) -> String {
+    tick_label_as(m.value, axis_in_powers(*range.start(), *range.end(), false))
 }
 
 /// Labels wherever a labelled step is at least this far apart (points); fainter down to the lower
@@ -507,17 +545,17 @@ fn show_panel(
             }
         })
     } else if log_x {
-        x_axis.formatter(|m, _| log_label(m))
+        x_axis.formatter(log_label)
     } else {
-        x_axis.formatter(|m, _| tick_label(m.value))
+        x_axis.formatter(linear_label)
     };
     let y_axis = AxisHints::new_y()
         .label(panel.y_label.clone())
         .label_spacing(spacing);
     let y_axis = if log_y {
-        y_axis.formatter(|m, _| log_label(m))
+        y_axis.formatter(log_label)
     } else {
-        y_axis.formatter(|m, _| tick_label(m.value))
+        y_axis.formatter(linear_label)
     };
     let mut plot = Plot::new(id)
         .width(w)
@@ -778,5 +816,10 @@ mod tests {
         assert_eq!(tick_label(10.0), "10");
         assert_eq!(tick_label(0.0), "0");
         assert_eq!(tick_label(1.5e-5), "1.5e-5");
+        assert_eq!(tick_label(2e-4), "2e-4");
+        // One axis, one format: 8e-4 and 0.0014 on one axis are both in powers of ten.
+        assert!(axis_in_powers(8e-4, 1.4e-3, true));
+        assert_eq!(tick_label_as(1.4e-3, true), "1.4e-3");
+        assert!(!axis_in_powers(0.0, 120.0, false) && axis_in_powers(0.0, 2e5, false));
     }
 }

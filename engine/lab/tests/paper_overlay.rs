@@ -1,6 +1,7 @@
-//! The paper's numbers a figure draws (`paper: "table2_peak"`, ...): the same values as the
-//! shipped tables, computed here from the files independently, and a figure that declares them
-//! for another quantity refused with the field.
+//! What figures plot besides the stored metrics: the paper's numbers (`paper: "table2_peak"`,
+//! ...), the same values as the shipped tables computed here from the files independently, and a
+//! figure that declares them for another quantity refused with the field; and the ratios of
+//! metrics (a calibration's deviation and relative uncertainty).
 
 use sim_lab::experiment::{Experiment, PaperData, paper_series};
 
@@ -110,4 +111,36 @@ fn a_figure_that_declares_the_paper_for_another_quantity_is_refused() {
     let e = refused("slider 7");
     assert!(e.contains("rms_error_<i>_m"), "{e}");
     std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+#[test]
+fn a_figure_s_ratios_of_metrics_are_the_metrics_divided() {
+    use sim_lab::experiment::{PointResult, is_figure_quantity, point_value};
+    let metrics = [
+        ("corrected_sensitivity_v_per_m_s2", 0.102_002_04),
+        ("true_sensitivity_v_per_m_s2", 0.102),
+        ("sensitivity_expanded_uncertainty_v_per_m_s2", 2.04e-6),
+    ]
+    .map(|(k, v)| (k.to_string(), v))
+    .into();
+    let p = PointResult {
+        index: 0,
+        values: Default::default(),
+        status: "completed".into(),
+        error: None,
+        window_s: [0.0, 1.0],
+        sliders: Vec::new(),
+        metrics,
+    };
+    let dev = point_value(&p, "sensitivity_deviation_relative").expect("both metrics");
+    assert!((dev - 2e-5).abs() < 1e-12, "{dev}");
+    let u = point_value(&p, "sensitivity_expanded_uncertainty_relative").expect("both metrics");
+    assert!((u - 2.04e-6 / 0.102_002_04).abs() < 1e-15, "{u}");
+    assert!(is_figure_quantity("sensitivity_deviation_relative"));
+    // A point without the metrics (a tracking run) has no such value, rather than a zero.
+    let none = PointResult {
+        metrics: Default::default(),
+        ..p
+    };
+    assert_eq!(point_value(&none, "sensitivity_deviation_relative"), None);
 }

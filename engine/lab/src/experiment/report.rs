@@ -73,9 +73,33 @@ pub fn slider_quantity(name: &str) -> Option<(usize, bool)> {
     (1..=6).contains(&i).then_some((i - 1, peak))
 }
 
-/// What a figure may plot of a point: a metric, or a slider's own figure ([`slider_quantity`]).
+/// Quantities a figure can plot that are ratios of a point's metrics, not kept in results.json
+/// (each follows from what is there): the name, the numerator, the denominator, and whether 1 is
+/// taken off the ratio.
+const RATIOS: [(&str, &str, &str, bool); 2] = [
+    // The calibration's error against the sensor the simulation configured (ppm in figures).
+    (
+        "sensitivity_deviation_relative",
+        "corrected_sensitivity_v_per_m_s2",
+        "true_sensitivity_v_per_m_s2",
+        true,
+    ),
+    // Its expanded uncertainty (k = 2) relative to the value measured.
+    (
+        "sensitivity_expanded_uncertainty_relative",
+        "sensitivity_expanded_uncertainty_v_per_m_s2",
+        "corrected_sensitivity_v_per_m_s2",
+        false,
+    ),
+];
+
+/// What a figure may plot of a point: a metric, a slider's own figure ([`slider_quantity`]), or
+/// a ratio of metrics (`sensitivity_deviation_relative`,
+/// `sensitivity_expanded_uncertainty_relative`).
 pub fn is_figure_quantity(name: &str) -> bool {
-    is_metric_name(name) || slider_quantity(name).is_some()
+    is_metric_name(name)
+        || slider_quantity(name).is_some()
+        || RATIOS.iter().any(|(n, ..)| *n == name)
 }
 
 /// The value `name` ([`is_figure_quantity`]) of point `p`, if it has one.
@@ -85,7 +109,13 @@ pub fn point_value(p: &super::PointResult, name: &str) -> Option<f64> {
             .sliders
             .get(i)
             .map(|s| if peak { s.peak_error_m } else { s.rms_error_m }),
-        None => p.metrics.get(name).copied(),
+        None => match RATIOS.iter().find(|(n, ..)| *n == name) {
+            Some((_, num, den, less_one)) => {
+                let r = p.metrics.get(*num)? / p.metrics.get(*den)?;
+                Some(if *less_one { r - 1.0 } else { r })
+            }
+            None => p.metrics.get(name).copied(),
+        },
     }
 }
 

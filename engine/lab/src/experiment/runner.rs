@@ -758,11 +758,11 @@ fn check_figures(
                 }
             }
             "series" => {
-                if f.y != "following_error" && f.y != "command" {
+                if !["following_error", "command", "spectrum"].contains(&f.y.as_str()) {
                     return Err(field(
                         "y",
                         format!(
-                            "expected \"following_error\" or \"command\", found \"{}\"",
+                            "expected \"following_error\", \"command\" or \"spectrum\", found \"{}\"",
                             f.y
                         ),
                     ));
