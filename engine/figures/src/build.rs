@@ -444,7 +444,7 @@ impl SeriesKind {
 /// hundred bins of one record: no FFT needed).
 pub fn amplitude_spectrum(x: &[f64], dt: f64, f_max: f64) -> Vec<[f64; 2]> {
     let n = x.len();
-    if n < 8 || !(dt > 0.0) {
+    if n < 8 || dt.is_nan() || dt <= 0.0 {
         return Vec::new();
     }
     let mean = x.iter().sum::<f64>() / n as f64;
