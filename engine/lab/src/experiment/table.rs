@@ -40,6 +40,17 @@ impl Table {
         self.rows.push(cells);
     }
 
+    /// Which columns hold only numbers (or `-`): right-aligned in both views.
+    fn numeric_columns(&self) -> Vec<bool> {
+        (0..self.header.len())
+            .map(|i| {
+                self.rows
+                    .iter()
+                    .all(|r| r.get(i).is_none_or(|c| numeric(c)))
+            })
+            .collect()
+    }
+
     /// Fixed-width text: numbers right-aligned, words left-aligned, each column as wide as its
     /// widest cell.
     pub fn text(&self) -> String {
@@ -53,13 +64,7 @@ impl Table {
                 .unwrap_or(0)
         };
         let widths: Vec<usize> = (0..n).map(width).collect();
-        let right: Vec<bool> = (0..n)
-            .map(|i| {
-                self.rows
-                    .iter()
-                    .all(|r| r.get(i).is_none_or(|c| numeric(c)))
-            })
-            .collect();
+        let right = self.numeric_columns();
         let line = |cells: &Vec<String>| {
             let mut out = String::new();
             for i in 0..n {
@@ -104,13 +109,7 @@ impl Table {
             out.push_str(&format!("**{}**\n\n", cell(&self.title)));
         }
         let n = self.header.len();
-        let right: Vec<bool> = (0..n)
-            .map(|i| {
-                self.rows
-                    .iter()
-                    .all(|r| r.get(i).is_none_or(|c| numeric(c)))
-            })
-            .collect();
+        let right = self.numeric_columns();
         out.push_str(&format!(
             "| {} |\n",
             self.header
