@@ -695,11 +695,12 @@ fn run_draws_figures_and_writes_a_recording_that_reads_back() {
         rrd.to_str().expect("utf-8"),
     ]);
     assert!(ok, "{err}");
-    assert!(stdout.contains("wrote 3 figures"), "{stdout}\n{err}");
+    assert!(stdout.contains("wrote 4 figures"), "{stdout}\n{err}");
     for name in [
         "01-following-error-per-slider.png",
         "02-force-command-and-its-feedforward-part.png",
-        "03-spectra-of-the-interferometer-and-the-accelerometer.png",
+        "03-motor-current-per-slider-with-the-drive-chain-s-limit.png",
+        "04-spectra-of-the-interferometer-and-the-accelerometer.png",
     ] {
         let (w, h) = png_size(&dir.join("figures").join(name));
         assert_eq!(w, 1600, "{name}");
@@ -708,7 +709,7 @@ fn run_draws_figures_and_writes_a_recording_that_reads_back() {
     // The spectra's data: one panel per instrument channel (the amplitudes themselves are
     // checked against known sines in sim_figures' unit test).
     let spectra = std::fs::read_to_string(
-        dir.join("figures/03-spectra-of-the-interferometer-and-the-accelerometer.csv"),
+        dir.join("figures/04-spectra-of-the-interferometer-and-the-accelerometer.csv"),
     )
     .expect("the spectra's data");
     for panel in [
@@ -1467,7 +1468,7 @@ fn a_successful_run_with_figures_keeps_stderr_clean_without_a_display() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
-    assert!(stdout.contains("wrote 3 figures"), "{stdout}");
+    assert!(stdout.contains("wrote 4 figures"), "{stdout}");
     assert_eq!(stderr, "", "a successful run says nothing on stderr");
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
@@ -1746,5 +1747,60 @@ fn a_closed_standard_output_stops_the_printing_not_the_work() {
     for f in ["results.json", "summary.csv", "report.md"] {
         assert!(dir.join(f).exists(), "{f} was not written");
     }
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+#[test]
+fn an_experiment_draws_positions_and_currents_with_the_limit() {
+    let dir = std::env::temp_dir().join(format!("sim-e2e-series-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let figures = r#"figures=[{"kind":"series","title":"Positions","y":"position","where":{"controller":"PMAC"}},{"kind":"series","title":"Currents","y":"current","where":{"controller":"PMAC"}}]"#;
+    let (ok, out, err) = sim(&[
+        "exp",
+        "experiments/feedforward.rhai",
+        "--set",
+        "motion.cycles=1",
+        "--set",
+        "sweep.motion.amplitude_mm=[10]",
+        "--set",
+        figures,
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    assert!(ok, "{out}{err}");
+    let rows = |file: &str, series: &str| -> Vec<f64> {
+        std::fs::read_to_string(dir.join("figures").join(file))
+            .expect("the figure's data")
+            .lines()
+            .filter(|r| r.starts_with(&format!("slider 1,{series},")))
+            .map(|r| r.split(',').nth(5).expect("y").parse().expect("number"))
+            .collect()
+    };
+    // Reference and measured position in mm: the 10 mm motion on top of the home position, the
+    // PMAC's millimetre of following error between them.
+    let reference = rows("01-positions.csv", "PMAC: reference");
+    let measured = rows("01-positions.csv", "PMAC: measured");
+    let span = |v: &[f64]| {
+        v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
+    };
+    assert!(reference.len() > 100 && measured.len() > 100);
+    assert!(
+        span(&reference) > 5.0 && span(&measured) > 5.0,
+        "{} {}",
+        span(&reference),
+        span(&measured)
+    );
+    // Currents, and the chain's limit drawn at +-10 V x 0.145 A/V = 1.45 A, outside them all.
+    let current = rows("02-currents.csv", "PMAC");
+    let limit = rows("02-currents.csv", "limit: 1.45 A");
+    assert!(!current.is_empty() && limit.len() == 4, "{limit:?}");
+    assert!(
+        limit.iter().all(|v| (v.abs() - 1.45).abs() < 1e-12),
+        "{limit:?}"
+    );
+    assert!(
+        current.iter().all(|c| c.abs() < 1.45),
+        "the currents stay inside the limit"
+    );
     std::fs::remove_dir_all(&dir).expect("clean up");
 }

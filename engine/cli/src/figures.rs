@@ -132,8 +132,8 @@ pub fn wants_record(exp: &Experiment, p: &Point) -> bool {
 /// The records kept for series figures, by point index.
 pub type Kept = Mutex<BTreeMap<usize, RunRecord>>;
 
-/// The figures of one `sim run`: following error and commands per slider, and the instruments'
-/// spectra.
+/// The figures of one `sim run`: following error, commands and currents (with the limit) per
+/// slider, and the instruments' spectra.
 pub fn run_figures(record: &RunRecord) -> Vec<Figure> {
     let s = &record.summary;
     let subtitle = format!(
@@ -160,6 +160,12 @@ pub fn run_figures(record: &RunRecord) -> Vec<Figure> {
             "Force command and its feedforward part",
             &subtitle,
             SeriesKind::Command,
+            &runs,
+        ),
+        series_figure(
+            "Motor current per slider with the drive chain's limit",
+            &subtitle,
+            SeriesKind::Current,
             &runs,
         ),
     ];

@@ -425,6 +425,10 @@ pub enum SeriesKind {
     Command,
     /// Amplitude spectra of the interferometer (µm) and the accelerometer's channels (mV).
     Spectrum,
+    /// The reference and the encoder's position (mm).
+    Position,
+    /// The motor current (A), with the drive chain's limits drawn.
+    Current,
 }
 
 impl SeriesKind {
@@ -433,6 +437,8 @@ impl SeriesKind {
             "following_error" => Some(SeriesKind::FollowingError),
             "command" => Some(SeriesKind::Command),
             "spectrum" => Some(SeriesKind::Spectrum),
+            "position" => Some(SeriesKind::Position),
+            "current" => Some(SeriesKind::Current),
             _ => None,
         }
     }
@@ -465,6 +471,44 @@ pub fn amplitude_spectrum(x: &[f64], dt: f64, f_max: f64) -> Vec<[f64; 2]> {
                 im -= v * a.sin();
             }
             [k as f64 / t, 2.0 * (re * re + im * im).sqrt() / gain]
+        })
+        .collect()
+}
+
+/// The drive chain's current limits over the runs' windows, as dashed grey lines at + and -: the
+/// instantaneous one (the lower of the command chain's full scale and the peak current) and the
+/// continuous rating where it is lower.
+fn current_limit_lines(runs: &[(String, &RunRecord)]) -> Vec<Series> {
+    let Some((_, first)) = runs.first() else {
+        return Vec::new();
+    };
+    let s = &first.summary;
+    let (t0, t1) = (s.window_s[0] - s.hold_s, s.window_s[1] - s.hold_s);
+    let l = s.current_limits_a;
+    let instantaneous = l.command_full_scale.min(l.peak);
+    let mut limits = vec![(
+        format!("limit: {} A", crate::figure::tick_label(instantaneous)),
+        instantaneous,
+    )];
+    if l.continuous < instantaneous {
+        limits.push((
+            format!(
+                "continuous rating: {} A",
+                crate::figure::tick_label(l.continuous)
+            ),
+            l.continuous,
+        ));
+    }
+    limits
+        .into_iter()
+        .flat_map(|(name, a)| {
+            [a, -a].map(|v| Series {
+                name: name.clone(),
+                points: vec![[t0, v], [t1, v]],
+                error: Vec::new(),
+                style: Style::Dashed,
+                color: 6,
+            })
         })
         .collect()
 }
@@ -608,12 +652,54 @@ pub fn series_figure(
                             });
                         }
                     }
+                    SeriesKind::Position => {
+                        let c = colors.of(label);
+                        let of = |f: &dyn Fn(&sim_lab::Sample) -> f64| -> Vec<[f64; 2]> {
+                            let pts: Vec<[f64; 2]> = record
+                                .samples
+                                .iter()
+                                .filter(|s| s.time_s >= from - sim_lab::record::WINDOW_TOLERANCE_S)
+                                .map(|s| [s.time_s - t0, f(s) * 1e3])
+                                .collect();
+                            decimate_min_max(&pts, MAX_SERIES_POINTS)
+                        };
+                        series.push(Series {
+                            color: c,
+                            name: format!("{label}: measured"),
+                            points: of(&|s| s.q_m[i]),
+                            error: Vec::new(),
+                            style: Style::Line,
+                        });
+                        series.push(Series {
+                            color: c,
+                            name: format!("{label}: reference"),
+                            points: of(&|s| s.q_ref_m[i]),
+                            error: Vec::new(),
+                            style: Style::Dashed,
+                        });
+                    }
+                    SeriesKind::Current => {
+                        let pts: Vec<[f64; 2]> =
+                            shown.map(|s| [s.time_s - t0, s.current_a[i]]).collect();
+                        series.push(Series {
+                            color: colors.of(label),
+                            name: label.clone(),
+                            points: decimate_min_max(&pts, MAX_SERIES_POINTS),
+                            error: Vec::new(),
+                            style: Style::Line,
+                        });
+                    }
                     // Drawn by spectrum_figure, returned above.
                     SeriesKind::Spectrum => {}
                 }
             }
+            if kind == SeriesKind::Current {
+                series.extend(current_limit_lines(runs));
+            }
             let y_label = match kind {
                 SeriesKind::FollowingError => "following error (µm)",
+                SeriesKind::Position => "slider position (mm)",
+                SeriesKind::Current => "motor current (A)",
                 SeriesKind::Command | SeriesKind::Spectrum => "slider force command (N)",
             };
             Panel {

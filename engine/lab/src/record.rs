@@ -175,6 +175,19 @@ pub struct Summary {
     /// The window the figures cover: the motion, after the hold (s).
     pub window_s: [f64; 2],
     pub sliders: Vec<SliderSummary>,
+    /// The drives' current limits as the run modelled them.
+    pub current_limits_a: CurrentLimits,
+}
+
+/// A drive chain's current limits (A): where `current_limit_ticks` count from.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CurrentLimits {
+    /// The command chain's full scale: the DAC's +-full-scale volts times the drive's A/V.
+    pub command_full_scale: f64,
+    /// The lower of the motor's and the drive's peak current.
+    pub peak: f64,
+    /// The continuous rating the I^2 t fold-back drops to.
+    pub continuous: f64,
 }
 
 /// A run's time series and summary.

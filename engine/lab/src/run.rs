@@ -14,8 +14,8 @@ use crate::backend::SimBackend;
 use crate::choice::ControllerChoice;
 use crate::emulated::emulated_drives;
 use crate::record::{
-    BackendSummary, MotionSummary, RunRecord, SUMMARY_SCHEMA_VERSION, Sample, Seen, Summary,
-    slider_figures,
+    BackendSummary, CurrentLimits, MotionSummary, RunRecord, SUMMARY_SCHEMA_VERSION, Sample, Seen,
+    Summary, slider_figures,
 };
 
 /// Everything that defines one run.
@@ -363,6 +363,11 @@ fn record(
         .into(),
         error: outcome.err().map(|e| e.to_string()),
         window_s: [spec.hold_s + spec.discard_s, spec.hold_s + spec.duration_s],
+        current_limits_a: CurrentLimits {
+            command_full_scale: spec.rig.drive.analog_full_scale_v * spec.rig.drive.analog_a_per_v,
+            peak: spec.rig.drive.current_peak_a,
+            continuous: spec.rig.drive.current_continuous_a,
+        },
         sliders: slider_figures(&samples, spec.hold_s + spec.discard_s),
     };
     RunRecord { samples, summary }

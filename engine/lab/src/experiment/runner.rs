@@ -758,13 +758,17 @@ fn check_figures(
                 }
             }
             "series" => {
-                if !["following_error", "command", "spectrum"].contains(&f.y.as_str()) {
+                const SERIES: [&str; 5] = [
+                    "following_error",
+                    "command",
+                    "position",
+                    "current",
+                    "spectrum",
+                ];
+                if !SERIES.contains(&f.y.as_str()) {
                     return Err(field(
                         "y",
-                        format!(
-                            "expected \"following_error\", \"command\" or \"spectrum\", found \"{}\"",
-                            f.y
-                        ),
+                        format!("expected one of {}, found \"{}\"", SERIES.join(", "), f.y),
                     ));
                 }
             }
