@@ -654,13 +654,10 @@ pub fn series_figure(
                     }
                     SeriesKind::Position => {
                         let c = colors.of(label);
+                        // Two lines of the same shown window.
                         let of = |f: &dyn Fn(&sim_lab::Sample) -> f64| -> Vec<[f64; 2]> {
-                            let pts: Vec<[f64; 2]> = record
-                                .samples
-                                .iter()
-                                .filter(|s| s.time_s >= from - sim_lab::record::WINDOW_TOLERANCE_S)
-                                .map(|s| [s.time_s - t0, f(s) * 1e3])
-                                .collect();
+                            let pts: Vec<[f64; 2]> =
+                                shown.clone().map(|s| [s.time_s - t0, f(s) * 1e3]).collect();
                             decimate_min_max(&pts, MAX_SERIES_POINTS)
                         };
                         series.push(Series {

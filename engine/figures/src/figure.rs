@@ -96,7 +96,7 @@ impl Figure {
             for s in &p.series {
                 for (i, pt) in s.points.iter().enumerate() {
                     let x = match p.x_categories.get(pt[0] as usize) {
-                        Some(c) if !p.x_categories.is_empty() => c.clone(),
+                        Some(c) => c.clone(),
                         _ => format!("{:?}", pt[0]),
                     };
                     rows.push(vec![
