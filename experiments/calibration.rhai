@@ -56,6 +56,12 @@ fn experiment() {
             #{ kind: "metric", title: "Sensitivity's deviation from the configured sensor",
                x: "motion.frequency_hz", y: "sensitivity_deviation_relative", panel: "motion.axis",
                log_x: true, error: "sensitivity_expanded_uncertainty_relative" },
+            // The matrix's cross terms: each channel's response to the excited axis over that
+            // axis's own (the sensor's cross-axis sensitivity, and the platform's transverse motion).
+            #{ kind: "metric", title: "3x3 matrix: cross-axis sensitivity |S_cj| / |S_jj| per excited axis j",
+               x: "motion.frequency_hz", y: "cross_axis_<c>_ratio", panel: "motion.axis",
+               log_x: true, error: "cross_axis_<c>_expanded_uncertainty_ratio",
+               reference: "true_cross_axis_<c>_ratio" },
             #{ kind: "metric", title: "Table 3: sensitivity phase against frequency",
                x: "motion.frequency_hz", y: "corrected_phase_rad", panel: "motion.axis", log_x: true,
                error: "sensitivity_phase_expanded_uncertainty_rad", reference: "true_phase_rad" },

@@ -28,10 +28,10 @@ fn experiment() {
         ],
         figures: [
             #{ kind: "metric", title: "Fig. 9: harmonic distortion against amplitude at 1 Hz",
-               x: "motion.amplitude_mm", y: "harmonic_distortion", panel: "motion.axis",
+               x: "motion.amplitude_mm", y: "harmonic_distortion_ratio", panel: "motion.axis",
                where: #{ "motion.frequency_hz": 1.0 } },
             #{ kind: "metric", title: "Fig. 9: harmonic distortion against frequency at 1 mm",
-               x: "motion.frequency_hz", y: "harmonic_distortion", panel: "motion.axis", log_x: true,
+               x: "motion.frequency_hz", y: "harmonic_distortion_ratio", panel: "motion.axis", log_x: true,
                where: #{ "motion.amplitude_mm": 1.0 } },
             // Where the distortion comes from: the harmonics in the interferometer's and the
             // accelerometer's spectra.

@@ -1,7 +1,7 @@
 // The paper's Fig. 8: transverse vibration ratio (eq. 29) of the platform, main axis x, y and z:
 // at 1 Hz over several amplitudes, and at 1 mm over several frequencies. The ratio is of the
 // platform's motion: the accelerometer's three channels at the excitation frequency by sine fit,
-// decoupled through the sensor's nominal matrix (`transverse_ratio`); `transverse_ratio_raw` in
+// decoupled through the sensor's nominal matrix (`transverse_ratio`); `raw_transverse_ratio` in
 // results.json keeps the sensor's own cross-axis sensitivity in. The paper measured 0.011-0.014 %.
 
 fn at(f, amplitude_mm) {

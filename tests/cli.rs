@@ -1804,3 +1804,46 @@ fn an_experiment_draws_positions_and_currents_with_the_limit() {
     );
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
+
+/// The recording read back with rerun's Python SDK, as the README shows it, against the table
+/// of docs/outputs.md and the run's timeseries.csv (tests/python/read_recording.py says how).
+/// It needs a Python with rerun-sdk 0.36 and pandas, named by SIM_PYTHON: `.ci/run` installs one
+/// into a virtual environment beside the build. Without SIM_PYTHON it says so and checks nothing
+/// (the Rust reader's test, engine/rerun/tests/recording.rs, holds the same table either way).
+#[test]
+fn a_recording_reads_back_in_python_as_documented() {
+    let Some(python) = std::env::var_os("SIM_PYTHON") else {
+        eprintln!("skipped: SIM_PYTHON names no Python with rerun-sdk (see .ci/run)");
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("sim-e2e-python-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let rrd = dir.join("run.rrd");
+    let (ok, _, err) = sim(&[
+        "run",
+        "--duration",
+        "0.5s",
+        "--no-figures",
+        "--out",
+        dir.to_str().expect("utf-8 path"),
+        "--rerun",
+        rrd.to_str().expect("utf-8 path"),
+    ]);
+    assert!(ok, "{err}");
+    let out = Command::new(&python)
+        .arg("tests/python/read_recording.py")
+        .arg(&rrd)
+        .arg(dir.join("timeseries.csv"))
+        .arg("docs/outputs.md")
+        .output()
+        .expect("SIM_PYTHON runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // 26 entities (4 per slider, the accelerometer, the interferometer), every row checked.
+    assert!(stdout.starts_with("26 entities"), "{stdout}");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}

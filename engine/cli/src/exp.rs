@@ -441,7 +441,7 @@ fn report(exp: &Experiment, r: &Results) -> Vec<Block> {
             p.index.to_string(),
             m("peak_error_max_m", 1e6),
             m("rms_error_max_m", 1e6),
-            m("harmonic_distortion", 100.0),
+            m("harmonic_distortion_ratio", 100.0),
             m("transverse_ratio", 100.0),
             format!(
                 "{}{}",
@@ -457,9 +457,9 @@ fn report(exp: &Experiment, r: &Results) -> Vec<Block> {
     // The kind is checked when the experiment loads.
     if let Some(spec) = &exp.base.report {
         if spec.kind == "calibration" {
-            blocks.push(Block::Text(calibration_report(r, spec)));
+            blocks.extend(calibration_report(r, spec));
         } else if spec.kind == "ablation" {
-            blocks.push(Block::Text(sim_lab::experiment::ablation_report(r)));
+            blocks.extend(sim_lab::experiment::ablation_report(r));
         } else {
             blocks.extend(paper_table2_report(r, spec));
         }

@@ -26,6 +26,15 @@ pub fn metric_axis(name: &str) -> (String, f64) {
             1e6,
         );
     }
+    // A quantity per channel (`<c>`) is labelled as any channel's.
+    let name: &str = &name.replace("<c>", "x");
+    if let Some((_, which)) = sim_lab::experiment::cross_axis_quantity(name) {
+        use sim_lab::experiment::CrossAxis;
+        return match which {
+            CrossAxis::Measured | CrossAxis::True => named("cross-axis sensitivity", "%", 100.0),
+            CrossAxis::ExpandedUncertainty => named("expanded uncertainty (k = 2)", "%", 100.0),
+        };
+    }
     match name {
         "sensitivity_deviation_relative" => {
             return named("deviation from the configured sensor", "ppm", 1e6);
@@ -40,9 +49,9 @@ pub fn metric_axis(name: &str) -> (String, f64) {
         "rms_error_max_m" => named("RMS following error, worst slider", "µm", 1e6),
         "peak_error_mean_m" => named("peak following error, mean of the sliders", "µm", 1e6),
         "rms_error_mean_m" => named("RMS following error, mean of the sliders", "µm", 1e6),
-        "harmonic_distortion" => named("harmonic distortion", "%", 100.0),
+        "harmonic_distortion_ratio" => named("harmonic distortion", "%", 100.0),
         "transverse_ratio" => named("transverse vibration ratio", "%", 100.0),
-        "transverse_ratio_raw" => named("transverse ratio of the raw channels", "%", 100.0),
+        "raw_transverse_ratio" => named("transverse ratio of the raw channels", "%", 100.0),
         "sensitivity_v_per_m_s2" => named("sensitivity", "mV/(m/s²)", 1e3),
         "sensitivity_phase_rad" => {
             named("sensitivity phase", "degrees", 180.0 / std::f64::consts::PI)
@@ -203,6 +212,22 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
             .and_then(Value::as_f64)
             .map(|x| x * x_scale)
     };
+    let c_mode = spec.y.contains("<c>");
+    let one_group = {
+        let mut labels: Vec<String> = panels
+            .iter()
+            .flat_map(|(_, ps)| ps.iter().map(|p| series_label(&spec.series, &p.values)))
+            .collect();
+        labels.sort();
+        labels.dedup();
+        labels.len() <= 1
+    };
+    if c_mode && one_group {
+        // Each channel keeps its colour in every panel: x, y, z the palette's first three.
+        for c in ["x", "y", "z"] {
+            colors.of(&format!("channel {c}"));
+        }
+    }
     let panels = panels
         .into_iter()
         .map(|(title, points)| {
@@ -214,58 +239,109 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
                     None => groups.push((label, vec![p])),
                 }
             }
-            let mut series: Vec<Series> = groups
-                .into_iter()
-                .map(|(name, mut ps)| {
-                    ps.sort_by(|a, b| {
-                        x_of(a)
-                            .partial_cmp(&x_of(b))
-                            .unwrap_or(std::cmp::Ordering::Equal)
-                    });
+            // `<c>` in the quantity: one series per channel (x, y, z) that has a value.
+            let channels: Vec<Option<&str>> = if c_mode {
+                ["x", "y", "z"].into_iter().map(Some).collect()
+            } else {
+                vec![None]
+            };
+            let of_channel = |q: &str, c: Option<&str>| match c {
+                Some(c) => q.replace("<c>", c),
+                None => q.to_string(),
+            };
+            let mut series: Vec<Series> = Vec::new();
+            for (label, mut ps) in groups {
+                // With one series of points in the whole figure, the channel alone names a line.
+                let label = if one_group && c_mode {
+                    String::new()
+                } else {
+                    label
+                };
+                ps.sort_by(|a, b| {
+                    x_of(a)
+                        .partial_cmp(&x_of(b))
+                        .unwrap_or(std::cmp::Ordering::Equal)
+                });
+                for &c in &channels {
+                    let y = of_channel(&spec.y, c);
                     let mut points = Vec::new();
                     let mut error = Vec::new();
-                    for p in ps {
-                        if let (Some(x), Some(y)) =
-                            (x_of(p), sim_lab::experiment::point_value(p, &spec.y))
+                    for p in &ps {
+                        if let (Some(x), Some(v)) =
+                            (x_of(p), sim_lab::experiment::point_value(p, &y))
                         {
-                            points.push([x, y * y_scale]);
+                            points.push([x, v * y_scale]);
                             let e = spec
                                 .error
                                 .as_ref()
-                                .and_then(|e| sim_lab::experiment::point_value(p, e))
+                                .and_then(|e| {
+                                    sim_lab::experiment::point_value(p, &of_channel(e, c))
+                                })
                                 .map_or(0.0, |e| e * y_scale);
                             error.push(e);
                         }
                     }
+                    if points.is_empty() && c.is_some() {
+                        // The excited axis's own channel has no cross-axis term.
+                        continue;
+                    }
                     if spec.error.is_none() {
                         error.clear();
                     }
-                    Series {
+                    let name = match (c, label.is_empty()) {
+                        (Some(c), true) => format!("channel {c}"),
+                        (Some(c), false) => format!("{label}, channel {c}"),
+                        (None, _) => label.clone(),
+                    };
+                    series.push(Series {
                         color: colors.of(&name),
                         name,
                         points,
                         error,
                         style: Style::LineMarkers,
-                    }
-                })
-                .collect();
+                    });
+                }
+            }
             if let Some(r) = &spec.reference {
-                let mut pts: Vec<[f64; 2]> = points
-                    .iter()
-                    .filter_map(|p| {
-                        Some([x_of(p)?, sim_lab::experiment::point_value(p, r)? * y_scale])
-                    })
-                    .collect();
-                pts.sort_by(|a, b| a[0].partial_cmp(&b[0]).unwrap_or(std::cmp::Ordering::Equal));
-                pts.dedup_by(|a, b| a[0] == b[0]);
-                let name = reference_name(r);
-                series.push(Series {
-                    color: 6,
-                    name,
-                    points: pts,
-                    error: Vec::new(),
-                    style: Style::Dashed,
-                });
+                for &c in &channels {
+                    let r = of_channel(r, c);
+                    let mut pts: Vec<[f64; 2]> = points
+                        .iter()
+                        .filter_map(|p| {
+                            Some([x_of(p)?, sim_lab::experiment::point_value(p, &r)? * y_scale])
+                        })
+                        .collect();
+                    if pts.is_empty() && c.is_some() {
+                        continue;
+                    }
+                    pts.sort_by(|a, b| {
+                        a[0].partial_cmp(&b[0]).unwrap_or(std::cmp::Ordering::Equal)
+                    });
+                    pts.dedup_by(|a, b| a[0] == b[0]);
+                    let (name, color) = match c {
+                        // Per channel, in the channel's colour, so each dashed line is read
+                        // against its own measured one.
+                        Some(c) => {
+                            let name = format!("{}, channel {c}", reference_name(&r));
+                            let measured = series
+                                .iter()
+                                .find(|s| {
+                                    s.style == Style::LineMarkers
+                                        && s.name.ends_with(&format!("channel {c}"))
+                                })
+                                .map_or(6, |s| s.color);
+                            (name, measured)
+                        }
+                        None => (reference_name(&r), 6),
+                    };
+                    series.push(Series {
+                        color,
+                        name,
+                        points: pts,
+                        error: Vec::new(),
+                        style: Style::Dashed,
+                    });
+                }
             }
             if let Some(paper) = spec.paper {
                 // The paper's numbers of this panel (its axis), as open markers.
@@ -789,7 +865,7 @@ mod tests {
 
     fn results(points: Vec<PointResult>) -> Results {
         Results {
-            schema_version: 1,
+            schema_version: sim_lab::experiment::RESULTS_SCHEMA_VERSION,
             experiment: "e".into(),
             title: "t".into(),
             source: "s".into(),
@@ -822,6 +898,74 @@ mod tests {
             fig.panels[0].y_label,
             "RMS following error, worst slider (µm)"
         );
+    }
+
+    /// `<c>` draws one series per channel, the excited axis's own left out (it has no cross
+    /// term), each with its reference in its own colour and bars from the per-channel U.
+    #[test]
+    fn a_cross_axis_figure_draws_one_series_per_channel() {
+        let calibrated = |index: usize, axis: &str, f: f64| {
+            let mut p = point(index, "FF", 10.0, 1e-6);
+            p.values.insert("motion.axis".into(), json!(axis));
+            p.values.insert("motion.frequency_hz".into(), json!(f));
+            // Column of the excited axis: 0.1 on the diagonal, 3e-4 and 4e-4 (as re, im) off it.
+            for (c, re, im) in [("x", 3e-4, 4e-4), ("y", 0.0, 1e-4), ("z", 2e-4, 0.0)] {
+                let (re, im) = if c == axis { (0.06, 0.08) } else { (re, im) };
+                for (prefix, scale) in [("", 1.0), ("true_", 0.5)] {
+                    p.metrics
+                        .insert(format!("{prefix}column_{c}_re_v_per_m_s2"), re * scale);
+                    p.metrics
+                        .insert(format!("{prefix}column_{c}_im_v_per_m_s2"), im * scale);
+                }
+                p.metrics
+                    .insert(format!("column_{c}_expanded_uncertainty_v_per_m_s2"), 1e-5);
+            }
+            p
+        };
+        let r = results(vec![
+            calibrated(0, "x", 2.0),
+            calibrated(1, "x", 1.0),
+            calibrated(2, "z", 1.0),
+        ]);
+        let spec: FigureSpec = serde_json::from_value(json!({
+            "kind": "metric", "title": "cross", "x": "motion.frequency_hz",
+            "y": "cross_axis_<c>_ratio", "panel": "motion.axis",
+            "error": "cross_axis_<c>_expanded_uncertainty_ratio",
+            "reference": "true_cross_axis_<c>_ratio",
+        }))
+        .expect("spec");
+        let fig = metric_figure(&spec, &r);
+        assert_eq!(fig.panels.len(), 2);
+        let names = |i: usize| -> Vec<&str> {
+            fig.panels[i]
+                .series
+                .iter()
+                .map(|s| s.name.as_str())
+                .collect()
+        };
+        assert_eq!(
+            names(0),
+            [
+                "channel y",
+                "channel z",
+                "configured sensor, channel y",
+                "configured sensor, channel z"
+            ]
+        );
+        assert_eq!(names(1)[..2], ["channel x", "channel y"]);
+        let y = &fig.panels[0].series[0];
+        // |S_yx| / |S_xx| = 1e-4 / 0.1, in per cent; sorted by frequency; U = 1e-5 / 0.1.
+        assert_eq!(y.points.len(), 2);
+        assert!((y.points[0][0] - 1.0).abs() < 1e-12);
+        assert!((y.points[0][1] - 0.1).abs() < 1e-12, "{:?}", y.points);
+        assert!((y.error[0] - 0.01).abs() < 1e-12, "{:?}", y.error);
+        // The configured sensor's is its own ratio (both halved: the same), dashed, in y's colour.
+        let truth = &fig.panels[0].series[2];
+        assert!((truth.points[0][1] - 0.1).abs() < 1e-12);
+        assert_eq!((truth.style, truth.color), (Style::Dashed, y.color));
+        // Each channel keeps its colour across panels, and the label has no unit-less stem.
+        assert_eq!(fig.panels[1].series[1].color, y.color);
+        assert_eq!(fig.panels[0].y_label, "cross-axis sensitivity (%)");
     }
 
     #[test]

@@ -267,8 +267,9 @@ pub struct LegendEntry {
 }
 
 impl Figure {
-    /// The legend: each named series once (the same name in several panels is one thing), in
-    /// the order they first appear.
+    /// The legend: each named series once (the same name in several panels is one thing), by
+    /// colour (a measured line beside its reference of the same colour), then in the order they
+    /// first appear.
     pub fn legend(&self) -> Vec<LegendEntry> {
         let mut out: Vec<LegendEntry> = Vec::new();
         for s in self.panels.iter().flat_map(|p| &p.series) {
@@ -280,6 +281,7 @@ impl Figure {
                 });
             }
         }
+        out.sort_by_key(|e| e.color);
         out
     }
 

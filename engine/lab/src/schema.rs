@@ -133,7 +133,7 @@ pub fn summary_csv() -> Vec<Column> {
         col(
             "<metrics>",
             "",
-            "one column per metric of results.json, in name order (the name carries the unit; a ratio has none)",
+            "one column per metric of results.json, in name order (the name carries the unit, or `_ratio` or `_relative` for a fraction)",
         ),
         col(
             "error",

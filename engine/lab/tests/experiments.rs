@@ -108,6 +108,24 @@ fn shards_merge_into_the_unsharded_results_and_resume_skips_finished_points() {
     };
     let e = other.run(&opts, &|_| {}).expect_err("another declaration");
     assert!(e.to_string().contains("another declaration"), "{e}");
+    // Results of an earlier schema (other metric names) are refused by name, not resumed into.
+    let file = resume_dir.join("results.json");
+    let text = std::fs::read_to_string(&file).expect("results");
+    let older = text.replacen(
+        &format!(
+            "\"schema_version\": {}",
+            sim_lab::experiment::RESULTS_SCHEMA_VERSION
+        ),
+        "\"schema_version\": 1",
+        1,
+    );
+    assert_ne!(older, text, "the version is in the file");
+    std::fs::write(&file, older).expect("write");
+    let e = exp.run(&opts, &|_| {}).expect_err("an older schema");
+    assert!(
+        e.to_string().contains("found schema 1") && e.to_string().contains("results.json"),
+        "{e}"
+    );
     for d in [whole_dir, merged_dir, resume_dir] {
         let _ = std::fs::remove_dir_all(d);
     }
@@ -257,7 +275,7 @@ fn the_feedforward_experiment_shows_the_papers_effect() {
             );
         }
         // Harmonic distortion well below the paper's 2 %, and the transverse ratio reported.
-        assert!(pid.metrics["harmonic_distortion"] < 0.02);
+        assert!(pid.metrics["harmonic_distortion_ratio"] < 0.02);
         assert!(pid.metrics.contains_key("transverse_ratio"));
     }
     let spec = exp.base.report.as_ref().expect("report");
@@ -426,7 +444,7 @@ fn every_shipped_experiment_runs_shortened() {
         if name == "ablation" {
             // The feedforward path is most of the feedforward's remaining error on zhai2024
             // (README: 72 % of it at 60 mm): switched off, that error falls below half.
-            let text = sim_lab::experiment::ablation_report(&r);
+            let text = sim_lab::experiment::table::text(&sim_lab::experiment::ablation_report(&r));
             let mean = |controller: &str, key: &str, v: Value| {
                 r.points
                     .iter()
@@ -448,7 +466,7 @@ fn every_shipped_experiment_runs_shortened() {
             );
             assert!(
                 p.metrics.contains_key("transverse_ratio")
-                    && p.metrics.contains_key("harmonic_distortion")
+                    && p.metrics.contains_key("harmonic_distortion_ratio")
             );
             // Below the paper's 2 %, except the paper-mode feedforward at 5 Hz and above: its force,
             // interpolated linearly between 50 ms segments (4 per period at 5 Hz), carries
@@ -456,7 +474,7 @@ fn every_shipped_experiment_runs_shortened() {
             let label = p.values["controller"].as_str().unwrap_or_default();
             if !label.contains("paper") {
                 assert!(
-                    p.metrics["harmonic_distortion"] < 0.02,
+                    p.metrics["harmonic_distortion_ratio"] < 0.02,
                     "{name} {label}: {:?}",
                     p.metrics
                 );

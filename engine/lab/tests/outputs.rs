@@ -152,10 +152,10 @@ fn summary_csv_quotes_what_needs_it_and_has_the_schema_s_columns() {
         error: Some("line 1, col 2: it broke\nsecond line".into()),
         window_s: record.summary.window_s,
         sliders: record.summary.sliders.clone(),
-        metrics: [("harmonic_distortion".to_string(), 0.01)].into(),
+        metrics: [("harmonic_distortion_ratio".to_string(), 0.01)].into(),
     };
     let results = Results {
-        schema_version: 1,
+        schema_version: sim_lab::experiment::RESULTS_SCHEMA_VERSION,
         experiment: "t".into(),
         title: String::new(),
         source: "t.rhai".into(),
@@ -179,7 +179,7 @@ fn summary_csv_quotes_what_needs_it_and_has_the_schema_s_columns() {
         expected.extend((1..=6).map(|i| format!("{q}_{i}_{unit}")));
     }
     expected.extend((1..=6).map(|i| format!("current_limit_ticks_{i}")));
-    expected.extend(["harmonic_distortion".to_string(), "error".into()]);
+    expected.extend(["harmonic_distortion_ratio".to_string(), "error".into()]);
     assert_eq!(header, expected);
     let rows: Vec<csv::StringRecord> = reader.records().map(|r| r.expect("row")).collect();
     assert_eq!(rows.len(), 1);

@@ -110,6 +110,28 @@ fn a_figure_that_declares_the_paper_for_another_quantity_is_refused() {
     write(r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "rms_error_7_m" }"#);
     let e = refused("slider 7");
     assert!(e.contains("rms_error_<i>_m"), "{e}");
+    // A cross-axis term is relative to the excited axis, which these points do not sweep.
+    write(
+        r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "cross_axis_<c>_ratio" }"#,
+    );
+    let e = refused("no motion.axis");
+    assert!(
+        e.contains("figures[0].y") && e.contains("must sweep `motion.axis`"),
+        "{e}"
+    );
+    write(r#"#{ kind: "bars", title: "t", x: "motion.amplitude_mm", y: "rms_error_<c>_m" }"#);
+    let e = refused("bars per channel");
+    assert!(e.contains("series per channel"), "{e}");
+    write(r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "cross_axis_w_ratio" }"#);
+    let e = refused("channel w");
+    assert!(e.contains("cross_axis_<c>_ratio"), "{e}");
+    // A metric of an earlier results schema is named with its new name.
+    write(r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "harmonic_distortion" }"#);
+    let e = refused("renamed");
+    assert!(
+        e.contains("figures[0].y") && e.contains("`harmonic_distortion_ratio`"),
+        "{e}"
+    );
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
 

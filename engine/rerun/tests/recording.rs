@@ -430,3 +430,35 @@ fn four_second_run_size_and_write_time() {
         contents.entities.len()
     );
 }
+
+/// docs/outputs.md's table of the recording names the entities this test finds in a recording
+/// (`series_entities`, checked against the file above), each with as many lines as it says.
+#[test]
+fn the_documented_entities_are_the_recorded_ones() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/outputs.md");
+    let text = std::fs::read_to_string(&path).expect("docs/outputs.md");
+    let table = text
+        .split_once("<!-- recording -->")
+        .and_then(|(_, rest)| rest.split_once("<!-- /recording -->"))
+        .map(|(table, _)| table)
+        .expect("a <!-- recording --> table");
+    let mut documented = Vec::new();
+    for row in table.lines().filter(|l| l.starts_with("| `")) {
+        let cells: Vec<&str> = row.trim_matches('|').split('|').map(str::trim).collect();
+        let entity = cells[0].split('`').nth(1).expect("`entity`");
+        let lines = cells[1].split(',').count();
+        let columns = cells[2].matches('`').count() / 2;
+        assert_eq!(lines, columns, "{row}: a column per line");
+        if cells[0].contains("(i = 1..6)") {
+            for i in 1..=6 {
+                documented.push((entity.replace("slider_i/", &format!("slider_{i}/")), lines));
+            }
+        } else {
+            documented.push((entity.to_string(), lines));
+        }
+    }
+    documented.sort();
+    let mut recorded = series_entities();
+    recorded.sort();
+    assert_eq!(documented, recorded);
+}

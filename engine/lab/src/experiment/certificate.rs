@@ -9,6 +9,7 @@ use std::fmt::Write as _;
 use super::report::data_rows;
 use super::results::Results;
 use super::spec::{ConditionsSpec, ReportSpec};
+use super::table::{Block, Table};
 use crate::calibration::Group;
 use crate::run::RunSpec;
 
@@ -122,7 +123,7 @@ pub fn calibration_rows(results: &Results) -> Vec<CalibrationRow> {
                 true_phase_rad: g("true_phase_rad")?,
                 column: [col("x")?, col("y")?, col("z")?],
                 contributions,
-                distortion: g("harmonic_distortion").unwrap_or(f64::NAN),
+                distortion: g("harmonic_distortion_ratio").unwrap_or(f64::NAN),
                 transverse: g("transverse_ratio").unwrap_or(f64::NAN),
                 noise: g("noise_ratio").unwrap_or(f64::NAN),
             })
@@ -176,100 +177,121 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
-/// The results table, the conditions, the budget at each axis's ends, and the comparison with
-/// Table 3 (plain text, as `sim exp` prints it and report.md holds it).
-pub fn calibration_report(results: &Results, spec: &ReportSpec) -> String {
+/// The calibration as a report: a line on the method, the table of every point, the repeats
+/// pooled, each axis's budget and the paper's Table 3 against our uncertainty.
+pub fn calibration_report(results: &Results, spec: &ReportSpec) -> Vec<Block> {
     let rows = calibration_rows(results);
-    let mut out = String::from(
-        "Sensitivity by ISO 16063-11 method 3, corrected for the laboratory's known effects, mV/(m/s^2);\n\
-         U: GUM expanded uncertainty (k = 2); MC: Monte Carlo 95 % interval (GUM S1); true: the configured\n\
-         sensor through its own response; raw: method 3 uncorrected\n\
-         f (Hz) axis |  S +- U (k=2)          MC 95 % interval      true      dev (ppm)  raw (ppm) | phase (mrad) +- U    true | conditions\n",
+    let mut blocks = vec![Block::Text(
+        "Sensitivity by ISO 16063-11 method 3, corrected for the laboratory's known effects, in mV/(m/s^2). \
+         U: GUM expanded uncertainty (k = 2); MC: Monte Carlo 95 % interval (GUM S1); true: the configured \
+         sensor through its own response; raw: method 3 uncorrected."
+            .into(),
+    )];
+    let mut t = Table::new(
+        "Sensitivity per point",
+        &[
+            "f (Hz)",
+            "axis",
+            "S (mV/(m/s^2))",
+            "U (k=2)",
+            "MC low",
+            "MC high",
+            "true",
+            "dev (ppm)",
+            "raw (ppm)",
+            "phase (mrad)",
+            "U (k=2)",
+            "true",
+            "conditions",
+        ],
     );
+    t.breaks = vec![2, 9, 12];
     for r in &rows {
         let v = r.violations(&spec.conditions);
-        let ppm = |x: f64| 1e6 * (x / r.true_sensitivity_v_per_m_s2 - 1.0);
-        let _ = writeln!(
-            out,
-            "{:>6} {:>4} | {:>9.4} +- {:<7.4} [{:>9.4}, {:>9.4}] {:>9.4} {:>9.1} {:>10.1} | {:>7.4} +- {:<7.4} {:>7.4} | {}",
-            r.freq_hz,
-            r.axis,
-            r.sensitivity_v_per_m_s2 * 1e3,
-            r.expanded_uncertainty_v_per_m_s2 * 1e3,
-            r.interval_v_per_m_s2[0] * 1e3,
-            r.interval_v_per_m_s2[1] * 1e3,
-            r.true_sensitivity_v_per_m_s2 * 1e3,
+        let ppm = |x: f64| format!("{:.1}", 1e6 * (x / r.true_sensitivity_v_per_m_s2 - 1.0));
+        let mv = |x: f64| format!("{:.4}", x * 1e3);
+        t.row(vec![
+            r.freq_hz.to_string(),
+            r.axis.clone(),
+            mv(r.sensitivity_v_per_m_s2),
+            mv(r.expanded_uncertainty_v_per_m_s2),
+            mv(r.interval_v_per_m_s2[0]),
+            mv(r.interval_v_per_m_s2[1]),
+            mv(r.true_sensitivity_v_per_m_s2),
             ppm(r.sensitivity_v_per_m_s2),
             ppm(r.raw_sensitivity_v_per_m_s2),
-            r.phase_rad * 1e3,
-            r.phase_expanded_uncertainty_rad * 1e3,
-            r.true_phase_rad * 1e3,
+            mv(r.phase_rad),
+            mv(r.phase_expanded_uncertainty_rad),
+            mv(r.true_phase_rad),
             if v.is_empty() {
                 "held".to_string()
             } else {
                 format!("OUTSIDE: {}", v.join(", "))
-            }
-        );
+            },
+        ]);
     }
+    blocks.push(Block::Table(t));
     let pooled = calibration_repeats(&rows);
     if !pooled.is_empty() {
-        out.push_str(
-            "\nRepeats pooled (independent noise seeds): mean sensitivity, mV/(m/s^2), U = 2 s / sqrt(n)\n",
+        let mut t = Table::new(
+            "Repeats pooled (independent noise seeds): the mean sensitivity, U = 2 s / sqrt(n)",
+            &["f (Hz)", "axis", "n", "mean (mV/(m/s^2))", "U", "true"],
         );
         for (axis, f, n, mean, u) in pooled {
             let truth = rows
                 .iter()
                 .find(|r| r.axis == axis && r.freq_hz == f)
                 .map_or(f64::NAN, |r| r.true_sensitivity_v_per_m_s2);
-            let _ = writeln!(
-                out,
-                "{f:>6} {axis:>4} | n = {n:<3} {:>9.4} +- {:<8.4} true {:>9.4}",
-                mean * 1e3,
-                u * 1e3,
-                truth * 1e3
-            );
+            t.row(vec![
+                f.to_string(),
+                axis,
+                n.to_string(),
+                format!("{:.4}", mean * 1e3),
+                format!("{:.4}", u * 1e3),
+                format!("{:.4}", truth * 1e3),
+            ]);
         }
+        blocks.push(Block::Table(t));
     }
-    out.push_str(&budget_tables(&rows));
-    out.push_str(&table3_comparison(&rows));
-    out
+    blocks.extend(budget_tables(&rows).into_iter().map(Block::Table));
+    blocks.extend(table3_comparison(&rows));
+    blocks
 }
 
 /// The budget at each axis's lowest and highest frequency, one row per source group, as the
 /// annex of ISO 16063-11 lays it out (contribution to the relative standard uncertainty of |S|
 /// and to the phase's, k = 1), and the combined and expanded figures.
-fn budget_tables(rows: &[CalibrationRow]) -> String {
-    let mut out = String::new();
+fn budget_tables(rows: &[CalibrationRow]) -> Vec<Table> {
+    let mut tables = Vec::new();
     for axis in ["x", "y", "z"] {
         let on: Vec<&CalibrationRow> = rows.iter().filter(|r| r.axis == axis).collect();
         let (Some(lo), Some(hi)) = (on.first(), on.last()) else {
             continue;
         };
-        let _ = writeln!(
-            out,
-            "\nUncertainty budget, {axis} axis, at {} Hz and {} Hz: each source's contribution u_i(y) (k = 1)",
-            lo.freq_hz, hi.freq_hz
+        let lo_s = format!("magnitude at {} Hz (ppm)", lo.freq_hz);
+        let lo_p = format!("phase at {} Hz (urad)", lo.freq_hz);
+        let hi_s = format!("magnitude at {} Hz (ppm)", hi.freq_hz);
+        let hi_p = format!("phase at {} Hz (urad)", hi.freq_hz);
+        let mut t = Table::new(
+            format!("Uncertainty budget, {axis} axis: each source's contribution u_i(y) (k = 1)"),
+            &["source", &lo_s, &lo_p, &hi_s, &hi_p],
         );
-        let _ = writeln!(
-            out,
-            "{:<48} | {:>12} {:>12} | {:>12} {:>12}",
-            "source", "|S| (ppm)", "phase (urad)", "|S| (ppm)", "phase (urad)"
-        );
-        for (i, (g, _, _)) in lo.contributions.iter().enumerate() {
-            let (_, a, pa) = lo.contributions[i];
+        t.breaks = vec![1, 3];
+        let mut row = |name: &str, a: f64, pa: f64, b: f64, pb: f64| {
+            t.row(vec![
+                name.to_string(),
+                format!("{:.2}", a * 1e6),
+                format!("{:.3}", pa * 1e6),
+                format!("{:.2}", b * 1e6),
+                format!("{:.3}", pb * 1e6),
+            ]);
+        };
+        for (i, (g, a, pa)) in lo.contributions.iter().enumerate() {
             let (_, b, pb) = hi.contributions[i];
-            if a == 0.0 && b == 0.0 && pa == 0.0 && pb == 0.0 {
+            if *a == 0.0 && b == 0.0 && *pa == 0.0 && pb == 0.0 {
                 continue;
             }
-            let _ = writeln!(
-                out,
-                "{:<48} | {:>12.2} {:>12.3} | {:>12.2} {:>12.3}",
-                g.label(),
-                a * 1e6,
-                pa * 1e6,
-                b * 1e6,
-                pb * 1e6
-            );
+            row(g.label(), *a, *pa, b, pb);
         }
         let combined = |r: &CalibrationRow| {
             (
@@ -278,36 +300,44 @@ fn budget_tables(rows: &[CalibrationRow]) -> String {
             )
         };
         let ((a, pa), (b, pb)) = (combined(lo), combined(hi));
-        let _ = writeln!(
-            out,
-            "{:<48} | {:>12.2} {:>12.3} | {:>12.2} {:>12.3}\n{:<48} | {:>12.2} {:>12.3} | {:>12.2} {:>12.3}",
-            "combined standard uncertainty u_c",
-            a * 1e6,
-            pa * 1e6,
-            b * 1e6,
-            pb * 1e6,
+        row("combined standard uncertainty u_c", a, pa, b, pb);
+        row(
             "expanded uncertainty U (k = 2)",
-            2e6 * a,
-            2e6 * pa,
-            2e6 * b,
-            2e6 * pb
+            2.0 * a,
+            2.0 * pa,
+            2.0 * b,
+            2.0 * pb,
         );
+        tables.push(t);
     }
-    out
+    tables
 }
 
 /// The paper's Table 3 beside our uncertainty: per axis its mean over 0.5-5 Hz and its scatter,
 /// whether each of its points lies within our U of its own mean, which of our sources dominate at
 /// the band's ends, and for the sources that change with frequency (noise, tilt, frame, floor)
 /// how much larger each would have to be, alone, for its scatter to be the paper's.
-fn table3_comparison(rows: &[CalibrationRow]) -> String {
+fn table3_comparison(rows: &[CalibrationRow]) -> Vec<Block> {
     let paper = paper_table3();
     if paper.is_empty() || rows.is_empty() {
-        return String::new();
+        return Vec::new();
     }
-    let mut out = String::from(
-        "\nThe paper's Table 3 against our uncertainty: does its scatter about its own mean lie inside our U?\n",
+    let mut blocks = vec![Block::Text(
+        "The paper's Table 3 against our uncertainty: does its scatter about its own mean lie inside our U?"
+            .into(),
+    )];
+    let mut t = Table::new(
+        "",
+        &[
+            "axis",
+            "paper mean (mV/(m/s^2))",
+            "scatter s (%)",
+            "peak to peak (%)",
+            "our mean U, k = 2 (%)",
+            "its points within our U",
+        ],
     );
+    let mut notes = Vec::new();
     for axis in ["x", "y", "z"] {
         let i = axis_index(axis);
         let ours: Vec<&CalibrationRow> = rows.iter().filter(|r| r.axis == axis).collect();
@@ -337,13 +367,14 @@ fn table3_comparison(rows: &[CalibrationRow]) -> String {
             .map(|r| r.expanded_uncertainty_v_per_m_s2 / r.sensitivity_v_per_m_s2)
             .sum::<f64>()
             / ours.len() as f64;
-        let _ = writeln!(
-            out,
-            "{axis}: paper {mean:.3} mV/(m/s^2), scatter s = {:.3} % ({:.2} % peak to peak); our U (k = 2) {:.3} % on average; {inside} of {compared} of its points within our U of its mean",
-            100.0 * std / mean,
-            100.0 * (hi - lo) / mean,
-            100.0 * u_mean
-        );
+        t.row(vec![
+            axis.to_string(),
+            format!("{mean:.3}"),
+            format!("{:.3}", 100.0 * std / mean),
+            format!("{:.2}", 100.0 * (hi - lo) / mean),
+            format!("{:.3}", 100.0 * u_mean),
+            format!("{inside} of {compared}"),
+        ]);
         for r in [ours[0], ours[ours.len() - 1]] {
             let mut c = r.contributions.clone();
             c.sort_by(|a, b| b.1.total_cmp(&a.1));
@@ -353,7 +384,11 @@ fn table3_comparison(rows: &[CalibrationRow]) -> String {
                 .filter(|x| x.1 > 0.0)
                 .map(|(g, v, _)| format!("{} {:.1} ppm", g.label(), v * 1e6))
                 .collect();
-            let _ = writeln!(out, "   dominant at {} Hz: {}", r.freq_hz, top.join("; "));
+            notes.push(format!(
+                "{axis}, dominant at {} Hz: {}",
+                r.freq_hz,
+                top.join("; ")
+            ));
         }
         // A source that changes with frequency scatters the results; for each, the factor by
         // which its uncertainty (hence its effect) would have to grow, alone, for the scatter it
@@ -383,14 +418,15 @@ fn table3_comparison(rows: &[CalibrationRow]) -> String {
                 needs.push(format!("{}: none on this axis or rig", g.label()));
             }
         }
-        let _ = writeln!(
-            out,
-            "   to scatter by the paper's {:.3} %, alone: {}",
+        notes.push(format!(
+            "{axis}, to scatter by the paper's {:.3} %, alone: {}",
             100.0 * target,
             needs.join("; ")
-        );
+        ));
     }
-    out
+    blocks.push(Block::Table(t));
+    blocks.push(Block::List(notes));
+    blocks
 }
 
 /// A certificate of the calibration (ISO/IEC 17025, 7.8, as a calibration laboratory lays it
@@ -518,10 +554,11 @@ pub fn calibration_certificate(
             )
         }
     );
+    let budget: Vec<Block> = budget_tables(&rows).into_iter().map(Block::Table).collect();
     let _ = writeln!(
         out,
-        "## 6. Uncertainty budget\n\n```\n{}\n```\n",
-        budget_tables(&rows).trim()
+        "## 6. Uncertainty budget\n\n{}\n",
+        super::table::markdown(&budget)
     );
     if !figures.is_empty() {
         let _ = writeln!(out, "## 7. Figures\n\n{figures}");

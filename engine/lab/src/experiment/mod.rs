@@ -15,12 +15,13 @@ pub use certificate::{
 };
 pub mod table;
 pub use report::{
-    Agreement, METRIC_NAMES, PaperSeries, PaperTable2, ablation_report, is_figure_quantity,
-    paper_series, paper_table2_comparison, paper_table2_report, point_value, slider_quantity,
+    Agreement, CrossAxis, METRIC_NAMES, PaperSeries, PaperTable2, RENAMED_METRICS, ablation_report,
+    cross_axis_quantity, is_figure_quantity, paper_series, paper_table2_comparison,
+    paper_table2_report, point_value, slider_quantity,
 };
 /// The content hash the results and the dry-run gate (`crate::gate`) use.
 pub(crate) use results::fnv1a_hex;
-pub use results::{PointResult, Results, merge, read_results};
+pub use results::{PointResult, RESULTS_SCHEMA_VERSION, Results, merge, read_results};
 pub use runner::{Experiment, PointRunner, Progress, RecordSink, RunOptions, Shard};
 pub use spec::{
     ConditionsSpec, EXPERIMENT_SCHEMA_VERSION, FigureSpec, PaperData, Point, PointDecl, ReportSpec,

@@ -28,9 +28,9 @@ pub const METRIC_NAMES: &[&str] = &[
     "rms_error_max_m",
     "peak_error_mean_m",
     "rms_error_mean_m",
-    "harmonic_distortion",
+    "harmonic_distortion_ratio",
     "transverse_ratio",
-    "transverse_ratio_raw",
+    "raw_transverse_ratio",
     "sensitivity_v_per_m_s2",
     "sensitivity_phase_rad",
     "sensitivity_expanded_uncertainty_v_per_m_s2",
@@ -93,17 +93,87 @@ const RATIOS: [(&str, &str, &str, bool); 2] = [
     ),
 ];
 
-/// What a figure may plot of a point: a metric, a slider's own figure ([`slider_quantity`]), or
-/// a ratio of metrics (`sensitivity_deviation_relative`,
-/// `sensitivity_expanded_uncertainty_relative`).
+/// Which of a cross-axis term's figures ([`cross_axis_quantity`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CrossAxis {
+    /// `cross_axis_<c>_ratio`: |S_cj| / |S_jj| as measured, j the excited axis.
+    Measured,
+    /// `true_cross_axis_<c>_ratio`: the configured sensor's.
+    True,
+    /// `cross_axis_<c>_expanded_uncertainty_ratio`: the measured term's U (k = 2) over |S_jj|.
+    ExpandedUncertainty,
+}
+
+/// The 3x3 matrix's cross-axis terms as a figure plots them: channel `c`'s sensitivity to the
+/// excited axis over the excited axis's own (the cross-axis sensitivity ratio of a datasheet),
+/// from the column each excitation gives. The channel's index and which figure; the excited axis
+/// is the point's `motion.axis`, so an experiment plotting these sweeps it.
+pub fn cross_axis_quantity(name: &str) -> Option<(usize, CrossAxis)> {
+    let (which, rest) = match name.strip_prefix("true_") {
+        Some(r) => (CrossAxis::True, r),
+        None => (CrossAxis::Measured, name),
+    };
+    let rest = rest.strip_prefix("cross_axis_")?;
+    let (c, tail) = rest.split_once('_')?;
+    let which = match (which, tail) {
+        (w, "ratio") => w,
+        (CrossAxis::Measured, "expanded_uncertainty_ratio") => CrossAxis::ExpandedUncertainty,
+        _ => return None,
+    };
+    Some((["x", "y", "z"].iter().position(|a| *a == c)?, which))
+}
+
+/// The cross-axis figure `which` of channel `c` at point `p`; none for the excited axis's own
+/// channel or without the columns.
+fn cross_axis_value(p: &super::PointResult, c: usize, which: CrossAxis) -> Option<f64> {
+    const AXES: [&str; 3] = ["x", "y", "z"];
+    let main = p.values.get("motion.axis")?.as_str()?;
+    let main = AXES.iter().position(|a| *a == main)?;
+    if main == c {
+        return None;
+    }
+    let prefix = if which == CrossAxis::True {
+        "true_"
+    } else {
+        ""
+    };
+    let term = |axis: &str| {
+        let re = p
+            .metrics
+            .get(&format!("{prefix}column_{axis}_re_v_per_m_s2"))?;
+        let im = p
+            .metrics
+            .get(&format!("{prefix}column_{axis}_im_v_per_m_s2"))?;
+        Some(re.hypot(*im))
+    };
+    let diagonal = term(AXES[main])?;
+    match which {
+        CrossAxis::Measured | CrossAxis::True => Some(term(AXES[c])? / diagonal),
+        CrossAxis::ExpandedUncertainty => p
+            .metrics
+            .get(&format!(
+                "column_{}_expanded_uncertainty_v_per_m_s2",
+                AXES[c]
+            ))
+            .map(|u| u / diagonal),
+    }
+}
+
+/// What a figure may plot of a point: a metric, a slider's own figure ([`slider_quantity`]), a
+/// ratio of metrics (`sensitivity_deviation_relative`,
+/// `sensitivity_expanded_uncertainty_relative`) or a cross-axis term ([`cross_axis_quantity`]).
 pub fn is_figure_quantity(name: &str) -> bool {
     is_metric_name(name)
         || slider_quantity(name).is_some()
         || RATIOS.iter().any(|(n, ..)| *n == name)
+        || cross_axis_quantity(name).is_some()
 }
 
 /// The value `name` ([`is_figure_quantity`]) of point `p`, if it has one.
 pub fn point_value(p: &super::PointResult, name: &str) -> Option<f64> {
+    if let Some((c, which)) = cross_axis_quantity(name) {
+        return cross_axis_value(p, c, which);
+    }
     match slider_quantity(name) {
         Some((i, peak)) => p
             .sliders
@@ -195,6 +265,12 @@ pub fn paper_series(which: super::spec::PaperData) -> Vec<PaperSeries> {
     }
 }
 
+/// The metric names of earlier results schemas and the names they have now.
+pub const RENAMED_METRICS: [(&str, &str); 2] = [
+    ("harmonic_distortion", "harmonic_distortion_ratio"),
+    ("transverse_ratio_raw", "raw_transverse_ratio"),
+];
+
 pub fn is_metric_name(name: &str) -> bool {
     METRIC_NAMES.iter().any(|m| {
         if let Some((head, tail)) = m.split_once("<c>") {
@@ -216,8 +292,8 @@ pub fn is_metric_name(name: &str) -> bool {
 ///   `rms_error_mean_m`: the mean over the six sliders;
 /// - for a translation: `transverse_ratio` (eq. 29 of the platform's motion: the accelerometer's
 ///   channels at the excitation frequency by sine fit, decoupled through the sensor's nominal
-///   sensitivity matrix), `transverse_ratio_raw` (each channel over its own diagonal, the sensor's
-///   cross-axis sensitivity included), `harmonic_distortion` (eq. 30,
+///   sensitivity matrix), `raw_transverse_ratio` (each channel over its own diagonal, the sensor's
+///   cross-axis sensitivity included), `harmonic_distortion_ratio` (eq. 30,
 ///   from the interferometer), `sensitivity_v_per_m_s2` and `sensitivity_phase_rad` (ISO 16063-11
 ///   method 3 on the main channel), `true_sensitivity_v_per_m_s2` and `true_phase_rad` (the
 ///   configured sensor through its own frequency response), and the column of the sensitivity matrix
@@ -266,11 +342,11 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord, trials: usize) -> BTree
     let sens = spec.rig.instruments.accelerometer.sensitivity_mv_per_m_s2;
     let channel = |c: usize| -> Vec<f64> { sig.voltage_v[c][range.clone()].to_vec() };
     if let Ok(hd) = harmonic_distortion_of_acceleration(t, &d, f) {
-        m.insert("harmonic_distortion".into(), hd);
+        m.insert("harmonic_distortion_ratio".into(), hd);
     }
     // Transverse ratio of the platform's motion: the channels' phasors decoupled through the
     // sensor's nominal sensitivity matrix (a = S^-1 u), so the sensor's own cross-axis sensitivity
-    // does not count as platform motion; `transverse_ratio_raw` takes each channel over its own
+    // does not count as platform motion; `raw_transverse_ratio` takes each channel over its own
     // diagonal, as a plain reading of eq. (29) off the three outputs would.
     let u: Option<Vec<Complex<f64>>> = (0..3).map(|c| phasor(t, &channel(c), f).ok()).collect();
     if let Some(u) = u {
@@ -285,7 +361,7 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord, trials: usize) -> BTree
         }
         let raw = |c: usize| u[c].norm() / (sens[c][c] * 1e-3);
         m.insert(
-            "transverse_ratio_raw".into(),
+            "raw_transverse_ratio".into(),
             transverse_ratio(raw(main), raw(i1), raw(i2)),
         );
     }
@@ -654,7 +730,7 @@ fn variant_label(values: &BTreeMap<String, serde_json::Value>) -> String {
 /// and alone on the drawing (its effect: E_only - E_drawing). The drawing's own error under the same
 /// servo is the servo's part. Effects of different imperfections need not add up: a static offset
 /// and an inertial error add as vectors over a cycle, not as numbers.
-pub fn ablation_report(results: &Results) -> String {
+pub fn ablation_report(results: &Results) -> Vec<Block> {
     let mut controllers: Vec<String> = Vec::new();
     let mut variants: Vec<String> = Vec::new();
     let mut table: BTreeMap<(String, String), f64> = BTreeMap::new();
@@ -675,15 +751,11 @@ pub fn ablation_report(results: &Results) -> String {
         table.insert((c.to_string(), v), *e);
     }
     let get = |c: &str, v: &str| table.get(&(c.to_string(), v.to_string())).copied();
-    let mut out = String::from(
-        "Mean RMS following error over the sliders (um), and what each imperfection changes in it
-",
-    );
+    let mut summary = Vec::new();
     for c in &controllers {
         if let (Some(all), Some(d)) = (get(c, "all imperfections"), get(c, "the drawing")) {
-            out.push_str(&format!(
-                "  {c}: {:.1} um on the machine as built, {:.1} um on the drawing (the servo's own part, {:.0} %); the imperfections add {:.1} um
-",
+            summary.push(format!(
+                "{c}: {:.1} um on the machine as built, {:.1} um on the drawing (the servo's own part, {:.0} %); the imperfections add {:.1} um",
                 all * 1e6,
                 d * 1e6,
                 d / all * 100.0,
@@ -691,16 +763,24 @@ pub fn ablation_report(results: &Results) -> String {
             ));
         }
     }
-    out.push_str(&format!("{:<36}", "machine"));
+    let mut header = vec!["machine".to_string()];
     for c in &controllers {
-        out.push_str(&format!(" | {c:>22} {:>12}", "effect (um)"));
+        header.push(format!("{c} (um)"));
+        header.push("effect (um)".to_string());
     }
-    out.push('\n');
+    let mut t = Table {
+        title:
+            "Mean RMS following error over the sliders, and what each imperfection changes in it"
+                .into(),
+        header,
+        rows: Vec::new(),
+        breaks: (0..controllers.len()).map(|i| 1 + 2 * i).collect(),
+    };
     for v in &variants {
-        out.push_str(&format!("{v:<36}"));
+        let mut cells = vec![v.clone()];
         for c in &controllers {
             let Some(e) = get(c, v) else {
-                out.push_str(&format!(" | {:>22} {:>12}", "-", "-"));
+                cells.extend(["-".to_string(), "-".to_string()]);
                 continue;
             };
             let effect = if v.starts_with("without") {
@@ -710,10 +790,15 @@ pub fn ablation_report(results: &Results) -> String {
             } else {
                 None
             };
-            let effect = effect.map(|x| format!("{x:+.1}")).unwrap_or_default();
-            out.push_str(&format!(" | {:>22.3} {effect:>12}", e * 1e6));
+            cells.push(format!("{:.3}", e * 1e6));
+            cells.push(effect.map_or_else(|| "-".to_string(), |x| format!("{x:+.1}")));
         }
-        out.push('\n');
+        t.row(cells);
     }
-    out
+    let mut blocks = Vec::new();
+    if !summary.is_empty() {
+        blocks.push(Block::List(summary));
+    }
+    blocks.push(Block::Table(t));
+    blocks
 }

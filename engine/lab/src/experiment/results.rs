@@ -9,7 +9,9 @@ use super::ExperimentError;
 use crate::record::{SliderSummary, write_atomic};
 
 /// Version of `results.json`'s layout (README: "Experiment results").
-pub const RESULTS_SCHEMA_VERSION: u32 = 1;
+/// 2: the dimensionless metrics end in `_ratio` (`harmonic_distortion_ratio`,
+/// `raw_transverse_ratio`; schema 1 wrote `harmonic_distortion` and `transverse_ratio_raw`).
+pub const RESULTS_SCHEMA_VERSION: u32 = 2;
 
 /// One point's outcome.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -24,7 +26,7 @@ pub struct PointResult {
     pub window_s: [f64; 2],
     /// Following error and currents per slider over the window.
     pub sliders: Vec<SliderSummary>,
-    /// Scalar metrics by name (SI or a fraction; the name carries the unit).
+    /// Scalar metrics by name (SI or a fraction; the name carries the unit, `_ratio` or `_relative` for a fraction).
     pub metrics: BTreeMap<String, f64>,
 }
 
@@ -68,6 +70,21 @@ fn output_error(path: &Path, problem: impl std::fmt::Display) -> ExperimentError
 pub fn read_results(path: &Path) -> Result<Results, ExperimentError> {
     let text = sim_model::files::read_bounded(path, sim_model::files::MAX_RECORD_BYTES)
         .map_err(|e| output_error(path, e))?;
+    // The version first, so that an older file is named as such rather than failing on a field.
+    #[derive(Deserialize)]
+    struct Version {
+        schema_version: u32,
+    }
+    let version: Version = serde_json::from_str(&text).map_err(|e| output_error(path, e))?;
+    if version.schema_version != RESULTS_SCHEMA_VERSION {
+        return Err(output_error(
+            path,
+            format!(
+                "expected results of schema {RESULTS_SCHEMA_VERSION}, found schema {}; run the experiment again with this sim (schema 2 renamed harmonic_distortion to harmonic_distortion_ratio and transverse_ratio_raw to raw_transverse_ratio)",
+                version.schema_version
+            ),
+        ));
+    }
     serde_json::from_str(&text).map_err(|e| output_error(path, e))
 }
 

@@ -713,13 +713,40 @@ fn check_figures(
             }
         };
         let metric = |name: &str, m: &str| {
-            if report::is_figure_quantity(m) {
+            // `<c>` stands for each channel: one series per channel that has the quantity.
+            let each: Vec<String> = if m.contains("<c>") {
+                ["x", "y", "z"]
+                    .iter()
+                    .map(|c| m.replace("<c>", c))
+                    .collect()
+            } else {
+                vec![m.to_string()]
+            };
+            if each
+                .iter()
+                .any(|q| report::cross_axis_quantity(q).is_some())
+                && !keys.contains("motion.axis")
+            {
+                return Err(field(
+                    name,
+                    format!(
+                        "`{m}` is a cross-axis term relative to the excited axis, so the points must sweep `motion.axis`; the swept keys are: {known}"
+                    ),
+                ));
+            }
+            if each.iter().all(|q| report::is_figure_quantity(q)) {
                 Ok(())
+            } else if let Some((_, now)) = report::RENAMED_METRICS.iter().find(|(old, _)| *old == m)
+            {
+                Err(field(
+                    name,
+                    format!("the metric `{m}` is called `{now}` since results schema 2"),
+                ))
             } else {
                 Err(field(
                     name,
                     format!(
-                        "expected a metric name ({}) or a slider's peak_error_<i>_m or rms_error_<i>_m, found `{m}`",
+                        "expected a metric name ({}), a slider's peak_error_<i>_m or rms_error_<i>_m, or a cross-axis term cross_axis_<c>_ratio, found `{m}`",
                         METRIC_NAMES.join(", ")
                     ),
                 ))
@@ -728,6 +755,12 @@ fn check_figures(
         match f.kind.as_str() {
             "bars" => {
                 key("x", &f.x)?;
+                if f.y.contains("<c>") {
+                    return Err(field(
+                        "y",
+                        "only a \"metric\" figure draws a series per channel (`<c>`)".into(),
+                    ));
+                }
                 metric("y", &f.y)?;
             }
             "metric" => {

@@ -161,7 +161,8 @@ pub struct FigureSpec {
     /// metric: the swept key on the x axis, e.g. "motion.amplitude_mm".
     #[serde(default)]
     pub x: String,
-    /// metric: a metric name of results.json (e.g. "transverse_ratio"); series: "following_error"
+    /// metric: a figure quantity ([`super::is_figure_quantity`], e.g. "transverse_ratio"; `<c>` for
+    /// one series per channel, e.g. "cross_axis_<c>_ratio"); series: "following_error"
     /// or "command".
     pub y: String,
     /// Keys whose values split the points into series; the controller's label by default.

@@ -17,6 +17,8 @@ pub struct Table {
 pub enum Block {
     /// A paragraph (one or more lines).
     Text(String),
+    /// Items, one line each (a bulleted list in Markdown, indented in the text view).
+    List(Vec<String>),
     Table(Table),
 }
 
@@ -142,6 +144,11 @@ pub fn text(blocks: &[Block]) -> String {
         .iter()
         .map(|b| match b {
             Block::Text(t) => t.trim_end().to_string(),
+            Block::List(items) => items
+                .iter()
+                .map(|i| format!("  {i}"))
+                .collect::<Vec<_>>()
+                .join("\n"),
             Block::Table(t) => t.text().trim_end().to_string(),
         })
         .collect::<Vec<_>>()
@@ -156,6 +163,11 @@ pub fn markdown(blocks: &[Block]) -> String {
         .map(|b| match b {
             Block::Text(t) if t.lines().count() > 1 => format!("```text\n{}\n```", t.trim_end()),
             Block::Text(t) => t.trim_end().to_string(),
+            Block::List(items) => items
+                .iter()
+                .map(|i| format!("- {}", i.replace('\n', " ")))
+                .collect::<Vec<_>>()
+                .join("\n"),
             Block::Table(t) => t.markdown().trim_end().to_string(),
         })
         .collect::<Vec<_>>()
@@ -183,5 +195,8 @@ mod tests {
         let blocks = [Block::Text("one line".into()), Block::Table(t)];
         assert!(markdown(&blocks).starts_with("one line\n\n**Peak error**"));
         assert!(text(&blocks).starts_with("one line\n\nPeak error\n"));
+        let list = [Block::List(vec!["x: 1".into(), "y: 2".into()])];
+        assert_eq!(markdown(&list), "- x: 1\n- y: 2");
+        assert_eq!(text(&list), "  x: 1\n  y: 2");
     }
 }
