@@ -126,6 +126,10 @@ impl Figure {
     }
 }
 
+/// A log axis spanning fewer decades than this labels every mark (1 to 9 times a power of
+/// ten), not only 1, 2 and 5: over 2-5 Hz those would be two labels.
+const NARROW_LOG_DECADES: f64 = 1.0;
+
 /// Marks of a log10 axis: every 1..9 times a power of ten inside the range (the data are already
 /// log10 of the value); the step sizes rank them decade > 2 and 5 > the rest.
 fn log_marks(input: GridInput) -> Vec<GridMark> {
@@ -148,6 +152,8 @@ fn log_marks(input: GridInput) -> Vec<GridMark> {
         }
         return marks;
     }
+    // Within a decade or little more (2 to 5 Hz) every mark has room for its label.
+    let narrow = hi - lo < NARROW_LOG_DECADES;
     let mut decade = lo.floor() as i32 - 1;
     while f64::from(decade) <= hi {
         for k in 1..10 {
@@ -160,6 +166,7 @@ fn log_marks(input: GridInput) -> Vec<GridMark> {
                     step_size: match k {
                         1 => 1.0,
                         2 | 5 => 0.3,
+                        _ if narrow => 0.3,
                         _ => 0.1,
                     },
                 });
@@ -493,7 +500,13 @@ fn log_label(m: GridMark, range: &std::ops::RangeInclusive<f64>) -> String {
     let v = 10f64.powf(m.value);
     let lead = v / 10f64.powf(m.value.floor());
     let powers = axis_in_powers(10f64.powf(*range.start()), 10f64.powf(*range.end()), true);
-    if [1.0, 2.0, 5.0].iter().any(|k| (lead - k).abs() < 1e-6) {
+    let narrow = range.end() - range.start() < NARROW_LOG_DECADES;
+    let labelled: &[f64] = if narrow {
+        &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]
+    } else {
+        &[1.0, 2.0, 5.0]
+    };
+    if labelled.iter().any(|k| (lead - k).abs() < 1e-6) {
         tick_label_as(v, powers)
     } else {
         String::new()
@@ -723,6 +736,25 @@ mod tests {
             .find(|m| m.value.abs() < 1e-12)
             .map(|m| m.step_size);
         assert_eq!(one, Some(1.0));
+    }
+
+    /// Within a decade (2 to 5 Hz) every mark is labelled; over one (0.5 to 5 Hz) only 1, 2
+    /// and 5 times a power of ten, so that labels keep their room.
+    #[test]
+    fn a_narrow_log_axis_labels_every_mark() {
+        let label = |lo: f64, hi: f64| -> Vec<String> {
+            let bounds = (lo.log10(), hi.log10());
+            log_marks(GridInput {
+                bounds,
+                base_step_size: 0.01,
+            })
+            .into_iter()
+            .map(|m| log_label(m, &(bounds.0..=bounds.1)))
+            .filter(|l| !l.is_empty())
+            .collect()
+        };
+        assert_eq!(label(1.9, 5.2), ["2", "3", "4", "5"]);
+        assert_eq!(label(0.45, 5.2), ["0.5", "1", "2", "5"]);
     }
 
     #[test]
