@@ -22,6 +22,6 @@ pub mod run;
 
 pub use backend::{Backend, BackendError, BackendState, ChainLimits, Lifecycle};
 pub use command::{Command, ControlError, Controller, Observation};
-pub use model_errors::ModelErrors;
+pub use model_errors::{Body, ModelErrors, ModelErrorsError};
 pub use params::{Param, ParamError, Params};
 pub use plan::{Plan, Reference};

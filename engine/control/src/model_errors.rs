@@ -3,6 +3,37 @@
 
 use sim_model::{MassProperties, Platform};
 
+/// The kinds of body a model's mass error applies to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Body {
+    Plate,
+    Payload,
+    Leg,
+    Slider,
+}
+
+impl Body {
+    pub fn name(self) -> &'static str {
+        match self {
+            Body::Plate => "plate",
+            Body::Payload => "payload",
+            Body::Leg => "leg",
+            Body::Slider => "slider",
+        }
+    }
+}
+
+/// A mass error a model cannot have.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "{} mass error: expected a relative error above -1 (e.g. -0.2 for 20 % light), found {found}",
+    body.name()
+)]
+pub struct ModelErrorsError {
+    pub body: Body,
+    pub found: f64,
+}
+
 /// Relative mass errors of the controller's model, per kind of body. Inertia tensors scale with their
 /// mass (same shape, other density); centres of mass stay.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -28,18 +59,23 @@ impl ModelErrors {
         }
     }
 
-    /// `true` model with these errors applied. A factor 1 + error must stay positive.
-    pub fn apply(&self, truth: &Platform) -> Result<Platform, String> {
-        for (name, e) in [
-            ("plate", self.plate),
-            ("payload", self.payload),
-            ("leg", self.leg),
-            ("slider", self.slider),
+    /// Whether `error` is a relative mass error a model can have: finite and above -1 (a
+    /// factor 1 + error that stays positive).
+    pub fn is_valid(error: f64) -> bool {
+        error.is_finite() && error > -1.0
+    }
+
+    /// `true` model with these errors applied. A factor 1 + error must stay positive; the error
+    /// names the first body whose error does not.
+    pub fn apply(&self, truth: &Platform) -> Result<Platform, ModelErrorsError> {
+        for (body, e) in [
+            (Body::Plate, self.plate),
+            (Body::Payload, self.payload),
+            (Body::Leg, self.leg),
+            (Body::Slider, self.slider),
         ] {
-            if !(e.is_finite() && e > -1.0) {
-                return Err(format!(
-                    "{name} mass error: expected a relative error above -1 (e.g. -0.2 for 20 % light), found {e}"
-                ));
+            if !ModelErrors::is_valid(e) {
+                return Err(ModelErrorsError { body, found: e });
             }
         }
         let scale = |m: &MassProperties, e: f64| MassProperties {
@@ -77,5 +113,12 @@ mod tests {
         let f1 = static_forces(&heavy, &p.home).expect("statics");
         assert!((f1 - f0 * 1.2).amax() < 1e-12 * f0.amax().max(1.0));
         assert!(ModelErrors::uniform(-1.0).apply(&p).is_err());
+        let light_payload = ModelErrors {
+            payload: -1.5,
+            ..ModelErrors::default()
+        };
+        let e = light_payload.apply(&p).expect_err("a negative mass");
+        assert_eq!(e.body, Body::Payload);
+        assert!(e.to_string().starts_with("payload mass error"), "{e}");
     }
 }

@@ -9,7 +9,6 @@ use sim_model::{KinematicsError, Platform};
 use std::f64::consts::PI;
 
 use crate::command::{Command, ControlError, Controller, Observation};
-use crate::model_errors::ModelErrors;
 use crate::params::{ParamError, Params};
 use crate::plan::Plan;
 
@@ -43,7 +42,7 @@ fn param_error(reason: ParamError) -> ControlError {
 impl ComputedTorque {
     pub fn new(params: &Params, plan: &Plan) -> Result<ComputedTorque, ControlError> {
         let n = |k: &str| params.number(k).map_err(param_error);
-        let model = super::model_with(NAME, ModelErrors::uniform(n("model_mass_error")?), plan)?;
+        let model = super::model_with_mass_error(NAME, n("model_mass_error")?, plan)?;
         let start = plan.at(0.0).map_err(|reason| ControlError::Model {
             controller: NAME.into(),
             reason,

@@ -90,7 +90,9 @@ impl ModelFeedforward {
             reason,
         };
         let number = |n| params.number(n).map_err(param_error);
-        let (a, b) = (number("model_mass_error")?, number("model_payload_error")?);
+        let a = super::check_mass_error(name, "model_mass_error", number("model_mass_error")?)?;
+        let b =
+            super::check_mass_error(name, "model_payload_error", number("model_payload_error")?)?;
         let mut errors = ModelErrors::uniform(a);
         errors.payload = (1.0 + a) * (1.0 + b) - 1.0;
         let model = super::model_with(name, errors, plan)?;

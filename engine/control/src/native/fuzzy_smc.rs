@@ -8,7 +8,6 @@ use std::f64::consts::PI;
 
 use crate::command::{Command, ControlError, Controller, Observation};
 use crate::fuzzy::FuzzyTable;
-use crate::model_errors::ModelErrors;
 use crate::params::{Param, ParamError, Params};
 use crate::plan::Plan;
 
@@ -72,7 +71,7 @@ impl FuzzySmc {
                 }));
             }
         };
-        let model = super::model_with(NAME, ModelErrors::uniform(n("model_mass_error")?), plan)?;
+        let model = super::model_with_mass_error(NAME, n("model_mass_error")?, plan)?;
         Ok(FuzzySmc {
             p: [
                 n("lambda_per_s")?,

@@ -28,16 +28,47 @@ fn model_with(
     errors: ModelErrors,
     plan: &Plan,
 ) -> Result<Platform, ControlError> {
+    // The controllers check their mass-error parameters first ([`check_mass_error`]): what
+    // fails here is a body the parameters do not name, e.g. a payload error that a mass error
+    // and a payload error combine to.
     errors
         .apply(&plan.platform)
-        .map_err(|found| ControlError::Param {
+        .map_err(|e| ControlError::Param {
             controller: controller.into(),
             reason: ParamError::WrongKind {
-                name: "model_mass_error".into(),
+                name: format!("the model's {} mass", e.body.name()),
                 expected: "a relative error above -1",
-                found,
+                found: e.found.to_string(),
             },
         })
+}
+
+/// The controller's model with one relative error on every body's mass, its parameter
+/// `model_mass_error` checked first.
+fn model_with_mass_error(
+    controller: &str,
+    error: f64,
+    plan: &Plan,
+) -> Result<Platform, ControlError> {
+    let error = check_mass_error(controller, "model_mass_error", error)?;
+    model_with(controller, ModelErrors::uniform(error), plan)
+}
+
+/// Parameter `name` (a relative mass error of the controller's model), refused by its own name
+/// unless it is above -1.
+fn check_mass_error(controller: &str, name: &str, value: f64) -> Result<f64, ControlError> {
+    if ModelErrors::is_valid(value) {
+        Ok(value)
+    } else {
+        Err(ControlError::Param {
+            controller: controller.into(),
+            reason: ParamError::WrongKind {
+                name: name.into(),
+                expected: "a relative error above -1 (e.g. -0.2 for a model 20 % light)",
+                found: value.to_string(),
+            },
+        })
+    }
 }
 
 /// Names of the native controllers, as `native:<name>` on the command line.
@@ -71,4 +102,42 @@ pub fn build(
         "pmac" => Some(Box::new(Pmac::new(params, plan, dt_s)?)),
         _ => None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim_model::{Axis, Motion};
+
+    /// A model mass error below -1 is refused by the parameter that carries it, for every
+    /// controller with a model: the payload's by model_payload_error, not by the mass error.
+    #[test]
+    fn a_mass_error_below_minus_one_is_named_by_its_parameter() {
+        let p = Platform::default_platform().expect("platform");
+        let m = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
+        let plan = Plan::new(p, m, 0.0);
+        for (controller, name) in [
+            ("feedforward", "model_payload_error"),
+            ("feedforward", "model_mass_error"),
+            ("pmac", "model_payload_error"),
+            ("fuzzy_smc", "model_mass_error"),
+            ("computed_torque", "model_mass_error"),
+        ] {
+            let mut params = defaults(controller).expect("a native controller");
+            let mut set = vec![format!("{name}=-1.5")];
+            if controller == "pmac" {
+                // Its model exists only with its feedforward on.
+                set.push("feedforward=paper".into());
+            }
+            params.apply(&set).expect("a number is a number");
+            let e = match build(controller, &params, &plan, 0.5e-3) {
+                Ok(_) => panic!("{controller} {name}: accepted"),
+                Err(e) => e.to_string(),
+            };
+            assert!(
+                e.contains(&format!("parameter `{name}`")) && e.contains("-1.5"),
+                "{controller}: {e}"
+            );
+        }
+    }
 }
