@@ -26,7 +26,6 @@ fn pid_params() {
         kaff_n_s2_per_m: 0.0,
         integral_limit_n: 50.0,
         velocity_filter_hz: 0.0,
-        force_limit_n: 108.75,
     }
 }
 
@@ -73,7 +72,7 @@ fn pid_force(obs, p) {
     let integral = clamp(this.integral_m_s + e * obs.dt_s, -i_max, i_max);
     let force = rest + integral * p.ki_n_per_m_s;
     for k in 0..6 {
-        if abs(force[k]) > p.force_limit_n && force[k] * e[k] > 0.0 {
+        if abs(force[k]) > obs.force_limit_n && force[k] * e[k] > 0.0 {
             integral[k] = this.integral_m_s[k];
             force[k] = rest[k] + integral[k] * p.ki_n_per_m_s;
         }

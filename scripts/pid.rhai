@@ -6,7 +6,9 @@
 // estimate (m/s). As on a Turbo PMAC, the derivative acts on the measured velocity and the velocity
 // feedforward on the commanded one: kvff = kd makes it a derivative of the error. Anti-windup: the
 // integral is clamped so that |ki I| <= integral_limit_n, and frozen while the output is beyond the
-// drive's force limit in the direction the error pushes it. scripts/README.md explains the tuning.
+// drive chain's force limit (obs.force_limit_n: the DAC's full scale on the paper's analogue chain,
+// the peak current on EtherCAT) in the direction the error pushes it. scripts/README.md explains
+// the tuning.
 
 /// Parameter defaults; override any with `--set name=value`.
 fn params() {
@@ -25,7 +27,6 @@ fn params() {
         kaff_n_s2_per_m: 0.0,
         integral_limit_n: 50.0,
         velocity_filter_hz: 0.0, // extra low-pass on the velocity estimate; 0 = off
-        force_limit_n: 108.75,   // the drive's analogue full scale
     }
 }
 
@@ -50,8 +51,8 @@ fn step(obs, p) {
     let integral = clamp(this.integral_m_s + e * obs.dt_s, -i_max, i_max);
     let force = rest + integral * p.ki_n_per_m_s;
     for k in 0..6 {
-        // Anti-windup: past the drive's limit, keep the old integral on that slider.
-        if abs(force[k]) > p.force_limit_n && force[k] * e[k] > 0.0 {
+        // Anti-windup: past the chain's limit, keep the old integral on that slider.
+        if abs(force[k]) > obs.force_limit_n && force[k] * e[k] > 0.0 {
             integral[k] = this.integral_m_s[k];
             force[k] = rest[k] + integral[k] * p.ki_n_per_m_s;
         }

@@ -152,16 +152,20 @@ fn closed_loop(
     let plan = Arc::new(Plan::new(p.clone(), m.clone(), 0.0));
     let dt = PlantSettings::default().rapier.dt_s;
     let ticks = (seconds / dt).round().max(1.0) as usize;
+    // The platform's analogue chain, as the controller sees it on the simulated rig.
+    let (force_limit_n, force_step_n) =
+        sim_plant::drive::DriveConfig::from_platform(p).chain_limits();
+    let chain = sim_control::ChainLimits {
+        force_limit_n,
+        force_step_n,
+    };
     let observations: Vec<Observation> = (0..ticks.min(5000))
         .map(|k| {
             let reference = plan.at(k as f64 * dt)?;
             Ok(Observation {
                 time_s: k as f64 * dt,
                 dt_s: dt,
-                chain: sim_control::ChainLimits {
-                    force_limit_n: 108.75,
-                    force_step_n: 108.75 / 32768.0,
-                },
+                chain,
                 q_m: reference.q_m,
                 q_dot_m_per_s: reference.q_dot_m_per_s,
                 reference,

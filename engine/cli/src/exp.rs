@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use sim_lab::experiment::{
-    Block, Experiment, Progress, Results, RunOptions, Shard, Table, calibration_report, describe,
-    merge, paper_table2_report, parse_value, read_results, values_match,
+    Block, Experiment, Progress, ReportKind, Results, RunOptions, Shard, Table, calibration_report,
+    describe, merge, paper_table2_report, parse_value, read_results, values_match,
 };
 
 /// Runs an experiment: every point checked first, then run in parallel; results.json, summary.csv
@@ -187,7 +187,7 @@ pub fn run(args: Args) -> Result<()> {
             bar.inc(1);
             // Without a terminal (CI, Slurm, nohup) the bar draws nothing: one plain line per
             // finished point instead, so a log shows the run advancing.
-            if bar.is_hidden() && result.status == "completed" {
+            if bar.is_hidden() && result.status.is_completed() {
                 eprintln!(
                     "point {} done ({}/{}, {:.1} s): {}",
                     result.index,
@@ -197,7 +197,7 @@ pub fn run(args: Args) -> Result<()> {
                     describe(&result.values)
                 );
             }
-            if result.status != "completed" {
+            if !result.status.is_completed() {
                 let line = format!(
                     "point {} failed: {}",
                     result.index,
@@ -244,7 +244,7 @@ pub fn run(args: Args) -> Result<()> {
                 .insert(p.index, record.clone());
         }
         if !on_rig
-            && record.summary.status == "completed"
+            && record.summary.status.is_completed()
             && crate::hardware::write_point_gate(spec, &p.controller.script, record, &args.rig.gate)
                 .map_err(|e| e.to_string())?
                 .is_some()
@@ -312,7 +312,11 @@ pub fn run(args: Args) -> Result<()> {
     }
     std::fs::write(out.join("report.md"), md)
         .with_context(|| format!("writing {}", out.join("report.md").display()))?;
-    if let Some(report) = exp.base.report.as_ref().filter(|r| r.kind == "calibration")
+    if let Some(report) = exp
+        .base
+        .report
+        .as_ref()
+        .filter(|r| r.kind == ReportKind::Calibration)
         && let Some(first) = exp.points.first()
     {
         let spec = exp.run_spec(first)?;
@@ -346,7 +350,7 @@ pub fn run(args: Args) -> Result<()> {
     let failed: Vec<_> = results
         .points
         .iter()
-        .filter(|p| p.status != "completed")
+        .filter(|p| !p.status.is_completed())
         .collect();
     if !failed.is_empty() {
         bail!(
@@ -456,9 +460,9 @@ fn report(exp: &Experiment, r: &Results) -> Vec<Block> {
     let mut blocks = vec![Block::Table(points)];
     // The kind is checked when the experiment loads.
     if let Some(spec) = &exp.base.report {
-        if spec.kind == "calibration" {
+        if spec.kind == ReportKind::Calibration {
             blocks.extend(calibration_report(r, spec));
-        } else if spec.kind == "ablation" {
+        } else if spec.kind == ReportKind::Ablation {
             blocks.extend(sim_lab::experiment::ablation_report(r));
         } else {
             blocks.extend(paper_table2_report(r, spec));

@@ -10,7 +10,7 @@ use sim_figures::{
     slug,
 };
 use sim_lab::RunRecord;
-use sim_lab::experiment::{Experiment, FigureSpec, Point, Results, describe};
+use sim_lab::experiment::{Experiment, FigureKind, FigureSpec, Point, Results, describe};
 
 /// What became of the figures.
 #[derive(Debug, Default)]
@@ -85,7 +85,7 @@ pub fn experiment_figures(
     let figures = specs
         .iter()
         .filter_map(|spec| match SeriesKind::parse(&spec.y) {
-            Some(kind) if spec.kind == "series" => {
+            Some(kind) if spec.kind == FigureKind::Series => {
                 let runs: Vec<(String, &RunRecord)> = results
                     .points
                     .iter()
@@ -105,7 +105,7 @@ pub fn experiment_figures(
                     series_figure(&spec.title, &subtitle, kind, &runs)
                 })
             }
-            _ if spec.kind == "bars" => Some(bar_figure(spec, results)),
+            _ if spec.kind == FigureKind::Bars => Some(bar_figure(spec, results)),
             _ => Some(metric_figure(spec, results)),
         }
         .filter(Figure::has_data)
@@ -126,7 +126,7 @@ pub fn wants_record(exp: &Experiment, p: &Point) -> bool {
     exp.base
         .figures
         .iter()
-        .any(|f| f.kind == "series" && f.selects(&p.values))
+        .any(|f| f.kind == FigureKind::Series && f.selects(&p.values))
 }
 
 /// The records kept for series figures, by point index.
@@ -142,7 +142,7 @@ pub fn run_figures(record: &RunRecord) -> Vec<Figure> {
         s.backend.name,
         s.motion.label,
         s.servo_period_s * 1e3,
-        if s.status == "completed" {
+        if s.status.is_completed() {
             String::new()
         } else {
             format!("; FAILED: {}", s.error.clone().unwrap_or_default())

@@ -385,6 +385,9 @@ fn armed_record(
     segment_cfg: &sim_ethercat::SegmentConfig,
     faults: &[TimedFault],
 ) -> Result<RunRecord> {
+    // EtherCAT drives take the command as a number: no DAC, no analogue full scale (the
+    // emulated segment's rig and the record say so too).
+    let spec = &spec.with_command_input(sim_plant::drive::CommandInput::Fieldbus);
     // Everything slow (checks, the controller's compilation) before the bring-up: the drives'
     // watchdog expects cyclic frames within a few periods of OP.
     let prepared = sim_lab::Prepared::new(spec, period_s)?;
@@ -401,7 +404,7 @@ fn armed_record(
             &plan.start_pose(),
             &nalgebra::Vector6::zeros(),
         )?;
-        let ring = sim_ethercat::EmulatedRing::new(sim_lab::emulated::RigPlant(rig), scaling);
+        let ring = sim_ethercat::EmulatedRing::new(sim_lab::emulated::RigPlant::new(rig), scaling);
         say!("EtherCAT segment: six AKDs emulated at the frame level on the simulated rig");
         for f in faults.iter().filter(|f| f.at_s.is_none()) {
             f.apply(&mut ring.lock());

@@ -141,12 +141,14 @@ impl<P: ProcessImage> Backend for DriveBackend<P> {
         self.cfg.period_s
     }
 
-    /// Per mille of the rated current: the step is one per mille, the limit the i16 range of the
-    /// torque objects (the drives' own current limits act beyond it).
+    /// Per mille of the rated current: the step is one per mille, the limit the drive's peak
+    /// current (0x6073), or the i16 range of the torque objects if that is lower.
     fn chain_limits(&self) -> sim_control::ChainLimits {
-        let step = self.cfg.scaling.n_per_per_mille();
+        let s = &self.cfg.scaling;
+        let step = s.n_per_per_mille();
         sim_control::ChainLimits {
-            force_limit_n: step * f64::from(i16::MAX),
+            force_limit_n: (step * f64::from(i16::MAX))
+                .min(s.peak_current_a * s.force_constant_n_per_a),
             force_step_n: step,
         }
     }

@@ -9,6 +9,9 @@ pub struct Scaling {
     pub force_constant_n_per_a: f64,
     /// The current 1000 per mille stands for (A): the rated (continuous) current, object 0x6075.
     pub rated_current_a: f64,
+    /// The current the drive limits at (A): the lower of the drive's and the motor's peak
+    /// ratings, object 0x6073 (max current). A command beyond it is not followed.
+    pub peak_current_a: f64,
     /// Length of one encoder count (m).
     pub m_per_count: f64,
     /// Velocity unit of 0x606C (m/s per count/s): counts per second here.
@@ -56,6 +59,7 @@ mod tests {
         Scaling {
             force_constant_n_per_a: 75.0,
             rated_current_a: 2.0,
+            peak_current_a: 6.0,
             m_per_count: 1e-7,
             m_per_s_per_unit: 1e-7,
         }

@@ -73,7 +73,7 @@ fn wire_and_image(name: &str) -> (f64, f64) {
     let b = run(name, &mut via_image, &p, ticks).expect("through the process image");
     assert!(via_image.trips.is_empty(), "{name}");
     let scaling = akd_scaling(&p.platform, 1e-7);
-    let ring = EmulatedRing::new(RigPlant(rig(&p)), scaling);
+    let ring = EmulatedRing::new(RigPlant::new(rig(&p)), scaling);
     let mut cfg = SegmentConfig::new("emulated", PERIOD_S);
     cfg.watchdog_s = 0.2;
     cfg.frame_timeout_s = 20e-3;

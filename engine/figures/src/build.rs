@@ -189,9 +189,9 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
         .iter()
         .filter(|p| spec.selects(&p.values))
         .collect();
-    let failed = selected.iter().filter(|p| p.status != "completed").count();
+    let failed = selected.iter().filter(|p| !p.status.is_completed()).count();
     let mut panels: Vec<(String, Vec<&PointResult>)> = Vec::new();
-    for p in selected.iter().filter(|p| p.status == "completed") {
+    for p in selected.iter().filter(|p| p.status.is_completed()) {
         let title = match &spec.panel {
             Some(k) => p
                 .values
@@ -408,14 +408,14 @@ pub fn bar_figure(spec: &FigureSpec, results: &Results) -> Figure {
         .iter()
         .filter(|p| spec.selects(&p.values))
         .collect();
-    let failed = selected.iter().filter(|p| p.status != "completed").count();
+    let failed = selected.iter().filter(|p| !p.status.is_completed()).count();
     let mut categories: Vec<String> = Vec::new();
     let mut colors = Colors::default();
     let mut series: Vec<Series> = Vec::new();
     // A point without a value of x is not in this figure.
     for p in selected
         .iter()
-        .filter(|p| p.status == "completed" && p.values.contains_key(&spec.x))
+        .filter(|p| p.status.is_completed() && p.values.contains_key(&spec.x))
     {
         let category = p.values.get(&spec.x).map(value_text).unwrap_or_default();
         let x = match categories.iter().position(|c| *c == category) {
@@ -561,7 +561,7 @@ fn current_limit_lines(runs: &[(String, &RunRecord)]) -> Vec<Series> {
     let s = &first.summary;
     let (t0, t1) = (s.window_s[0] - s.hold_s, s.window_s[1] - s.hold_s);
     let l = s.current_limits_a;
-    let instantaneous = l.command_full_scale.min(l.peak);
+    let instantaneous = l.command_full_scale.map_or(l.peak, |f| f.min(l.peak));
     let mut limits = vec![(
         format!("limit: {} A", crate::figure::tick_label(instantaneous)),
         instantaneous,
@@ -812,7 +812,7 @@ pub fn default_figure_spec(results: &Results) -> Option<FigureSpec> {
         .find(|k| !k.ends_with("cycles"))
         .map(|k| (*k).clone())?;
     Some(FigureSpec {
-        kind: "metric".into(),
+        kind: sim_lab::experiment::FigureKind::Metric,
         title: format!("RMS following error against {}", key_axis(&x).0),
         x: x.clone(),
         y: "rms_error_max_m".into(),
@@ -855,7 +855,7 @@ mod tests {
             ]
             .into_iter()
             .collect(),
-            status: "completed".into(),
+            status: sim_lab::RunStatus::Completed,
             error: None,
             window_s: [0.0, 1.0],
             sliders: Vec::new(),
@@ -971,7 +971,7 @@ mod tests {
     #[test]
     fn failed_points_are_left_out_and_counted() {
         let mut bad = point(1, "PID", 20.0, 0.0);
-        bad.status = "failed".into();
+        bad.status = sim_lab::RunStatus::Failed;
         bad.metrics.clear();
         let r = results(vec![point(0, "PID", 10.0, 1e-6), bad]);
         let spec = default_figure_spec(&r).expect("a numeric key");

@@ -19,7 +19,7 @@ fn record() -> String {
     let mut spec = exp.run_spec(&exp.points[0]).expect("its point");
     spec.controller = ControllerChoice::parse("native:pid").expect("native pid");
     let r = run_motion(&spec).expect("the run");
-    assert_eq!(r.summary.status, "completed");
+    assert_eq!(r.summary.status, sim_lab::RunStatus::Completed);
     r.csv()
 }
 

@@ -57,7 +57,14 @@ fn closed_loop(c: &mut Criterion) {
 /// The controller alone on a moving observation (built beforehand, so only the law is timed): what
 /// one tick of each law costs.
 fn controller_cost(c: &mut Criterion) {
-    let (_, plan) = setup();
+    let (p, plan) = setup();
+    // The default platform's analogue chain, as the controller sees it on the simulated rig.
+    let (force_limit_n, force_step_n) =
+        sim_plant::drive::DriveConfig::from_platform(&p).chain_limits();
+    let chain = sim_control::ChainLimits {
+        force_limit_n,
+        force_step_n,
+    };
     let observations: Vec<Observation> = (0..5000)
         .map(|k| {
             let t = k as f64 * 0.4e-3;
@@ -65,10 +72,7 @@ fn controller_cost(c: &mut Criterion) {
             Observation {
                 time_s: t,
                 dt_s: 0.4e-3,
-                chain: sim_control::ChainLimits {
-                    force_limit_n: 108.75,
-                    force_step_n: 108.75 / 32768.0,
-                },
+                chain,
                 q_m: reference.q_m + Vector6::repeat(1e-5),
                 q_dot_m_per_s: reference.q_dot_m_per_s,
                 reference,

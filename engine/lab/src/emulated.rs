@@ -7,8 +7,17 @@ use sim_drive::{AdapterConfig, DriveBackend, EmulatedPlant, EmulatedSegment, Sca
 use sim_model::Platform;
 use sim_plant::Rig;
 
-/// The rig as the emulated drives' plant: their forces in, its encoders out.
+/// The rig as the emulated drives' plant: their forces in, its encoders out. Build it with
+/// [`RigPlant::new`], which puts the rig's drives on the fieldbus chain.
 pub struct RigPlant(pub Rig);
+
+impl RigPlant {
+    /// `rig` behind EtherCAT drives: its drives take the command as a number (per mille of the
+    /// rated current), without the analogue chain's DAC, full scale and offset.
+    pub fn new(rig: Rig) -> RigPlant {
+        RigPlant(rig.with_command_input(sim_plant::drive::CommandInput::Fieldbus))
+    }
+}
 
 impl EmulatedPlant for RigPlant {
     fn step(&mut self, forces_n: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), String> {
@@ -26,7 +35,8 @@ impl EmulatedPlant for RigPlant {
 }
 
 /// The AKD scaling of a platform: 1000 per mille = the lower of the drive's and the motor's
-/// continuous current, the motor's force constant, 0.1 um encoder counts and counts per second.
+/// continuous current, the peak current the lower of their peak ratings, the motor's force
+/// constant, 0.1 um encoder counts and counts per second.
 pub fn akd_scaling(p: &Platform, m_per_count: f64) -> Scaling {
     let a = &p.actuation;
     Scaling {
@@ -34,6 +44,7 @@ pub fn akd_scaling(p: &Platform, m_per_count: f64) -> Scaling {
         rated_current_a: a
             .drive_current_continuous_a
             .min(a.motor_current_continuous_a),
+        peak_current_a: a.drive_current_peak_a.min(a.motor_current_peak_a),
         m_per_count,
         m_per_s_per_unit: m_per_count,
     }
@@ -48,7 +59,7 @@ pub fn emulated_drives(
     let period_s = rig.dt_s();
     let scaling = akd_scaling(p, m_per_count);
     DriveBackend::new(
-        EmulatedSegment::new(RigPlant(rig), scaling),
+        EmulatedSegment::new(RigPlant::new(rig), scaling),
         AdapterConfig {
             scaling,
             period_s,

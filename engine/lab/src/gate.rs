@@ -325,7 +325,7 @@ pub fn gate_record(g: &GateInputs, record: &RunRecord) -> GateRecord {
     }
     let reason = match &record.summary.error {
         Some(e) => Some(format!("the run stopped: {e}")),
-        None if record.summary.status != "completed" => {
+        None if !record.summary.status.is_completed() => {
             Some(format!("the run ended {}", record.summary.status))
         }
         None if !over.is_empty() => Some(over.join("; ")),

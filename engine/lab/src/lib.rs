@@ -22,5 +22,5 @@ pub mod schema;
 
 pub use backend::SimBackend;
 pub use choice::ControllerChoice;
-pub use record::{RunRecord, Sample, Seen, SliderSummary, Summary};
+pub use record::{RunRecord, RunStatus, Sample, Seen, SliderSummary, Summary};
 pub use run::{BackendChoice, LabError, Prepared, RunSpec, run_motion, run_on_backend};

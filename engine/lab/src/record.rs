@@ -169,8 +169,7 @@ pub struct Summary {
     pub duration_s: f64,
     /// Ticks run under control (not counting a ramp-down).
     pub ticks: usize,
-    /// "completed" or "failed".
-    pub status: String,
+    pub status: RunStatus,
     pub error: Option<String>,
     /// The window the figures cover: the motion, after the hold (s).
     pub window_s: [f64; 2],
@@ -179,11 +178,50 @@ pub struct Summary {
     pub current_limits_a: CurrentLimits,
 }
 
+/// How a run or an experiment's point ended: written `"completed"` or `"failed"`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    /// The motion ran to its end.
+    Completed,
+    /// It stopped early (a script error, a trip, a plant failure): the record holds it up to
+    /// then, its error says why.
+    Failed,
+}
+
+impl RunStatus {
+    pub fn is_completed(self) -> bool {
+        self == RunStatus::Completed
+    }
+
+    pub fn is_failed(self) -> bool {
+        self == RunStatus::Failed
+    }
+
+    /// As records write it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RunStatus::Completed => "completed",
+            RunStatus::Failed => "failed",
+        }
+    }
+}
+
+impl std::fmt::Display for RunStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// A drive chain's current limits (A): where `current_limit_ticks` count from.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct CurrentLimits {
-    /// The command chain's full scale: the DAC's +-full-scale volts times the drive's A/V.
-    pub command_full_scale: f64,
+    /// How the command reached the drives: `analogue` (the paper's DAC and +-10 V input) or
+    /// `fieldbus` (EtherCAT cyclic synchronous torque, per mille of the rated current).
+    pub command_input: sim_plant::drive::CommandInput,
+    /// The command chain's full scale: the DAC's +-full-scale volts times the drive's A/V; none
+    /// (null) on a fieldbus, whose number range lies far beyond the peak current.
+    pub command_full_scale: Option<f64>,
     /// The lower of the motor's and the drive's peak current.
     pub peak: f64,
     /// The continuous rating the I^2 t fold-back drops to.

@@ -7,6 +7,7 @@ use sim_control::{ControlError, Param, Plan};
 use sim_drive::{Limits, Supervisor};
 use sim_model::motion::check_motion;
 use sim_model::{Motion, MotionError, Platform};
+use sim_plant::drive::CommandInput;
 use sim_plant::{Rig, RigConfig, RigError};
 use std::sync::Arc;
 
@@ -14,8 +15,8 @@ use crate::backend::SimBackend;
 use crate::choice::ControllerChoice;
 use crate::emulated::emulated_drives;
 use crate::record::{
-    BackendSummary, CurrentLimits, MotionSummary, RunRecord, SUMMARY_SCHEMA_VERSION, Sample, Seen,
-    Summary, slider_figures,
+    BackendSummary, CurrentLimits, MotionSummary, RunRecord, RunStatus, SUMMARY_SCHEMA_VERSION,
+    Sample, Seen, Summary, slider_figures,
 };
 
 /// Everything that defines one run.
@@ -55,6 +56,26 @@ pub const MAX_TICKS: usize = 2_500_000;
 pub const SERVO_PERIOD_RANGE_S: [f64; 2] = [1e-5, 1e-2];
 
 impl RunSpec {
+    /// The spec on the drive chain its back end has: the emulated EtherCAT drives take their
+    /// command over the fieldbus (no DAC, no analogue full scale or offset), whatever the rig
+    /// says of the paper's analogue chain; the simulated rig keeps the rig's chain.
+    pub fn on_its_drive_chain(&self) -> std::borrow::Cow<'_, RunSpec> {
+        match self.backend {
+            BackendChoice::EmulatedDrives if self.rig.drive.input != CommandInput::Fieldbus => {
+                std::borrow::Cow::Owned(self.with_command_input(CommandInput::Fieldbus))
+            }
+            _ => std::borrow::Cow::Borrowed(self),
+        }
+    }
+
+    /// The spec with the rig's drives taking their command through `input`: `Fieldbus` for a
+    /// run on EtherCAT drives, real or emulated at the frame level.
+    pub fn with_command_input(&self, input: CommandInput) -> RunSpec {
+        let mut spec = self.clone();
+        spec.rig.drive.input = input;
+        spec
+    }
+
     /// The plan the controller follows: the motion after the hold, as the trajectory makes it.
     pub fn plan(&self) -> Plan {
         Plan::new(self.platform.clone(), self.motion.clone(), self.hold_s)
@@ -173,6 +194,7 @@ fn param_json(p: &Param) -> serde_json::Value {
 /// fails while running stops the run after a ramp-down; the record keeps every tick up to then and
 /// the summary says what failed and when.
 pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
+    let spec = &*spec.on_its_drive_chain();
     let dt = spec.rig.servo_period_s();
     let Prepared {
         params,
@@ -356,15 +378,16 @@ fn record(
         duration_s: spec.duration_s,
         ticks,
         status: if outcome.is_ok() {
-            "completed"
+            RunStatus::Completed
         } else {
-            "failed"
-        }
-        .into(),
+            RunStatus::Failed
+        },
         error: outcome.err().map(|e| e.to_string()),
         window_s: [spec.hold_s + spec.discard_s, spec.hold_s + spec.duration_s],
         current_limits_a: CurrentLimits {
-            command_full_scale: spec.rig.drive.analog_full_scale_v * spec.rig.drive.analog_a_per_v,
+            command_input: spec.rig.drive.input,
+            command_full_scale: Some(spec.rig.drive.command_full_scale_a())
+                .filter(|a| a.is_finite()),
             peak: spec.rig.drive.current_peak_a,
             continuous: spec.rig.drive.current_continuous_a,
         },

@@ -88,7 +88,12 @@ fn spec(
 
 fn run(spec: &RunSpec) -> RunRecord {
     let r = run_motion(spec).expect("the run starts");
-    assert_eq!(r.summary.status, "completed", "{:?}", r.summary.error);
+    assert_eq!(
+        r.summary.status,
+        sim_lab::RunStatus::Completed,
+        "{:?}",
+        r.summary.error
+    );
     r
 }
 

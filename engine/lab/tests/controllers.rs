@@ -40,7 +40,12 @@ fn paper_spec(controller: &str, amplitude_m: f64, duration_s: f64, set: &[&str])
 
 fn run(spec: &RunSpec) -> RunRecord {
     let r = run_motion(spec).expect("the run starts");
-    assert_eq!(r.summary.status, "completed", "{:?}", r.summary.error);
+    assert_eq!(
+        r.summary.status,
+        sim_lab::RunStatus::Completed,
+        "{:?}",
+        r.summary.error
+    );
     r
 }
 
@@ -154,8 +159,21 @@ fn observations(controller: &str, set: &[&str]) -> (Arc<Plan>, Vec<Observation>)
     observations_of(spec)
 }
 
-/// Observations from a closed-loop run of `spec`.
+/// Observations from a closed-loop run of `spec`, the drive chain's limits its rig's.
 fn observations_of(spec: RunSpec) -> (Arc<Plan>, Vec<Observation>) {
+    let (force_limit_n, force_step_n) = spec.rig.drive.chain_limits();
+    let chain = sim_control::ChainLimits {
+        force_limit_n,
+        force_step_n,
+    };
+    observations_on(spec, chain)
+}
+
+/// Observations from a closed-loop run of `spec`, as a chain of `chain`'s limits reports them.
+fn observations_on(
+    spec: RunSpec,
+    chain: sim_control::ChainLimits,
+) -> (Arc<Plan>, Vec<Observation>) {
     let record = run(&spec);
     let plan = Arc::new(spec.plan());
     // Rebuild each observation from the record; the previous command is the one recorded before.
@@ -166,10 +184,7 @@ fn observations_of(spec: RunSpec) -> (Arc<Plan>, Vec<Observation>) {
         obs.push(Observation {
             time_s: s.time_s,
             dt_s: 0.4e-3,
-            chain: sim_control::ChainLimits {
-                force_limit_n: 108.75,
-                force_step_n: 108.75 / 32768.0,
-            },
+            chain,
             q_m: s.q_m,
             q_dot_m_per_s: s.q_dot_m_per_s,
             reference,
@@ -228,17 +243,18 @@ fn assert_twins_on(
 #[test]
 fn pid_script_and_native_twin_agree() {
     assert_twins("pid", "native:pid", &[]);
-    // The filter and anti-windup branches: a filtered velocity and a force limit the gravity load
-    // and the motion cross.
-    let largest = assert_twins(
-        "pid",
-        "native:pid",
-        &[
-            "velocity_filter_hz=200",
-            "force_limit_n=9.6",
-            "integral_limit_n=12",
-        ],
-    );
+    // The filter and anti-windup branches: a filtered velocity, and a chain whose force limit
+    // (9.6 N) the gravity load and the motion cross.
+    let set = ["velocity_filter_hz=200", "integral_limit_n=12"];
+    let mut spec = paper_spec("native:pid", 0.04, 1.0, &set);
+    spec.hold_s = 0.2;
+    spec.rig.plant = PlantKind::Reduced;
+    let chain = sim_control::ChainLimits {
+        force_limit_n: 9.6,
+        force_step_n: 9.6 / 32768.0,
+    };
+    let (plan, obs) = observations_on(spec, chain);
+    let largest = assert_twins_on("pid", "native:pid", &set, &plan, &obs);
     assert!(
         largest > 9.6,
         "the anti-windup branch was not reached: {largest} N"
@@ -282,7 +298,7 @@ fn a_failing_script_stops_the_run_safely_and_keeps_the_record() {
     let mut spec = paper_spec("pid", 0.01, 1.0, &[]);
     spec.controller = ControllerChoice::parse(path.to_str().expect("utf-8")).expect("compiles");
     let r = run_motion(&spec).expect("the run starts");
-    assert_eq!(r.summary.status, "failed");
+    assert_eq!(r.summary.status, sim_lab::RunStatus::Failed);
     let error = r.summary.error.clone().expect("an error");
     assert!(
         error.contains("slider 2") && error.contains("t = 1.3000 s"),

@@ -133,7 +133,7 @@ fn the_adapter_checks_cycle_mode_and_that_drives_follow() {
     assert_eq!(b.lifecycle(), sim_control::Lifecycle::Active);
     // A cycle the drives do not accept, a drive without torque modes, a stuck statusword.
     let s = scaling(&p.platform);
-    let seg = || EmulatedSegment::new(RigPlant(rig(&p)), s);
+    let seg = || EmulatedSegment::new(RigPlant::new(rig(&p)), s);
     let mut bad = DriveBackend::new(
         seg(),
         AdapterConfig {
@@ -549,4 +549,21 @@ fn the_adapter_refuses_drives_without_a_watchdog() {
         Some(10)
     );
     b.configure().expect("with the watchdog");
+}
+
+/// Behind the emulated EtherCAT drives the rig's drive chain is the fieldbus one (no DAC): the
+/// controller reads the peak current's force limit (6 A x 75 N/A = 450 N) in steps of one per
+/// mille of the rated 2 A (0.15 N), and the rig itself limits at the same 450 N, not at the
+/// analogue chain's 108.75 N. The direct simulation keeps the paper's analogue chain.
+#[test]
+fn the_emulated_drives_run_the_rig_on_the_fieldbus_chain() {
+    let p = plan(0.01);
+    let drives = emulated(&p);
+    let limits = drives.chain_limits();
+    assert!((limits.force_limit_n - 450.0).abs() < 1e-9, "{limits:?}");
+    assert!((limits.force_step_n - 0.15).abs() < 1e-12, "{limits:?}");
+    let (limit_n, step_n) = drives.process_ref().plant.0.chain_limits();
+    assert!((limit_n - 450.0).abs() < 1e-9 && (step_n - 0.15).abs() < 1e-12);
+    let direct = SimBackend::new(rig(&p), "rapier").chain_limits();
+    assert!((direct.force_limit_n - 108.75).abs() < 1e-9, "{direct:?}");
 }

@@ -66,7 +66,7 @@ fn shards_merge_into_the_unsharded_results_and_resume_skips_finished_points() {
     let (whole, n) = run(&exp, &whole_dir, None, false, 2);
     assert_eq!(n, 4);
     assert!(
-        whole.points.iter().all(|p| p.status == "completed"),
+        whole.points.iter().all(|p| p.status.is_completed()),
         "{:?}",
         whole.points
     );
@@ -226,7 +226,7 @@ fn a_point_that_fails_while_running_is_recorded_and_the_rest_finish() {
     decl["controllers"][1] = json!({ "label": "early NaN", "script": early.display().to_string() });
     let exp = Experiment::from_declaration("small", decl, &[]).expect("valid");
     let (r, _) = run(&exp, &dir.join("out-early"), None, false, 2);
-    for p in r.points.iter().filter(|p| p.status == "failed") {
+    for p in r.points.iter().filter(|p| p.status.is_failed()) {
         assert!(p.sliders.is_empty(), "{:?}", p.sliders);
         assert!(
             !p.metrics.contains_key("peak_error_max_m")
@@ -235,7 +235,7 @@ fn a_point_that_fails_while_running_is_recorded_and_the_rest_finish() {
             p.metrics
         );
     }
-    assert_eq!(r.points.iter().filter(|p| p.status == "failed").count(), 2);
+    assert_eq!(r.points.iter().filter(|p| p.status.is_failed()).count(), 2);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -460,9 +460,11 @@ fn every_shipped_experiment_runs_shortened() {
         }
         for p in &r.points {
             assert_eq!(
-                p.status, "completed",
+                p.status,
+                sim_lab::RunStatus::Completed,
                 "{name} point {}: {:?}",
-                p.index, p.error
+                p.index,
+                p.error
             );
             assert!(
                 p.metrics.contains_key("transverse_ratio")

@@ -139,7 +139,8 @@ fn a_passed_simulation_opens_the_gate_and_nothing_else_does() {
     let spec = spec();
     let record = run_motion(&spec).expect("runs");
     assert_eq!(
-        record.summary.status, "completed",
+        record.summary.status,
+        sim_lab::RunStatus::Completed,
         "{:?}",
         record.summary.error
     );
@@ -188,7 +189,7 @@ fn a_passed_simulation_opens_the_gate_and_nothing_else_does() {
     }
     // A failed rerun of the same inputs overwrites the record and shuts the gate.
     let mut stopped = record.clone();
-    stopped.summary.status = "failed".into();
+    stopped.summary.status = sim_lab::RunStatus::Failed;
     stopped.summary.error = Some("stopped by hand".into());
     let rerun = gate_record(&inputs, &stopped);
     assert_eq!(rerun.hash, passed.hash);
@@ -213,7 +214,7 @@ fn a_run_that_stopped_fails_the_gate() {
     // A gain this low cannot hold the platform under gravity: it sags past 1 mm and trips.
     spec.overrides = vec!["kp_n_per_m=100".into(), "ki_n_per_m_s=0".into()];
     let record = run_motion(&spec).expect("runs");
-    assert_eq!(record.summary.status, "failed");
+    assert_eq!(record.summary.status, sim_lab::RunStatus::Failed);
     let gate = SpecGate::of(&spec, "native:pid").expect("gate");
     let r = gate_record(&gate.inputs(&spec), &record);
     assert_eq!(r.verdict, Verdict::Failed);
@@ -256,7 +257,12 @@ fn the_rig_loop_on_emulated_drives_is_the_simulated_run() {
         ))),
     );
     let r = sim_lab::run_on_backend(&spec, &mut b).expect("runs");
-    assert_eq!(r.summary.status, "completed", "{:?}", r.summary.error);
+    assert_eq!(
+        r.summary.status,
+        sim_lab::RunStatus::Completed,
+        "{:?}",
+        r.summary.error
+    );
     assert_eq!(r.summary.sliders, simulated.summary.sliders);
     assert_eq!(r.samples.len(), simulated.samples.len());
     // The same record: the same columns, the same commands; only the instruments (which a rig's
@@ -308,7 +314,7 @@ fn a_supervisor_trip_ramps_down_in_the_record_and_its_gate_record_reads_back() {
         spec.controller = ControllerChoice::parse(script.to_str().expect("utf-8")).expect("kick");
         spec.overrides = vec![format!("kick_at_s={kick_at_s}")];
         let record = run_motion(&spec).expect("runs");
-        assert_eq!(record.summary.status, "failed");
+        assert_eq!(record.summary.status, sim_lab::RunStatus::Failed);
         let error = record.summary.error.clone().expect("an error");
         assert!(
             error.contains("slider 3 deviates") && error.contains("from the model's force"),
@@ -362,7 +368,7 @@ fn a_record_without_samples_gives_a_gate_record_that_reads_back() {
     let spec = spec();
     let mut record = run_motion(&spec).expect("runs");
     record.samples.clear();
-    record.summary.status = "failed".into();
+    record.summary.status = sim_lab::RunStatus::Failed;
     record.summary.error = Some("stopped before its first tick".into());
     let gate = SpecGate::of(&spec, "native:pid").expect("gate inputs");
     let g = gate_record(&gate.inputs(&spec), &record);
@@ -398,7 +404,7 @@ fn a_gate_record_edited_by_hand_is_refused() {
     };
     // A failed run, its verdict edited.
     let mut stopped = record.clone();
-    stopped.summary.status = "failed".into();
+    stopped.summary.status = sim_lab::RunStatus::Failed;
     stopped.summary.error = Some("a trip".into());
     let failed = serde_json::to_string_pretty(&gate_record(&inputs, &stopped)).expect("json");
     refused(

@@ -148,7 +148,7 @@ fn summary_csv_quotes_what_needs_it_and_has_the_schema_s_columns() {
     let point = PointResult {
         index: 0,
         values,
-        status: "failed".into(),
+        status: sim_lab::RunStatus::Failed,
         error: Some("line 1, col 2: it broke\nsecond line".into()),
         window_s: record.summary.window_s,
         sliders: record.summary.sliders.clone(),

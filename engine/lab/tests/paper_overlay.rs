@@ -125,6 +125,13 @@ fn a_figure_that_declares_the_paper_for_another_quantity_is_refused() {
     write(r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "cross_axis_w_ratio" }"#);
     let e = refused("channel w");
     assert!(e.contains("cross_axis_<c>_ratio"), "{e}");
+    // A kind is one of a list, named with its field.
+    write(r#"#{ kind: "metrc", title: "t", x: "motion.amplitude_mm", y: "rms_error_1_m" }"#);
+    let e = refused("kind");
+    assert!(
+        e.contains("figures[0].kind") && e.contains("`metric`, `bars`, `series`"),
+        "{e}"
+    );
     // A metric of an earlier results schema is named with its new name.
     write(r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "harmonic_distortion" }"#);
     let e = refused("renamed");
@@ -148,7 +155,7 @@ fn a_figure_s_ratios_of_metrics_are_the_metrics_divided() {
     let p = PointResult {
         index: 0,
         values: Default::default(),
-        status: "completed".into(),
+        status: sim_lab::RunStatus::Completed,
         error: None,
         window_s: [0.0, 1.0],
         sliders: Vec::new(),

@@ -144,7 +144,7 @@ pub fn finish_recording(rec: rerun::RecordingStream, path: &Path) -> Result<(), 
 /// Logs a whole run under the entity path `root` (e.g. `run`, `points/p0003`): the static scene,
 /// the decimated 3D motion, the decimated time series, the summary and the events.
 ///
-/// A failed run (`summary.status == "failed"`) is logged like any other, every tick up to where it
+/// A failed run (`summary.status.is_failed()`) is logged like any other, every tick up to where it
 /// stopped (its ramp-down included), with an `ERROR` entry in `<root>/events` where the ramp-down
 /// began.
 pub fn log_run(

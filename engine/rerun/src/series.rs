@@ -175,7 +175,7 @@ pub(crate) fn log_events(
         TextLogLevel::INFO,
         format!("motion starts: {}", s.motion.label),
     )];
-    if s.status == "failed" {
+    if s.status.is_failed() {
         let failed_at_s = record
             .samples
             .iter()

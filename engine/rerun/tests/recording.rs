@@ -82,7 +82,12 @@ fn simulate(axis: Axis, amplitude: f64, duration_s: f64, hold_s: f64) -> (Platfo
         platform: platform.clone(),
     };
     let record = run_motion(&spec).expect("the run starts");
-    assert_eq!(record.summary.status, "completed", "{:?}", record.summary);
+    assert_eq!(
+        record.summary.status,
+        sim_lab::RunStatus::Completed,
+        "{:?}",
+        record.summary
+    );
     (platform, record)
 }
 
@@ -194,7 +199,7 @@ fn check_run(contents: &Contents, root: &str, record: &RunRecord, logged: &RunLo
     }
     assert_eq!(
         rows("events"),
-        1 + usize::from(record.summary.status == "failed")
+        1 + usize::from(record.summary.status.is_failed())
     );
     assert_eq!(rows("events"), logged.events);
 }
@@ -322,7 +327,7 @@ fn a_failed_run_keeps_its_samples_and_marks_the_failure() {
     for s in &mut failed.samples[700..] {
         s.phase = Phase::RampDown;
     }
-    failed.summary.status = "failed".into();
+    failed.summary.status = sim_lab::RunStatus::Failed;
     failed.summary.error = Some("controller error at t = 0.2800 s (test)".into());
     let dir = TempDir::new("failed");
     let path = dir.path("failed.rrd");

@@ -48,6 +48,32 @@ pub enum CurrentLimit {
     Continuous,
 }
 
+/// How the controller's force command reaches a drive's current loop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CommandInput {
+    /// The paper's chain: the motion controller's DAC (`dac_bits` over +-`analog_full_scale_v`)
+    /// into the drive's analogue input (`analog_a_per_v`), with the input's offset as built: on
+    /// the default platform 16-bit steps of 3.3 mN up to +-108.75 N.
+    #[default]
+    Analogue,
+    /// A fieldbus drive in cyclic synchronous torque (EtherCAT, CiA 402 object 0x6071): the
+    /// command arrives as a number in per mille of the rated (continuous) current, so there is no
+    /// DAC, no analogue full scale and no input offset; the drive's and motor's peak current
+    /// limit it. The per-mille rounding is the adapter's (sim_drive's scaling).
+    Fieldbus,
+}
+
+impl CommandInput {
+    /// The chain's name as records print it.
+    pub fn name(self) -> &'static str {
+        match self {
+            CommandInput::Analogue => "analogue (DAC, +-10 V)",
+            CommandInput::Fieldbus => "fieldbus (per mille of rated current)",
+        }
+    }
+}
+
 /// Parameters of one servo drive and its motor; SI units, defaults are the default platform's.
 ///
 /// Missing fields in TOML take the [`Default`] value. Prefer [`DriveConfig::from_platform`], which
@@ -77,6 +103,9 @@ pub struct DriveConfig {
     /// Servo periods between the controller's command and the current loop's reference. Default 1
     /// (one period of computation delay).
     pub delay_periods: usize,
+    /// How the command reaches the drive. Default `analogue`, the paper's chain; the emulated
+    /// EtherCAT drives run `fieldbus`.
+    pub input: CommandInput,
 }
 
 impl Default for DriveConfig {
@@ -92,6 +121,7 @@ impl Default for DriveConfig {
             current_peak_a: 6.0,
             thermal_time_constant_s: 10.0,
             delay_periods: 1,
+            input: CommandInput::Analogue,
         }
     }
 }
@@ -121,6 +151,30 @@ impl DriveConfig {
     /// Size of one DAC count expressed as force (N): one count x A/V x Kf.
     pub fn dac_step_n(&self) -> f64 {
         self.dac_step_v() * self.analog_a_per_v * self.force_constant_n_per_a
+    }
+
+    /// The largest force a command can ask for and one step of it (N), as the controller sees
+    /// the chain: analogue, the DAC's full scale or the peak current, whichever is lower, in DAC
+    /// counts; fieldbus, the peak current in steps of one per mille of the rated current.
+    pub fn chain_limits(&self) -> (f64, f64) {
+        let kf = self.force_constant_n_per_a;
+        let peak_n = self.current_peak_a * kf;
+        match self.input {
+            CommandInput::Analogue => {
+                let dac_n = self.analog_full_scale_v * self.analog_a_per_v * kf;
+                (dac_n.min(peak_n), self.dac_step_n())
+            }
+            CommandInput::Fieldbus => (peak_n, self.current_continuous_a / 1000.0 * kf),
+        }
+    }
+
+    /// The largest current a command can ask for (A) before the peak limit: the DAC's full scale
+    /// on the analogue chain; none (infinite) on a fieldbus, whose number range is far wider.
+    pub fn command_full_scale_a(&self) -> f64 {
+        match self.input {
+            CommandInput::Analogue => self.analog_full_scale_v * self.analog_a_per_v,
+            CommandInput::Fieldbus => f64::INFINITY,
+        }
     }
 
     /// Checks every field once; the error names the field and what is wrong.
@@ -281,6 +335,11 @@ impl Drive {
         &self.cfg
     }
 
+    /// The drive taking its command through `input` from now on (the rest of its state kept).
+    pub fn set_command_input(&mut self, input: CommandInput) {
+        self.cfg.input = input;
+    }
+
     /// Motor current at the end of the last period (A).
     pub fn current_a(&self) -> f64 {
         self.current_a
@@ -301,10 +360,19 @@ impl Drive {
     /// One servo period: the force command (N) in, the motor's force on the slider out.
     pub fn step(&mut self, force_command_n: f64) -> DriveOutput {
         let cfg = &self.cfg;
-        let (commanded_n, dac_saturated) = quantise_command(force_command_n, cfg);
-        // The drive's analogue input as built: scaled and offset (x 1 + 0 on a nominal chain).
-        let command_current_a = commanded_n / cfg.force_constant_n_per_a * self.chain.gain
-            + self.chain.offset_v * cfg.analog_a_per_v;
+        let (commanded_n, dac_saturated, offset_a) = match cfg.input {
+            CommandInput::Analogue => {
+                let (f, saturated) = quantise_command(force_command_n, cfg);
+                (f, saturated, self.chain.offset_v * cfg.analog_a_per_v)
+            }
+            // A number over the fieldbus: no converter, no analogue offset. NaN gives no current
+            // and is flagged, as on the DAC, so that it is not silent.
+            CommandInput::Fieldbus if force_command_n.is_nan() => (0.0, true, 0.0),
+            CommandInput::Fieldbus => (force_command_n, false, 0.0),
+        };
+        // The drive's input as built: scaled and offset (x 1 + 0 on a nominal chain).
+        let command_current_a =
+            commanded_n / cfg.force_constant_n_per_a * self.chain.gain + offset_a;
 
         // Computation delay: the loop sees the command of `delay_periods` periods ago.
         self.delay_line.push_back(command_current_a);
@@ -380,6 +448,45 @@ mod tests {
             assert!((below - k * step_n).abs() < ROUNDING, "k = {k}: {below}");
             assert!((above - below - step_n).abs() < ROUNDING, "k = {k}");
         }
+    }
+
+    /// The fieldbus chain has no DAC: 200 N (past the analogue full scale) arrives as 200 N,
+    /// unrounded, and only the peak current (6 A x 75 N/A = 450 N) limits; its limits for the
+    /// controller are the peak and one per mille of the rated 2 A (0.15 N). An input offset of
+    /// the chain as built is an analogue one and does not act.
+    #[test]
+    fn a_fieldbus_drive_takes_the_command_without_a_dac() {
+        let analogue = DriveConfig::default();
+        let fieldbus = DriveConfig {
+            input: CommandInput::Fieldbus,
+            ..DriveConfig::default()
+        };
+        assert!((analogue.chain_limits().0 - 108.75).abs() < ROUNDING);
+        let (limit, step) = fieldbus.chain_limits();
+        assert!((limit - 450.0).abs() < ROUNDING && (step - 0.15).abs() < ROUNDING);
+        assert!(analogue.command_full_scale_a().is_finite());
+        assert_eq!(fieldbus.command_full_scale_a(), f64::INFINITY);
+        let chain = CommandChain {
+            offset_v: 0.1,
+            ..CommandChain::nominal()
+        };
+        let mut drive = Drive::as_built(fieldbus.clone(), chain, 75.0, DT_S).expect("drive");
+        let mut out = drive.step(200.0 + 1e-4);
+        assert_eq!((out.limit, out.dac_saturated), (None, false));
+        assert!((out.command_current_a - (200.0 + 1e-4) / 75.0).abs() < ROUNDING);
+        for _ in 0..100 {
+            out = drive.step(200.0);
+        }
+        assert!((out.force_n - 200.0).abs() < 1e-9, "{}", out.force_n);
+        for _ in 0..100 {
+            out = drive.step(1000.0);
+        }
+        assert_eq!(out.limit, Some(CurrentLimit::Peak));
+        assert!((out.force_n - 450.0).abs() < 1e-6, "{}", out.force_n);
+        // NaN gives no current and is flagged, as on the DAC.
+        let mut drive = default_drive(fieldbus, DT_S);
+        let out = drive.step(f64::NAN);
+        assert!(out.dac_saturated && out.command_current_a == 0.0);
     }
 
     #[test]

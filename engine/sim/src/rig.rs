@@ -263,13 +263,19 @@ impl Rig {
         self.plant.dt_s()
     }
 
-    /// The force limit and step of the drive chain as the controller's nominal scaling sees it:
-    /// the DAC's full scale or the current limit, whichever is lower, and one DAC count (N).
+    /// The rig with every drive taking its command through `input`: [`CommandInput::Fieldbus`]
+    /// behind EtherCAT drives.
+    pub fn with_command_input(mut self, input: crate::drive::CommandInput) -> Rig {
+        for d in &mut self.drives {
+            d.set_command_input(input);
+        }
+        self
+    }
+
+    /// The force limit and step of the drive chain as the controller's nominal scaling sees it
+    /// ([`DriveConfig::chain_limits`]), N.
     pub fn chain_limits(&self) -> (f64, f64) {
-        let cfg = self.drives[0].config();
-        let dac_n = cfg.analog_full_scale_v * cfg.analog_a_per_v * cfg.force_constant_n_per_a;
-        let current_n = cfg.current_peak_a * cfg.force_constant_n_per_a;
-        (dac_n.min(current_n), cfg.dac_step_n())
+        self.drives[0].config().chain_limits()
     }
 
     /// Writes a controller's feedback and feedforward forces (N) for the next servo period: the

@@ -400,7 +400,7 @@ impl Viewer {
                         let text = format!(
                             "{:>4}  {}  {}",
                             p.index,
-                            if p.status == "completed" {
+                            if p.status.is_completed() {
                                 "ok    "
                             } else {
                                 "FAILED"

@@ -97,10 +97,10 @@ fn frames_run_before_and_during_a_run_and_the_platform_follows() {
 #[test]
 fn a_gain_changed_while_running_takes_effect_at_once_with_the_state_kept() {
     // Two identical runs (the same seed: bit for bit the same until the change); one gets its
-    // anti-windup force limit cut to 5 N, below the 9.5 N each slider needs to hold the platform,
-    // at t = 1 s: its integrator stops winding while the limit is exceeded. Over the same later
-    // window it must follow clearly worse (measured: 0.34 against 2.6 um), and its time goes on
-    // (no restart). (A softer kp shows little here: at 10 mm and 0.5 Hz the PID's velocity and
+    // integral limit cut to 5 N, below the 9.5 N each slider needs to hold the platform, at
+    // t = 1 s: its integrator can no longer carry the weight, and kp must (4.5 N / 2.27e5 N/m,
+    // about 20 um). Over the same later window it must follow clearly worse, and its time goes
+    // on (no restart). (A softer kp shows little here: at 10 mm and 0.5 Hz the PID's velocity and
     // acceleration feedforward terms carry the motion.)
     let mut same = viewer();
     same.setup.controller = "pid".into();
@@ -114,10 +114,10 @@ fn a_gain_changed_while_running_takes_effect_at_once_with_the_state_kept() {
     assert_eq!(history(&same), history(&soft), "identical until the change");
     let live = soft.live.as_mut().expect("running");
     assert!(matches!(
-        live.params.0.get("force_limit_n"),
+        live.params.0.get("integral_limit_n"),
         Some(Param::Number(_))
     ));
-    live.set_param("force_limit_n", Param::Number(5.0))
+    live.set_param("integral_limit_n", Param::Number(5.0))
         .expect("accepted");
     assert!(
         live.note.is_none(),
@@ -131,7 +131,7 @@ fn a_gain_changed_while_running_takes_effect_at_once_with_the_state_kept() {
     let (a, b) = (worst_error_um(&same, 0.5), worst_error_um(&soft, 0.5));
     assert!(
         b > 3.0 * a,
-        "force limit 5 N at t = 1 s: {a} um unchanged against {b} um"
+        "integral limit 5 N at t = 1 s: {a} um unchanged against {b} um"
     );
     // A wrong kind is refused with the parameter's name.
     let live = soft.live.as_mut().expect("running");

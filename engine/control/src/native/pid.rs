@@ -1,8 +1,9 @@
 //! A PMAC-style PID per slider, the paper's baseline servo (twin of `scripts/pid.rhai`).
 //!
 //! F = kp e + ki I - kd v_f + kvff q_dot_ref + kaff q_ddot_ref, with e = q_ref - q, I the integral
-//! of e (clamped so that |ki I| <= integral_limit_n, and frozen while the output is beyond
-//! force_limit_n in the direction e pushes it: anti-windup), v_f the encoder velocity estimate through
+//! of e (clamped so that |ki I| <= integral_limit_n, and frozen while the output is beyond the
+//! drive chain's force limit, `obs.chain.force_limit_n`, in the direction e pushes it:
+//! anti-windup), v_f the encoder velocity estimate through
 //! an optional first-order low-pass at velocity_filter_hz (0: off). As on a PMAC, the derivative acts
 //! on the measured velocity and the velocity feedforward on the commanded one; kvff = kd makes it a
 //! derivative of the error.
@@ -28,7 +29,6 @@ pub struct PidGains {
     pub kaff_n_s2_per_m: f64,
     pub integral_limit_n: f64,
     pub velocity_filter_hz: f64,
-    pub force_limit_n: f64,
 }
 
 /// Effective mass of one slider at home used for the default tuning (kg); see the module docs.
@@ -51,7 +51,6 @@ pub fn pid_defaults() -> Params {
         ("kaff_n_s2_per_m", 0.0),
         ("integral_limit_n", 50.0),
         ("velocity_filter_hz", 0.0),
-        ("force_limit_n", 108.75),
     ])
 }
 
@@ -65,7 +64,6 @@ impl PidGains {
             kaff_n_s2_per_m: p.number("kaff_n_s2_per_m")?,
             integral_limit_n: p.number("integral_limit_n")?,
             velocity_filter_hz: p.number("velocity_filter_hz")?,
-            force_limit_n: p.number("force_limit_n")?,
         })
     }
 }
@@ -114,8 +112,8 @@ impl Pid {
                 + g.kaff_n_s2_per_m * r.q_ddot_m_per_s2[k];
             let candidate = (self.integral_m_s[k] + e[k] * obs.dt_s).clamp(-i_max, i_max);
             let u = rest + g.ki_n_per_m_s * candidate;
-            // Anti-windup: while the output is past the drive's limit, integrate only back from it.
-            if u.abs() > g.force_limit_n && u * e[k] > 0.0 {
+            // Anti-windup: while the output is past the chain's limit, integrate only back from it.
+            if u.abs() > obs.chain.force_limit_n && u * e[k] > 0.0 {
                 force[k] = rest + g.ki_n_per_m_s * self.integral_m_s[k];
             } else {
                 self.integral_m_s[k] = candidate;

@@ -263,6 +263,7 @@ mod tests {
         let scaling = Scaling {
             force_constant_n_per_a: 75.0,
             rated_current_a: 2.0,
+            peak_current_a: 6.0,
             m_per_count: 1e-7,
             m_per_s_per_unit: 1e-7,
         };

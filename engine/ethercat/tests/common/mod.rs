@@ -48,6 +48,7 @@ pub fn scaling() -> Scaling {
     Scaling {
         force_constant_n_per_a: 75.0,
         rated_current_a: 2.0,
+        peak_current_a: 6.0,
         m_per_count: 1e-7,
         m_per_s_per_unit: 1e-7,
     }

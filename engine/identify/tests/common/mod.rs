@@ -97,7 +97,12 @@ pub fn excitation_spec(sets: &[&str], machine: MachineAsBuilt) -> RunSpec {
 /// The run's time series as `sim run --out` writes it.
 pub fn record_csv(spec: &RunSpec) -> String {
     let r = run_motion(spec).expect("the run starts");
-    assert_eq!(r.summary.status, "completed", "{:?}", r.summary.error);
+    assert_eq!(
+        r.summary.status,
+        sim_lab::RunStatus::Completed,
+        "{:?}",
+        r.summary.error
+    );
     r.csv()
 }
 

@@ -74,7 +74,7 @@ pub fn calibration_rows(results: &Results) -> Vec<CalibrationRow> {
     let mut rows: Vec<CalibrationRow> = results
         .points
         .iter()
-        .filter(|p| p.status == "completed")
+        .filter(|p| p.status.is_completed())
         .filter_map(|p| {
             let m = &p.metrics;
             let g = |k: &str| m.get(k).copied();

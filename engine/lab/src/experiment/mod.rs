@@ -24,8 +24,8 @@ pub(crate) use results::fnv1a_hex;
 pub use results::{PointResult, RESULTS_SCHEMA_VERSION, Results, merge, read_results};
 pub use runner::{Experiment, PointRunner, Progress, RecordSink, RunOptions, Shard};
 pub use spec::{
-    ConditionsSpec, EXPERIMENT_SCHEMA_VERSION, FigureSpec, PaperData, Point, PointDecl, ReportSpec,
-    describe, expand, parse_value, set_path, values_match,
+    ConditionsSpec, EXPERIMENT_SCHEMA_VERSION, FigureKind, FigureSpec, PaperData, Point, PointDecl,
+    ReportKind, ReportSpec, describe, expand, parse_value, set_path, values_match,
 };
 pub use table::{Block, Table};
 

@@ -317,7 +317,7 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord, trials: usize) -> BTree
     m.insert("rms_error_mean_m".into(), mean(|x| x.rms_error_m));
     let sine = &spec.motion.sines[0];
     // Distortion and transverse motion are defined for one sine on one translation.
-    if sine.axis.is_rotation() || spec.motion.sines.len() > 1 || s.status != "completed" {
+    if sine.axis.is_rotation() || spec.motion.sines.len() > 1 || !s.status.is_completed() {
         return m;
     }
     let window: Vec<_> = measured(&record.samples, s.window_s[0]).collect();
@@ -502,7 +502,7 @@ pub fn paper_table2() -> Vec<PaperTable2> {
 /// The point of controller `label` at amplitude `amp` (mm), if it completed.
 fn point_at<'a>(results: &'a Results, label: &str, amp: f64) -> Option<&'a super::PointResult> {
     results.points.iter().find(|p| {
-        p.status == "completed"
+        p.status.is_completed()
             && p.values.get("controller").and_then(|v| v.as_str()) == Some(label)
             && p.values
                 .get("motion.amplitude_mm")
@@ -734,7 +734,7 @@ pub fn ablation_report(results: &Results) -> Vec<Block> {
     let mut controllers: Vec<String> = Vec::new();
     let mut variants: Vec<String> = Vec::new();
     let mut table: BTreeMap<(String, String), f64> = BTreeMap::new();
-    for p in results.points.iter().filter(|p| p.status == "completed") {
+    for p in results.points.iter().filter(|p| p.status.is_completed()) {
         let Some(c) = p.values.get("controller").and_then(|v| v.as_str()) else {
             continue;
         };

@@ -19,8 +19,7 @@ pub struct PointResult {
     pub index: usize,
     /// The swept values that made the point, by dotted key; the controller's label under "controller".
     pub values: BTreeMap<String, Value>,
-    /// "completed" or "failed".
-    pub status: String,
+    pub status: crate::record::RunStatus,
     pub error: Option<String>,
     /// The window the figures cover (s of run time).
     pub window_s: [f64; 2],
@@ -140,7 +139,7 @@ impl Results {
                     None => String::new(),
                 });
             }
-            row.push(p.status.clone());
+            row.push(p.status.to_string());
             let per_slider = |f: &dyn Fn(&SliderSummary) -> String| -> Vec<String> {
                 (0..6)
                     .map(|i| p.sliders.get(i).map(f).unwrap_or_default())

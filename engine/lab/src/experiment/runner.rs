@@ -277,15 +277,6 @@ impl Experiment {
                 path: path.to_string(),
                 problem,
             };
-            if !["paper_table2", "calibration", "ablation"].contains(&r.kind.as_str()) {
-                return Err(field(
-                    "report.kind",
-                    format!(
-                        "expected \"paper_table2\", \"calibration\" or \"ablation\", found \"{}\"",
-                        r.kind
-                    ),
-                ));
-            }
             if let Some(n) = r.trials
                 && !(1..=MAX_TRIALS).contains(&n)
             {
@@ -308,7 +299,7 @@ impl Experiment {
                 }
             }
             let labels: Vec<&str> = base.controllers.iter().map(|c| c.label.as_str()).collect();
-            let named: Vec<&String> = if r.kind == "paper_table2" {
+            let named: Vec<&String> = if r.kind == super::spec::ReportKind::PaperTable2 {
                 let contrast = r
                     .contrast
                     .iter()
@@ -579,7 +570,7 @@ impl Experiment {
             kept = old
                 .points
                 .into_iter()
-                .filter(|p| p.status == "completed")
+                .filter(|p| p.status.is_completed())
                 .collect();
         }
         let selected: Vec<&Point> = self
@@ -645,7 +636,7 @@ impl Experiment {
         let failed = |e: String| PointResult {
             index: p.index,
             values: p.values.clone(),
-            status: "failed".into(),
+            status: crate::RunStatus::Failed,
             error: Some(e),
             window_s: [0.0, 0.0],
             sliders: Vec::new(),
@@ -674,7 +665,7 @@ impl Experiment {
         Ok(PointResult {
             index: p.index,
             values: p.values.clone(),
-            status: s.status.clone(),
+            status: s.status,
             error: s.error.clone(),
             window_s: s.window_s,
             sliders: s.sliders.clone(),
@@ -752,8 +743,9 @@ fn check_figures(
                 ))
             }
         };
-        match f.kind.as_str() {
-            "bars" => {
+        use super::spec::FigureKind;
+        match f.kind {
+            FigureKind::Bars => {
                 key("x", &f.x)?;
                 if f.y.contains("<c>") {
                     return Err(field(
@@ -763,7 +755,7 @@ fn check_figures(
                 }
                 metric("y", &f.y)?;
             }
-            "metric" => {
+            FigureKind::Metric => {
                 key("x", &f.x)?;
                 metric("y", &f.y)?;
                 for (name, m) in [("error", &f.error), ("reference", &f.reference)] {
@@ -790,7 +782,7 @@ fn check_figures(
                     }
                 }
             }
-            "series" => {
+            FigureKind::Series => {
                 const SERIES: [&str; 5] = [
                     "following_error",
                     "command",
@@ -805,19 +797,13 @@ fn check_figures(
                     ));
                 }
             }
-            other => {
-                return Err(field(
-                    "kind",
-                    format!("expected \"metric\", \"bars\" or \"series\", found \"{other}\""),
-                ));
-            }
         }
-        if f.paper.is_some() && f.kind != "metric" {
+        if f.paper.is_some() && f.kind != FigureKind::Metric {
             return Err(field(
                 "paper",
                 format!(
                     "only a \"metric\" figure draws the paper's numbers, not \"{}\"",
-                    f.kind
+                    f.kind.name()
                 ),
             ));
         }

@@ -83,14 +83,47 @@ pub enum TrajectoryKind {
     Spline1,
 }
 
+/// Which comparison a report prints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReportKind {
+    /// Peak and RMS following error beside the paper's Table 2 and Fig. 7.
+    PaperTable2,
+    /// Sensitivity per axis and frequency with its uncertainty, the 3x3 matrix, the configured
+    /// sensor's true values and the paper's Table 3 beside them.
+    Calibration,
+    /// Each imperfection's part in each controller's error.
+    Ablation,
+}
+
+/// What a figure draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FigureKind {
+    /// A metric of every point against a swept value, one line per series.
+    Metric,
+    /// A metric of every point as bars grouped by the values of `x`.
+    Bars,
+    /// The time series of the points `where` selects, per slider.
+    Series,
+}
+
+impl FigureKind {
+    /// As a declaration writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            FigureKind::Metric => "metric",
+            FigureKind::Bars => "bars",
+            FigureKind::Series => "series",
+        }
+    }
+}
+
 /// A named comparison printed after the run.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReportSpec {
-    /// "paper_table2": peak and RMS following error beside the paper's Table 2 and Fig. 7;
-    /// "calibration": sensitivity per axis and frequency with its uncertainty, the 3x3 matrix, the
-    /// configured sensor's true values and the paper's Table 3 beside them.
-    pub kind: String,
+    pub kind: ReportKind,
     /// The label of the baseline controller (paper_table2).
     #[serde(default)]
     pub baseline: String,
@@ -155,7 +188,7 @@ pub struct FigureSpec {
     /// imperfections switched off);
     /// "series": the time series of the points `where` selects, per slider ("following_error" or
     /// "command" as `y`).
-    pub kind: String,
+    pub kind: FigureKind,
     /// The figure's title; also names its file.
     pub title: String,
     /// metric: the swept key on the x axis, e.g. "motion.amplitude_mm".
