@@ -240,21 +240,3 @@ pub fn run_closed_loop<B: Backend, X>(
     backend.deactivate()?;
     Ok(steps)
 }
-
-/// Largest |x| of each slider over a set of samples; helper for summaries.
-pub fn peak_abs(samples: &[Vector6<f64>]) -> Vector6<f64> {
-    samples.iter().fold(Vector6::zeros(), |acc, s| {
-        acc.zip_map(s, |a, b| a.max(b.abs()))
-    })
-}
-
-/// Root mean square of each slider over a set of samples (eq. 28); zero for no samples.
-pub fn rms(samples: &[Vector6<f64>]) -> Vector6<f64> {
-    if samples.is_empty() {
-        return Vector6::zeros();
-    }
-    let sum = samples
-        .iter()
-        .fold(Vector6::zeros(), |acc, s| acc + s.component_mul(s));
-    (sum / samples.len() as f64).map(f64::sqrt)
-}

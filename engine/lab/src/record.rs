@@ -1,9 +1,10 @@
 //! What a run leaves behind: the time series, the summary (eq. 28's RMS and the peak following error
 //! per slider, current limit hits), and writing both to files.
 
+use crate::metrics::{peak_abs, rms};
 use nalgebra::Vector6;
 use serde::Serialize;
-use sim_control::run::{Phase, Tick, peak_abs, rms};
+use sim_control::run::{Phase, Tick};
 use std::io::Write;
 use std::path::Path;
 

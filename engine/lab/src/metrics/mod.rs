@@ -5,12 +5,14 @@
 
 mod fit;
 mod sensitivity;
+mod tracking;
 
 pub use fit::{HarmonicFit, SineFit, harmonic_fit, sine_fit, whole_periods};
 pub use sensitivity::{
     Sensitivity, expanded_uncertainty, harmonic_distortion_of_acceleration, iso16063_method3,
     phasor, reduction_percent, sensitivity_matrix, transverse_ratio,
 };
+pub use tracking::{peak_abs, rms};
 
 /// A metric that cannot be computed from the signals given.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
