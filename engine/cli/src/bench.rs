@@ -19,18 +19,6 @@ use std::sync::Arc;
 
 use crate::options::PlatformArgs;
 
-/// The controllers measured in the closed loop, each script beside its native twin where one exists.
-const CONTROLLERS: [&str; 8] = [
-    "feedforward",
-    "native:feedforward",
-    "pid",
-    "native:pid",
-    "fuzzy_smc",
-    "native:fuzzy_smc",
-    "computed_torque",
-    "native:computed_torque",
-];
-
 #[derive(clap::Args, Debug)]
 pub struct Args {
     #[command(flatten)]
@@ -174,8 +162,11 @@ fn closed_loop(
         })
         .collect::<Result<_, sim_model::KinematicsError>>()?;
     say!("closed loop on the rapier plant, z = 10 mm cos(pi t), {seconds} s each:");
-    for name in CONTROLLERS {
-        let choice = ControllerChoice::parse(name)?;
+    // Every shipped script beside its native twin, the names in one column.
+    let names = ControllerChoice::shipped_with_twins();
+    let width = names.iter().map(String::len).max().unwrap_or(0);
+    for name in names {
+        let choice = ControllerChoice::parse(&name)?;
         let params = choice.defaults()?;
         let rig = Rig::new(
             p,
@@ -199,7 +190,7 @@ fn closed_loop(
         }
         let law = t.elapsed().as_secs_f64() / observations.len() as f64;
         say!(
-            "  {name:<20} {:>8.0} steps/s ({:.1} x real time; target >= 10000 with a Rhai law); the law alone {:>7.2} us per tick",
+            "  {name:<width$} {:>8.0} steps/s ({:.1} x real time; target >= 10000 with a Rhai law); the law alone {:>7.2} us per tick",
             1.0 / per_tick,
             dt / per_tick,
             law * 1e6

@@ -12,19 +12,6 @@ use sim_plant::{Rig, RigConfig};
 use std::hint::black_box;
 use std::sync::Arc;
 
-const CONTROLLERS: [&str; 10] = [
-    "pid",
-    "native:pid",
-    "pmac",
-    "native:pmac",
-    "feedforward",
-    "native:feedforward",
-    "fuzzy_smc",
-    "native:fuzzy_smc",
-    "computed_torque",
-    "native:computed_torque",
-];
-
 fn setup() -> (Platform, Arc<Plan>) {
     let p = Platform::default_platform().expect("platform");
     let motion = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
@@ -81,8 +68,9 @@ fn controller_cost(c: &mut Criterion) {
         })
         .collect();
     let mut group = c.benchmark_group("controller_step");
-    for name in CONTROLLERS {
-        let choice = ControllerChoice::parse(name).expect("controller");
+    // Every shipped script beside its native twin.
+    for name in ControllerChoice::shipped_with_twins() {
+        let choice = ControllerChoice::parse(&name).expect("controller");
         let params = choice.defaults().expect("defaults");
         let mut controller = choice.build(&params, &plan, 0.4e-3).expect("build");
         let mut k = 0usize;

@@ -15,6 +15,20 @@ pub enum ControllerChoice {
 }
 
 impl ControllerChoice {
+    /// Every shipped controller by name, each script followed by its native twin
+    /// (`pid`, `native:pid`, ...): what a benchmark or a sweep over all of them takes.
+    pub fn shipped_with_twins() -> Vec<String> {
+        BUILTIN_SCRIPTS
+            .iter()
+            .flat_map(|(name, _)| {
+                let twin = NATIVE_CONTROLLERS
+                    .contains(name)
+                    .then(|| format!("native:{name}"));
+                std::iter::once(name.to_string()).chain(twin)
+            })
+            .collect()
+    }
+
     /// `native:NAME`, a shipped script's name (`scripts/NAME.rhai` under the working directory
     /// when there, else the built-in copy: [`sim_model::files::local_copy`]), `builtin:NAME` (the
     /// built-in copy), or a path to a `.rhai` file.
