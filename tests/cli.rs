@@ -1847,3 +1847,97 @@ fn a_recording_reads_back_in_python_as_documented() {
     assert!(stdout.starts_with("26 entities"), "{stdout}");
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
+
+/// `--lockstep` on the emulated wire: the segment's time advances one cycle per exchange, so an
+/// armed run cannot stop on the host's scheduling (here it must complete), two runs write the
+/// same record byte for byte, and the following errors are those of `--backend emulated` at the
+/// same cycle within what the wire adds. The wire adds one cycle of measurement latency (the
+/// LRW reads the inputs the drives latched before it, as a real segment does) and a few more
+/// cycles of sag before the drives are enabled; with the per-mille rounding's own noise, about
+/// 0.04 um RMS of error (drive_faults.rs derives it), 0.05 um bounds the difference of the RMS
+/// errors. Lockstep is refused off the emulated segment and with faults timed on the wall clock.
+#[test]
+fn a_lockstep_run_on_the_emulated_wire_is_deterministic_and_matches_the_emulated_drives() {
+    let _one = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = std::env::temp_dir().join(format!("sim-cli-lockstep-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let gate = dir.join("gate").display().to_string();
+    let common = [
+        "run",
+        "--controller",
+        "native:pid",
+        "--plant",
+        "reduced",
+        "--period",
+        "0.5ms",
+        "--duration",
+        "0.5s",
+        "--hold",
+        "0.2s",
+        "--no-figures",
+        "--gate",
+        &gate,
+    ];
+    let with = |extra: &[&str], out: &str| {
+        let mut a = common.to_vec();
+        a.extend_from_slice(extra);
+        let out = dir.join(out).display().to_string();
+        a.extend_from_slice(&["--out", &out]);
+        sim(&a)
+    };
+    let (ok, _, err) = with(&["--backend", "emulated"], "drives");
+    assert!(ok, "{err}");
+    let wire = [
+        "--backend",
+        "ethercat",
+        "--interface",
+        "emulated",
+        "--arm",
+        "--lockstep",
+    ];
+    for out in ["wire", "again"] {
+        let (ok, stdout, err) = with(&wire, out);
+        assert!(ok && stdout.contains("in lockstep"), "{stdout}{err}");
+    }
+    let read = |out: &str, f: &str| std::fs::read_to_string(dir.join(out).join(f)).expect(f);
+    assert_eq!(
+        read("wire", "timeseries.csv"),
+        read("again", "timeseries.csv")
+    );
+    // --json on the rig path: the armed run's document is its summary, the dry run's says so.
+    let mut armed = common.to_vec();
+    armed.extend_from_slice(&wire);
+    armed.push("--json");
+    let (v, _) = json_of(&armed);
+    assert_eq!(v["summary"]["status"], "completed", "{v}");
+    let mut dry = common.to_vec();
+    dry.extend_from_slice(&["--backend", "ethercat", "--interface", "emulated", "--json"]);
+    let (v, _) = json_of(&dry);
+    assert!(
+        v["summary"].is_null() && v["dry_run"]["gate"].is_string(),
+        "{v}"
+    );
+    let rms = |out: &str| -> Vec<f64> {
+        let s: serde_json::Value = serde_json::from_str(&read(out, "summary.json")).expect("json");
+        s["sliders"]
+            .as_array()
+            .expect("sliders")
+            .iter()
+            .map(|x| x["rms_error_m"].as_f64().expect("rms"))
+            .collect()
+    };
+    for (a, b) in rms("drives").iter().zip(rms("wire")) {
+        assert!(
+            (a - b).abs() < 0.05e-6,
+            "RMS {a:e} m on the drives, {b:e} m on the wire"
+        );
+    }
+    // Refused: off the emulated segment, and with a fault timed on the wall clock.
+    let (ok, _, err) = with(&["--backend", "emulated", "--lockstep"], "refused");
+    assert!(!ok && err.contains("--lockstep goes only with"), "{err}");
+    let mut timed = wire.to_vec();
+    timed.extend_from_slice(&["--emulated-fault", "lost-frame@0.1"]);
+    let (ok, _, err) = with(&timed, "refused");
+    assert!(!ok && err.contains("with --lockstep"), "{err}");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}

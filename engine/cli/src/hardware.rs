@@ -60,6 +60,12 @@ pub struct RigArgs {
     /// T is seconds of run time, hold included.
     #[arg(long = "emulated-fault", value_name = "SPEC")]
     pub emulated_faults: Vec<String>,
+    /// With --interface emulated: run the cyclic exchange in lockstep, the segment's time one
+    /// cycle per exchange instead of the wall clock's. The run is then the same on a loaded
+    /// machine as on an idle one, as fast as the machine allows, and the supervisor judges the
+    /// deadline and the heartbeat in the segment's time; faults timed by @SECONDS are refused.
+    #[arg(long)]
+    pub lockstep: bool,
 }
 
 /// The error code (0x603F) a drive put in FAULT by `--emulated-fault fault:D@T` reports:
@@ -167,9 +173,22 @@ impl RigArgs {
     /// Refuses `--arm` and `--interface` on a run that does not go to the rig: silently accepted,
     /// they let a user believe the drives were armed, or that a dry run reached them.
     pub fn refuse_off_rig(&self, on_rig: bool) -> anyhow::Result<()> {
-        if !self.emulated_faults.is_empty()
-            && (!on_rig || self.interface.as_deref() != Some(EMULATED_INTERFACE))
+        let on_emulated = on_rig && self.interface.as_deref() == Some(EMULATED_INTERFACE);
+        if self.lockstep && !on_emulated {
+            anyhow::bail!(
+                "--lockstep goes only with --backend ethercat --interface {EMULATED_INTERFACE}: real drives keep the wall clock's time"
+            );
+        }
+        if self.lockstep
+            && let Some(f) = self.faults()?.iter().find(|f| f.at_s.is_some())
         {
+            anyhow::bail!(
+                "--emulated-fault {:?}@{} s with --lockstep: in lockstep the segment keeps its own time, so a fault timed on the wall clock would strike at no definite point of the run; drop --lockstep to inject it, or use sdo-abort (at bring-up)",
+                f.fault,
+                f.at_s.unwrap_or_default()
+            );
+        }
+        if !self.emulated_faults.is_empty() && !on_emulated {
             anyhow::bail!(
                 "--emulated-fault goes only with --backend ethercat --interface {EMULATED_INTERFACE} (a fault injected into the emulated wire)"
             );
@@ -303,7 +322,8 @@ pub fn run(
     }
     let inputs = gate.inputs(spec);
     let hash = gate_hash(&inputs);
-    let segment_cfg = segment_config(interface, period_s);
+    let mut segment_cfg = segment_config(interface, period_s);
+    segment_cfg.lockstep = rig.lockstep;
     let mode = if rig.arm {
         "armed"
     } else {
@@ -350,6 +370,12 @@ pub fn run(
             gate.limits.deadline_s.unwrap_or(0.0) * 1e6,
             gate.limits.heartbeat_s.unwrap_or(0.0) * 1e6,
         );
+        // A dry run has no record: its document says so, with the gate it passed.
+        crate::emit_json(&serde_json::json!({
+            "summary": null,
+            "out": null,
+            "dry_run": { "gate": hash, "interface": interface },
+        }));
         return Ok(());
     }
     let faults = rig.faults()?;
@@ -368,6 +394,10 @@ fn armed(
     let record = armed_record(spec, &gate.limits, gate.servo_period_s, segment_cfg, faults)?;
     crate::run::print_sliders(&record.summary.sliders);
     crate::run::write_outputs(&record, spec, out)?;
+    crate::emit_json(&serde_json::json!({
+        "summary": &record.summary,
+        "out": out.out.as_ref().map(|d| d.display().to_string()),
+    }));
     if let Some(e) = &record.summary.error {
         bail!(
             "the rig run stopped: {e} (the commands were ramped to zero and the drives disabled)"
@@ -440,6 +470,13 @@ fn armed_record(
     );
     let plan = std::sync::Arc::new(spec.plan());
     let mut b = Supervisor::new(drives, limits.clone(), Some(plan));
+    if let Some(ring) = emulated_ring.as_ref().filter(|_| segment_cfg.lockstep) {
+        // In lockstep the deadline and the heartbeat are judged in the segment's own time.
+        b = b.with_clock(Box::new(ring.clone()));
+        say!(
+            "in lockstep: the segment's time advances one cycle per exchange, not with the wall clock"
+        );
+    }
     let stop = std::sync::atomic::AtomicBool::new(false);
     let record = std::thread::scope(|scope| {
         if let Some(ring) = &emulated_ring {
@@ -570,7 +607,8 @@ pub fn experiment(
         );
         return Ok(None);
     }
-    let cfg = segment_config(&interface, period_s);
+    let mut cfg = segment_config(&interface, period_s);
+    cfg.lockstep = rig.lockstep;
     let faults = rig.faults()?;
     let runner = move |spec: &RunSpec| -> Result<RunRecord, String> {
         let limits = sim_lab::gate::rig_limits(&spec.platform, period_s);

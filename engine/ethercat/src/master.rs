@@ -59,6 +59,9 @@ pub struct SegmentConfig {
     pub dc_settled_ns: i64,
     /// Time the clocks get to align, and the drives to reach OP (s).
     pub settle_s: f64,
+    /// The emulated segment only: the cyclic exchange in lockstep once the drives are in OP
+    /// ([`EthercatSegment::enter_lockstep`]). A real segment refuses it.
+    pub lockstep: bool,
 }
 
 impl SegmentConfig {
@@ -72,6 +75,7 @@ impl SegmentConfig {
             frame_timeout_s: 2e-3,
             dc_settled_ns: 1000,
             settle_s: 5.0,
+            lockstep: false,
         }
     }
 }
@@ -103,6 +107,8 @@ pub struct EthercatSegment {
     pub interface: String,
     /// The emulated segment's wire, pumped from within every exchange.
     link: Option<Link>,
+    /// The emulated segment in lockstep: no waiting for a cycle's slot ([`Self::enter_lockstep`]).
+    lockstep: bool,
 }
 
 /// The servo cycle, the interpolation time and the watchdog ticks a configuration asks for, or the
@@ -112,6 +118,16 @@ fn rules(cfg: &SegmentConfig) -> Result<(Duration, (u8, i8), u16), EthercatError
     let interpolation = interpolation_time(cycle)?;
     let watchdog = watchdog_ticks(cfg.watchdog_s, cfg.period_s)?;
     Ok((cycle, interpolation, watchdog))
+}
+
+/// Lockstep asked of a real segment.
+fn lockstep_refused(interface: &str) -> EthercatError {
+    EthercatError::Bus {
+        step: "lockstep",
+        message: format!(
+            "{interface} is a real segment: its drives keep the wall clock's time; lockstep is for the emulated one"
+        ),
+    }
 }
 
 fn bus(step: &'static str) -> impl Fn(BusError) -> EthercatError {
@@ -126,6 +142,9 @@ impl EthercatSegment {
     /// PRE-OP, the PDO mapping and watchdog, DC alignment, SYNC0, SAFE-OP, OP.
     pub fn open(cfg: &SegmentConfig) -> Result<EthercatSegment, EthercatError> {
         rules(cfg)?;
+        if cfg.lockstep {
+            return Err(lockstep_refused(&cfg.interface));
+        }
         check_interface(&cfg.interface)?;
         let (tx, rx, pdu_loop) = split_storage()?;
         let task =
@@ -150,7 +169,11 @@ impl EthercatSegment {
         rules(cfg)?;
         let (tx, rx, pdu_loop) = split_storage()?;
         let link = Link::new(ring.clone(), tx, rx);
-        EthercatSegment::start(cfg, pdu_loop, Some(link), "emulated".into())
+        let mut segment = EthercatSegment::start(cfg, pdu_loop, Some(link), "emulated".into())?;
+        if cfg.lockstep {
+            segment.enter_lockstep()?;
+        }
+        Ok(segment)
     }
 
     fn start(
@@ -184,7 +207,23 @@ impl EthercatSegment {
             drives,
             interface,
             link,
+            lockstep: false,
         })
+    }
+
+    /// On the emulated segment, runs the cyclic exchange in lockstep from now on: no exchange
+    /// waits for its cycle's slot, and the segment's time advances one cycle per exchange
+    /// ([`crate::emulated::Ring::enter_lockstep`]), so that a run does not depend on the host's
+    /// scheduling. A segment of real drives refuses: their time is the wall clock's.
+    pub fn enter_lockstep(&mut self) -> Result<(), EthercatError> {
+        let Some(link) = self.link.as_ref() else {
+            return Err(lockstep_refused(&self.interface));
+        };
+        link.ring()
+            .lock()
+            .enter_lockstep(self.cycle.as_nanos() as u64);
+        self.lockstep = true;
+        Ok(())
     }
 
     /// One exchange now, without waiting for the cycle's slot: what [`ProcessImage::exchange`] does
@@ -591,7 +630,9 @@ impl ProcessImage for EthercatSegment {
     /// Waits for this cycle's slot, writes the outputs, sends one frame (LRW with the DC time) and
     /// returns the inputs it brought back. A lost frame or a wrong working counter is an error.
     fn exchange(&mut self, rx: &[RxPdo; 6]) -> Result<[TxPdo; 6], TransportError> {
-        wait_until(self.next_at);
+        if !self.lockstep {
+            wait_until(self.next_at);
+        }
         self.exchange_now(rx)
     }
 

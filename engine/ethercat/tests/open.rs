@@ -54,3 +54,19 @@ fn without_drives_or_without_the_capability_the_error_says_so() {
         other => panic!("unexpected: {other:?}"),
     }
 }
+
+/// Lockstep is the emulated segment's: a real one keeps the wall clock's time, and is refused
+/// before its interface is touched.
+#[test]
+fn lockstep_on_a_real_segment_is_refused() {
+    let mut cfg = SegmentConfig::new("sim-no-such-if0", 0.5e-3);
+    cfg.lockstep = true;
+    let e = EthercatSegment::open(&cfg)
+        .err()
+        .expect("lockstep on a rig");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("sim-no-such-if0 is a real segment") && msg.contains("lockstep"),
+        "{msg}"
+    );
+}

@@ -32,6 +32,11 @@ impl Link {
         }
     }
 
+    /// The segment this wire leads to.
+    pub fn ring(&self) -> &EmulatedRing {
+        &self.ring
+    }
+
     /// Passes every queued frame through the segment and returns the answers; true if there was one.
     pub fn pump(&mut self) -> bool {
         let mut any = false;

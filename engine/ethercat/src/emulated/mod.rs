@@ -60,6 +60,18 @@ pub struct Ring {
     /// The plant's last error, if it failed to step.
     pub plant_error: Option<String>,
     capture: Option<Vec<Packet>>,
+    /// In lockstep the segment's time is its own: it advances one cycle per process-data frame
+    /// instead of with the wall clock ([`Ring::enter_lockstep`]).
+    lockstep: Option<Lockstep>,
+}
+
+/// The segment's own time in lockstep: `base_ns` when it began, `cycles` process-data frames
+/// of `cycle_ns` since.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Lockstep {
+    base_ns: u64,
+    cycle_ns: u64,
+    cycles: u64,
 }
 
 impl Ring {
@@ -80,6 +92,7 @@ impl Ring {
             refused: Vec::new(),
             plant_error: None,
             capture: None,
+            lockstep: None,
         };
         let (q, v) = ring.plant.read();
         for (i, d) in ring.drives.iter_mut().enumerate() {
@@ -126,9 +139,33 @@ impl Ring {
         }
     }
 
-    /// Nanoseconds since the segment was created.
+    /// Nanoseconds since the segment was created: on the wall clock, or in lockstep the time the
+    /// process data have advanced it to.
     pub fn now_ns(&self) -> u64 {
-        self.start.elapsed().as_nanos() as u64
+        match self.lockstep {
+            Some(l) => l.base_ns + l.cycles * l.cycle_ns,
+            None => self.start.elapsed().as_nanos() as u64,
+        }
+    }
+
+    /// From now on the segment keeps its own time: each process-data frame is one cycle of
+    /// `cycle_ns` later than the one before, however long the host took between them. The
+    /// drives' watchdog and clocks then see a MainDevice that is exactly on time, and a run is
+    /// the same on a loaded machine as on an idle one (and as fast as the host allows). What
+    /// depends on the host's timing (a MainDevice that stops sending) cannot happen in it.
+    pub fn enter_lockstep(&mut self, cycle_ns: u64) {
+        if self.lockstep.is_none() {
+            self.lockstep = Some(Lockstep {
+                base_ns: self.now_ns(),
+                cycle_ns,
+                cycles: 0,
+            });
+        }
+    }
+
+    /// Whether the segment keeps its own time ([`Ring::enter_lockstep`]).
+    pub fn in_lockstep(&self) -> bool {
+        self.lockstep.is_some()
     }
 
     /// Processes one frame now; see [`Ring::process_at`].
@@ -187,6 +224,9 @@ impl Ring {
         });
         if process_data {
             self.servo_period();
+            if let Some(l) = self.lockstep.as_mut() {
+                l.cycles += 1;
+            }
         }
         self.frames += 1;
         if self.lose_frames > 0 {
@@ -241,6 +281,14 @@ impl EmulatedRing {
     }
 }
 
+/// The segment's time as the supervisor's clock: in lockstep ([`Ring::enter_lockstep`]) the
+/// deadline and the heartbeat are judged in the time the drives see, not the host's.
+impl sim_drive::Clock for EmulatedRing {
+    fn now_s(&self) -> f64 {
+        self.lock().now_ns() as f64 * 1e-9
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::dictionary::abort;
@@ -268,6 +316,29 @@ mod tests {
             m_per_s_per_unit: 1e-7,
         };
         Ring::new(Box::new(Still), scaling)
+    }
+
+    /// In lockstep the segment's time is one cycle per process-data frame (LRW, code 12), however
+    /// long the host takes, and other frames (a register read, code 4) do not move it.
+    #[test]
+    fn in_lockstep_time_is_one_cycle_per_process_data_frame() {
+        let mut r = ring();
+        assert!(!r.in_lockstep());
+        r.enter_lockstep(500_000);
+        let t0 = r.now_ns();
+        std::thread::sleep(std::time::Duration::from_millis(2));
+        assert_eq!(r.now_ns(), t0, "the wall clock does not move it");
+        for k in 1..=3 {
+            let mut f = build(&[(12, 0x0001_0000, &[0u8; 4])]);
+            r.process(&mut f).expect("a frame");
+            assert_eq!(r.now_ns(), t0 + k * 500_000);
+        }
+        let mut f = build(&[(4, 0x0130_0000, &[0u8; 2])]);
+        r.process(&mut f).expect("a frame");
+        assert_eq!(r.now_ns(), t0 + 3 * 500_000);
+        // Entering again keeps the time it has.
+        r.enter_lockstep(250_000);
+        assert_eq!(r.now_ns(), t0 + 3 * 500_000);
     }
 
     /// Sends one datagram and returns (data, working counter, ADP) as they came back.
