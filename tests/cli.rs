@@ -561,10 +561,9 @@ fn the_emulated_segment_runs_the_rig_path_end_to_end() {
 
 /// `--emulated-fault`: each fault injected on the emulated wire from the command line trips the
 /// supervisor, names the drive (where the wire can tell) and the cause, ramps down and keeps the
-/// record up to then (timeseries.csv written). The emulated rig runs in real time: on a loaded
-/// machine a scheduling gap can trip the heartbeat, the deadline or the drives' watchdog first,
-/// and that stop is accepted (any other is not). The SDO abort at bring-up is deterministic.
-/// Misuse is refused with one line.
+/// record up to then (timeseries.csv written). The runs are in lockstep, so that no scheduling
+/// gap of a loaded machine trips them first and each fault strikes at its time of the segment:
+/// the stop must be the fault's, within two cycles of it. Misuse is refused with one line.
 #[test]
 fn faults_injected_on_the_emulated_wire_trip_and_name_the_drive() {
     let _one = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -608,6 +607,7 @@ fn faults_injected_on_the_emulated_wire_trip_and_name_the_drive() {
             "--interface",
             "emulated",
             "--arm",
+            "--lockstep",
             "--emulated-fault",
             fault,
             "--out",
@@ -619,18 +619,23 @@ fn faults_injected_on_the_emulated_wire_trip_and_name_the_drive() {
             assert!(e.contains(cause) && e.contains("aborted"), "{fault}: {e}");
             continue;
         }
-        // The run stopped by the injected fault, with its cause named, or by a timing trip (the
-        // loaded machine's scheduling, see `stopped_on_timing`); by nothing else. Either way the
-        // record up to the stop is kept. The faults' own trips are held deterministically at the
-        // transport in engine/ethercat/tests/emulated_faults.rs.
-        let by_fault = e.contains(cause) && e.contains("ramped to zero");
-        if !by_fault {
-            assert!(
-                stopped_on_timing(&o, &e),
-                "{fault}: stopped by neither the fault nor timing: {o}{e}"
-            );
-            eprintln!("{fault}: a scheduling gap tripped the run first: {e}");
-        }
+        // In lockstep the fault strikes at 0.05 s of the segment's time, whatever the machine's
+        // load: the run stops by it, with its cause named, within two cycles, and the record up
+        // to the stop is kept.
+        assert!(
+            e.contains(cause) && e.contains("ramped to zero"),
+            "{fault}: not stopped by the fault: {o}{e}"
+        );
+        let trip = o
+            .lines()
+            .find_map(|l| l.strip_prefix("trip at t = "))
+            .and_then(|l| l.split(' ').next())
+            .and_then(|t| t.parse::<f64>().ok())
+            .unwrap_or_else(|| panic!("{fault}: no trip time: {o}"));
+        assert!(
+            (0.05..=0.051 + 1e-9).contains(&trip),
+            "{fault}: trip at {trip} s"
+        );
         assert!(
             out.join("timeseries.csv").exists(),
             "{fault}: no record kept"
@@ -1855,7 +1860,7 @@ fn a_recording_reads_back_in_python_as_documented() {
 /// LRW reads the inputs the drives latched before it, as a real segment does) and a few more
 /// cycles of sag before the drives are enabled; with the per-mille rounding's own noise, about
 /// 0.04 um RMS of error (drive_faults.rs derives it), 0.05 um bounds the difference of the RMS
-/// errors. Lockstep is refused off the emulated segment and with faults timed on the wall clock.
+/// errors. Lockstep is refused off the emulated segment.
 #[test]
 fn a_lockstep_run_on_the_emulated_wire_is_deterministic_and_matches_the_emulated_drives() {
     let _one = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -1932,12 +1937,8 @@ fn a_lockstep_run_on_the_emulated_wire_is_deterministic_and_matches_the_emulated
             "RMS {a:e} m on the drives, {b:e} m on the wire"
         );
     }
-    // Refused: off the emulated segment, and with a fault timed on the wall clock.
+    // Refused off the emulated segment.
     let (ok, _, err) = with(&["--backend", "emulated", "--lockstep"], "refused");
     assert!(!ok && err.contains("--lockstep goes only with"), "{err}");
-    let mut timed = wire.to_vec();
-    timed.extend_from_slice(&["--emulated-fault", "lost-frame@0.1"]);
-    let (ok, _, err) = with(&timed, "refused");
-    assert!(!ok && err.contains("with --lockstep"), "{err}");
     std::fs::remove_dir_all(&dir).expect("clean up");
 }

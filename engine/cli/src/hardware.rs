@@ -63,7 +63,8 @@ pub struct RigArgs {
     /// With --interface emulated: run the cyclic exchange in lockstep, the segment's time one
     /// cycle per exchange instead of the wall clock's. The run is then the same on a loaded
     /// machine as on an idle one, as fast as the machine allows, and the supervisor judges the
-    /// deadline and the heartbeat in the segment's time; faults timed by @SECONDS are refused.
+    /// deadline and the heartbeat in the segment's time; faults timed by @SECONDS strike at that
+    /// time of the segment, the same cycle on every run.
     #[arg(long)]
     pub lockstep: bool,
 }
@@ -177,15 +178,6 @@ impl RigArgs {
         if self.lockstep && !on_emulated {
             anyhow::bail!(
                 "--lockstep goes only with --backend ethercat --interface {EMULATED_INTERFACE}: real drives keep the wall clock's time"
-            );
-        }
-        if self.lockstep
-            && let Some(f) = self.faults()?.iter().find(|f| f.at_s.is_some())
-        {
-            anyhow::bail!(
-                "--emulated-fault {:?}@{} s with --lockstep: in lockstep the segment keeps its own time, so a fault timed on the wall clock would strike at no definite point of the run; drop --lockstep to inject it, or use sdo-abort (at bring-up)",
-                f.fault,
-                f.at_s.unwrap_or_default()
             );
         }
         if !self.emulated_faults.is_empty() && !on_emulated {
@@ -480,8 +472,8 @@ fn armed_record(
     let stop = std::sync::atomic::AtomicBool::new(false);
     let record = std::thread::scope(|scope| {
         if let Some(ring) = &emulated_ring {
-            // The timed faults strike at their run time on the wall clock: the emulated segment
-            // runs in real time, one cycle per period.
+            // The timed faults strike at their run time: on the wall clock when the emulated
+            // segment runs in real time, in the segment's own time in lockstep.
             let mut timed: Vec<TimedFault> = faults
                 .iter()
                 .filter(|f| f.at_s.is_some())
@@ -493,24 +485,36 @@ fn armed_record(
                     .unwrap_or(std::cmp::Ordering::Equal)
             });
             let stop = &stop;
-            scope.spawn(move || {
-                let start = std::time::Instant::now();
+            if segment_cfg.lockstep {
+                let mut r = ring.lock();
+                let t0 = r.now_ns();
                 for f in timed {
-                    let at = std::time::Duration::from_secs_f64(f.at_s.unwrap_or(0.0));
-                    while start.elapsed() < at {
-                        if stop.load(std::sync::atomic::Ordering::Acquire) {
-                            return;
-                        }
-                        std::thread::sleep(std::time::Duration::from_millis(1));
-                    }
-                    say!(
-                        "injected on the wire at t = {:.3} s: {:?}",
-                        start.elapsed().as_secs_f64(),
-                        f.fault
-                    );
-                    f.apply(&mut ring.lock());
+                    let at_s = f.at_s.unwrap_or(0.0);
+                    r.schedule_at(t0 + (at_s * 1e9).round() as u64, move |ring| {
+                        say!("injected on the wire at t = {at_s:.3} s: {:?}", f.fault);
+                        f.apply(ring);
+                    });
                 }
-            });
+            } else {
+                scope.spawn(move || {
+                    let start = std::time::Instant::now();
+                    for f in timed {
+                        let at = std::time::Duration::from_secs_f64(f.at_s.unwrap_or(0.0));
+                        while start.elapsed() < at {
+                            if stop.load(std::sync::atomic::Ordering::Acquire) {
+                                return;
+                            }
+                            std::thread::sleep(std::time::Duration::from_millis(1));
+                        }
+                        say!(
+                            "injected on the wire at t = {:.3} s: {:?}",
+                            start.elapsed().as_secs_f64(),
+                            f.fault
+                        );
+                        f.apply(&mut ring.lock());
+                    }
+                });
+            }
         }
         let r = prepared.run(spec, &mut b);
         stop.store(true, std::sync::atomic::Ordering::Release);

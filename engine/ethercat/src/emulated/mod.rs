@@ -63,6 +63,14 @@ pub struct Ring {
     /// In lockstep the segment's time is its own: it advances one cycle per process-data frame
     /// instead of with the wall clock ([`Ring::enter_lockstep`]).
     lockstep: Option<Lockstep>,
+    /// What is to happen to the segment at a time of its own ([`Ring::schedule_at`]).
+    scheduled: Vec<Scheduled>,
+}
+
+/// An action on the segment at `at_ns` of its time (a fault injected, for instance).
+struct Scheduled {
+    at_ns: u64,
+    action: Box<dyn FnOnce(&mut Ring) + Send>,
 }
 
 /// The segment's own time in lockstep: `base_ns` when it began, `cycles` process-data frames
@@ -93,6 +101,7 @@ impl Ring {
             plant_error: None,
             capture: None,
             lockstep: None,
+            scheduled: Vec::new(),
         };
         let (q, v) = ring.plant.read();
         for (i, d) in ring.drives.iter_mut().enumerate() {
@@ -168,6 +177,16 @@ impl Ring {
         self.lockstep.is_some()
     }
 
+    /// Runs `action` on the segment when the first frame at or after `at_ns` of its time
+    /// ([`Ring::now_ns`]) arrives, before any drive sees that frame: in lockstep a fault then
+    /// strikes at the same cycle of every run.
+    pub fn schedule_at(&mut self, at_ns: u64, action: impl FnOnce(&mut Ring) + Send + 'static) {
+        self.scheduled.push(Scheduled {
+            at_ns,
+            action: Box::new(action),
+        });
+    }
+
     /// Processes one frame now; see [`Ring::process_at`].
     pub fn process(&mut self, frame: &mut [u8]) -> Result<bool, FrameError> {
         let now = self.now_ns();
@@ -179,6 +198,16 @@ impl Ring {
     /// back (a lost frame does not); a malformed frame is refused, with the reason kept in
     /// [`Ring::refused`], before any drive processes it.
     pub fn process_at(&mut self, frame: &mut [u8], now_ns: u64) -> Result<bool, FrameError> {
+        if self.scheduled.iter().any(|s| s.at_ns <= now_ns) {
+            let (due, later): (Vec<Scheduled>, Vec<Scheduled>) =
+                std::mem::take(&mut self.scheduled)
+                    .into_iter()
+                    .partition(|s| s.at_ns <= now_ns);
+            self.scheduled = later;
+            for s in due {
+                (s.action)(self);
+            }
+        }
         self.record(now_ns, frame);
         let datagrams = match frame::datagrams(frame) {
             Ok(d) => d,
@@ -339,6 +368,14 @@ mod tests {
         // Entering again keeps the time it has.
         r.enter_lockstep(250_000);
         assert_eq!(r.now_ns(), t0 + 3 * 500_000);
+        // An action scheduled two cycles on acts on the first frame of that time, not before:
+        // the frames arrive at cycles 3, 4 and 5.
+        r.schedule_at(t0 + 5 * 500_000, |ring| ring.lose_frames = 1);
+        for (cycle, back) in [(3, true), (4, true), (5, false)] {
+            assert_eq!(r.now_ns(), t0 + cycle * 500_000);
+            let mut f = build(&[(12, 0x0001_0000, &[0u8; 4])]);
+            assert_eq!(r.process(&mut f), Ok(back), "cycle {cycle}");
+        }
     }
 
     /// Sends one datagram and returns (data, working counter, ADP) as they came back.
