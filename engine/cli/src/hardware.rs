@@ -386,10 +386,7 @@ fn armed(
     let record = armed_record(spec, &gate.limits, gate.servo_period_s, segment_cfg, faults)?;
     crate::run::print_sliders(&record.summary.sliders);
     crate::run::write_outputs(&record, spec, out)?;
-    crate::emit_json(&serde_json::json!({
-        "summary": &record.summary,
-        "out": out.out.as_ref().map(|d| d.display().to_string()),
-    }));
+    crate::run::emit_record_json(&record, out);
     if let Some(e) = &record.summary.error {
         bail!(
             "the rig run stopped: {e} (the commands were ramped to zero and the drives disabled)"

@@ -214,10 +214,7 @@ pub fn run(args: Args) -> Result<()> {
     warn_saturation(&record, spec.platform.actuation.force_limit_n());
     write_outputs(&record, &spec, &outputs)?;
     crate::hardware::write_gate_record(&spec, &args.controller, &record, &args.rig_args)?;
-    crate::emit_json(&serde_json::json!({
-        "summary": &record.summary,
-        "out": outputs.out.as_ref().map(|d| d.display().to_string()),
-    }));
+    emit_record_json(&record, &outputs);
     if let Some(e) = &s.error {
         let kept = match &outputs.out {
             Some(dir) => format!("the record up to then is in {}", dir.display()),
@@ -243,6 +240,14 @@ pub fn recording_options(spec: &RunSpec) -> sim_rerun::RecordingOptions {
         instruments: Some(spec.rig.instruments.clone()),
         ..Default::default()
     }
+}
+
+/// With `--json`, the run's document: its summary and the folder it was written to.
+pub fn emit_record_json(record: &RunRecord, outputs: &Outputs) {
+    crate::emit_json(&serde_json::json!({
+        "summary": &record.summary,
+        "out": outputs.out.as_ref().map(|d| d.display().to_string()),
+    }));
 }
 
 /// Writes `record` as `outputs` asks: timeseries.csv, summary.json and figures/ into the folder, and

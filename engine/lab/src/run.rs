@@ -386,8 +386,7 @@ fn record(
         window_s: [spec.hold_s + spec.discard_s, spec.hold_s + spec.duration_s],
         current_limits_a: CurrentLimits {
             command_input: spec.rig.drive.input,
-            command_full_scale: Some(spec.rig.drive.command_full_scale_a())
-                .filter(|a| a.is_finite()),
+            command_full_scale: spec.rig.drive.command_full_scale_a(),
             peak: spec.rig.drive.current_peak_a,
             continuous: spec.rig.drive.current_continuous_a,
         },

@@ -169,11 +169,11 @@ impl DriveConfig {
     }
 
     /// The largest current a command can ask for (A) before the peak limit: the DAC's full scale
-    /// on the analogue chain; none (infinite) on a fieldbus, whose number range is far wider.
-    pub fn command_full_scale_a(&self) -> f64 {
+    /// on the analogue chain; none on a fieldbus, whose number range is far wider.
+    pub fn command_full_scale_a(&self) -> Option<f64> {
         match self.input {
-            CommandInput::Analogue => self.analog_full_scale_v * self.analog_a_per_v,
-            CommandInput::Fieldbus => f64::INFINITY,
+            CommandInput::Analogue => Some(self.analog_full_scale_v * self.analog_a_per_v),
+            CommandInput::Fieldbus => None,
         }
     }
 
@@ -464,8 +464,8 @@ mod tests {
         assert!((analogue.chain_limits().0 - 108.75).abs() < ROUNDING);
         let (limit, step) = fieldbus.chain_limits();
         assert!((limit - 450.0).abs() < ROUNDING && (step - 0.15).abs() < ROUNDING);
-        assert!(analogue.command_full_scale_a().is_finite());
-        assert_eq!(fieldbus.command_full_scale_a(), f64::INFINITY);
+        assert!((analogue.command_full_scale_a().expect("a DAC") - 1.45).abs() < ROUNDING);
+        assert_eq!(fieldbus.command_full_scale_a(), None);
         let chain = CommandChain {
             offset_v: 0.1,
             ..CommandChain::nominal()
