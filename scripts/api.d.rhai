@@ -58,6 +58,11 @@ fn clamp(v: Vec6, lo: float, hi: float) -> Vec6;
 /// Six slider forces (N) split into the servo law's feedback and the model's feedforward.
 fn command(feedback_n: Vec6, feedforward_n: Vec6) -> Command;
 
+/// One count of the motion controller's 16-bit DAC over the analogue full scale, as a force
+/// (N): the unit of a PMAC's servo output, whatever chain the run models (obs.force_step_n
+/// is the chain's own step: the same count on the analogue chain, one per mille on EtherCAT).
+fn dac_count_n(model: Model) -> float;
+
 /// The dot product.
 fn dot(a: Vec6, b: Vec6) -> float;
 

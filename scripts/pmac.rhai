@@ -11,7 +11,9 @@
 // over the last cycle), IE the sum of FE. FE' passes the deadband: inside +-Ix65/16 counts the gain is
 // (Ix64 + 16) / 16. The integrator takes nothing while the output saturates, nor, with Ix34 = 1,
 // while a move is commanded. Ix63 limits the integrator's share of the output (DAC bits, as read
-// here). One DAC bit is one count of the analogue chain: obs.force_step_n (3.32 mN on the paper's).
+// here). One DAC bit is one count of the 16-bit DAC as a force, dac_count_n(model) (3.32 mN on the
+// paper's), on any chain: behind an EtherCAT drive the drive rounds it to its per-mille step, and the
+// gains keep their meaning.
 // scripts/README.md maps Ix values to SI gains and back. Twin: native:pmac.
 //
 // feedforward = "paper": the host's inverse dynamics at the SPLINE1 waypoints of the programmed
@@ -53,12 +55,14 @@ fn init(p) {
     }
     let a = p.model_mass_error;
     let payload = (1.0 + a) * (1.0 + p.model_payload_error) - 1.0;
+    let model = model(#{ plate: a, payload: payload, leg: a, slider: a });
     #{
         integrated: zeros(),      // IE, counts x cycles
         last_counts: zeros(),
         started: false,
         saturated: [false, false, false, false, false, false],
-        model: model(#{ plate: a, payload: payload, leg: a, slider: a }),
+        model: model,
+        count_n: dac_count_n(model), // one DAC bit (N)
         knot: -1.0e30,
         force_lo_n: zeros(),
         force_hi_n: zeros(),
@@ -146,5 +150,5 @@ fn step(obs, p) {
         bits[k] = round(b);
     }
     this.last_counts = counts;
-    command(bits * obs.force_step_n, this.feedforward_force(obs, p))
+    command(bits * this.count_n, this.feedforward_force(obs, p))
 }

@@ -1867,31 +1867,31 @@ fn a_lockstep_run_on_the_emulated_wire_is_deterministic_and_matches_the_emulated
     let dir = std::env::temp_dir().join(format!("sim-cli-lockstep-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let gate = dir.join("gate").display().to_string();
-    let common = [
-        "run",
-        "--controller",
-        "native:pid",
-        "--plant",
-        "reduced",
-        "--period",
-        "0.5ms",
-        "--duration",
-        "0.5s",
-        "--hold",
-        "0.2s",
-        "--no-figures",
-        "--gate",
-        &gate,
-    ];
-    let with = |extra: &[&str], out: &str| {
-        let mut a = common.to_vec();
-        a.extend_from_slice(extra);
-        let out = dir.join(out).display().to_string();
-        a.extend_from_slice(&["--out", &out]);
-        sim(&a)
+    let common = |controller: &'static str| {
+        [
+            "run",
+            "--controller",
+            controller,
+            "--plant",
+            "reduced",
+            "--period",
+            "0.5ms",
+            "--duration",
+            "0.5s",
+            "--hold",
+            "0.2s",
+            "--no-figures",
+            "--gate",
+            &gate,
+        ]
+        .map(String::from)
     };
-    let (ok, _, err) = with(&["--backend", "emulated"], "drives");
-    assert!(ok, "{err}");
+    let with = |controller: &'static str, extra: &[&str], out: &str| {
+        let mut a: Vec<String> = common(controller).to_vec();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a.extend(["--out".into(), dir.join(out).display().to_string()]);
+        sim(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
     let wire = [
         "--backend",
         "ethercat",
@@ -1900,45 +1900,109 @@ fn a_lockstep_run_on_the_emulated_wire_is_deterministic_and_matches_the_emulated
         "--arm",
         "--lockstep",
     ];
-    for out in ["wire", "again"] {
-        let (ok, stdout, err) = with(&wire, out);
-        assert!(ok && stdout.contains("in lockstep"), "{stdout}{err}");
-    }
     let read = |out: &str, f: &str| std::fs::read_to_string(dir.join(out).join(f)).expect(f);
+    // The record without the instruments' columns: on the wire the rig is behind the segment, and
+    // its interferometer and accelerometer are not read (NaN).
+    let without_instruments = |out: &str| -> Vec<String> {
+        let csv = read(out, "timeseries.csv");
+        let header: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
+        let keep: Vec<usize> = (0..header.len())
+            .filter(|&i| {
+                !header[i].starts_with("interferometer") && !header[i].starts_with("accelerometer")
+            })
+            .collect();
+        csv.lines()
+            .map(|l| {
+                let cells: Vec<&str> = l.split(',').collect();
+                keep.iter().map(|&i| cells[i]).collect::<Vec<_>>().join(",")
+            })
+            .collect()
+    };
+    // Every shipped script: the wire in lockstep and the process image (`--backend emulated`)
+    // write the same record, sample for sample: both read inputs one cycle old, quantise to the
+    // same per mille, and start the run when the drives take the parked rig. The PMAC law with the
+    // paper's feedforward, as the paper ran it.
+    for (controller, set) in [
+        ("pid", None),
+        ("feedforward", None),
+        ("fuzzy_smc", None),
+        ("computed_torque", None),
+        ("pmac", Some("feedforward=paper")),
+    ] {
+        let extra = |base: &[&'static str]| {
+            let mut a = base.to_vec();
+            if let Some(s) = set {
+                a.extend(["--set", s]);
+            }
+            a
+        };
+        let (ok, _, err) = with(
+            controller,
+            &extra(&["--backend", "emulated"]),
+            &format!("{controller}-drives"),
+        );
+        assert!(ok, "{controller}: {err}");
+        let (ok, stdout, err) = with(controller, &extra(&wire), &format!("{controller}-wire"));
+        assert!(
+            ok && stdout.contains("in lockstep"),
+            "{controller}: {stdout}{err}"
+        );
+        let (a, b) = (
+            without_instruments(&format!("{controller}-drives")),
+            without_instruments(&format!("{controller}-wire")),
+        );
+        assert!(
+            a.len() > 1000 && a.len() == b.len(),
+            "{controller}: {} against {} rows",
+            a.len(),
+            b.len()
+        );
+        if let Some(k) = (0..a.len()).find(|&k| a[k] != b[k]) {
+            panic!("{controller}: line {} differs:\n{}\n{}", k + 1, a[k], b[k]);
+        }
+    }
+    // At its defaults (very weak, no feedforward) the PMAC law lets the platform sag past the
+    // supervisor's following-error limit as the drives take it: its rehearsal on the emulated
+    // drives trips, and so the gate refuses to arm it on the wire, with a runnable rehearsal.
+    let (ok, _, err) = with("pmac", &["--backend", "emulated"], "pmac-defaults");
+    assert!(!ok && err.contains("following error"), "{err}");
+    let (ok, _, err) = with("pmac", &wire, "pmac-defaults-wire");
+    assert!(
+        !ok && err.contains("refused to arm") && err.contains("the simulated run failed"),
+        "{err}"
+    );
+    let rehearsal = err
+        .split("run it in simulation first: ")
+        .nth(1)
+        .expect("a rehearsal");
+    assert!(
+        !rehearsal.contains("--lockstep")
+            && !rehearsal.contains("--arm")
+            && rehearsal.contains("--backend emulated"),
+        "the rehearsal must be a command the simulation accepts: {rehearsal}"
+    );
+    // Deterministic: a second run on the wire writes the same file.
+    let (ok, _, err) = with("pid", &wire, "again");
+    assert!(ok, "{err}");
     assert_eq!(
-        read("wire", "timeseries.csv"),
+        read("pid-wire", "timeseries.csv"),
         read("again", "timeseries.csv")
     );
     // --json on the rig path: the armed run's document is its summary, the dry run's says so.
-    let mut armed = common.to_vec();
-    armed.extend_from_slice(&wire);
-    armed.push("--json");
-    let (v, _) = json_of(&armed);
+    let mut armed: Vec<String> = common("pid").to_vec();
+    armed.extend(wire.iter().map(|s| s.to_string()));
+    armed.push("--json".into());
+    let (v, _) = json_of(&armed.iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(v["summary"]["status"], "completed", "{v}");
-    let mut dry = common.to_vec();
-    dry.extend_from_slice(&["--backend", "ethercat", "--interface", "emulated", "--json"]);
-    let (v, _) = json_of(&dry);
+    let mut dry: Vec<String> = common("pid").to_vec();
+    dry.extend(["--backend", "ethercat", "--interface", "emulated", "--json"].map(String::from));
+    let (v, _) = json_of(&dry.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(
         v["summary"].is_null() && v["dry_run"]["gate"].is_string(),
         "{v}"
     );
-    let rms = |out: &str| -> Vec<f64> {
-        let s: serde_json::Value = serde_json::from_str(&read(out, "summary.json")).expect("json");
-        s["sliders"]
-            .as_array()
-            .expect("sliders")
-            .iter()
-            .map(|x| x["rms_error_m"].as_f64().expect("rms"))
-            .collect()
-    };
-    for (a, b) in rms("drives").iter().zip(rms("wire")) {
-        assert!(
-            (a - b).abs() < 0.05e-6,
-            "RMS {a:e} m on the drives, {b:e} m on the wire"
-        );
-    }
     // Refused off the emulated segment.
-    let (ok, _, err) = with(&["--backend", "emulated", "--lockstep"], "refused");
+    let (ok, _, err) = with("pid", &["--backend", "emulated", "--lockstep"], "refused");
     assert!(!ok && err.contains("--lockstep goes only with"), "{err}");
     std::fs::remove_dir_all(&dir).expect("clean up");
 }

@@ -213,7 +213,8 @@ pub fn simulation_command(args: &[String]) -> String {
     let mut it = args.iter().skip(1);
     while let Some(a) = it.next() {
         match a.as_str() {
-            "--arm" => {}
+            // Rig-only switches: the simulated run refuses --lockstep.
+            "--arm" | "--lockstep" => {}
             "--interface" | "--backend" | "--emulated-fault" => {
                 it.next();
             }
@@ -470,7 +471,8 @@ fn armed_record(
     let record = std::thread::scope(|scope| {
         if let Some(ring) = &emulated_ring {
             // The timed faults strike at their run time: on the wall clock when the emulated
-            // segment runs in real time, in the segment's own time in lockstep.
+            // segment runs in real time, in lockstep in the segment's own time since the drives
+            // took the rig (the run's time zero).
             let mut timed: Vec<TimedFault> = faults
                 .iter()
                 .filter(|f| f.at_s.is_some())
@@ -484,10 +486,9 @@ fn armed_record(
             let stop = &stop;
             if segment_cfg.lockstep {
                 let mut r = ring.lock();
-                let t0 = r.now_ns();
                 for f in timed {
                     let at_s = f.at_s.unwrap_or(0.0);
-                    r.schedule_at(t0 + (at_s * 1e9).round() as u64, move |ring| {
+                    r.schedule_after_start((at_s * 1e9).round() as u64, move |ring| {
                         say!("injected on the wire at t = {at_s:.3} s: {:?}", f.fault);
                         f.apply(ring);
                     });
@@ -624,7 +625,7 @@ mod tests {
 
     #[test]
     fn the_rehearsal_is_the_same_command_on_the_emulated_drives() {
-        let args: Vec<String> = "sim run --controller pid --backend ethercat --interface eth0 --arm --period 0.5ms --set kp_n_per_m=1e5"
+        let args: Vec<String> = "sim run --controller pid --backend ethercat --interface eth0 --arm --lockstep --period 0.5ms --set kp_n_per_m=1e5"
             .split(' ')
             .map(String::from)
             .collect();

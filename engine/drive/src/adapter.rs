@@ -33,7 +33,10 @@ pub struct DriveBackend<P: ProcessImage> {
     mode: Option<TorqueMode>,
     lifecycle: LifecycleMachine,
     inputs: [TxPdo; 6],
+    /// Exchanges since the drives were first enabled (since the start before that).
     cycles: u64,
+    /// The drives were enabled once: the run's time started.
+    started: bool,
     /// Forces that saturated the per-mille range on the last write.
     pub saturated: [bool; 6],
 }
@@ -48,6 +51,7 @@ impl<P: ProcessImage> DriveBackend<P> {
             mode: None,
             inputs: [TxPdo::default(); 6],
             cycles: 0,
+            started: false,
             saturated: [false; 6],
         }
     }
@@ -60,6 +64,8 @@ impl<P: ProcessImage> DriveBackend<P> {
         &self.process
     }
 
+    /// The run's time: zero when the drives are first enabled, whatever the bring-up and the
+    /// walk through the CiA 402 states took, so that runs on two transports share one time base.
     fn time_s(&self) -> f64 {
         self.cycles as f64 * self.cfg.period_s
     }
@@ -183,7 +189,10 @@ impl<P: ProcessImage> Backend for DriveBackend<P> {
                 self.cfg.supported_modes
             ))
         })?);
-        self.inputs = self.process.read_only();
+        self.inputs = self
+            .process
+            .read_only()
+            .map_err(|e| self.failed(format!("the drives' inputs cannot be read: {e}")))?;
         self.lifecycle
             .transition("configure", Lifecycle::Unconfigured, Lifecycle::Inactive)
     }
@@ -195,6 +204,10 @@ impl<P: ProcessImage> Backend for DriveBackend<P> {
         self.drive_to(Goal::Enabled, |s, tx| {
             s == DriveState::OperationEnabled && tx.mode_display == code
         })?;
+        if !self.started {
+            self.started = true;
+            self.cycles = 0;
+        }
         self.lifecycle
             .transition("activate", Lifecycle::Inactive, Lifecycle::Active)
     }

@@ -114,6 +114,25 @@ pub trait EmulatedPlant {
     fn read(&self) -> ([f64; 6], [f64; 6]);
 }
 
+/// One servo period of the plant behind emulated drives. The plant stays parked where it starts
+/// (the platform on its supports, time not running) until a drive is first enabled: a run begins
+/// when the drives take the platform, however many frames the bring-up took, so two transports
+/// with different bring-ups start their runs from the same state. From then on every period steps
+/// it, enabled or not (a drive disabled after a trip lets the platform sag).
+pub fn plant_period<P: EmulatedPlant + ?Sized>(
+    plant: &mut P,
+    forces_n: &[f64; 6],
+    any_enabled: bool,
+    moving: &mut bool,
+) -> Result<([f64; 6], [f64; 6]), String> {
+    *moving |= any_enabled;
+    if *moving {
+        plant.step(forces_n)
+    } else {
+        Ok(plant.read())
+    }
+}
+
 /// Six emulated drives and the plant they move, as a process image.
 pub struct EmulatedSegment<P: EmulatedPlant> {
     pub drives: [EmulatedDrive; 6],
@@ -131,6 +150,15 @@ pub struct EmulatedSegment<P: EmulatedPlant> {
     missed: u32,
     /// Forces (N) of the last cycle, for tests.
     pub last_forces_n: [f64; 6],
+    /// Cycles between a drive latching its inputs and the MainDevice reading them. On an EtherCAT
+    /// segment this is 1: the frame that carries cycle k's outputs brings back the inputs the
+    /// drives latched at the end of cycle k-1 (so does `sim_ethercat`'s emulated wire). 0 is the
+    /// ideal sampled loop (inputs of the period just ended), as the direct `--backend sim` runs.
+    pub input_latency_cycles: usize,
+    /// The inputs latched but not yet read, oldest first.
+    latched: std::collections::VecDeque<[TxPdo; 6]>,
+    /// A drive was enabled: the plant moves ([`plant_period`]).
+    moving: bool,
 }
 
 impl<P: EmulatedPlant> EmulatedSegment<P> {
@@ -144,7 +172,21 @@ impl<P: EmulatedPlant> EmulatedSegment<P> {
             short_wkc: 0,
             missed: 0,
             last_forces_n: [0.0; 6],
+            input_latency_cycles: 1,
+            latched: std::collections::VecDeque::new(),
+            moving: false,
         }
+    }
+
+    /// The inputs a frame brings back once the drives latched `now`: those of
+    /// [`EmulatedSegment::input_latency_cycles`] cycles ago (the oldest there are, in the first
+    /// cycles).
+    fn delayed(&mut self, now: [TxPdo; 6]) -> [TxPdo; 6] {
+        self.latched.push_back(now);
+        while self.latched.len() > self.input_latency_cycles + 1 {
+            self.latched.pop_front();
+        }
+        self.latched[0]
     }
 
     fn tx(&self, q: &[f64; 6], v: &[f64; 6], torque_pm: &[i16; 6]) -> [TxPdo; 6] {
@@ -207,10 +249,12 @@ impl<P: EmulatedPlant> ProcessImage for EmulatedSegment<P> {
             }
         }
         self.last_forces_n = forces;
-        let (q, v) = self
-            .plant
-            .step(&forces)
+        let enabled = self.drives.iter().any(EmulatedDrive::torque_enabled);
+        let (q, v) = plant_period(&mut self.plant, &forces, enabled, &mut self.moving)
             .map_err(|message| TransportError::Segment { message })?;
+        // The drives latch their inputs every cycle, whether or not a frame reads them.
+        let now = self.tx(&q, &v, &torque);
+        let inputs = self.delayed(now);
         if lost {
             return Err(TransportError::NoFrame {
                 missed: self.missed,
@@ -224,12 +268,18 @@ impl<P: EmulatedPlant> ProcessImage for EmulatedSegment<P> {
                 missed: self.missed,
             });
         }
-        Ok(self.tx(&q, &v, &torque))
+        Ok(inputs)
     }
 
-    fn read_only(&mut self) -> [TxPdo; 6] {
-        let (q, v) = self.plant.read();
-        self.tx(&q, &v, &[0; 6])
+    fn read_only(&mut self) -> Result<[TxPdo; 6], TransportError> {
+        let latest = match self.latched.front() {
+            Some(t) => *t,
+            None => {
+                let (q, v) = self.plant.read();
+                self.tx(&q, &v, &[0; 6])
+            }
+        };
+        Ok(latest)
     }
 
     fn watchdog_cycles(&self) -> Option<u32> {

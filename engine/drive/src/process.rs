@@ -50,8 +50,10 @@ pub trait ProcessImage {
     fn slaves(&self) -> usize;
     /// Sends the outputs and returns the inputs of the same cycle; the period passes.
     fn exchange(&mut self, rx: &[RxPdo; 6]) -> Result<[TxPdo; 6], TransportError>;
-    /// The inputs as they are, without a cycle (at configuration).
-    fn read_only(&mut self) -> [TxPdo; 6];
+    /// The inputs the last exchange brought back, without a cycle (at configuration): on an
+    /// EtherCAT segment those of the bring-up's last frame. An error when they cannot be read (a
+    /// segment that is not up, inputs that do not decode), never a default image.
+    fn read_only(&mut self) -> Result<[TxPdo; 6], TransportError>;
     /// The drives' process-data watchdog in cycles: without process data for that long they fault
     /// and stop their output stage. `None` when it is off; the adapter refuses to configure then.
     fn watchdog_cycles(&self) -> Option<u32>;

@@ -45,6 +45,14 @@ pub fn check_wkc(found: u16, expected: u16, missed: &mut u32) -> Result<(), Tran
     })
 }
 
+/// Whether every drive read its inputs in an LRW whose working counter is `found`: each drive in OP
+/// counts 1 for its inputs and 2 for its outputs, one in SAFE-OP only 1 (its outputs are not
+/// taken). A frame with a short count can still bring back fresh inputs (all drives in SAFE-OP, so
+/// `found` is one per drive); any other short count leaves some drive's inputs as they were sent.
+pub fn inputs_read_by_all(found: u16, op: usize, safe_op: usize, drives: usize) -> bool {
+    op + safe_op == drives && usize::from(found) == 3 * op + safe_op
+}
+
 /// Register 0x0400, the watchdog divider: (2498 + 2) x 40 ns = 100 us per watchdog tick.
 pub const WATCHDOG_DIVIDER: u16 = 2498;
 /// One watchdog tick with [`WATCHDOG_DIVIDER`] (s).
@@ -145,6 +153,24 @@ mod tests {
         assert!(e.to_string().contains("working counter 15, expected 18"));
         check_wkc(18, 18, &mut missed).expect("back");
         assert_eq!(missed, 0);
+    }
+
+    #[test]
+    fn inputs_are_fresh_only_when_every_drive_counted_its_read() {
+        // All six in OP: only the full count.
+        assert!(inputs_read_by_all(18, 6, 0, 6));
+        assert!(
+            !inputs_read_by_all(15, 6, 0, 6),
+            "drive 6 skipped the datagram"
+        );
+        // All six dropped to SAFE-OP (watchdog): inputs still counted, outputs not.
+        assert!(inputs_read_by_all(6, 0, 6, 6));
+        // Five in OP, one in SAFE-OP: 5 x 3 + 1.
+        assert!(inputs_read_by_all(16, 5, 1, 6));
+        assert!(!inputs_read_by_all(15, 5, 1, 6));
+        // A drive in PRE-OP or off the segment reads nothing.
+        assert!(!inputs_read_by_all(15, 5, 0, 6));
+        assert!(!inputs_read_by_all(0, 0, 0, 6));
     }
 
     #[test]

@@ -20,7 +20,8 @@ use sim_drive::{ProcessImage, RxPdo, TransportError, TxPdo};
 
 use crate::cycle::{
     REG_WATCHDOG_DIVIDER, REG_WATCHDOG_TIME_PD, WATCHDOG_DIVIDER, WATCHDOG_TICK_S, check_wkc,
-    dc_difference_ns, expected_wkc, interpolation_time, sync0_cycle, watchdog_ticks,
+    dc_difference_ns, expected_wkc, inputs_read_by_all, interpolation_time, sync0_cycle,
+    watchdog_ticks,
 };
 use crate::emulated::EmulatedRing;
 use crate::emulated::link::Link;
@@ -109,6 +110,9 @@ pub struct EthercatSegment {
     link: Option<Link>,
     /// The emulated segment in lockstep: no waiting for a cycle's slot ([`Self::enter_lockstep`]).
     lockstep: bool,
+    /// Why the last exchange's inputs are not those every drive latched (a lost frame, a working
+    /// counter short of some drive's inputs); `None` when they are.
+    stale: Option<TransportError>,
 }
 
 /// The servo cycle, the interpolation time and the watchdog ticks a configuration asks for, or the
@@ -208,6 +212,7 @@ impl EthercatSegment {
             interface,
             link,
             lockstep: false,
+            stale: None,
         })
     }
 
@@ -246,18 +251,26 @@ impl EthercatSegment {
             Err(e) => {
                 self.missed += 1;
                 self.next_at = started + self.cycle;
-                return Err(match e {
+                let e = match e {
                     BusError::Timeout(_) => TransportError::NoFrame {
                         missed: self.missed,
                     },
                     e => TransportError::Segment {
                         message: e.to_string(),
                     },
-                });
+                };
+                self.stale = Some(e.clone());
+                return Err(e);
             }
         };
         self.next_at = started + r.extra.next_cycle_wait;
+        self.stale = None;
         if let Err(e) = check_wkc(r.working_counter, self.expected_wkc, &mut self.missed) {
+            let count = |s| r.subdevice_states.iter().filter(|x| **x == s).count();
+            let (op, safe_op) = (count(SubDeviceState::Op), count(SubDeviceState::SafeOp));
+            if !inputs_read_by_all(r.working_counter, op, safe_op, DRIVES) {
+                self.stale = Some(e.clone());
+            }
             let not_op: Vec<(usize, SubDeviceState)> = r
                 .subdevice_states
                 .iter()
@@ -443,6 +456,18 @@ fn wait_until(t: Instant) {
     }
 }
 
+/// What a timeout of ethercrab's waited for, in the words of its `Timeouts`.
+fn timeout_name(kind: ethercrab::error::TimeoutError) -> &'static str {
+    use ethercrab::error::TimeoutError as T;
+    match kind {
+        T::StateTransition => "state transition",
+        T::Pdu => "frame (PDU)",
+        T::Eeprom => "SII EEPROM",
+        T::MailboxEcho => "mailbox echo",
+        T::MailboxResponse => "mailbox response",
+    }
+}
+
 async fn bring_up(
     md: &MainDevice<'_>,
     cfg: &SegmentConfig,
@@ -461,13 +486,23 @@ async fn bring_up(
         }
         other => other,
     };
+    let found = md.num_subdevices();
     let mut group = init.map_err(|e| match e {
-            BusError::Timeout(_) => EthercatError::Bus {
+            // Only a frame that nothing answered means nothing is there.
+            BusError::Timeout(ethercrab::error::TimeoutError::Pdu) if found == 0 => EthercatError::Bus {
                 step: "INIT to PRE-OP",
                 message: format!(
                     "no EtherCAT device answered on {} within {} ms; check the cable to the first drive's IN port and that the drives have logic power",
                     cfg.interface,
                     cfg.frame_timeout_s * 1e3
+                ),
+            },
+            BusError::Timeout(kind) => EthercatError::Bus {
+                step: "INIT to PRE-OP",
+                message: format!(
+                    "{found} device(s) found on {}, then the {} timeout expired ({e}) while reading their configuration",
+                    cfg.interface,
+                    timeout_name(kind),
                 ),
             },
             e => bus("INIT to PRE-OP")(e),
@@ -636,9 +671,14 @@ impl ProcessImage for EthercatSegment {
         self.exchange_now(rx)
     }
 
-    /// The inputs of the last exchange (the bring-up's, at configuration).
-    fn read_only(&mut self) -> [TxPdo; 6] {
-        self.inputs().unwrap_or_default()
+    /// The inputs of the last exchange (the bring-up's, at configuration); refused when that
+    /// exchange did not bring back every drive's inputs (a lost frame, a short working counter),
+    /// since the process image then holds what was sent, not what the drives latched.
+    fn read_only(&mut self) -> Result<[TxPdo; 6], TransportError> {
+        match &self.stale {
+            Some(e) => Err(e.clone()),
+            None => self.inputs(),
+        }
     }
 
     /// The watchdog written at PRE-OP (register 0x0420), in whole cycles.

@@ -24,7 +24,7 @@ fn outputs_arrive_in_mapping_order_and_the_enable_sequence_reaches_operation_ena
     let ring = common::ring();
     let mut seg = EthercatSegment::open_emulated(&common::config(), &ring).expect("bring-up");
     ring.lock().start_capture();
-    let mut tx: [TxPdo; 6] = seg.read_only();
+    let mut tx: [TxPdo; 6] = seg.read_only().expect("the bring-up's inputs");
     let initial = tx;
     // Switch on disabled, remote.
     assert!(tx.iter().all(|t| t.statusword == 0x0240), "{tx:?}");

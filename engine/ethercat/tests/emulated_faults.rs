@@ -1,6 +1,7 @@
 //! Refusals and faults on the emulated wire, each reported by the transport naming the drive and
 //! the cause: SDO aborts during the mapping, a refused AL state change, DC drift, a short working
-//! counter, a lost frame, a drive leaving the segment, the process-data watchdog, malformed frames.
+//! counter, a lost frame, a drive leaving the segment, the process-data watchdog, malformed frames,
+//! an EEPROM that does not answer.
 
 mod common;
 
@@ -70,6 +71,21 @@ fn an_sdo_abort_injected_during_the_mapping_names_the_drive_and_object() {
         "{e:?}"
     );
     assert!(e.to_string().contains("0x1A00:03"), "{e}");
+}
+
+#[test]
+fn an_eeprom_that_stays_busy_is_not_reported_as_an_empty_segment() {
+    let ring = common::ring();
+    ring.lock().drive(3).faults.sii_busy = true;
+    let e = EthercatSegment::open_emulated(&quick(), &ring)
+        .err()
+        .expect("the EEPROM times out");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("6 device(s) found") && msg.contains("SII EEPROM timeout"),
+        "{msg}"
+    );
+    assert!(!msg.contains("no EtherCAT device answered"), "{msg}");
 }
 
 #[test]
@@ -235,7 +251,11 @@ fn a_short_working_counter_is_an_error_and_the_next_exchange_recovers() {
             missed: 1
         }
     );
+    // Drive 6's inputs in the process image are what the frame carried out, not what it latched:
+    // reading them is refused with the exchange's error, until a frame brings them back.
+    assert_eq!(seg.read_only(), Err(e));
     seg.exchange(&rx).expect("back");
+    seg.read_only().expect("fresh again");
 }
 
 #[test]
@@ -247,7 +267,9 @@ fn a_lost_frame_is_an_error_and_the_next_exchange_recovers() {
     ring.lock().lose_frames = 1;
     let e = seg.exchange(&rx).expect_err("lost");
     assert_eq!(e, TransportError::NoFrame { missed: 1 });
+    assert_eq!(seg.read_only(), Err(e), "the image is the last frame's");
     seg.exchange(&rx).expect("back");
+    seg.read_only().expect("fresh again");
 }
 
 #[test]
@@ -294,7 +316,7 @@ fn without_frames_the_watchdog_drops_the_drives_to_safe_op_and_faults_them() {
         seg.exchange(&[RxPdo::default(); 6]).is_err(),
         "still in SAFE-OP"
     );
-    let tx = seg.read_only();
+    let tx = seg.read_only().expect("the inputs of the last exchange");
     let r = ring.lock();
     for (i, d) in r.drives.iter().enumerate() {
         assert_eq!(d.al_state(), state::SAFE_OP);

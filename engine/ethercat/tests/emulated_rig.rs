@@ -1,7 +1,7 @@
-//! The closed loop on the simulated rig through the whole hardware path: PID, the supervisor, the
-//! drive adapter, this transport's frames, six emulated AKDs, the rig (rapier). Compared with the
-//! same loop through `sim_drive::EmulatedSegment`, which hands the drives' process image over
-//! without frames.
+//! The closed loop on the simulated rig through the whole hardware path: a controller, the
+//! supervisor, the drive adapter, this transport's frames, six emulated AKDs, the rig (rapier).
+//! Compared tick by tick with the same loop through `sim_drive::EmulatedSegment`, which hands the
+//! drives' process image over without frames.
 
 use std::sync::Arc;
 
@@ -30,37 +30,62 @@ fn rig(plan: &Plan) -> Rig {
     Rig::new(p, &cfg, &plan.start_pose(), &Vector6::zeros()).expect("rig")
 }
 
-fn controller(name: &str, plan: &Arc<Plan>) -> Box<dyn Controller + Send> {
+/// Controller `name` at its defaults, with `overrides` (`name=value`).
+fn controller(name: &str, overrides: &[&str], plan: &Arc<Plan>) -> Box<dyn Controller + Send> {
     let c = ControllerChoice::parse(name).expect("controller");
-    c.build(&c.defaults().expect("defaults"), plan, PERIOD_S)
-        .expect("build")
+    let mut params = c.defaults().expect("defaults");
+    for o in overrides {
+        let (k, v) = o.split_once('=').expect("name=value");
+        params.set(k, v).expect("override");
+    }
+    c.build(&params, plan, PERIOD_S).expect("build")
 }
 
-/// Slider 1's following error over `ticks` ticks, or the error that stopped the loop.
+/// What one loop saw and did, tick by tick, up to its end or the error that stopped it.
+#[derive(Debug, PartialEq)]
+struct Outcome {
+    /// Each tick's time, the six sliders' following errors (m) and the six commands (N).
+    ticks: Vec<(f64, [f64; 6], [f64; 6])>,
+    /// The supervisor's trip (time, cause), if one stopped the loop.
+    trip: Option<(f64, String)>,
+}
+
 fn run<B: Backend>(
     name: &str,
+    overrides: &[&str],
     b: &mut Supervisor<B>,
     plan: &Arc<Plan>,
     ticks: usize,
-) -> Result<Vec<f64>, String> {
-    let mut c = controller(name, plan);
+) -> Outcome {
+    let mut c = controller(name, overrides, plan);
     let mut lp = ClosedLoop::new(plan);
-    lp.start(b).map_err(|e| e.to_string())?;
-    let mut errors = Vec::with_capacity(ticks);
+    lp.start(b).expect("start");
+    let mut out = Vec::with_capacity(ticks);
     for _ in 0..ticks {
-        let t = lp.tick(b, c.as_mut()).map_err(|e| e.to_string())?;
-        errors.push(t.observation.reference.q_m[0] - t.observation.q_m[0]);
+        let Ok(t) = lp.tick(b, c.as_mut()) else {
+            break;
+        };
+        let o = &t.observation;
+        out.push((
+            o.time_s,
+            std::array::from_fn(|i| o.reference.q_m[i] - o.q_m[i]),
+            std::array::from_fn(|i| t.command.feedback_n[i] + t.command.feedforward_n[i]),
+        ));
     }
-    Ok(errors)
+    Outcome {
+        ticks: out,
+        trip: b.trips.first().map(|t| (t.time_s, t.reason.to_string())),
+    }
 }
 
-fn rms(x: &[f64]) -> f64 {
-    (x.iter().map(|e| e * e).sum::<f64>() / x.len() as f64).sqrt()
+fn rms(x: &Outcome, slider: usize) -> f64 {
+    let e: Vec<f64> = x.ticks[1000..].iter().map(|t| t.1[slider]).collect();
+    (e.iter().map(|e| e * e).sum::<f64>() / e.len() as f64).sqrt()
 }
 
-/// Slider 1's RMS following error after the first 1000 ticks through the wire and through the
-/// process image, for controller `name`.
-fn wire_and_image(name: &str) -> (f64, f64) {
+/// Controller `name` on the rig through the process image (`sim_drive::EmulatedSegment`, the
+/// back end of `--backend emulated`) and through the wire in lockstep.
+fn wire_and_image(name: &str, overrides: &[&str]) -> (Outcome, Outcome) {
     let p = plan(0.01);
     let limits = Limits::for_platform(&p.platform);
     let ticks = 4000;
@@ -70,14 +95,12 @@ fn wire_and_image(name: &str) -> (f64, f64) {
         limits.clone(),
         Some(p.clone()),
     );
-    let b = run(name, &mut via_image, &p, ticks).expect("through the process image");
-    assert!(via_image.trips.is_empty(), "{name}");
+    let image = run(name, overrides, &mut via_image, &p, ticks);
     let scaling = akd_scaling(&p.platform, 1e-7);
     let ring = EmulatedRing::new(RigPlant::new(rig(&p)), scaling);
-    let mut cfg = SegmentConfig::new("emulated", PERIOD_S);
-    cfg.watchdog_s = 0.2;
-    cfg.frame_timeout_s = 20e-3;
-    let seg = EthercatSegment::open_emulated(&cfg, &ring).expect("bring-up");
+    let cfg = SegmentConfig::new("emulated", PERIOD_S);
+    let mut seg = EthercatSegment::open_emulated(&cfg, &ring).expect("bring-up");
+    seg.enter_lockstep().expect("emulated");
     let modes = seg.supported_modes();
     let wire = DriveBackend::new(
         seg,
@@ -88,52 +111,63 @@ fn wire_and_image(name: &str) -> (f64, f64) {
         },
         "ethercat emulated",
     );
-    let mut via_wire = Supervisor::new(wire, limits, Some(p.clone()));
-    let a = run(name, &mut via_wire, &p, ticks).unwrap_or_else(|e| {
-        panic!(
-            "{name} through the wire: {e} (through the image: RMS {:e} m)",
-            rms(&b[1000..])
-        )
-    });
-    assert!(via_wire.trips.is_empty(), "{name}: {:?}", via_wire.trips);
+    let mut via_wire =
+        Supervisor::new(wire, limits, Some(p.clone())).with_clock(Box::new(ring.clone()));
+    let wire = run(name, overrides, &mut via_wire, &p, ticks);
     assert!(ring.lock().refused.is_empty(), "{name}");
     assert!(ring.lock().plant_error.is_none(), "{name}");
-    (rms(&a[1000..]), rms(&b[1000..]))
+    (wire, image)
 }
 
+/// Every shipped controller (the native twins, bit for bit the scripts) through the wire and
+/// through the process image: the same following errors and commands at every tick, bit for bit.
+/// Both quantise the command to the same per mille, both read inputs one cycle old (a frame brings
+/// back what the drives latched before its outputs act; `EmulatedSegment::input_latency_cycles`
+/// is 1), and both park the rig until the drives are enabled, so the runs start from the same
+/// state at the same time whatever the bring-up took. Measured (slider 1, RMS after the first
+/// 1000 ticks): PID 0.241 um, feedforward 0.209, fuzzy SMC 0.398, computed torque 0.629, the PMAC
+/// law with the paper's feedforward 7.5 (its weak gains against the 0.15 N per-mille step).
+///
+/// The PMAC law at its defaults (the manual's very weak Ix30 = 2000, no feedforward, no integral
+/// action) lets the platform sag under gravity past the supervisor's 1 mm following-error limit
+/// right after the drives take it (the direct simulation, unsupervised, peaks at 1.25 mm): it trips
+/// on both, at the same tick and for the same cause.
 #[test]
-fn pid_on_the_rig_runs_through_the_wire_behind_the_supervisor() {
-    let (ra, rb) = wire_and_image("native:pid");
-    eprintln!(
-        "RMS following error, slider 1: through the wire {ra:e} m, through the process image {rb:e} m"
-    );
-    // Both quantise the command to the same per mille. The wire adds one period of latency (a
-    // frame reads inputs latched before its outputs act; the process image returns them after):
-    // at the PID's 40 Hz that is 7 degrees of phase, and the RMS errors agree within the bound the
-    // adapter's own comparison with the direct simulation uses (measured: 0.242 um against 0.244;
-    // the rig also runs for the bring-up's process-data frames, a number that can depend on
-    // timing).
-    assert!((ra - rb).abs() < 0.05e-6, "{ra:e} vs {rb:e}");
-}
-
-/// The shipped controllers (their native twins, bit for bit the scripts) run through the wire
-/// behind the supervisor without a trip, and their following errors are the process image's
-/// within the PID's bound above, 0.05 um (measured: feedforward 0.211 against 0.206 um, fuzzy
-/// SMC 0.393 against 0.397, computed torque 0.605 against 0.621). Not the PMAC law: with its
-/// default gains it trips the supervisor on the wire (model deviation, 51 N on slider 3 at
-/// 0.38 s, still in the hold) where the process image, one period less late, holds it at 17 um
-/// RMS; that is an open finding, not a bound to widen.
-#[test]
-fn every_shipped_controller_runs_through_the_wire() {
-    for name in [
-        "native:feedforward",
-        "native:fuzzy_smc",
-        "native:computed_torque",
+fn every_shipped_controller_runs_the_same_through_the_wire_and_the_process_image() {
+    for (name, overrides) in [
+        ("native:pid", &[][..]),
+        ("native:feedforward", &[]),
+        ("native:fuzzy_smc", &[]),
+        ("native:computed_torque", &[]),
+        ("native:pmac", &["feedforward=paper"]),
+        ("native:pmac", &[]),
     ] {
-        let (ra, rb) = wire_and_image(name);
-        eprintln!(
-            "{name}: RMS following error through the wire {ra:e} m, through the process image {rb:e} m"
+        let (wire, image) = wire_and_image(name, overrides);
+        assert_eq!(
+            wire.ticks.len(),
+            image.ticks.len(),
+            "{name} {overrides:?}: {:?}",
+            wire.trip
         );
-        assert!((ra - rb).abs() < 0.05e-6, "{name}: {ra:e} vs {rb:e}");
+        assert!(
+            wire == image,
+            "{name} {overrides:?}: the two records differ"
+        );
+        if name == "native:pmac" && overrides.is_empty() {
+            let (t, cause) = wire.trip.expect("the PMAC law at its defaults trips");
+            eprintln!("{name}: tripped on both at t = {t} s: {cause}");
+            assert!(
+                cause.contains("following error") && t < 0.1,
+                "{t} s: {cause}"
+            );
+        } else {
+            assert!(wire.trip.is_none(), "{name}: {:?}", wire.trip);
+            assert_eq!(wire.ticks.len(), 4000, "{name}");
+            eprintln!(
+                "{name} {overrides:?}: RMS following error, slider 1: {:e} m",
+                rms(&wire, 0)
+            );
+            assert!(rms(&wire, 0) < 10e-6, "{name}");
+        }
     }
 }

@@ -228,12 +228,9 @@ fn losing_process_data_trips_and_the_drives_watchdog_faults() {
     assert!(
         matches!(&trip.reason, TripReason::Backend { message } if message.contains("no process data"))
     );
-    // Tick 1600 at 0.5 ms, after the three cycles activation took (the adapter's clock counts them).
-    assert!(
-        (trip.time_s - (0.8 + 3.0 * PERIOD_S)).abs() < 1e-9,
-        "at t = {}",
-        trip.time_s
-    );
+    // Tick 1600 at 0.5 ms: the run's time starts when the drives are enabled, whatever the walk
+    // through their states took.
+    assert!((trip.time_s - 0.8).abs() < 1e-9, "at t = {}", trip.time_s);
     assert!(s.is_latched());
     // The frames stay away: the master keeps cycling, and past the drives' watchdog (10 cycles)
     // every drive faults with the watchdog's code.
@@ -406,11 +403,7 @@ fn a_short_working_counter_trips_as_stale_process_data() {
         "{:?}",
         trip.reason
     );
-    assert!(
-        (trip.time_s - (0.6 + 3.0 * PERIOD_S)).abs() < 1e-9,
-        "at t = {}",
-        trip.time_s
-    );
+    assert!((trip.time_s - 0.6).abs() < 1e-9, "at t = {}", trip.time_s);
     assert_eq!(trip.ramp.len(), 40, "20 ms of ramp at 0.5 ms");
     assert!(trip.ramp.last().expect("ramp").1.total_n().amax() < 1e-12);
     assert!(s.is_latched());

@@ -307,9 +307,9 @@ fn a_supervisor_trip_ramps_down_in_the_record_and_its_gate_record_reads_back() {
     std::fs::create_dir_all(&dir).expect("scratch");
     let script = dir.join("kick.rhai");
     std::fs::write(&script, KICK).expect("script");
-    // The emulated drives take three cycles to enable, so the first tick is at 1.5 ms: the kick at
-    // 0.1 s comes at tick 197, whose command is refused.
-    for (kick_at_s, control_ticks) in [(0.1, 197), (0.0, 0)] {
+    // The run's time starts when the emulated drives are enabled, so the ticks are at 0, 0.5 ms,
+    // ...: the kick at 0.1 s comes after 200 ticks, and its command is refused.
+    for (kick_at_s, control_ticks) in [(0.1, 200), (0.0, 0)] {
         let mut spec = spec();
         spec.controller = ControllerChoice::parse(script.to_str().expect("utf-8")).expect("kick");
         spec.overrides = vec![format!("kick_at_s={kick_at_s}")];

@@ -226,6 +226,15 @@ impl Actuation {
     pub fn force_limit_n(&self) -> f64 {
         self.current_limit_a() * self.force_constant_n_per_a
     }
+
+    /// One count of the motion controller's 16-bit DAC over +-`analog_full_scale_v`, as a force
+    /// (N): the unit a Turbo PMAC's servo output is in (10 V / 32768 x 0.145 A/V x 75 N/A =
+    /// 3.32 mN on the paper's). It belongs to the controller's output, not to the chain a run
+    /// models: a law written in DAC counts keeps its gains behind a fieldbus drive, whose own
+    /// command step (one per mille) is 45 times coarser.
+    pub fn dac_count_n(&self) -> f64 {
+        self.analog_full_scale_v / 32768.0 * self.analog_a_per_v * self.force_constant_n_per_a
+    }
 }
 
 /// Limits every planned motion is checked against.

@@ -15,8 +15,9 @@
 //! saturates at Ix69, nor, with Ix34 = 1, while a move is commanded (CV != 0). Ix63 limits the
 //! integrator's contribution to the output, in DAC bits as read here (the manual states the limit on
 //! the integrated error in firmware-specific units). The output is the integer the 16-bit DAC takes;
-//! one bit is one count of the analogue chain (`obs.chain.force_step_n`): on the paper's chain,
-//! 10 V / 32768 x 0.145 A/V x 75 N/A = 3.32 mN.
+//! one bit is one count of that DAC as a force (`Actuation::dac_count_n`): on the paper's chain,
+//! 10 V / 32768 x 0.145 A/V x 75 N/A = 3.32 mN. It stays that on an EtherCAT chain, whose drive
+//! then rounds the force to its own per-mille step, so the gains keep their meaning.
 //!
 //! Stiffness in SI: K_p = Ix30 Ix08 / 2^19 x (N per bit) / (m per count); damping
 //! K_d = Ix30 Ix31 Ix09 / (2^19 128) x (N per bit) x T_servo / (m per count); Ix32 = Ix31 leaves no
@@ -152,6 +153,8 @@ pub struct Pmac {
     last_counts: Option<Vector6<f64>>,
     saturated: [bool; 6],
     feedforward: Option<ModelFeedforward>,
+    /// One DAC bit as a force (N): `Actuation::dac_count_n`.
+    count_n: f64,
 }
 
 impl Pmac {
@@ -180,6 +183,7 @@ impl Pmac {
             last_counts: None,
             saturated: [false; 6],
             feedforward,
+            count_n: plan.platform.actuation.dac_count_n(),
         })
     }
 
@@ -214,7 +218,7 @@ impl Controller for Pmac {
     }
 
     fn step(&mut self, obs: &Observation) -> Result<Command, ControlError> {
-        let feedback_n = self.dac_bits(obs) * obs.chain.force_step_n;
+        let feedback_n = self.dac_bits(obs) * self.count_n;
         let feedforward_n = match &mut self.feedforward {
             Some(ff) => ff.force(obs)?,
             None => Vector6::zeros(),

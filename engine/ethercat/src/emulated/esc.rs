@@ -331,7 +331,9 @@ impl SubDevice {
 
     fn sii_command(&mut self, ctl: u16) {
         let mut status = SII_CONTROL_IDLE;
-        if ctl & 0x0100 != 0 {
+        if ctl & 0x0100 != 0 && self.faults.sii_busy {
+            status |= 0x8000;
+        } else if ctl & 0x0100 != 0 {
             let word = u32_at(&self.mem, SII_ADDRESS);
             let data = sii::read8(&self.sii, word);
             self.mem[SII_DATA..SII_DATA + 8].copy_from_slice(&data);

@@ -59,6 +59,12 @@ pub struct Ring {
     pub refused: Vec<String>,
     /// The plant's last error, if it failed to step.
     pub plant_error: Option<String>,
+    /// A drive was enabled: the plant moves (`sim_drive::plant_period`).
+    moving: bool,
+    /// The segment's time of the run's start ([`Ring::started_ns`]).
+    started_ns: Option<u64>,
+    /// Frames since the one in which the plant began to move, up to the run's start.
+    frames_moving: u32,
     capture: Option<Vec<Packet>>,
     /// In lockstep the segment's time is its own: it advances one cycle per process-data frame
     /// instead of with the wall clock ([`Ring::enter_lockstep`]).
@@ -69,8 +75,17 @@ pub struct Ring {
 
 /// An action on the segment at `at_ns` of its time (a fault injected, for instance).
 struct Scheduled {
-    at_ns: u64,
+    when: When,
     action: Box<dyn FnOnce(&mut Ring) + Send>,
+}
+
+/// When a scheduled action is due.
+#[derive(Clone, Copy, Debug)]
+enum When {
+    /// At this time of the segment ([`Ring::now_ns`]).
+    At(u64),
+    /// This long after the drives first took the rig ([`Ring::started_ns`]): the run's time.
+    AfterStart(u64),
 }
 
 /// The segment's own time in lockstep: `base_ns` when it began, `cycles` process-data frames
@@ -99,6 +114,9 @@ impl Ring {
             frames: 0,
             refused: Vec::new(),
             plant_error: None,
+            moving: false,
+            started_ns: None,
+            frames_moving: 0,
             capture: None,
             lockstep: None,
             scheduled: Vec::new(),
@@ -182,9 +200,31 @@ impl Ring {
     /// strikes at the same cycle of every run.
     pub fn schedule_at(&mut self, at_ns: u64, action: impl FnOnce(&mut Ring) + Send + 'static) {
         self.scheduled.push(Scheduled {
-            at_ns,
+            when: When::At(at_ns),
             action: Box::new(action),
         });
+    }
+
+    /// Runs `action` on the first frame at least `after_ns` after the drives first took the rig
+    /// ([`Ring::started_ns`]), before any drive sees that frame: a fault at a time of the run,
+    /// however long the bring-up and the walk to "operation enabled" took.
+    pub fn schedule_after_start(
+        &mut self,
+        after_ns: u64,
+        action: impl FnOnce(&mut Ring) + Send + 'static,
+    ) {
+        self.scheduled.push(Scheduled {
+            when: When::AfterStart(after_ns),
+            action: Box::new(action),
+        });
+    }
+
+    /// The segment's time ([`Ring::now_ns`]) of the run's start: the frame that carries the
+    /// commands of the run's first tick (time zero). A drive was first enabled, and the rig began
+    /// to move, two frames before; the frame between brought back the run's first reading, the
+    /// inputs latched in the rig's first period. `None` before.
+    pub fn started_ns(&self) -> Option<u64> {
+        self.started_ns
     }
 
     /// Processes one frame now; see [`Ring::process_at`].
@@ -198,11 +238,24 @@ impl Ring {
     /// back (a lost frame does not); a malformed frame is refused, with the reason kept in
     /// [`Ring::refused`], before any drive processes it.
     pub fn process_at(&mut self, frame: &mut [u8], now_ns: u64) -> Result<bool, FrameError> {
-        if self.scheduled.iter().any(|s| s.at_ns <= now_ns) {
+        if self.moving && self.started_ns.is_none() {
+            // The frame after the enabling one brings the first reading back; the one after that
+            // carries the commands of the run's first tick.
+            self.frames_moving += 1;
+            if self.frames_moving == 2 {
+                self.started_ns = Some(now_ns);
+            }
+        }
+        let started = self.started_ns;
+        let due = |s: &Scheduled| match s.when {
+            When::At(t) => t <= now_ns,
+            When::AfterStart(d) => started.is_some_and(|t0| t0 + d <= now_ns),
+        };
+        if self.scheduled.iter().any(due) {
             let (due, later): (Vec<Scheduled>, Vec<Scheduled>) =
                 std::mem::take(&mut self.scheduled)
                     .into_iter()
-                    .partition(|s| s.at_ns <= now_ns);
+                    .partition(due);
             self.scheduled = later;
             for s in due {
                 (s.action)(self);
@@ -274,7 +327,13 @@ impl Ring {
     fn servo_period(&mut self) {
         let torque: [i16; DRIVES] = std::array::from_fn(|i| self.drives[i].torque_pm());
         let forces: [f64; DRIVES] = std::array::from_fn(|i| self.scaling.force_n(torque[i]));
-        let (q, v) = match self.plant.step(&forces) {
+        let enabled = self.drives.iter().any(|d| d.drive.torque_enabled());
+        let (q, v) = match sim_drive::plant_period(
+            self.plant.as_mut(),
+            &forces,
+            enabled,
+            &mut self.moving,
+        ) {
             Ok(qv) => qv,
             Err(e) => {
                 self.plant_error = Some(e);
@@ -376,6 +435,13 @@ mod tests {
             let mut f = build(&[(12, 0x0001_0000, &[0u8; 4])]);
             assert_eq!(r.process(&mut f), Ok(back), "cycle {cycle}");
         }
+        // An action timed from the run's start waits for the drives to take the rig: never, here.
+        r.schedule_after_start(0, |ring| ring.lose_frames = 1);
+        for _ in 0..3 {
+            let mut f = build(&[(12, 0x0001_0000, &[0u8; 4])]);
+            assert_eq!(r.process(&mut f), Ok(true), "no drive is enabled");
+        }
+        assert_eq!(r.started_ns(), None);
     }
 
     /// Sends one datagram and returns (data, working counter, ADP) as they came back.

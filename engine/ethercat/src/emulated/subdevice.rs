@@ -73,6 +73,9 @@ pub struct Faults {
     /// Ignore the process data of the next `n` logical datagrams (its FMMUs do not answer): the
     /// working counter comes back short by this drive's count.
     pub skip_process_data: u32,
+    /// The SII EEPROM interface stays busy (0x0502 bit 15) after a read command: the MainDevice
+    /// waits for it until its EEPROM timeout.
+    pub sii_busy: bool,
 }
 
 /// The drive's local clock: it boots at its own time and runs at its own rate. Writes of the

@@ -71,7 +71,7 @@ pub fn config() -> SegmentConfig {
 
 /// Walks every drive to "operation enabled" through the wire.
 pub fn enable(seg: &mut EthercatSegment) -> [TxPdo; 6] {
-    let mut tx = seg.read_only();
+    let mut tx = seg.read_only().expect("the bring-up's inputs");
     for _ in 0..10 {
         let rx: [RxPdo; 6] = std::array::from_fn(|i| RxPdo {
             controlword: next_controlword(

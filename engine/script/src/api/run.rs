@@ -157,6 +157,15 @@ pub fn register_run(engine: &mut Engine, plan: Arc<Plan>, period: ServoPeriod) {
         "The largest force a drive can deliver (N): the analogue full scale.",
         |m: &mut Model| m.0.actuation.force_limit_n()
     );
+    doc!(
+        engine,
+        "dac_count_n",
+        ["model: Model", "float"],
+        "One count of the motion controller's 16-bit DAC over the analogue full scale, as a force
+         (N): the unit of a PMAC's servo output, whatever chain the run models (obs.force_step_n
+         is the chain's own step: the same count on the analogue chain, one per mille on EtherCAT).",
+        |m: &mut Model| m.0.actuation.dac_count_n()
+    );
     let programmed = plan.clone();
     doc!(
         engine,
