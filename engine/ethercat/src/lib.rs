@@ -112,13 +112,16 @@ pub fn socket_error(interface: &str, e: &std::io::Error) -> EthercatError {
     }
 }
 
-/// Checks that `interface` is one of the system's network interfaces (`/sys/class/net`), so that a
-/// typo gets the list of the real ones instead of an error from the socket.
+/// Checks that `interface` is one of the network interfaces the calling thread sees, so that a typo
+/// gets the list of the real ones instead of an error from the socket. They are read from
+/// `/proc/thread-self/net/dev`, the calling thread's network namespace (the one its raw socket
+/// opens in), where `/sys/class/net` shows the namespace sysfs was mounted in.
 pub fn check_interface(interface: &str) -> Result<(), EthercatError> {
-    let mut found: Vec<String> = std::fs::read_dir("/sys/class/net")
-        .map(|d| {
-            d.filter_map(|e| e.ok())
-                .map(|e| e.file_name().to_string_lossy().into_owned())
+    let mut found: Vec<String> = std::fs::read_to_string("/proc/thread-self/net/dev")
+        .map(|dev| {
+            dev.lines()
+                .skip(2)
+                .filter_map(|l| l.split_once(':').map(|(name, _)| name.trim().to_string()))
                 .collect()
         })
         .unwrap_or_default();
@@ -129,7 +132,7 @@ pub fn check_interface(interface: &str) -> Result<(), EthercatError> {
     Err(EthercatError::NoInterface {
         interface: interface.to_string(),
         found: if found.is_empty() {
-            "none listed in /sys/class/net".into()
+            "none listed in /proc/thread-self/net/dev".into()
         } else {
             found.join(", ")
         },

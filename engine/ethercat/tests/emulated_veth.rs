@@ -1,7 +1,8 @@
 //! The transport's raw socket (`EthercatSegment::open`, ethercrab's Linux frame task) against the
 //! six emulated drives on the other end of a veth pair: the real socket path, no hardware. Needs
 //! root with CAP_NET_ADMIN and CAP_NET_RAW, and `ip`; without them it says why it did not run and
-//! passes. The pair is in the host's network namespace, named after the process id.
+//! passes. The pair lives in a network namespace the test creates (named after the process id) and
+//! deletes, and the test's thread enters it, so the host's links are never touched.
 
 mod common;
 
@@ -14,8 +15,9 @@ use pnet_datalink::Channel;
 use sim_ethercat::emulated::state;
 use sim_ethercat::{EmulatedRing, EthercatSegment};
 
-/// A veth pair, deleted on drop.
+/// A network namespace with a veth pair in it, both ends up; deleted (with the pair) on drop.
 struct Veth {
+    namespace: String,
     master: String,
     drives: String,
 }
@@ -40,21 +42,33 @@ impl Veth {
     fn create() -> Result<Veth, String> {
         let id = std::process::id() % 100_000;
         let v = Veth {
+            namespace: format!("sim-ethercat-{id}"),
             master: format!("ecm{id}"),
             drives: format!("ecs{id}"),
         };
-        ip(&[
-            "link", "add", &v.master, "type", "veth", "peer", "name", &v.drives,
-        ])?;
-        ip(&["link", "set", &v.master, "up"])?;
-        ip(&["link", "set", &v.drives, "up"])?;
-        Ok(v)
+        ip(&["netns", "add", &v.namespace])?;
+        let n = v.namespace.as_str();
+        let made = ip(&[
+            "-n", n, "link", "add", &v.master, "type", "veth", "peer", "name", &v.drives,
+        ])
+        .and_then(|()| ip(&["-n", n, "link", "set", &v.master, "up"]))
+        .and_then(|()| ip(&["-n", n, "link", "set", &v.drives, "up"]));
+        // On failure `v` drops here and deletes the namespace.
+        made.map(|()| v)
+    }
+
+    /// Moves the calling thread into the namespace (setns(2)); threads it starts inherit it.
+    fn enter(&self) -> Result<(), String> {
+        let path = format!("/run/netns/{}", self.namespace);
+        let ns = std::fs::File::open(&path).map_err(|e| format!("{path}: {e}"))?;
+        nix::sched::setns(&ns, nix::sched::CloneFlags::CLONE_NEWNET)
+            .map_err(|e| format!("setns {path}: {e}"))
     }
 }
 
 impl Drop for Veth {
     fn drop(&mut self) {
-        let _ = ip(&["link", "del", &self.master]);
+        let _ = ip(&["netns", "del", &self.namespace]);
     }
 }
 
@@ -103,33 +117,53 @@ fn the_raw_socket_transport_brings_the_emulated_drives_up_over_a_veth_pair() {
             return;
         }
     };
-    let ring = common::ring();
-    let stop = Arc::new(AtomicBool::new(false));
-    serve(ring.clone(), &veth.drives, stop.clone()).expect("drives' end");
-    let mut cfg = common::config();
-    cfg.interface = veth.master.clone();
-    let mut seg = match EthercatSegment::open(&cfg) {
-        Ok(s) => s,
-        // Root without CAP_NET_RAW (a container that drops it): nothing to test here.
-        Err(e @ sim_ethercat::EthercatError::Socket { .. }) => {
-            eprintln!("{e}; skipped");
-            stop.store(true, Ordering::Release);
-            return;
-        }
-        Err(e) => panic!("bring-up over the raw socket: {e}"),
-    };
-    assert_eq!(seg.drives.len(), 6);
-    assert_eq!(seg.interface, veth.master);
-    {
-        let r = ring.lock();
-        for d in &r.drives {
-            assert_eq!(d.al_state(), state::OP, "drive {}", d.number);
-            assert_eq!(d.downloads().len(), 22, "drive {}", d.number);
-        }
+    // The host does not see the pair. Everything that opens a socket runs on a thread inside the
+    // namespace: the test harness's own thread stays in the host's.
+    assert!(
+        sim_ethercat::check_interface(&veth.master).is_err(),
+        "{} is on the host",
+        veth.master
+    );
+    let inside = std::thread::scope(|scope| {
+        scope
+            .spawn(|| -> Result<(), String> {
+                // Root made the namespace: entering it must work.
+                veth.enter().expect("enter the namespace");
+                let ring = common::ring();
+                let stop = Arc::new(AtomicBool::new(false));
+                serve(ring.clone(), &veth.drives, stop.clone()).expect("drives' end");
+                let mut cfg = common::config();
+                cfg.interface = veth.master.clone();
+                let mut seg = match EthercatSegment::open(&cfg) {
+                    Ok(s) => s,
+                    // Root without CAP_NET_RAW (a container that drops it): nothing to test here.
+                    Err(e @ sim_ethercat::EthercatError::Socket { .. }) => {
+                        stop.store(true, Ordering::Release);
+                        return Err(e.to_string());
+                    }
+                    Err(e) => panic!("bring-up over the raw socket: {e}"),
+                };
+                assert_eq!(seg.drives.len(), 6);
+                assert_eq!(seg.interface, veth.master);
+                {
+                    let r = ring.lock();
+                    for d in &r.drives {
+                        assert_eq!(d.al_state(), state::OP, "drive {}", d.number);
+                        assert_eq!(d.downloads().len(), 22, "drive {}", d.number);
+                    }
+                }
+                common::enable(&mut seg);
+                drop(seg);
+                stop.store(true, Ordering::Release);
+                assert!(ring.lock().refused.is_empty());
+                Ok(())
+            })
+            .join()
+    });
+    match inside {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => eprintln!("{e}; skipped"),
+        Err(panic) => std::panic::resume_unwind(panic),
     }
-    common::enable(&mut seg);
-    drop(seg);
-    stop.store(true, Ordering::Release);
-    assert!(ring.lock().refused.is_empty());
     drop(veth);
 }
