@@ -74,6 +74,10 @@ pub enum EthercatError {
         others: usize,
     },
     #[error(
+        "drive {drive}: sync manager 2 (its outputs) does not trigger the process-data watchdog (control 0x{control:02X}, bit 6 clear, as its EEPROM sets it): the drive would keep its last torque if the host stopped sending; refused (docs/hardware.md)"
+    )]
+    WatchdogTrigger { drive: usize, control: u8 },
+    #[error(
         "distributed clocks: drive {drive} is {difference_ns} ns off the reference clock after {settle_s} s (expected under {limit_ns} ns)"
     )]
     DcDrift {

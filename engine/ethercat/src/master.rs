@@ -92,6 +92,10 @@ pub struct DriveInfo {
     pub rated_current_a: f64,
 }
 
+/// Register of sync manager 2's control byte (0x0800 + 8 x 2 + 4), and its watchdog trigger bit.
+const REG_SM2_CONTROL: u16 = 0x0814;
+const SM_WATCHDOG_TRIGGER: u8 = 0x40;
+
 /// Six drives in OP with distributed clocks, exchanging process data once per call.
 pub struct EthercatSegment {
     maindevice: Arc<MainDevice<'static>>,
@@ -577,6 +581,18 @@ async fn bring_up(
         let (inputs, outputs) = (sd.inputs_raw().len(), sd.outputs_raw().len());
         check_layout(i + 1, inputs, outputs)?;
         sizes.push((inputs, outputs));
+        // ethercrab configures SM2 with the control byte of the drive's EEPROM: without its
+        // watchdog trigger the watchdog of 0x0420 is never armed by the outputs.
+        let control: u8 = sd
+            .register_read(REG_SM2_CONTROL)
+            .await
+            .map_err(bus("sync manager 2 control (0x0814)"))?;
+        if control & SM_WATCHDOG_TRIGGER == 0 {
+            return Err(EthercatError::WatchdogTrigger {
+                drive: i + 1,
+                control,
+            });
+        }
     }
     align_clocks(&group, md, cfg, cycle).await?;
     let group = group

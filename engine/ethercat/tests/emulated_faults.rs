@@ -74,6 +74,31 @@ fn an_sdo_abort_injected_during_the_mapping_names_the_drive_and_object() {
 }
 
 #[test]
+fn a_drive_whose_outputs_do_not_trigger_the_watchdog_is_refused_by_name() {
+    let ring = common::ring();
+    ring.lock()
+        .drive(4)
+        .set_eeprom_sm_control(sim_ethercat::emulated::sii::SM_CONTROL_AS_DUMPED);
+    let e = EthercatSegment::open_emulated(&quick(), &ring)
+        .err()
+        .expect("refused");
+    assert!(
+        matches!(
+            e,
+            EthercatError::WatchdogTrigger {
+                drive: 4,
+                control: 0x24
+            }
+        ),
+        "{e:?}"
+    );
+    let msg = e.to_string();
+    assert!(msg.contains("drive 4") && msg.contains("0x24"), "{msg}");
+    // Nothing went to OP.
+    assert!(ring.lock().drives.iter().all(|d| d.al_state() != state::OP));
+}
+
+#[test]
 fn an_eeprom_that_stays_busy_is_not_reported_as_an_empty_segment() {
     let ring = common::ring();
     ring.lock().drive(3).faults.sii_busy = true;

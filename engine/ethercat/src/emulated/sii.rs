@@ -3,7 +3,8 @@
 //! MainDevice reads: strings, general (the name "AKD"), FMMUs and sync managers. The layout of the
 //! sync managers and the strings follow the AKD's EEPROM as ethercrab's tests dump it, with one
 //! deviation: SM2 here has its watchdog trigger enabled (control 0x64, the AKD dump has 0x24), so
-//! that the process-data watchdog the transport writes (0x0420) is armed by its outputs.
+//! that the process-data watchdog the transport writes (0x0420) is armed by its outputs; the
+//! transport refuses a drive without it ([`SM_CONTROL_AS_DUMPED`] shows that refusal).
 
 /// Kollmorgen's EtherCAT vendor id.
 pub const VENDOR_KOLLMORGEN: u32 = 0x0000_006A;
@@ -62,6 +63,15 @@ fn category(out: &mut Vec<u8>, kind: u16, mut data: Vec<u8>) {
 
 /// The EEPROM image of one AKD with serial number `serial`, as bytes (word 0 first).
 pub fn akd_image(serial: u32) -> Vec<u8> {
+    image(serial, SM_CONTROL)
+}
+
+/// SM control bytes of the AKD's EEPROM as ethercrab's tests dump it: SM2 without the watchdog
+/// trigger (0x24).
+pub const SM_CONTROL_AS_DUMPED: [u8; 4] = [0x26, 0x22, 0x24, 0x20];
+
+/// The EEPROM image with the sync managers' control bytes `sm_control`.
+pub fn image(serial: u32, sm_control: [u8; 4]) -> Vec<u8> {
     let mut e = vec![0u8; 0x80];
     let put16 = |e: &mut Vec<u8>, word: usize, v: u16| {
         e[word * 2..word * 2 + 2].copy_from_slice(&v.to_le_bytes());
@@ -124,7 +134,7 @@ pub fn akd_image(serial: u32) -> Vec<u8> {
     {
         sm.extend_from_slice(&addr.to_le_bytes());
         sm.extend_from_slice(&len.to_le_bytes());
-        sm.push(SM_CONTROL[i]);
+        sm.push(sm_control[i]);
         sm.push(0);
         sm.push(0x01);
         sm.push(kind);

@@ -170,6 +170,13 @@ pub const SYNC_TOLERANCE_NS: i64 = 10_000;
 pub const AKD_SUPPORTED_MODES: u32 = 0x0000_03ED;
 
 impl SubDevice {
+    /// Replaces the sync managers' control bytes in this drive's EEPROM (before the bring-up reads
+    /// it), e.g. [`sii::SM_CONTROL_AS_DUMPED`], the AKD's own, whose SM2 does not trigger the
+    /// process-data watchdog.
+    pub fn set_eeprom_sm_control(&mut self, control: [u8; 4]) {
+        self.sii = sii::image(0x4B44_0000 + self.number as u32, control);
+    }
+
     /// Drive `number` (1-6) at power-on: INIT, its EEPROM, a dictionary reporting
     /// `rated_current_ma`, and a local clock booted 10 s + `number` x 0.7 s before the segment
     /// started, running `number` x 7 ppm fast.
