@@ -22,7 +22,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 /// The limits the supervisor enforces. SI units.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Limits {
     /// Soft stroke limits per slider (m), inside the mechanical stroke.
     pub stroke_m: [[f64; 2]; 6],

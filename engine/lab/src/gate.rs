@@ -23,7 +23,7 @@ use crate::record::{RunRecord, write_atomic};
 use crate::run::RunSpec;
 
 /// Version of the gate record's layout and of the hashed text; a change closes every gate.
-pub const GATE_SCHEMA_VERSION: u32 = 2;
+pub const GATE_SCHEMA_VERSION: u32 = 3;
 
 /// A gate that does not open, or a record that cannot be written.
 #[derive(Debug, thiserror::Error)]
@@ -65,34 +65,59 @@ pub fn rig_limits(p: &Platform, period_s: f64) -> Limits {
     Limits::for_platform(p).real_time(period_s)
 }
 
-/// The text the hash is taken of: one line per input, numbers in Rust's shortest round-trip form,
-/// so equal inputs give equal text and any change shows. The platform's source path is left out
-/// (the same description from another folder is the same platform).
+/// The typed inputs in their canonical form: serde's serialisation of the description types, in
+/// field order.
+#[derive(Serialize)]
+struct Canonical<'a> {
+    gate_schema_version: u32,
+    controller: &'a str,
+    controller_source: &'a str,
+    parameters: serde_json::Map<String, serde_json::Value>,
+    motion: &'a Motion,
+    hold_s: f64,
+    duration_s: f64,
+    platform: &'a Platform,
+    limits: &'a Limits,
+    servo_period_s: f64,
+}
+
+fn param_value(p: &Param) -> serde_json::Value {
+    match p {
+        Param::Number(x) => serde_json::Number::from_f64(*x).map_or_else(
+            || serde_json::Value::String(format!("{x:?}")),
+            serde_json::Value::Number,
+        ),
+        Param::Bool(b) => serde_json::Value::Bool(*b),
+        Param::Text(t) => serde_json::Value::String(t.clone()),
+    }
+}
+
+/// The text the hash is taken of: the canonical JSON of the typed inputs (the controller, the
+/// exact source text it was compiled from, its parameters after overrides, the motion, hold and
+/// duration, the platform, the supervisor's limits, the servo period). Numbers are written in
+/// their shortest round-trip form, so equal inputs give equal text and any change shows; it does
+/// not depend on how a type prints itself for debugging. The platform's source path is not part
+/// of it (the same description from another folder is the same platform).
 pub fn gate_text(g: &GateInputs) -> String {
-    let params: Vec<String> = g
-        .parameters
-        .0
-        .iter()
-        .map(|(k, v)| match v {
-            Param::Number(x) => format!("{k}={x:?}"),
-            Param::Bool(b) => format!("{k}={b}"),
-            Param::Text(t) => format!("{k}={t:?}"),
-        })
-        .collect();
-    let mut platform = g.platform.clone();
-    platform.source = String::new();
-    format!(
-        "sim gate v{GATE_SCHEMA_VERSION}\ncontroller: {}\nsource: {:?}\nparameters: {}\nmotion: {:?}\nhold_s: {:?}\nduration_s: {:?}\nplatform: {:?}\nlimits: {:?}\nservo_period_s: {:?}\n",
-        g.controller,
-        g.controller_source,
-        params.join("; "),
-        g.motion,
-        g.hold_s,
-        g.duration_s,
-        platform,
-        g.limits,
-        g.servo_period_s
-    )
+    let canonical = Canonical {
+        gate_schema_version: GATE_SCHEMA_VERSION,
+        controller: g.controller,
+        controller_source: g.controller_source,
+        parameters: g
+            .parameters
+            .0
+            .iter()
+            .map(|(k, v)| (k.clone(), param_value(v)))
+            .collect(),
+        motion: g.motion,
+        hold_s: g.hold_s,
+        duration_s: g.duration_s,
+        platform: g.platform,
+        limits: g.limits,
+        servo_period_s: g.servo_period_s,
+    };
+    // The serialisers of these types cannot fail (no map with non-text keys, no custom error).
+    serde_json::to_string(&canonical).unwrap_or_else(|e| format!("unserialisable inputs: {e}"))
 }
 
 /// The content hash of a run (FNV-1a, 16 hex digits).
@@ -160,13 +185,14 @@ pub struct Covered {
     /// FNV-1a of the controller's source text.
     pub controller_source_hash: String,
     pub parameters: Vec<String>,
-    pub motion: String,
+    /// The motion, as hashed.
+    pub motion: serde_json::Value,
     pub hold_s: f64,
     pub duration_s: f64,
     pub platform: String,
     pub servo_period_s: f64,
-    /// The supervisor limits, as the rig enforces them.
-    pub limits: String,
+    /// The supervisor limits, as the rig enforces them and as hashed.
+    pub limits: serde_json::Value,
 }
 
 /// A number that JSON writes as `null` when it is not finite (serde_json's way) reads back as NaN,
@@ -359,12 +385,12 @@ fn covered(g: &GateInputs) -> Covered {
             .iter()
             .map(|(k, v)| format!("{k}={v}"))
             .collect(),
-        motion: format!("{:?}", g.motion),
+        motion: serde_json::to_value(g.motion).unwrap_or_default(),
         hold_s: g.hold_s,
         duration_s: g.duration_s,
         platform: g.platform.source.clone(),
         servo_period_s: g.servo_period_s,
-        limits: format!("{:?}", g.limits),
+        limits: serde_json::to_value(g.limits).unwrap_or_default(),
     }
 }
 
@@ -450,14 +476,18 @@ pub fn check_gate(dir: &Path, inputs: &GateInputs) -> Result<GateRecord, GateErr
 /// The first field in which what a record covers differs from a run, as `field: record vs run`.
 fn first_difference(record: &Covered, run: &Covered) -> String {
     let fields = [
-        ("controller", &record.controller, &run.controller),
+        (
+            "controller",
+            record.controller.clone(),
+            run.controller.clone(),
+        ),
         (
             "controller_source_hash",
-            &record.controller_source_hash,
-            &run.controller_source_hash,
+            record.controller_source_hash.clone(),
+            run.controller_source_hash.clone(),
         ),
-        ("motion", &record.motion, &run.motion),
-        ("limits", &record.limits, &run.limits),
+        ("motion", record.motion.to_string(), run.motion.to_string()),
+        ("limits", record.limits.to_string(), run.limits.to_string()),
     ];
     if let Some((name, a, b)) = fields.iter().find(|(_, a, b)| a != b) {
         return format!("{name}: `{a}` in the record, `{b}` in the run");

@@ -110,6 +110,72 @@ fn the_hash_changes_with_every_input_and_with_nothing_else() {
     assert_eq!(hashes.len(), n, "every input changes the hash");
 }
 
+/// The hashed text is the canonical JSON of the typed inputs, not their debug print: each input is
+/// there under its name with its value, vectors and matrices as lists of numbers, and a change to
+/// a value that lives in a nalgebra vector or matrix (a rail direction, an inertia) changes it.
+#[test]
+fn the_hashed_text_is_the_canonical_json_of_the_typed_inputs() {
+    let p = platform();
+    let motion = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
+    let params = Params::from_numbers(&[("kp_n_per_m", 2.0e5)]);
+    let limits = rig_limits(&p, PERIOD_S);
+    let base = GateInputs {
+        controller: "pid",
+        controller_source: "fn step(obs, p) { 0 }",
+        parameters: &params,
+        motion: &motion,
+        hold_s: 1.0,
+        duration_s: 4.0,
+        platform: &p,
+        limits: &limits,
+        servo_period_s: PERIOD_S,
+    };
+    let text = sim_lab::gate::gate_text(&base);
+    let v: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+    assert_eq!(v["gate_schema_version"], sim_lab::gate::GATE_SCHEMA_VERSION);
+    assert_eq!(v["controller_source"], "fn step(obs, p) { 0 }");
+    assert_eq!(v["parameters"]["kp_n_per_m"], 2.0e5);
+    assert_eq!(v["motion"]["sines"][0]["axis"], "z");
+    assert_eq!(v["motion"]["sines"][0]["amplitude"], 0.01);
+    let home: Vec<f64> = v["platform"]["home_q_m"]
+        .as_array()
+        .expect("a list")
+        .iter()
+        .map(|x| x.as_f64().expect("a number"))
+        .collect();
+    assert_eq!(home, p.home_q_m.as_slice());
+    assert_eq!(
+        v["platform"]["joints"][2]["rail_dir_in_base"][1],
+        p.joints[2].rail_dir_in_base.y
+    );
+    assert_eq!(
+        v["platform"]["plate"]["inertia_about_com_kg_m2"][1][1],
+        p.plate.inertia_about_com_kg_m2[(1, 1)]
+    );
+    assert_eq!(v["limits"]["force_n"], limits.force_n);
+    assert!(v["platform"].get("source").is_none(), "{text}");
+    assert!(
+        !text.contains("Matrix") && !text.contains("Vector"),
+        "{text}"
+    );
+    // Values that live in nalgebra types change the hash like any other.
+    let h0 = gate_hash(&base);
+    let mut tilted = p.clone();
+    tilted.joints[2].rail_dir_in_base.y += 1e-12;
+    let mut spun = p.clone();
+    spun.plate.inertia_about_com_kg_m2[(0, 1)] += 1e-15;
+    for (what, q) in [("a rail direction", &tilted), ("an inertia", &spun)] {
+        assert_ne!(
+            gate_hash(&GateInputs {
+                platform: q,
+                ..base.clone()
+            }),
+            h0,
+            "{what}"
+        );
+    }
+}
+
 fn spec() -> RunSpec {
     let p = platform();
     let motion = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);

@@ -37,6 +37,7 @@ mod raw {
     #[derive(Debug, Deserialize)]
     #[serde(deny_unknown_fields)]
     pub struct Description {
+        #[serde(serialize_with = "crate::canonical::vector")]
         pub gravity_m_per_s2: [f64; 3],
         pub kinematics: Kinematics,
         pub platform: Platform,
@@ -104,7 +105,9 @@ mod raw {
     #[derive(Debug, Deserialize)]
     #[serde(deny_unknown_fields)]
     pub struct Limits {
+        #[serde(serialize_with = "crate::canonical::vector")]
         pub translation_range_m: [f64; 3],
+        #[serde(serialize_with = "crate::canonical::vector")]
         pub rotation_range_rad: [f64; 3],
         pub platform_speed_m_per_s: f64,
         pub platform_acceleration_m_per_s2: f64,
@@ -125,10 +128,12 @@ mod raw {
 
 /// Mass properties of one rigid body: mass, centre of mass in the body frame, inertia about the centre
 /// of mass with axes of the body frame (kg m^2).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct MassProperties {
     pub mass_kg: f64,
+    #[serde(serialize_with = "crate::canonical::vector")]
     pub com_in_body_m: Vector3<f64>,
+    #[serde(serialize_with = "crate::canonical::matrix3")]
     pub inertia_about_com_kg_m2: Matrix3<f64>,
 }
 
@@ -172,13 +177,16 @@ impl MassProperties {
 ///
 /// The drawing gives every chain the same slider mass and leg length (`[slider]` and `[leg]` of the
 /// description); the machine as built may differ chain by chain ([`Platform::as_built`]).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Joint {
     /// Slider ball-joint centre at q = 0, base frame (m).
+    #[serde(serialize_with = "crate::canonical::vector")]
     pub rail_origin_in_base_m: Vector3<f64>,
     /// Unit rail direction e_i, base frame.
+    #[serde(serialize_with = "crate::canonical::vector")]
     pub rail_dir_in_base: Vector3<f64>,
     /// Platform ball-joint centre S_i, platform frame (m).
+    #[serde(serialize_with = "crate::canonical::vector")]
     pub joint_in_platform_m: Vector3<f64>,
     /// Slider travel [min, max] along the rail (m).
     pub stroke_m: [f64; 2],
@@ -191,7 +199,7 @@ pub struct Joint {
 
 /// The legs' mass properties, the same for all six: an axisymmetric tube (each leg's length is
 /// its chain's, [`Joint::leg_length_m`]).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Leg {
     pub mass_kg: f64,
     /// Distance of the centre of mass from the lower (slider) joint along the leg (m).
@@ -203,7 +211,7 @@ pub struct Leg {
 }
 
 /// Linear motor and drive figures that bound the force a slider can get.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Actuation {
     pub force_constant_n_per_a: f64,
     pub motor_current_continuous_a: f64,
@@ -238,9 +246,11 @@ impl Actuation {
 }
 
 /// Limits every planned motion is checked against.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Limits {
+    #[serde(serialize_with = "crate::canonical::vector")]
     pub translation_range_m: Vector3<f64>,
+    #[serde(serialize_with = "crate::canonical::vector")]
     pub rotation_range_rad: Vector3<f64>,
     pub platform_speed_m_per_s: f64,
     pub platform_acceleration_m_per_s2: f64,
@@ -251,10 +261,13 @@ pub struct Limits {
 }
 
 /// The validated platform description; immutable once built (state lives elsewhere).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Platform {
-    /// Where the description came from, for messages.
+    /// Where the description came from, for messages; not part of what the platform is, so not
+    /// serialised (the same description from another folder is the same platform).
+    #[serde(skip)]
     pub source: String,
+    #[serde(serialize_with = "crate::canonical::vector")]
     pub gravity_m_per_s2: Vector3<f64>,
     /// Sign of the square root in the closed-form inverse kinematics (-1 or +1).
     pub ik_branch: f64,
@@ -266,6 +279,7 @@ pub struct Platform {
     pub rated_payload: MassProperties,
     /// Plate and payload combined: the body the dynamics moves.
     pub top: MassProperties,
+    #[serde(serialize_with = "crate::canonical::vector")]
     pub slider_inertia_kg_m2: Vector3<f64>,
     pub slider_viscous_n_s_per_m: f64,
     pub leg: Leg,
@@ -273,8 +287,10 @@ pub struct Platform {
     pub limits: Limits,
     pub joints: [Joint; 6],
     /// Home pose (x, y, z in m; alpha, beta, gamma in rad).
+    #[serde(serialize_with = "crate::canonical::vector")]
     pub home: Vector6<f64>,
     /// Slider positions at home (m).
+    #[serde(serialize_with = "crate::canonical::vector")]
     pub home_q_m: Vector6<f64>,
 }
 

@@ -14,6 +14,7 @@
 //! ```
 
 pub mod as_built;
+pub mod canonical;
 pub mod description;
 pub mod dynamics;
 pub mod error;

@@ -11,7 +11,8 @@ use crate::kinematics::{
 };
 
 /// One of the six pose coordinates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Axis {
     X,
     Y,
@@ -49,7 +50,7 @@ impl Axis {
 }
 
 /// One sinusoidal component: `amplitude * cos(2 pi f t + phase)` on one pose coordinate.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Sine {
     pub axis: Axis,
     /// m for x, y, z; rad for alpha, beta, gamma.
@@ -59,8 +60,9 @@ pub struct Sine {
 }
 
 /// A motion about a centre pose: the sum of its sines, in the paper's form `home + A cos(2 pi f t)`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Motion {
+    #[serde(serialize_with = "crate::canonical::vector")]
     pub centre: Vector6<f64>,
     pub sines: Vec<Sine>,
 }
