@@ -245,7 +245,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         if !on_rig
             && record.summary.status.is_completed()
-            && crate::hardware::write_point_gate(spec, &p.controller.script, record, &args.rig.gate)
+            && sim_lab::rig::write_point_gate(spec, &p.controller.script, record, &args.rig.gate)
                 .map_err(|e| e.to_string())?
                 .is_some()
         {

@@ -7,8 +7,8 @@
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
-use sim_drive::{AdapterConfig, DriveBackend, Supervisor};
-use sim_lab::gate::{GateRecord, SpecGate, check_gate, gate_hash, gate_record, write_gate};
+use sim_lab::gate::{GateRecord, SpecGate, check_gate, gate_hash};
+use sim_lab::rig::{EMULATED_INTERFACE, TimedFault, run_on_rig, segment_config, write_point_gate};
 use sim_lab::{BackendChoice, RunRecord, RunSpec};
 
 /// What `--backend` names: a simulated back end, or the rig.
@@ -69,105 +69,12 @@ pub struct RigArgs {
     pub lockstep: bool,
 }
 
-/// The error code (0x603F) a drive put in FAULT by `--emulated-fault fault:D@T` reports:
-/// CiA 402's 0x7305, incremental sensor 1 fault.
-const INJECTED_FAULT_CODE: u16 = 0x7305;
-
-/// A fault on the emulated wire, from `--emulated-fault`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum WireFault {
-    LostFrame,
-    ShortWorkingCounter(usize),
-    Leave(usize),
-    DriveFault(usize),
-    Drift(usize),
-    SdoAbort(usize),
-}
-
-/// A fault and when it strikes (s of run time; None: at bring-up).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TimedFault {
-    pub fault: WireFault,
-    pub at_s: Option<f64>,
-}
-
-impl TimedFault {
-    /// Parses KIND[:DRIVE][@SECONDS]; the error says what is expected.
-    pub fn parse(spec: &str) -> Result<TimedFault, String> {
-        let usage = "expected KIND[:DRIVE][@SECONDS] with KIND one of lost-frame, short-wkc, leave, fault, drift (each @SECONDS) or sdo-abort (at bring-up), DRIVE 1-6";
-        let (head, at) = match spec.split_once('@') {
-            Some((h, t)) => {
-                let t: f64 = t
-                    .trim_end_matches('s')
-                    .parse()
-                    .map_err(|_| format!("--emulated-fault {spec}: time `{t}`: {usage}"))?;
-                if !(t.is_finite() && t >= 0.0) {
-                    return Err(format!(
-                        "--emulated-fault {spec}: the time must be 0 s or later"
-                    ));
-                }
-                (h, Some(t))
-            }
-            None => (spec, None),
-        };
-        let (kind, drive) = match head.split_once(':') {
-            Some((k, d)) => {
-                let d: usize = d
-                    .parse()
-                    .ok()
-                    .filter(|d| (1..=6).contains(d))
-                    .ok_or_else(|| format!("--emulated-fault {spec}: drive `{d}`: {usage}"))?;
-                (k, Some(d))
-            }
-            None => (head, None),
-        };
-        let need = |d: Option<usize>| {
-            d.ok_or_else(|| format!("--emulated-fault {spec}: {kind} needs a drive: {usage}"))
-        };
-        let fault = match kind {
-            "lost-frame" => WireFault::LostFrame,
-            "short-wkc" => WireFault::ShortWorkingCounter(need(drive)?),
-            "leave" => WireFault::Leave(need(drive)?),
-            "fault" => WireFault::DriveFault(need(drive)?),
-            "drift" => WireFault::Drift(need(drive)?),
-            "sdo-abort" => WireFault::SdoAbort(need(drive)?),
-            _ => return Err(format!("--emulated-fault {spec}: kind `{kind}`: {usage}")),
-        };
-        match (fault, at) {
-            (WireFault::SdoAbort(_), Some(_)) => Err(format!(
-                "--emulated-fault {spec}: sdo-abort strikes at bring-up, without @SECONDS"
-            )),
-            (WireFault::SdoAbort(_), None) => Ok(TimedFault { fault, at_s: None }),
-            (_, None) => Err(format!("--emulated-fault {spec}: when? {usage}")),
-            (_, at) => Ok(TimedFault { fault, at_s: at }),
-        }
-    }
-
-    /// Applies the fault to the emulated segment now.
-    fn apply(&self, ring: &mut sim_ethercat::emulated::Ring) {
-        match self.fault {
-            WireFault::LostFrame => ring.lose_frames += 1,
-            WireFault::ShortWorkingCounter(d) => ring.drive(d).faults.skip_process_data += 1,
-            WireFault::Leave(d) => ring.cut_before = Some(d),
-            WireFault::DriveFault(d) => ring.drive(d).drive.fault(INJECTED_FAULT_CODE),
-            WireFault::Drift(d) => {
-                let c = ring.drive(d).clock_mut();
-                c.stuck = true;
-                c.drift_ppm = 5000.0;
-            }
-            WireFault::SdoAbort(d) => {
-                ring.drive(d).faults.sdo_abort = Some((0x1C12, 0, 0x0800_0021));
-            }
-        }
-    }
-}
-
 impl RigArgs {
     /// The `--emulated-fault` options, parsed; the first bad one is the error.
     pub fn faults(&self) -> anyhow::Result<Vec<TimedFault>> {
         self.emulated_faults
             .iter()
-            .map(|f| TimedFault::parse(f).map_err(|e| anyhow::anyhow!(e)))
+            .map(|f| TimedFault::parse(f).map_err(|e| anyhow::anyhow!("--emulated-fault: {e}")))
             .collect()
     }
 
@@ -270,23 +177,6 @@ fn margins_line(r: &GateRecord) -> String {
     )
 }
 
-/// The interface name that stands for the emulated segment: six AKDs emulated at the frame level
-/// (`sim_ethercat::emulated`) moving the simulated rig, reached through the same transport,
-/// adapter, supervisor and gate as the real drives; no hardware, no privileges.
-pub const EMULATED_INTERFACE: &str = "emulated";
-
-/// The transport's settings for `interface`. On the emulated segment the frame timeout is 50 ms
-/// instead of 2 ms: its frames are answered within the poll that sends them, so the timeout only
-/// has the host's scheduling to absorb (a loaded machine stalled the bring-up past 2 ms); the
-/// drives' watchdog and the supervisor's real-time checks stay the rig's.
-fn segment_config(interface: &str, period_s: f64) -> sim_ethercat::SegmentConfig {
-    let mut cfg = sim_ethercat::SegmentConfig::new(interface, period_s);
-    if interface == EMULATED_INTERFACE {
-        cfg.frame_timeout_s = 50e-3;
-    }
-    cfg
-}
-
 /// The rig run: checks, the gate, and with `--arm` the run itself.
 pub fn run(
     spec: &RunSpec,
@@ -301,8 +191,7 @@ pub fn run(
     };
     let gate = SpecGate::of(spec, controller)?;
     let period_s = gate.servo_period_s;
-    let cycle = sim_ethercat::cycle::sync0_cycle(period_s)?;
-    sim_ethercat::cycle::interpolation_time(cycle)?;
+    sim_lab::rig::check_rig_period(period_s)?;
     sim_model::motion::check_motion(
         &spec.platform,
         &spec.motion,
@@ -384,7 +273,14 @@ fn armed(
     faults: &[TimedFault],
     out: &crate::run::Outputs,
 ) -> Result<()> {
-    let record = armed_record(spec, &gate.limits, gate.servo_period_s, segment_cfg, faults)?;
+    let record = run_on_rig(
+        spec,
+        &gate.limits,
+        gate.servo_period_s,
+        segment_cfg,
+        faults,
+        &|m| say!("{m}"),
+    )?;
     crate::run::print_sliders(&record.summary.sliders);
     crate::run::write_outputs(&record, spec, out)?;
     crate::run::emit_record_json(&record, out);
@@ -394,155 +290,6 @@ fn armed(
         );
     }
     Ok(())
-}
-
-/// The rig run of `spec`: the segment brought up, the drives checked, the run behind the
-/// supervisor; a failure while running is in the record, trips are printed.
-fn armed_record(
-    spec: &RunSpec,
-    limits: &sim_drive::Limits,
-    period_s: f64,
-    segment_cfg: &sim_ethercat::SegmentConfig,
-    faults: &[TimedFault],
-) -> Result<RunRecord> {
-    // EtherCAT drives take the command as a number: no DAC, no analogue full scale (the
-    // emulated segment's rig and the record say so too).
-    let spec = &spec.with_command_input(sim_plant::drive::CommandInput::Fieldbus);
-    // Everything slow (checks, the controller's compilation) before the bring-up: the drives'
-    // watchdog expects cyclic frames within a few periods of OP.
-    let prepared = sim_lab::Prepared::new(spec, period_s)?;
-    let scaling =
-        sim_lab::emulated::akd_scaling(&spec.platform, spec.rig.instruments.encoder.resolution_m);
-    let mut emulated_ring = None;
-    let segment = if segment_cfg.interface == EMULATED_INTERFACE {
-        // The simulated rig behind six drives emulated at the frame level: every frame the
-        // transport sends is processed as the AKDs would, and the drives move the rig.
-        let plan = spec.plan();
-        let rig = sim_plant::Rig::new(
-            &spec.platform,
-            &spec.rig,
-            &plan.start_pose(),
-            &nalgebra::Vector6::zeros(),
-        )?;
-        let ring = sim_ethercat::EmulatedRing::new(sim_lab::emulated::RigPlant::new(rig), scaling);
-        say!("EtherCAT segment: six AKDs emulated at the frame level on the simulated rig");
-        for f in faults.iter().filter(|f| f.at_s.is_none()) {
-            f.apply(&mut ring.lock());
-        }
-        let segment = sim_ethercat::EthercatSegment::open_emulated(segment_cfg, &ring)?;
-        emulated_ring = Some(ring);
-        segment
-    } else {
-        sim_ethercat::EthercatSegment::open(segment_cfg)?
-    };
-    for (i, d) in segment.drives.iter().enumerate() {
-        // 1 mA of 0x6075 against the platform's rated current: the per-mille scaling must agree.
-        if (d.rated_current_a - scaling.rated_current_a).abs() > 1e-3 {
-            bail!(
-                "drive {} ({}): motor rated current 0x6075 is {} A, the platform's scaling expects {} A; set the drive's motor data or the platform's currents",
-                i + 1,
-                d.name,
-                d.rated_current_a,
-                scaling.rated_current_a
-            );
-        }
-    }
-    let supported_modes = segment.supported_modes();
-    let name = format!("EtherCAT {}", segment.interface);
-    let drives = DriveBackend::new(
-        segment,
-        AdapterConfig {
-            scaling,
-            period_s,
-            supported_modes,
-        },
-        &name,
-    );
-    let plan = std::sync::Arc::new(spec.plan());
-    let mut b = Supervisor::new(drives, limits.clone(), Some(plan));
-    if let Some(ring) = emulated_ring.as_ref().filter(|_| segment_cfg.lockstep) {
-        // In lockstep the deadline and the heartbeat are judged in the segment's own time.
-        b = b.with_clock(Box::new(ring.clone()));
-        say!(
-            "in lockstep: the segment's time advances one cycle per exchange, not with the wall clock"
-        );
-    }
-    let stop = std::sync::atomic::AtomicBool::new(false);
-    let record = std::thread::scope(|scope| {
-        if let Some(ring) = &emulated_ring {
-            // The timed faults strike at their run time: on the wall clock when the emulated
-            // segment runs in real time, in lockstep in the segment's own time since the drives
-            // took the rig (the run's time zero).
-            let mut timed: Vec<TimedFault> = faults
-                .iter()
-                .filter(|f| f.at_s.is_some())
-                .copied()
-                .collect();
-            timed.sort_by(|a, b| {
-                a.at_s
-                    .partial_cmp(&b.at_s)
-                    .unwrap_or(std::cmp::Ordering::Equal)
-            });
-            let stop = &stop;
-            if segment_cfg.lockstep {
-                let mut r = ring.lock();
-                for f in timed {
-                    let at_s = f.at_s.unwrap_or(0.0);
-                    r.schedule_after_start((at_s * 1e9).round() as u64, move |ring| {
-                        say!("injected on the wire at t = {at_s:.3} s: {:?}", f.fault);
-                        f.apply(ring);
-                    });
-                }
-            } else {
-                scope.spawn(move || {
-                    let start = std::time::Instant::now();
-                    for f in timed {
-                        let at = std::time::Duration::from_secs_f64(f.at_s.unwrap_or(0.0));
-                        while start.elapsed() < at {
-                            if stop.load(std::sync::atomic::Ordering::Acquire) {
-                                return;
-                            }
-                            std::thread::sleep(std::time::Duration::from_millis(1));
-                        }
-                        say!(
-                            "injected on the wire at t = {:.3} s: {:?}",
-                            start.elapsed().as_secs_f64(),
-                            f.fault
-                        );
-                        f.apply(&mut ring.lock());
-                    }
-                });
-            }
-        }
-        let r = prepared.run(spec, &mut b);
-        stop.store(true, std::sync::atomic::Ordering::Release);
-        r
-    })?;
-    for t in &b.trips {
-        say!("trip at t = {:.4} s: {}", t.time_s, t.reason);
-    }
-    Ok(record)
-}
-
-/// Writes the gate record of a simulated run, quietly: the file and the record, or `None` at a
-/// cycle the drives do not accept.
-pub fn write_point_gate(
-    spec: &RunSpec,
-    controller: &str,
-    record: &RunRecord,
-    dir: &std::path::Path,
-) -> Result<Option<(PathBuf, GateRecord)>, sim_lab::gate::GateError> {
-    let gate = SpecGate::of(spec, controller)?;
-    let cycle = sim_ethercat::cycle::sync0_cycle(gate.servo_period_s);
-    if cycle
-        .and_then(sim_ethercat::cycle::interpolation_time)
-        .is_err()
-    {
-        return Ok(None);
-    }
-    let r = gate_record(&gate.inputs(spec), record);
-    let path = write_gate(dir, &r)?;
-    Ok(Some((path, r)))
 }
 
 /// `sim exp --backend ethercat`: every point of the experiment (of the shard) through the gate
@@ -571,9 +318,7 @@ pub fn experiment(
     {
         let spec = exp.run_spec(p)?;
         let gate = SpecGate::of(&spec, &p.controller.script)?;
-        sim_ethercat::cycle::interpolation_time(sim_ethercat::cycle::sync0_cycle(
-            gate.servo_period_s,
-        )?)?;
+        sim_lab::rig::check_rig_period(gate.servo_period_s)?;
         period = Some(gate.servo_period_s);
         let inputs = gate.inputs(&spec);
         let hash = gate_hash(&inputs);
@@ -614,7 +359,8 @@ pub fn experiment(
     let faults = rig.faults()?;
     let runner = move |spec: &RunSpec| -> Result<RunRecord, String> {
         let limits = sim_lab::gate::rig_limits(&spec.platform, period_s);
-        armed_record(spec, &limits, period_s, &cfg, &faults).map_err(|e| format!("{e:#}"))
+        run_on_rig(spec, &limits, period_s, &cfg, &faults, &|m| say!("{m}"))
+            .map_err(|e| format!("{e:#}"))
     };
     Ok(Some(Box::new(runner)))
 }

@@ -17,6 +17,7 @@ pub mod lock;
 pub mod machine;
 pub mod metrics;
 pub mod record;
+pub mod rig;
 pub mod run;
 pub mod schema;
 
