@@ -137,9 +137,6 @@ impl MotionArgs {
             .duration
             .expect(Kind::Time, "--duration")
             .map_err(anyhow::Error::msg)?;
-        if freq_hz < 0.0 {
-            bail!("--frequency: expected zero or a positive frequency, found {freq_hz} Hz");
-        }
         if duration_s <= 0.0 {
             bail!("--duration: expected a positive time, found {duration_s} s");
         }

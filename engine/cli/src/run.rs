@@ -151,7 +151,7 @@ pub fn run(args: Args) -> Result<()> {
         hold_s,
         discard_s: 0.0,
         controller,
-        overrides: args.set.clone(),
+        overrides: sim_control::Override::parse_all(&args.set)?,
         trajectory: match args.trajectory.as_str() {
             "spline1" => sim_control::plan::Trajectory::Spline1 {
                 segment_s: args

@@ -23,5 +23,5 @@ pub mod run;
 pub use backend::{Backend, BackendError, BackendState, ChainLimits, Lifecycle};
 pub use command::{Command, ControlError, Controller, Observation};
 pub use model_errors::{Body, ModelErrors, ModelErrorsError};
-pub use params::{Param, ParamError, Params};
+pub use params::{Override, OverrideValue, Param, ParamError, Params};
 pub use plan::{Plan, Reference};

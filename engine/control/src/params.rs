@@ -52,6 +52,59 @@ pub enum ParamError {
     AtStartOnly,
 }
 
+/// A parameter's new value: as written by a user (`--set kp_n_per_m=2e5`: parsed as the default's
+/// kind), or already typed (an experiment's JSON, the viewer's form), which keeps its kind.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OverrideValue {
+    Written(String),
+    Typed(Param),
+}
+
+/// One parameter override: a name and its new value, kept typed from where it was given to where
+/// it is applied ([`Params::apply_overrides`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Override {
+    pub name: String,
+    pub value: OverrideValue,
+}
+
+impl Override {
+    /// `name=value` as written on a command line.
+    pub fn parse(text: &str) -> Result<Override, ParamError> {
+        let Some((name, value)) = text.split_once('=') else {
+            return Err(ParamError::Syntax {
+                text: text.to_string(),
+            });
+        };
+        Ok(Override {
+            name: name.trim().to_string(),
+            value: OverrideValue::Written(value.to_string()),
+        })
+    }
+
+    /// `name` set to the typed `value`.
+    pub fn typed(name: &str, value: Param) -> Override {
+        Override {
+            name: name.to_string(),
+            value: OverrideValue::Typed(value),
+        }
+    }
+
+    /// Every `name=value` of `texts`, or the first that does not read.
+    pub fn parse_all(texts: &[String]) -> Result<Vec<Override>, ParamError> {
+        texts.iter().map(|t| Override::parse(t)).collect()
+    }
+}
+
+impl fmt::Display for Override {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.value {
+            OverrideValue::Written(v) => write!(f, "{}={v}", self.name),
+            OverrideValue::Typed(v) => write!(f, "{}={v}", self.name),
+        }
+    }
+}
+
 /// A controller's parameters by name, in name order.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Params(pub BTreeMap<String, Param>);
@@ -128,21 +181,87 @@ impl Params {
         Ok(())
     }
 
-    /// Applies overrides written `name=value`.
-    pub fn apply(&mut self, overrides: &[String]) -> Result<(), ParamError> {
-        for text in overrides {
-            let Some((name, value)) = text.split_once('=') else {
-                return Err(ParamError::Syntax { text: text.clone() });
-            };
-            self.set(name.trim(), value)?;
+    /// Sets `name` to the typed `value`, which must be of the default's kind (a number finite);
+    /// an unknown name is an error that lists the known ones.
+    pub fn put(&mut self, name: &str, value: Param) -> Result<(), ParamError> {
+        let Some(old) = self.0.get(name) else {
+            return Err(ParamError::Unknown {
+                name: name.to_string(),
+                known: self.0.keys().cloned().collect::<Vec<_>>().join(", "),
+            });
+        };
+        let same_kind = std::mem::discriminant(old) == std::mem::discriminant(&value);
+        if !same_kind || matches!(value, Param::Number(v) if !v.is_finite()) {
+            return Err(ParamError::WrongKind {
+                name: name.to_string(),
+                expected: old.kind(),
+                found: value.to_string(),
+            });
+        }
+        self.0.insert(name.to_string(), value);
+        Ok(())
+    }
+
+    /// Applies overrides, each as its kind says: a written value parsed as the default's kind, a
+    /// typed one kept as it is.
+    pub fn apply_overrides(&mut self, overrides: &[Override]) -> Result<(), ParamError> {
+        for o in overrides {
+            match &o.value {
+                OverrideValue::Written(v) => self.set(&o.name, v)?,
+                OverrideValue::Typed(v) => self.put(&o.name, v.clone())?,
+            }
         }
         Ok(())
+    }
+
+    /// Applies overrides written `name=value`.
+    pub fn apply(&mut self, overrides: &[String]) -> Result<(), ParamError> {
+        self.apply_overrides(&Override::parse_all(overrides)?)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn typed_overrides_keep_their_kind_and_written_ones_take_the_defaults() {
+        let mut p = Params::from_numbers(&[("kp_n_per_m", 1.0)]);
+        p.0.insert("mode".into(), Param::Text("paper".into()));
+        p.0.insert("on".into(), Param::Bool(false));
+        p.apply_overrides(&[
+            Override::typed("kp_n_per_m", Param::Number(2.5e5)),
+            Override::typed("on", Param::Bool(true)),
+            Override::parse("mode=full_rate").expect("name=value"),
+        ])
+        .expect("valid");
+        assert_eq!(p.number("kp_n_per_m"), Ok(2.5e5));
+        assert_eq!(p.0["on"], Param::Bool(true));
+        assert_eq!(p.text("mode"), Ok("full_rate"));
+        // A typed value of another kind is refused, not converted: a number is not text.
+        for (name, v) in [
+            ("mode", Param::Number(5.0)),
+            ("kp_n_per_m", Param::Text("1e5".into())),
+            ("kp_n_per_m", Param::Number(f64::INFINITY)),
+            ("on", Param::Number(1.0)),
+        ] {
+            assert!(
+                matches!(
+                    p.apply_overrides(&[Override::typed(name, v.clone())]),
+                    Err(ParamError::WrongKind { .. })
+                ),
+                "{name} = {v}"
+            );
+        }
+        assert_eq!(
+            Override::typed("kp_n_per_m", Param::Number(2.0)).to_string(),
+            "kp_n_per_m=2"
+        );
+        assert!(matches!(
+            Override::parse("kp"),
+            Err(ParamError::Syntax { .. })
+        ));
+    }
 
     #[test]
     fn overrides_keep_the_kind_and_reject_unknown_names() {

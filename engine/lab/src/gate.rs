@@ -148,7 +148,7 @@ impl SpecGate {
             .defaults()
             .map_err(|e| refuse(e.to_string()))?;
         parameters
-            .apply(&spec.overrides)
+            .apply_overrides(&spec.overrides)
             .map_err(|e| refuse(e.to_string()))?;
         let servo_period_s = spec.rig.servo_period_s();
         Ok(SpecGate {

@@ -187,12 +187,7 @@ pub fn run_on_rig(
     let segment = if segment_cfg.interface == EMULATED_INTERFACE {
         // The simulated rig behind six drives emulated at the frame level: every frame the
         // transport sends is processed as the AKDs would, and the drives move the rig.
-        let rig = sim_plant::Rig::new(
-            &spec.platform,
-            &spec.rig,
-            &spec.plan().start_pose(),
-            &nalgebra::Vector6::zeros(),
-        )?;
+        let rig = spec.rig_at_start(&spec.plan())?;
         let ring = EmulatedRing::new(RigPlant::new(rig), scaling);
         note("EtherCAT segment: six AKDs emulated at the frame level on the simulated rig".into());
         for f in faults.iter().filter(|f| f.at_s.is_none()) {

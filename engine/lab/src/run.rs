@@ -33,8 +33,9 @@ pub struct RunSpec {
     /// Time at the start of the motion left out of the figures (s): whole cycles to discard.
     pub discard_s: f64,
     pub controller: ControllerChoice,
-    /// Parameter overrides, `name=value`.
-    pub overrides: Vec<String>,
+    /// Parameter overrides, typed where they were given typed (an experiment's JSON, the viewer)
+    /// and as written where they were written (`--set`).
+    pub overrides: Vec<sim_control::Override>,
     /// How the servo's reference is made from the motion: exactly, or as a PMAC SPLINE1 move.
     pub trajectory: Trajectory,
     pub rig: RigConfig,
@@ -80,6 +81,17 @@ impl RunSpec {
     pub fn plan(&self) -> Plan {
         Plan::new(self.platform.clone(), self.motion.clone(), self.hold_s)
             .with_trajectory(self.trajectory)
+    }
+
+    /// The simulated rig at the start of `plan`, at rest: what every simulated run (and the
+    /// emulated segment) moves.
+    pub fn rig_at_start(&self, plan: &Plan) -> Result<Rig, RigError> {
+        Rig::new(
+            &self.platform,
+            &self.rig,
+            &plan.start_pose(),
+            &nalgebra::Vector6::zeros(),
+        )
     }
 }
 
@@ -203,12 +215,7 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
         steps,
         ..
     } = Prepared::new(spec, dt)?;
-    let rig = Rig::new(
-        &spec.platform,
-        &spec.rig,
-        &plan.start_pose(),
-        &nalgebra::Vector6::zeros(),
-    )?;
+    let rig = spec.rig_at_start(&plan)?;
     let (samples, outcome, backend_name) = match spec.backend {
         BackendChoice::Sim => {
             let mut b = SimBackend::new(rig, spec.rig.plant.name());
@@ -269,6 +276,18 @@ impl Prepared {
             dt,
             steps,
         })
+    }
+
+    /// The parameters in force, the plan and the controller built: for a caller that drives the
+    /// loop itself (the viewer's open-ended run).
+    pub fn into_parts(
+        self,
+    ) -> (
+        sim_control::Params,
+        Arc<Plan>,
+        Box<dyn sim_control::Controller + Send>,
+    ) {
+        (self.params, self.plan, self.controller)
     }
 
     /// Runs on `backend` (whose period must be the one prepared for) and records it.
@@ -333,7 +352,7 @@ fn checked(spec: &RunSpec, dt: f64) -> Result<(sim_control::Params, usize), LabE
     check_motion(&spec.platform, &spec.motion, spec.duration_s, 1.0 / dt)?;
     let mut params = spec.controller.defaults()?;
     params
-        .apply(&spec.overrides)
+        .apply_overrides(&spec.overrides)
         .map_err(|reason| ControlError::Param {
             controller: spec.controller.name(),
             reason,

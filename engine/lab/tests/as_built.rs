@@ -78,7 +78,7 @@ fn spec(
         hold_s,
         discard_s: 0.0,
         controller: ControllerChoice::parse(controller).expect("controller"),
-        overrides: set.to_vec(),
+        overrides: sim_control::Override::parse_all(set).expect("name=value"),
         trajectory: Default::default(),
         rig,
         backend: sim_lab::BackendChoice::Sim,
@@ -151,7 +151,7 @@ fn run_then_stop(spec: &RunSpec, stop_s: f64, end_s: f64) -> Vec<Tick> {
     let dt = spec.rig.servo_period_s();
     let plan = Arc::new(spec.plan());
     let mut params = spec.controller.defaults().expect("defaults");
-    params.apply(&spec.overrides).expect("overrides");
+    params.apply_overrides(&spec.overrides).expect("overrides");
     let mut controller = spec
         .controller
         .build(&params, &plan, dt)

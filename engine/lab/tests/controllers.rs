@@ -30,7 +30,10 @@ fn paper_spec(controller: &str, amplitude_m: f64, duration_s: f64, set: &[&str])
         hold_s: 1.0,
         discard_s: 0.0,
         controller: ControllerChoice::parse(controller).expect("controller"),
-        overrides: set.iter().map(|s| s.to_string()).collect(),
+        overrides: set
+            .iter()
+            .map(|s| sim_control::Override::parse(s).expect("name=value"))
+            .collect(),
         trajectory: Default::default(),
         rig,
         backend: sim_lab::BackendChoice::Sim,

@@ -278,7 +278,9 @@ fn a_passed_simulation_opens_the_gate_and_nothing_else_does() {
 fn a_run_that_stopped_fails_the_gate() {
     let mut spec = spec();
     // A gain this low cannot hold the platform under gravity: it sags past 1 mm and trips.
-    spec.overrides = vec!["kp_n_per_m=100".into(), "ki_n_per_m_s=0".into()];
+    spec.overrides =
+        sim_control::Override::parse_all(&["kp_n_per_m=100".into(), "ki_n_per_m_s=0".into()])
+            .expect("name=value");
     let record = run_motion(&spec).expect("runs");
     assert_eq!(record.summary.status, sim_lab::RunStatus::Failed);
     let gate = SpecGate::of(&spec, "native:pid").expect("gate");
@@ -378,7 +380,10 @@ fn a_supervisor_trip_ramps_down_in_the_record_and_its_gate_record_reads_back() {
     for (kick_at_s, control_ticks) in [(0.1, 200), (0.0, 0)] {
         let mut spec = spec();
         spec.controller = ControllerChoice::parse(script.to_str().expect("utf-8")).expect("kick");
-        spec.overrides = vec![format!("kick_at_s={kick_at_s}")];
+        spec.overrides = vec![sim_control::Override::typed(
+            "kick_at_s",
+            sim_control::Param::Number(kick_at_s),
+        )];
         let record = run_motion(&spec).expect("runs");
         assert_eq!(record.summary.status, sim_lab::RunStatus::Failed);
         let error = record.summary.error.clone().expect("an error");

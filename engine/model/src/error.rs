@@ -124,4 +124,16 @@ pub enum MotionError {
         max_samples: f64,
         max_s: f64,
     },
+    /// A sinusoid with a value no motion can have: the one rule for every way a motion is given
+    /// (command line, experiment, viewer).
+    #[error(
+        "motion refused: sinusoid {index} ({axis}): {what}: expected {expected}, found {found}"
+    )]
+    Sine {
+        index: usize,
+        axis: &'static str,
+        what: &'static str,
+        expected: &'static str,
+        found: f64,
+    },
 }

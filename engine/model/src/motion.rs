@@ -154,7 +154,9 @@ pub struct MotionReport {
 /// is refused before anything runs, instead of running for hours or counting to nothing.
 pub const MAX_CHECKED_SAMPLES: f64 = 2.5e7;
 
-/// Checks a motion over `[0, duration_s]` sampled at `rate_hz`: reach, stroke, leg-to-rail angle,
+/// Checks a motion: its sinusoids' values first (a frequency of zero or more, a finite amplitude
+/// and phase: the one rule, whoever gave the motion), then over `[0, duration_s]` sampled at
+/// `rate_hz`: reach, stroke, leg-to-rail angle,
 /// condition number, translation and rotation range, platform and slider speed and acceleration, and
 /// the slider force of the inverse dynamics against the drive chain's force limit. The first failure is
 /// returned with its time, leg and quantity.
@@ -164,6 +166,28 @@ pub fn check_motion(
     duration_s: f64,
     rate_hz: f64,
 ) -> Result<MotionReport, MotionError> {
+    for (k, s) in motion.sines.iter().enumerate() {
+        let refuse = |what, expected, found| MotionError::Sine {
+            index: k + 1,
+            axis: s.axis.name(),
+            what,
+            expected,
+            found,
+        };
+        if !(s.freq_hz.is_finite() && s.freq_hz >= 0.0) {
+            return Err(refuse(
+                "frequency",
+                "zero or a positive value in Hz",
+                s.freq_hz,
+            ));
+        }
+        if !s.amplitude.is_finite() {
+            return Err(refuse("amplitude", "a finite value", s.amplitude));
+        }
+        if !s.phase_rad.is_finite() {
+            return Err(refuse("phase", "a finite angle", s.phase_rad));
+        }
+    }
     let count = duration_s * rate_hz;
     if !(count.is_finite() && (0.0..=MAX_CHECKED_SAMPLES).contains(&count)) {
         return Err(MotionError::TooLong {
@@ -337,6 +361,50 @@ mod tests {
         let m = Motion::sine(p.home, Axis::Z, 0.06, 0.5, 0.0);
         let rep = check_motion(&p, &m, 2.0, 500.0).expect("z = 60 mm cos(pi t) is within limits");
         assert!(rep.max_force_n > 9.0 && rep.max_force_n < p.actuation.force_limit_n());
+    }
+
+    #[test]
+    fn a_sinusoid_no_motion_can_have_is_refused_naming_it_and_zero_hz_is_a_hold() {
+        let p = Platform::default_platform().expect("default");
+        // 0 Hz: the platform held at +A, a motion like any other.
+        assert!(
+            check_motion(
+                &p,
+                &Motion::sine(p.home, Axis::Z, 0.01, 0.0, 0.0),
+                1.0,
+                500.0
+            )
+            .is_ok()
+        );
+        let mut two = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
+        two.sines.push(Sine {
+            axis: Axis::Alpha,
+            amplitude: 0.01,
+            freq_hz: 1.0,
+            phase_rad: 0.0,
+        });
+        for (k, what, set) in [
+            (
+                0,
+                "frequency",
+                (|s: &mut Sine| s.freq_hz = -1.0) as fn(&mut Sine),
+            ),
+            (0, "frequency", |s: &mut Sine| s.freq_hz = f64::NAN),
+            (1, "frequency", |s: &mut Sine| s.freq_hz = f64::INFINITY),
+            (1, "amplitude", |s: &mut Sine| s.amplitude = f64::NAN),
+            (0, "phase", |s: &mut Sine| s.phase_rad = f64::INFINITY),
+        ] {
+            let mut m = two.clone();
+            set(&mut m.sines[k]);
+            let e = check_motion(&p, &m, 1.0, 500.0)
+                .expect_err(what)
+                .to_string();
+            let axis = if k == 0 { "z" } else { "alpha" };
+            assert!(
+                e.contains(&format!("sinusoid {} ({axis}): {what}", k + 1)),
+                "{e}"
+            );
+        }
     }
 
     #[test]

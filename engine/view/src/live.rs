@@ -7,12 +7,14 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector6;
+use sim_control::plan::Trajectory;
 use sim_control::run::ClosedLoop;
-use sim_control::{Backend, Command, ControlError, Controller, Param, ParamError, Params, Plan};
-use sim_lab::{ControllerChoice, SimBackend};
-use sim_model::motion::check_motion;
+use sim_control::{
+    Backend, Command, ControlError, Controller, Override, Param, ParamError, Params, Plan,
+};
+use sim_lab::{BackendChoice, ControllerChoice, Prepared, RunSpec, SimBackend};
 use sim_model::{Axis, Motion, Platform};
-use sim_plant::{Rig, RigConfig};
+use sim_plant::RigConfig;
 
 /// What the user picked: everything a run starts from.
 #[derive(Clone, Debug, PartialEq)]
@@ -94,12 +96,6 @@ impl Live {
         } else {
             setup.amplitude * 1e-3
         };
-        if !(setup.frequency_hz.is_finite() && setup.frequency_hz >= 0.0) {
-            return Err(format!(
-                "frequency: expected zero or a positive value in Hz, found {}",
-                setup.frequency_hz
-            ));
-        }
         let motion = Motion::sine(
             platform.home,
             setup.axis,
@@ -118,18 +114,32 @@ impl Live {
         } else {
             1.0
         };
-        check_motion(&platform, &motion, span, 1.0 / dt).map_err(|e| e.to_string())?;
         let choice = ControllerChoice::parse(&setup.controller).map_err(|e| e.to_string())?;
-        let params = match params {
-            Some(p) => p,
-            None => choice.defaults().map_err(|e| e.to_string())?,
+        // The run is open-ended; its spec covers the span the start checks (a sinusoid repeats).
+        let spec = RunSpec {
+            platform: platform.clone(),
+            motion,
+            motion_label: String::new(),
+            duration_s: span,
+            hold_s: setup.hold_s,
+            discard_s: 0.0,
+            controller: choice.clone(),
+            overrides: params
+                .iter()
+                .flat_map(|p| p.0.iter())
+                .map(|(name, v)| Override::typed(name, v.clone()))
+                .collect(),
+            trajectory: Trajectory::Exact,
+            rig: rig_cfg,
+            backend: BackendChoice::Sim,
+            max_ticks: sim_lab::run::MAX_TICKS,
         };
-        let plan = Arc::new(Plan::new(platform.clone(), motion, setup.hold_s));
-        let rig = Rig::new(&platform, &rig_cfg, &plan.start_pose(), &Vector6::zeros())
-            .map_err(|e| e.to_string())?;
-        let controller = choice
-            .build(&params, &plan, dt)
-            .map_err(|e| e.to_string())?;
+        // The checks every run makes (times, motion, parameters) and the controller, as for
+        // `sim run`.
+        let (params, plan, controller) = Prepared::new(&spec, dt)
+            .map_err(|e| e.to_string())?
+            .into_parts();
+        let rig = spec.rig_at_start(&plan).map_err(|e| e.to_string())?;
         let mut backend = SimBackend::new(rig, "rapier");
         ClosedLoop::new(&plan)
             .start(&mut backend)

@@ -277,3 +277,45 @@ fn the_live_run_takes_a_rig_and_a_missing_one_is_named() {
     let m = v.message.clone().unwrap_or_default();
     assert!(m.contains("no_such_rig") && m.contains("zhai2024"), "{m}");
 }
+
+/// The viewer's form goes through the checks of every run (`sim_lab::Prepared`): the one rule
+/// for a sinusoid (0 Hz is a hold, a negative or non-finite frequency is refused), the times, and
+/// the parameters with their kinds.
+#[test]
+fn the_form_is_checked_as_every_run_is() {
+    let v = viewer();
+    let mut hold = v.setup.clone();
+    hold.frequency_hz = 0.0;
+    sim_view::Live::start(&hold, None).expect("0 Hz holds the platform at +A");
+    for (what, f, says) in [
+        ("negative", -1.0, "sinusoid 1 (z): frequency"),
+        ("NaN", f64::NAN, "sinusoid 1 (z): frequency"),
+    ] {
+        let mut s = v.setup.clone();
+        s.frequency_hz = f;
+        let e = sim_view::Live::start(&s, None).err().expect(what);
+        assert!(e.contains(says), "{what}: {e}");
+    }
+    let mut s = v.setup.clone();
+    s.hold_s = -1.0;
+    let e = sim_view::Live::start(&s, None)
+        .err()
+        .expect("negative hold");
+    assert!(e.contains("hold"), "{e}");
+    // A parameter of the wrong kind, typed from the form, is refused by its name.
+    let mut params = sim_lab::ControllerChoice::parse(&v.setup.controller)
+        .expect("controller")
+        .defaults()
+        .expect("defaults");
+    let name = params
+        .0
+        .iter()
+        .find(|(_, p)| matches!(p, Param::Number(_)))
+        .map(|(k, _)| k.clone())
+        .expect("a number parameter");
+    params.0.insert(name.clone(), Param::Bool(true));
+    let e = sim_view::Live::start(&v.setup, Some(params))
+        .err()
+        .expect("a bool for a number");
+    assert!(e.contains(&name) && e.contains("a number"), "{e}");
+}

@@ -169,10 +169,28 @@ fn point_error(p: &Point, problem: impl std::fmt::Display) -> ExperimentError {
     }
 }
 
-fn param_text(v: &Value) -> String {
+/// A parameter value of the declaration as an override: a JSON number or boolean keeps its type;
+/// a string is read as the parameter's kind, as a `--set` value is (`"paper"`, or `"2e5"` for a
+/// number); anything else is written out and refused by the kind it does not match.
+fn param_override(name: &str, v: &Value) -> sim_control::Override {
+    use sim_control::{Override, OverrideValue, Param};
     match v {
-        Value::String(s) => s.clone(),
-        other => other.to_string(),
+        Value::Number(n) => match n.as_f64() {
+            Some(x) => Override::typed(name, Param::Number(x)),
+            None => Override {
+                name: name.to_string(),
+                value: OverrideValue::Written(n.to_string()),
+            },
+        },
+        Value::Bool(b) => Override::typed(name, Param::Bool(*b)),
+        Value::String(s) => Override {
+            name: name.to_string(),
+            value: OverrideValue::Written(s.clone()),
+        },
+        other => Override {
+            name: name.to_string(),
+            value: OverrideValue::Written(other.to_string()),
+        },
     }
 }
 
@@ -380,9 +398,11 @@ impl Experiment {
                 ));
             }
         };
+        // A duration given in cycles needs a frequency: this is the declaration's rule, not the
+        // motion's (which `check_motion` applies to every run, 0 Hz included).
         if !(m.frequency_hz > 0.0 && m.cycles > 0.0 && m.discard_cycles >= 0.0) {
             return Err(err(
-                &"motion: expected frequency_hz > 0, cycles > 0 and discard_cycles >= 0",
+                &"motion: expected frequency_hz > 0 (the duration is counted in its cycles), cycles > 0 and discard_cycles >= 0",
             ));
         }
         let mut motion = Motion::sine(
@@ -435,8 +455,8 @@ impl Experiment {
             match k.strip_prefix('?') {
                 // `params.NAME` from a sweep or --set: for the controllers that declare it.
                 Some(name) if !declared.0.contains_key(name) => {}
-                Some(name) => overrides.push(format!("{name}={}", param_text(v))),
-                None => overrides.push(format!("{k}={}", param_text(v))),
+                Some(name) => overrides.push(param_override(name, v)),
+                None => overrides.push(param_override(k, v)),
             }
         }
         let spec = RunSpec {
@@ -842,12 +862,7 @@ fn extra_sine(x: &super::spec::SineSpec) -> Result<sim_model::motion::Sine, Stri
         }
         (true, _, _) => return Err("a rotation takes amplitude_deg (and no amplitude_mm)".into()),
     };
-    if !(x.frequency_hz > 0.0 && x.frequency_hz.is_finite() && amplitude.is_finite()) {
-        return Err(format!(
-            "expected a finite amplitude and a positive frequency, found {amplitude} and {} Hz",
-            x.frequency_hz
-        ));
-    }
+    // Its values are checked with the whole motion's (`check_motion`), as any motion's are.
     Ok(sim_model::motion::Sine {
         axis,
         amplitude,
