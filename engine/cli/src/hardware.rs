@@ -64,7 +64,7 @@ pub struct RigArgs {
     /// cycle per exchange instead of the wall clock's. The run is then the same on a loaded
     /// machine as on an idle one, as fast as the machine allows, and the supervisor judges the
     /// deadline and the heartbeat in the segment's time; faults timed by @SECONDS strike at that
-    /// time of the segment, the same cycle on every run.
+    /// time of the run (counted from the drives' enabling), the same cycle on every run.
     #[arg(long)]
     pub lockstep: bool,
 }

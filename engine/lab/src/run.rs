@@ -144,10 +144,14 @@ pub fn checked_ticks(
 }
 
 /// The back end of a run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum BackendChoice {
+    /// The simulated rig directly.
     #[default]
+    #[serde(rename = "sim")]
     Sim,
+    /// The drive adapter over six emulated CiA 402 drives moving the rig, behind the supervisor.
+    #[serde(rename = "emulated")]
     EmulatedDrives,
 }
 

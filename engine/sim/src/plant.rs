@@ -4,7 +4,8 @@ use nalgebra::{Matrix3, Vector6};
 use sim_model::kinematics::rotation;
 
 /// Which simulated plant to build.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum PlantKind {
     /// The rapier3d multibody: every body, joint and loop closure simulated. The default.
     #[default]

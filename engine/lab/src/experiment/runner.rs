@@ -3,9 +3,9 @@
 use rayon::prelude::*;
 use serde_json::{Map, Value};
 use sim_model::{Axis, Motion};
+use sim_plant::RigConfig;
 use sim_plant::drive::DriveConfig;
 use sim_plant::instruments::InstrumentsConfig;
-use sim_plant::{PlantKind, RigConfig};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -378,12 +378,7 @@ impl Experiment {
             crate::machine::drawing(d.platform.as_deref().map(Path::new), &machine, d.payload_kg)
                 .map_err(|e| err(&e))?;
         let m = &d.motion;
-        let axis = Axis::parse(&m.axis).ok_or_else(|| {
-            err(&format!(
-                "motion.axis: expected x, y, z, alpha, beta or gamma, found `{}`",
-                m.axis
-            ))
-        })?;
+        let axis = m.axis;
         let amplitude = match (axis.is_rotation(), m.amplitude_mm, m.amplitude_deg) {
             (false, Some(mm), None) => mm * 1e-3,
             (true, None, Some(deg)) => deg.to_radians(),
@@ -419,23 +414,13 @@ impl Experiment {
         }
         let duration_s = (m.cycles + m.discard_cycles) / m.frequency_hz;
         let mut rig = RigConfig::default_for(&platform).map_err(|e| err(&e))?;
-        rig.plant = PlantKind::parse(&d.plant).ok_or_else(|| {
-            err(&format!(
-                "plant: expected rapier or reduced, found `{}`",
-                d.plant
-            ))
-        })?;
+        rig.plant = d.plant;
         rig.seed = d.seed;
         rig.machine = Arc::new(machine);
         rig.calibration_instruments = d.calibration_instruments;
         rig.settings = crate::run::servo_settings(d.servo_period_s)
             .map_err(|e| err(&format!("servo_period_s: {e}")))?;
-        let backend = crate::run::BackendChoice::parse(&d.backend).ok_or_else(|| {
-            err(&format!(
-                "backend: expected \"sim\" or \"emulated\", found \"{}\"",
-                d.backend
-            ))
-        })?;
+        let backend = d.backend;
         rig.drive = merged(&DriveConfig::from_platform(&platform), &d.drive, "drive")
             .map_err(|e| err(&e))?;
         rig.drive.validate().map_err(|e| err(&e))?;
@@ -460,7 +445,12 @@ impl Experiment {
             }
         }
         let spec = RunSpec {
-            motion_label: format!("{} {} {} Hz", m.axis, amplitude_label(m), m.frequency_hz),
+            motion_label: format!(
+                "{} {} {} Hz",
+                m.axis.name(),
+                amplitude_label(m),
+                m.frequency_hz
+            ),
             platform,
             motion,
             duration_s,
@@ -848,12 +838,7 @@ fn poisoned() -> ExperimentError {
 
 /// One extra sine of a motion, its amplitude in SI.
 fn extra_sine(x: &super::spec::SineSpec) -> Result<sim_model::motion::Sine, String> {
-    let axis = Axis::parse(&x.axis).ok_or_else(|| {
-        format!(
-            "axis: expected x, y, z, alpha, beta or gamma, found `{}`",
-            x.axis
-        )
-    })?;
+    let axis = x.axis;
     let amplitude = match (axis.is_rotation(), x.amplitude_mm, x.amplitude_deg) {
         (false, Some(mm), None) => mm * 1e-3,
         (true, None, Some(deg)) => deg.to_radians(),

@@ -19,7 +19,7 @@ pub const EXPERIMENT_SCHEMA_VERSION: u32 = 1;
 #[serde(deny_unknown_fields)]
 pub struct MotionSpec {
     /// x, y, z, alpha, beta or gamma.
-    pub axis: String,
+    pub axis: sim_model::Axis,
     /// Amplitude for x, y, z (mm).
     #[serde(default)]
     pub amplitude_mm: Option<f64>,
@@ -45,7 +45,7 @@ pub struct MotionSpec {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SineSpec {
-    pub axis: String,
+    pub axis: sim_model::Axis,
     #[serde(default)]
     pub amplitude_mm: Option<f64>,
     #[serde(default)]
@@ -294,8 +294,8 @@ pub struct PointDecl {
     #[serde(default)]
     pub payload_kg: Option<f64>,
     /// "rapier" or "reduced".
-    #[serde(default = "default_plant")]
-    pub plant: String,
+    #[serde(default)]
+    pub plant: sim_plant::PlantKind,
     /// The machine as built: a shipped rig (`ideal`, `zhai2024`) or a rig file.
     #[serde(default = "default_rig")]
     pub rig: String,
@@ -320,8 +320,8 @@ pub struct PointDecl {
     pub seed: u64,
     /// "sim" (the rig directly) or "emulated" (the drive adapter over six emulated CiA 402 drives,
     /// behind the safety supervisor; needs a servo period of a multiple of 62.5 us).
-    #[serde(default = "default_backend")]
-    pub backend: String,
+    #[serde(default)]
+    pub backend: crate::run::BackendChoice,
     /// Servo period (s).
     #[serde(default = "default_period")]
     pub servo_period_s: f64,
@@ -383,10 +383,6 @@ fn default_max_ticks() -> f64 {
     crate::run::MAX_TICKS as f64
 }
 
-fn default_plant() -> String {
-    "rapier".into()
-}
-
 fn default_rig() -> String {
     "ideal".into()
 }
@@ -397,10 +393,6 @@ fn default_segment_ms() -> f64 {
 
 fn default_hold() -> f64 {
     1.0
-}
-
-fn default_backend() -> String {
-    "sim".into()
 }
 
 fn default_period() -> f64 {
