@@ -89,7 +89,7 @@ fn parse_backend(s: &str) -> Result<BackendArg, String> {
 }
 
 fn parse_imperfection(s: &str) -> Result<sim_plant::Imperfection, String> {
-    sim_plant::Imperfection::parse(s.trim())
+    sim_plant::Imperfection::parse(s.trim()).map_err(|e| e.to_string())
 }
 
 fn parse_plant(s: &str) -> Result<PlantKind, String> {

@@ -96,16 +96,15 @@ impl RunSpec {
 }
 
 /// Plant settings for a servo period (s), within [`SERVO_PERIOD_RANGE_S`].
-pub fn servo_settings(period_s: f64) -> Result<sim_plant::PlantSettings, String> {
+pub fn servo_settings(period_s: f64) -> Result<sim_plant::PlantSettings, LabError> {
     let [lo, hi] = SERVO_PERIOD_RANGE_S;
     if (lo..=hi).contains(&period_s) {
         Ok(sim_plant::PlantSettings::with_dt(period_s))
     } else {
-        Err(format!(
-            "expected a servo period from {} us to {} ms, found {period_s} s",
-            lo * 1e6,
-            hi * 1e3
-        ))
+        Err(LabError::ServoPeriod {
+            found_s: period_s,
+            range_s: SERVO_PERIOD_RANGE_S,
+        })
     }
 }
 
@@ -186,6 +185,13 @@ pub enum LabError {
     RigFile(#[from] sim_plant::as_built::RigFileError),
     #[error(transparent)]
     Platform(#[from] sim_model::DescriptionError),
+    /// A servo period outside [`SERVO_PERIOD_RANGE_S`].
+    #[error(
+        "expected a servo period from {} us to {} ms, found {found_s} s",
+        .range_s[0] * 1e6,
+        .range_s[1] * 1e3
+    )]
+    ServoPeriod { found_s: f64, range_s: [f64; 2] },
     /// A run that would take more ticks than its limit.
     #[error("the run is too long: {message}")]
     TooLong { message: String },

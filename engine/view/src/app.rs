@@ -97,7 +97,7 @@ impl Viewer {
                 self.paused = false;
                 self.message = None;
             }
-            Err(e) => self.message = Some(e),
+            Err(e) => self.message = Some(e.to_string()),
         }
     }
 
@@ -297,7 +297,7 @@ impl Viewer {
             if let Some(v) = changed
                 && let Err(e) = live.set_param(&name, v)
             {
-                self.message = Some(e);
+                self.message = Some(e.to_string());
             }
         }
         if let Some(n) = &live.note {

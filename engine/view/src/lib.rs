@@ -10,7 +10,7 @@ pub mod live;
 pub mod wire;
 
 pub use app::{Page, Viewer, run_window};
-pub use live::{Live, LiveSample, Setup, Status};
+pub use live::{Live, LiveError, LiveSample, Setup, Status};
 
 use sim_figures::{Image, Offscreen, RenderError};
 

@@ -56,6 +56,24 @@ pub enum Status {
     Stopped(String),
 }
 
+/// A live run that cannot start, or a parameter it refuses; each keeps its source.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveError {
+    #[error("payload {kg} kg: {source}")]
+    Payload {
+        kg: f64,
+        source: sim_model::DescriptionError,
+    },
+    #[error(transparent)]
+    Run(#[from] sim_lab::LabError),
+    #[error(transparent)]
+    Rig(#[from] sim_plant::RigError),
+    #[error(transparent)]
+    Control(#[from] ControlError),
+    #[error(transparent)]
+    Start(#[from] sim_control::run::RunError),
+}
+
 /// A live run.
 pub struct Live {
     pub setup: Setup,
@@ -86,11 +104,14 @@ impl Live {
 
     /// Starts a run: the platform with the payload, the motion checked for reach, limits and
     /// forces, the controller with its default parameters (or `params`, if given).
-    pub fn start(setup: &Setup, params: Option<Params>) -> Result<Live, String> {
+    pub fn start(setup: &Setup, params: Option<Params>) -> Result<Live, LiveError> {
         let platform = setup
             .platform
             .with_payload(setup.platform.rated_payload_scaled(setup.payload_kg))
-            .map_err(|e| format!("payload {} kg: {e}", setup.payload_kg))?;
+            .map_err(|source| LiveError::Payload {
+                kg: setup.payload_kg,
+                source,
+            })?;
         let amplitude = if setup.axis.is_rotation() {
             setup.amplitude.to_radians()
         } else {
@@ -103,10 +124,8 @@ impl Live {
             setup.frequency_hz,
             0.0,
         );
-        let mut rig_cfg = RigConfig::default_for(&platform).map_err(|e| e.to_string())?;
-        let machine = sim_lab::machine::RigSelection::named(setup.rig.trim())
-            .machine()
-            .map_err(|e| e.to_string())?;
+        let mut rig_cfg = RigConfig::default_for(&platform)?;
+        let machine = sim_lab::machine::RigSelection::named(setup.rig.trim()).machine()?;
         rig_cfg.machine = Arc::new(machine);
         let dt = rig_cfg.servo_period_s();
         let span = if setup.frequency_hz > 0.0 {
@@ -114,7 +133,7 @@ impl Live {
         } else {
             1.0
         };
-        let choice = ControllerChoice::parse(&setup.controller).map_err(|e| e.to_string())?;
+        let choice = ControllerChoice::parse(&setup.controller)?;
         // The run is open-ended; its spec covers the span the start checks (a sinusoid repeats).
         let spec = RunSpec {
             platform: platform.clone(),
@@ -136,14 +155,10 @@ impl Live {
         };
         // The checks every run makes (times, motion, parameters) and the controller, as for
         // `sim run`.
-        let (params, plan, controller) = Prepared::new(&spec, dt)
-            .map_err(|e| e.to_string())?
-            .into_parts();
-        let rig = spec.rig_at_start(&plan).map_err(|e| e.to_string())?;
+        let (params, plan, controller) = Prepared::new(&spec, dt)?.into_parts();
+        let rig = spec.rig_at_start(&plan)?;
         let mut backend = SimBackend::new(rig, "rapier");
-        ClosedLoop::new(&plan)
-            .start(&mut backend)
-            .map_err(|e| e.to_string())?;
+        ClosedLoop::new(&plan).start(&mut backend)?;
         Ok(Live {
             setup: setup.clone(),
             platform,
@@ -221,7 +236,7 @@ impl Live {
 
     /// Sets parameter `name` to `value` while running. A script takes it at the next tick with
     /// its state kept; a native law is built anew (its state starts over), and `note` says so.
-    pub fn set_param(&mut self, name: &str, value: Param) -> Result<(), String> {
+    pub fn set_param(&mut self, name: &str, value: Param) -> Result<(), LiveError> {
         let mut one = Params::default();
         one.0.insert(name.to_string(), value.clone());
         let mut all = self.params.clone();
@@ -234,16 +249,13 @@ impl Live {
                 reason: ParamError::AtStartOnly,
                 ..
             }) => {
-                self.controller = self
-                    .choice
-                    .build(&all, &self.plan, self.period_s())
-                    .map_err(|e| e.to_string())?;
+                self.controller = self.choice.build(&all, &self.plan, self.period_s())?;
                 self.note = Some(format!(
                     "{} takes parameters at start only: it was built anew (its state starts over)",
                     self.controller.name()
                 ));
             }
-            Err(e) => return Err(e.to_string()),
+            Err(e) => return Err(e.into()),
         }
         self.params = all;
         Ok(())

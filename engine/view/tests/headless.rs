@@ -137,7 +137,8 @@ fn a_gain_changed_while_running_takes_effect_at_once_with_the_state_kept() {
     let live = soft.live.as_mut().expect("running");
     let err = live
         .set_param("kp_n_per_m", Param::Text("stiff".into()))
-        .expect_err("refused");
+        .expect_err("refused")
+        .to_string();
     assert!(
         err.contains("kp_n_per_m") && err.contains("number"),
         "{err}"
@@ -294,13 +295,19 @@ fn the_form_is_checked_as_every_run_is() {
         let mut s = v.setup.clone();
         s.frequency_hz = f;
         let e = sim_view::Live::start(&s, None).err().expect(what);
+        assert!(
+            matches!(e, sim_view::LiveError::Run(_)),
+            "{what}: the run's own check: {e:?}"
+        );
+        let e = e.to_string();
         assert!(e.contains(says), "{what}: {e}");
     }
     let mut s = v.setup.clone();
     s.hold_s = -1.0;
     let e = sim_view::Live::start(&s, None)
         .err()
-        .expect("negative hold");
+        .expect("negative hold")
+        .to_string();
     assert!(e.contains("hold"), "{e}");
     // A parameter of the wrong kind, typed from the form, is refused by its name.
     let mut params = sim_lab::ControllerChoice::parse(&v.setup.controller)
@@ -316,6 +323,7 @@ fn the_form_is_checked_as_every_run_is() {
     params.0.insert(name.clone(), Param::Bool(true));
     let e = sim_view::Live::start(&v.setup, Some(params))
         .err()
-        .expect("a bool for a number");
+        .expect("a bool for a number")
+        .to_string();
     assert!(e.contains(&name) && e.contains("a number"), "{e}");
 }

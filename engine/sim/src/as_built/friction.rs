@@ -80,8 +80,7 @@ impl Friction {
 
     /// Checks that the explicit step of `dt_s` on a slider of `mass_kg` is stable and does not
     /// overshoot: slope x dt / mass below 1 (and for LuGre the bristle spring's sigma0 dt^2 / m too).
-    /// The error is the problem, in words, with the numbers.
-    pub fn check_step(&self, mass_kg: f64, dt_s: f64) -> Result<(), String> {
+    pub fn check_step(&self, mass_kg: f64, dt_s: f64) -> Result<(), UnstableStep> {
         self.check_step_with(0.0, mass_kg, dt_s)
     }
 
@@ -93,7 +92,7 @@ impl Friction {
         drag_slope_n_s_per_m: f64,
         mass_kg: f64,
         dt_s: f64,
-    ) -> Result<(), String> {
+    ) -> Result<(), UnstableStep> {
         if self.is_none() && drag_slope_n_s_per_m == 0.0 {
             return Ok(());
         }
@@ -104,11 +103,6 @@ impl Friction {
         };
         let slope = own + drag_slope_n_s_per_m;
         if slope * dt_s >= mass_kg {
-            let cable = if drag_slope_n_s_per_m > 0.0 {
-                format!(" ({drag_slope_n_s_per_m:.0} N s/m of it the cable drag's)")
-            } else {
-                String::new()
-            };
             // What lowers the slope: LuGre's is its bristle damping and viscous term; the Stribeck
             // curve's and the cable drag's smoothing is set by the breakaway velocity.
             let advice = match (self.model, drag_slope_n_s_per_m > 0.0) {
@@ -123,23 +117,23 @@ impl Friction {
                      breakaway_velocity_m_per_s (it smooths the cable drag)"
                 }
             };
-            return Err(format!(
-                "its slope at rest, {slope:.0} N s/m{cable}, is too steep for a {:.3} ms step on a {mass_kg} kg slider \
-                 (it must stay below mass / period = {:.0} N s/m): {advice}",
-                dt_s * 1e3,
-                mass_kg / dt_s
-            ));
+            return Err(UnstableStep::Slope {
+                slope_n_s_per_m: slope,
+                cable_n_s_per_m: drag_slope_n_s_per_m,
+                dt_s,
+                mass_kg,
+                advice,
+            });
         }
         if self.model == FrictionModel::Lugre
             && !self.is_none()
             && self.lugre_stiffness_n_per_m * dt_s * dt_s >= mass_kg
         {
-            return Err(format!(
-                "its bristle stiffness {} N/m is too stiff for a {:.3} ms step on a {mass_kg} kg slider (below {:.0} N/m)",
-                self.lugre_stiffness_n_per_m,
-                dt_s * 1e3,
-                mass_kg / (dt_s * dt_s)
-            ));
+            return Err(UnstableStep::BristleStiffness {
+                stiffness_n_per_m: self.lugre_stiffness_n_per_m,
+                dt_s,
+                mass_kg,
+            });
         }
         Ok(())
     }
@@ -257,6 +251,46 @@ pub fn stribeck_n(f: &Friction, v_m_per_s: f64) -> f64 {
     hump + f.coulomb_n * (v_m_per_s / v_coul).tanh() + f.viscous_n_s_per_m * v_m_per_s
 }
 
+/// A servo-period step the explicit friction (and cable drag) model cannot take on a slider.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum UnstableStep {
+    /// The slope of the force at rest is too steep: the step would overshoot.
+    #[error(
+        "its slope at rest, {slope_n_s_per_m:.0} N s/m{}, is too steep for a {:.3} ms step on a {mass_kg} kg slider (it must stay below mass / period = {:.0} N s/m): {advice}",
+        cable_share(*.cable_n_s_per_m),
+        .dt_s * 1e3,
+        .mass_kg / .dt_s
+    )]
+    Slope {
+        slope_n_s_per_m: f64,
+        /// The cable drag's part of the slope (N s/m).
+        cable_n_s_per_m: f64,
+        dt_s: f64,
+        mass_kg: f64,
+        /// What lowers it.
+        advice: &'static str,
+    },
+    /// LuGre's bristle spring is too stiff for the step.
+    #[error(
+        "its bristle stiffness {stiffness_n_per_m} N/m is too stiff for a {:.3} ms step on a {mass_kg} kg slider (below {:.0} N/m)",
+        .dt_s * 1e3,
+        .mass_kg / (.dt_s * .dt_s)
+    )]
+    BristleStiffness {
+        stiffness_n_per_m: f64,
+        dt_s: f64,
+        mass_kg: f64,
+    },
+}
+
+fn cable_share(cable_n_s_per_m: f64) -> String {
+    if cable_n_s_per_m > 0.0 {
+        format!(" ({cable_n_s_per_m:.0} N s/m of it the cable drag's)")
+    } else {
+        String::new()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -316,7 +350,9 @@ mod tests {
     fn a_step_too_coarse_for_the_friction_is_refused_with_the_numbers() {
         let f = stribeck(5.0, 5.0, 1e-3, 0.0);
         // Slope F_C / (v_brk / 10) = 50,000 N s/m against 3 kg / 0.4 ms = 7,500.
-        let m = f.check_step(3.0, 0.4e-3).expect_err("too steep");
+        let e = f.check_step(3.0, 0.4e-3).expect_err("too steep");
+        assert!(matches!(e, UnstableStep::Slope { .. }), "{e:?}");
+        let m = e.to_string();
         assert!(m.contains("50000 N s/m") && m.contains("7500"), "{m}");
         assert!(stribeck(5.0, 4.0, 1e-3, 0.0).validate().is_err());
         assert!(stribeck(-1.0, 0.0, 1e-3, 0.0).validate().is_err());

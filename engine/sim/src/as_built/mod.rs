@@ -14,7 +14,7 @@ mod per_slider;
 pub mod slider;
 
 pub use description::{BUILTIN_RIGS, RigFileError, RigPlatform, RigText};
-pub use friction::{Friction, FrictionModel, FrictionState};
+pub use friction::{Friction, FrictionModel, FrictionState, UnstableStep};
 pub use measurement::{Frame, MeasurementSources, Quantity};
 pub use per_slider::PerSlider;
 pub use slider::{Cable, Cogging, CommandChain, Harmonic, SliderAsBuilt, SliderLoad};
@@ -75,17 +75,21 @@ impl Imperfection {
     }
 
     /// Parses a name; the error lists the names.
-    pub fn parse(s: &str) -> Result<Imperfection, String> {
+    pub fn parse(s: &str) -> Result<Imperfection, UnknownImperfection> {
         Imperfection::ALL
             .into_iter()
             .find(|i| i.name() == s)
-            .ok_or_else(|| {
-                format!(
-                    "no imperfection `{s}`; the kinds are: {}",
-                    Imperfection::ALL.map(Imperfection::name).join(", ")
-                )
+            .ok_or_else(|| UnknownImperfection {
+                name: s.to_string(),
             })
     }
+}
+
+/// A name that is no [`Imperfection`]; the message lists the kinds.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[error("no imperfection `{name}`; the kinds are: {}", Imperfection::ALL.map(Imperfection::name).join(", "))]
+pub struct UnknownImperfection {
+    pub name: String,
 }
 
 /// A validated machine as built: everything in which it differs from its drawing.

@@ -124,7 +124,7 @@ pub struct SliderAsBuilt {
 impl SliderAsBuilt {
     /// Checks that the explicit servo-period step of `dt_s` is stable on a slider of `mass_kg`
     /// with this friction and cable drag together (their slopes at rest add up).
-    pub fn check_step(&self, mass_kg: f64, dt_s: f64) -> Result<(), String> {
+    pub fn check_step(&self, mass_kg: f64, dt_s: f64) -> Result<(), super::friction::UnstableStep> {
         // The drag is smoothed as the friction's Stribeck curve is ([`SliderLoad::force_n`]), below
         // v_brk / 10, also when the bearing follows LuGre: its slope at rest is drag / (v_brk / 10).
         let drag_slope = self.cable.drag_n / (self.friction.breakaway_velocity_m_per_s / 10.0);
