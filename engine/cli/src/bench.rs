@@ -43,7 +43,7 @@ fn per_call(rounds: usize, n: usize, mut f: impl FnMut()) -> f64 {
     times[rounds / 2]
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: &Args) -> Result<()> {
     let p = args.platform.load()?;
     let s = PlantSettings::default();
     let m = paper_motion(&p, 0.01);

@@ -61,7 +61,7 @@ pub struct Args {
     pub rig: crate::hardware::RigArgs,
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: &Args) -> Result<()> {
     use crate::hardware::BackendArg;
     // The rig's points are rehearsed on the emulated drives: the declaration is loaded as that.
     let mut sets = args.set.clone();
@@ -482,7 +482,7 @@ pub struct MergeArgs {
     pub out: PathBuf,
 }
 
-pub fn merge_run(args: MergeArgs) -> Result<()> {
+pub fn merge_run(args: &MergeArgs) -> Result<()> {
     let parts = args
         .dirs
         .iter()

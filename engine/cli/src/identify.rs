@@ -98,9 +98,9 @@ fn rig_text(rig: &str) -> Result<sim_plant::as_built::RigText> {
     sim_plant::as_built::RigText::resolve(rig).with_context(|| format!("reading the rig {rig}"))
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: &Args) -> Result<()> {
     if let Some(from) = &args.from {
-        return from_record(from, &args);
+        return from_record(from, args);
     }
     let paths: Vec<&Path> = args.tables.iter().map(PathBuf::as_path).collect();
     let all = Tables::read(&paths)?;

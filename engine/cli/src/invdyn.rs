@@ -28,7 +28,7 @@ pub struct Args {
     pub out: Option<PathBuf>,
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: &Args) -> Result<()> {
     let platform = args.platform.load()?;
     let (motion, duration_s) = args.motion.motion(&platform)?;
     let rate = rate_hz(&args.rate, "--rate")?;

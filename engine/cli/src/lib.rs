@@ -131,14 +131,14 @@ pub fn main() {
     }
     let result = match cli.command {
         Command::Check(args) => check::run(args),
-        Command::Invdyn(args) => invdyn::run(args),
-        Command::Validate(args) => validate::run(args),
-        Command::Bench(args) => bench::run(args),
-        Command::Run(args) => run::run(*args),
-        Command::Exp(args) => exp::run(args),
-        Command::Merge(args) => exp::merge_run(args),
+        Command::Invdyn(args) => invdyn::run(&args),
+        Command::Validate(args) => validate::run(&args),
+        Command::Bench(args) => bench::run(&args),
+        Command::Run(args) => run::run(&args),
+        Command::Exp(args) => exp::run(&args),
+        Command::Merge(args) => exp::merge_run(&args),
         Command::View(args) => view::run(args),
-        Command::Identify(args) => identify::run(args),
+        Command::Identify(args) => identify::run(&args),
     };
     if let Err(e) = result {
         eprintln!("error: {}", error_line(&e));

@@ -96,7 +96,7 @@ fn parse_plant(s: &str) -> Result<PlantKind, String> {
     PlantKind::parse(s).ok_or_else(|| format!("expected rapier or reduced, found `{s}`"))
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: &Args) -> Result<()> {
     let controller = ControllerChoice::parse(&args.controller)?;
     if args.list_params {
         let mut params = controller.defaults()?;

@@ -23,7 +23,7 @@ fn show(value: f64, unit: &str) -> String {
     }
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: &Args) -> Result<()> {
     let p = args.platform.load()?;
     let settings = PlantSettings::default();
     let r = settings.rapier;

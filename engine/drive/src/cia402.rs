@@ -96,15 +96,15 @@ pub fn next_controlword(state: DriveState, goal: Goal, reset_fault: bool) -> u16
     use controlword::*;
     match (goal, state) {
         (_, DriveState::Fault) if reset_fault => FAULT_RESET,
-        (_, DriveState::Fault | DriveState::FaultReactionActive) => DISABLE_VOLTAGE,
-        (Goal::Disabled, _) => DISABLE_VOLTAGE,
         (Goal::QuickStop, DriveState::OperationEnabled | DriveState::QuickStopActive) => QUICK_STOP,
-        (Goal::QuickStop, _) => DISABLE_VOLTAGE,
         (Goal::Enabled, DriveState::SwitchOnDisabled | DriveState::NotReadyToSwitchOn) => SHUTDOWN,
         (Goal::Enabled, DriveState::ReadyToSwitchOn) => SWITCH_ON,
         (Goal::Enabled, DriveState::SwitchedOn | DriveState::OperationEnabled) => ENABLE_OPERATION,
-        (Goal::Enabled, DriveState::QuickStopActive) => DISABLE_VOLTAGE,
-        (Goal::Enabled, DriveState::Unknown(_)) => DISABLE_VOLTAGE,
+        // In fault (without a reset), going to disabled, quick stop from any other state, out of
+        // quick stop towards enabled, and any state the drive does not name: voltage off.
+        (_, DriveState::Fault | DriveState::FaultReactionActive)
+        | (Goal::Disabled | Goal::QuickStop, _)
+        | (Goal::Enabled, DriveState::QuickStopActive | DriveState::Unknown(_)) => DISABLE_VOLTAGE,
     }
 }
 

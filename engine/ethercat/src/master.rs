@@ -245,7 +245,7 @@ impl EthercatSegment {
             .take(DRIVES)
             .enumerate()
         {
-            pack_rx(i + 1, &rx[i], &mut sd.outputs_raw_mut()).map_err(segment)?;
+            pack_rx(i + 1, &rx[i], &mut sd.outputs_raw_mut()).map_err(|e| segment(&e))?;
         }
         let group = self.group.as_ref().ok_or_else(|| TransportError::Segment {
             message: "the segment is shut down".into(),
@@ -317,7 +317,7 @@ impl EthercatSegment {
             .take(DRIVES)
             .enumerate()
         {
-            out[i] = unpack_tx(i + 1, &sd.inputs_raw()).map_err(segment)?;
+            out[i] = unpack_tx(i + 1, &sd.inputs_raw()).map_err(|e| segment(&e))?;
         }
         Ok(out)
     }
@@ -442,7 +442,7 @@ async fn refusal(
     }
 }
 
-fn segment(e: EthercatError) -> TransportError {
+fn segment(e: &EthercatError) -> TransportError {
     TransportError::Segment {
         message: e.to_string(),
     }

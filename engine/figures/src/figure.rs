@@ -132,7 +132,7 @@ const NARROW_LOG_DECADES: f64 = 1.0;
 
 /// Marks of a log10 axis: every 1..9 times a power of ten inside the range (the data are already
 /// log10 of the value); the step sizes rank them decade > 2 and 5 > the rest.
-fn log_marks(input: GridInput) -> Vec<GridMark> {
+fn log_marks(input: &GridInput) -> Vec<GridMark> {
     let (lo, hi) = input.bounds;
     let mut marks = Vec::new();
     if !(lo.is_finite() && hi.is_finite()) || hi - lo > 300.0 {
@@ -209,7 +209,7 @@ const GRID_SPACING_MIN_POINTS: f64 = 8.0;
 /// `MAJOR_STEP_POINTS` on the screen, with five minor marks to each (egui_plot labels a mark only
 /// where its step leaves room for the text, and hides every label of a step below its spacing:
 /// a short panel would otherwise have no labels at all).
-fn linear_marks(input: GridInput, n: f64) -> Vec<GridMark> {
+fn linear_marks(input: &GridInput, n: f64) -> Vec<GridMark> {
     let (lo, hi) = input.bounds;
     if !(lo.is_finite() && hi.is_finite() && hi > lo) {
         return Vec::new();
@@ -586,9 +586,9 @@ fn show_panel(
         plot = plot.include_y(lo).include_y(hi);
     }
     plot = if log_y {
-        plot.y_grid_spacer(log_marks)
+        plot.y_grid_spacer(|g| log_marks(&g))
     } else {
-        plot.y_grid_spacer(|g| linear_marks(g, 5.0))
+        plot.y_grid_spacer(|g| linear_marks(&g, 5.0))
     };
     let bars: Vec<&Series> = panel
         .series
@@ -625,9 +625,9 @@ fn show_panel(
                 .collect()
         })
     } else if log_x {
-        plot.x_grid_spacer(log_marks)
+        plot.x_grid_spacer(|g| log_marks(&g))
     } else {
-        plot.x_grid_spacer(|g| linear_marks(g, 4.0))
+        plot.x_grid_spacer(|g| linear_marks(&g, 4.0))
     };
     plot.show(ui, |plot_ui| {
         for s in &panel.series {
@@ -720,7 +720,7 @@ mod tests {
 
     #[test]
     fn log_marks_fall_on_one_to_nine_times_powers_of_ten() {
-        let marks = log_marks(GridInput {
+        let marks = log_marks(&GridInput {
             bounds: (0.5f64.log10(), 5f64.log10()),
             base_step_size: 0.01,
         });
@@ -744,7 +744,7 @@ mod tests {
     fn a_narrow_log_axis_labels_every_mark() {
         let label = |lo: f64, hi: f64| -> Vec<String> {
             let bounds = (lo.log10(), hi.log10());
-            log_marks(GridInput {
+            log_marks(&GridInput {
                 bounds,
                 base_step_size: 0.01,
             })
@@ -760,7 +760,7 @@ mod tests {
     #[test]
     fn linear_marks_are_one_two_five_steps_with_minor_marks_between() {
         let marks = linear_marks(
-            GridInput {
+            &GridInput {
                 bounds: (-0.13, 1.27),
                 base_step_size: 0.01,
             },
@@ -788,7 +788,7 @@ mod tests {
         // A short panel: 13 points per unit. A step of 2 would be 26 points, too close for
         // egui_plot to label; the labelled step widens to 5 (65 points).
         let short = linear_marks(
-            GridInput {
+            &GridInput {
                 bounds: (-6.0, 6.0),
                 base_step_size: GRID_SPACING_MIN_POINTS / 13.0,
             },

@@ -159,11 +159,11 @@ fn observations(controller: &str, set: &[&str]) -> (Arc<Plan>, Vec<Observation>)
     let mut spec = paper_spec(controller, 0.04, 1.0, set);
     spec.hold_s = 0.2;
     spec.rig.plant = PlantKind::Reduced;
-    observations_of(spec)
+    observations_of(&spec)
 }
 
 /// Observations from a closed-loop run of `spec`, the drive chain's limits its rig's.
-fn observations_of(spec: RunSpec) -> (Arc<Plan>, Vec<Observation>) {
+fn observations_of(spec: &RunSpec) -> (Arc<Plan>, Vec<Observation>) {
     let (force_limit_n, force_step_n) = spec.rig.drive.chain_limits();
     let chain = sim_control::ChainLimits {
         force_limit_n,
@@ -174,10 +174,10 @@ fn observations_of(spec: RunSpec) -> (Arc<Plan>, Vec<Observation>) {
 
 /// Observations from a closed-loop run of `spec`, as a chain of `chain`'s limits reports them.
 fn observations_on(
-    spec: RunSpec,
+    spec: &RunSpec,
     chain: sim_control::ChainLimits,
 ) -> (Arc<Plan>, Vec<Observation>) {
-    let record = run(&spec);
+    let record = run(spec);
     let plan = Arc::new(spec.plan());
     // Rebuild each observation from the record; the previous command is the one recorded before.
     let mut obs = Vec::new();
@@ -256,7 +256,7 @@ fn pid_script_and_native_twin_agree() {
         force_limit_n: 9.6,
         force_step_n: 9.6 / 32768.0,
     };
-    let (plan, obs) = observations_on(spec, chain);
+    let (plan, obs) = observations_on(&spec, chain);
     let largest = assert_twins_on("pid", "native:pid", &set, &plan, &obs);
     assert!(
         largest > 9.6,
@@ -400,7 +400,7 @@ fn pmac_script_and_native_twin_agree() {
     spec.rig.plant = PlantKind::Reduced;
     spec.rig.machine = Arc::new(sim_plant::MachineAsBuilt::load("zhai2024").expect("rig"));
     spec.trajectory = sim_control::plan::Trajectory::Spline1 { segment_s: 0.05 };
-    let (plan, obs) = observations_of(spec);
+    let (plan, obs) = observations_of(&spec);
     let largest = assert_twins_on("pmac", "native:pmac", &set, &plan, &obs);
     assert!(largest > 5.0, "the servo did work: {largest} N");
 }

@@ -318,7 +318,7 @@ impl Platform {
 
     /// Parses and validates a description; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Platform, DescriptionError> {
-        build(parse_toml(text, source)?, source)
+        build(&parse_toml(text, source)?, source)
     }
 
     /// The same platform with another payload mounted, re-validated (home must stay reachable).
@@ -495,7 +495,7 @@ fn check_inertia(
     Ok(())
 }
 
-fn build(r: raw::Description, file: &str) -> Result<Platform, DescriptionError> {
+fn build(r: &raw::Description, file: &str) -> Result<Platform, DescriptionError> {
     check_finite(file, "gravity_m_per_s2", &r.gravity_m_per_s2)?;
     let ik_branch = match r.kinematics.ik_branch {
         -1 => -1.0,

@@ -104,7 +104,7 @@ impl Live {
 
     /// Starts a run: the platform with the payload, the motion checked for reach, limits and
     /// forces, the controller with its default parameters (or `params`, if given).
-    pub fn start(setup: &Setup, params: Option<Params>) -> Result<Live, LiveError> {
+    pub fn start(setup: &Setup, params: Option<&Params>) -> Result<Live, LiveError> {
         let platform = setup
             .platform
             .with_payload(setup.platform.rated_payload_scaled(setup.payload_kg))

@@ -321,7 +321,7 @@ fn the_form_is_checked_as_every_run_is() {
         .map(|(k, _)| k.clone())
         .expect("a number parameter");
     params.0.insert(name.clone(), Param::Bool(true));
-    let e = sim_view::Live::start(&v.setup, Some(params))
+    let e = sim_view::Live::start(&v.setup, Some(&params))
         .err()
         .expect("a bool for a number")
         .to_string();

@@ -48,12 +48,17 @@ impl Link {
                 buf.extend_from_slice(bytes);
                 Ok(bytes.len())
             });
-            if sent.is_err() {
+            let mut ring = self.ring.lock();
+            if let Err(e) = sent {
+                ring.note_refused(format!("the MainDevice's frame could not be taken: {e}"));
                 continue;
             }
-            // The reason of a refused frame is kept in `Ring::refused`.
-            if let Ok(true) = self.ring.lock().process(&mut self.buf) {
-                let _ = self.rx.receive_frame(&self.buf);
+            // The reason of a frame the segment refused is kept in `Ring::refused`; so is that of
+            // an answer the MainDevice did not take (it then times out waiting for it).
+            if let Ok(true) = ring.process(&mut self.buf)
+                && let Err(e) = self.rx.receive_frame(&self.buf)
+            {
+                ring.note_refused(format!("the MainDevice refused the answer: {e}"));
             }
         }
         any

@@ -195,6 +195,15 @@ impl Ring {
         self.lockstep.is_some()
     }
 
+    /// Keeps why a frame was refused, on either side of the wire ([`Ring::refused`]); the latest
+    /// 64 reasons are kept.
+    pub fn note_refused(&mut self, reason: String) {
+        if self.refused.len() >= MAX_REASONS {
+            self.refused.remove(0);
+        }
+        self.refused.push(reason);
+    }
+
     /// Runs `action` on the segment when the first frame at or after `at_ns` of its time
     /// ([`Ring::now_ns`]) arrives, before any drive sees that frame: in lockstep a fault then
     /// strikes at the same cycle of every run.
@@ -265,10 +274,7 @@ impl Ring {
         let datagrams = match frame::datagrams(frame) {
             Ok(d) => d,
             Err(e) => {
-                if self.refused.len() >= MAX_REASONS {
-                    self.refused.remove(0);
-                }
-                self.refused.push(e.to_string());
+                self.note_refused(e.to_string());
                 return Err(e);
             }
         };

@@ -253,10 +253,9 @@ impl Regressor {
 
 /// Where parameter `p`'s column is nonzero: all six sliders, or one.
 pub fn column_rows(p: &Parameter) -> std::ops::Range<usize> {
-    match (p.kind, p.slider) {
-        (Kind::SliderMass, Some(i)) => i..i + 1,
-        (_, Some(i)) => i..i + 1,
-        _ => 0..6,
+    match p.slider {
+        Some(i) => i..i + 1,
+        None => 0..6,
     }
 }
 
