@@ -24,23 +24,45 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
+/// The inputs of a PID run of z 10 mm at 0.5 Hz for 4 s after 1 s, with `params`.
+struct Fixture {
+    platform: Platform,
+    motion: Motion,
+    params: Params,
+    limits: sim_drive::Limits,
+}
+
+impl Fixture {
+    fn new(params: &[(&str, f64)]) -> Fixture {
+        let platform = platform();
+        Fixture {
+            motion: Motion::sine(platform.home, Axis::Z, 0.01, 0.5, 0.0),
+            params: Params::from_numbers(params),
+            limits: rig_limits(&platform, PERIOD_S),
+            platform,
+        }
+    }
+
+    fn inputs(&self) -> GateInputs<'_> {
+        GateInputs {
+            controller: "pid",
+            controller_source: "fn step(obs, p) { 0 }",
+            parameters: &self.params,
+            motion: &self.motion,
+            hold_s: 1.0,
+            duration_s: 4.0,
+            platform: &self.platform,
+            limits: &self.limits,
+            servo_period_s: PERIOD_S,
+        }
+    }
+}
+
 #[test]
 fn the_hash_changes_with_every_input_and_with_nothing_else() {
-    let p = platform();
-    let motion = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
-    let params = Params::from_numbers(&[("kp_n_per_m", 2.0e5), ("ki_n_per_m_s", 1.0)]);
-    let limits = rig_limits(&p, PERIOD_S);
-    let base = GateInputs {
-        controller: "pid",
-        controller_source: "fn step(obs, p) { 0 }",
-        parameters: &params,
-        motion: &motion,
-        hold_s: 1.0,
-        duration_s: 4.0,
-        platform: &p,
-        limits: &limits,
-        servo_period_s: PERIOD_S,
-    };
+    let f = Fixture::new(&[("kp_n_per_m", 2.0e5), ("ki_n_per_m_s", 1.0)]);
+    let (p, limits) = (&f.platform, &f.limits);
+    let base = f.inputs();
     let h0 = gate_hash(&base);
     assert_eq!(h0.len(), 16);
     // The same inputs from another folder, cloned: the same hash.
@@ -115,21 +137,9 @@ fn the_hash_changes_with_every_input_and_with_nothing_else() {
 /// a value that lives in a nalgebra vector or matrix (a rail direction, an inertia) changes it.
 #[test]
 fn the_hashed_text_is_the_canonical_json_of_the_typed_inputs() {
-    let p = platform();
-    let motion = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
-    let params = Params::from_numbers(&[("kp_n_per_m", 2.0e5)]);
-    let limits = rig_limits(&p, PERIOD_S);
-    let base = GateInputs {
-        controller: "pid",
-        controller_source: "fn step(obs, p) { 0 }",
-        parameters: &params,
-        motion: &motion,
-        hold_s: 1.0,
-        duration_s: 4.0,
-        platform: &p,
-        limits: &limits,
-        servo_period_s: PERIOD_S,
-    };
+    let f = Fixture::new(&[("kp_n_per_m", 2.0e5)]);
+    let (p, limits) = (&f.platform, &f.limits);
+    let base = f.inputs();
     let text = sim_lab::gate::gate_text(&base);
     let v: serde_json::Value = serde_json::from_str(&text).expect("JSON");
     assert_eq!(v["gate_schema_version"], sim_lab::gate::GATE_SCHEMA_VERSION);
