@@ -153,12 +153,8 @@ impl Params {
     /// Sets `name` to `value` parsed as the default's kind; an unknown name is an error that lists
     /// the known ones, so a typo never passes silently.
     pub fn set(&mut self, name: &str, value: &str) -> Result<(), ParamError> {
-        let known = || self.0.keys().cloned().collect::<Vec<_>>().join(", ");
         let Some(old) = self.0.get(name) else {
-            return Err(ParamError::Unknown {
-                name: name.to_string(),
-                known: known(),
-            });
+            return Err(self.unknown(name));
         };
         let wrong = || ParamError::WrongKind {
             name: name.to_string(),
@@ -177,18 +173,22 @@ impl Params {
             Param::Bool(_) => Param::Bool(value.trim().parse::<bool>().map_err(|_| wrong())?),
             Param::Text(_) => Param::Text(value.trim_matches('"').to_string()),
         };
-        self.0.insert(name.to_string(), new);
-        Ok(())
+        self.put(name, new)
+    }
+
+    /// `name` is not one of these parameters: the error lists them.
+    fn unknown(&self, name: &str) -> ParamError {
+        ParamError::Unknown {
+            name: name.to_string(),
+            known: self.0.keys().cloned().collect::<Vec<_>>().join(", "),
+        }
     }
 
     /// Sets `name` to the typed `value`, which must be of the default's kind (a number finite);
     /// an unknown name is an error that lists the known ones.
     pub fn put(&mut self, name: &str, value: Param) -> Result<(), ParamError> {
         let Some(old) = self.0.get(name) else {
-            return Err(ParamError::Unknown {
-                name: name.to_string(),
-                known: self.0.keys().cloned().collect::<Vec<_>>().join(", "),
-            });
+            return Err(self.unknown(name));
         };
         let same_kind = std::mem::discriminant(old) == std::mem::discriminant(&value);
         if !same_kind || matches!(value, Param::Number(v) if !v.is_finite()) {

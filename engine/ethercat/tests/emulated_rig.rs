@@ -34,10 +34,8 @@ fn rig(plan: &Plan) -> Rig {
 fn controller(name: &str, overrides: &[&str], plan: &Arc<Plan>) -> Box<dyn Controller + Send> {
     let c = ControllerChoice::parse(name).expect("controller");
     let mut params = c.defaults().expect("defaults");
-    for o in overrides {
-        let (k, v) = o.split_once('=').expect("name=value");
-        params.set(k, v).expect("override");
-    }
+    let overrides: Vec<String> = overrides.iter().map(|o| o.to_string()).collect();
+    params.apply(&overrides).expect("override");
     c.build(&params, plan, PERIOD_S).expect("build")
 }
 

@@ -187,7 +187,7 @@ pub fn run_on_rig(
     let segment = if segment_cfg.interface == EMULATED_INTERFACE {
         // The simulated rig behind six drives emulated at the frame level: every frame the
         // transport sends is processed as the AKDs would, and the drives move the rig.
-        let rig = spec.rig_at_start(&spec.plan())?;
+        let rig = spec.rig_at_start(prepared.plan())?;
         let ring = EmulatedRing::new(RigPlant::new(rig), scaling);
         note("EtherCAT segment: six AKDs emulated at the frame level on the simulated rig".into());
         for f in faults.iter().filter(|f| f.at_s.is_none()) {
@@ -221,8 +221,7 @@ pub fn run_on_rig(
         },
         &name,
     );
-    let plan = Arc::new(spec.plan());
-    let mut b = Supervisor::new(drives, limits.clone(), Some(plan));
+    let mut b = Supervisor::new(drives, limits.clone(), Some(prepared.plan().clone()));
     if let Some(ring) = emulated_ring.as_ref().filter(|_| segment_cfg.lockstep) {
         // In lockstep the deadline and the heartbeat are judged in the segment's own time.
         b = b.with_clock(Box::new(ring.clone()));

@@ -288,6 +288,11 @@ impl Prepared {
         })
     }
 
+    /// The plan the controller was built for.
+    pub fn plan(&self) -> &Arc<Plan> {
+        &self.plan
+    }
+
     /// The parameters in force, the plan and the controller built: for a caller that drives the
     /// loop itself (the viewer's open-ended run).
     pub fn into_parts(
