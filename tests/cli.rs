@@ -96,7 +96,7 @@ fn invdyn_writes_csv_that_matches_the_library() {
         .collect();
     assert_eq!(rows.len(), 5001);
     let p = sim_model::Platform::default_platform().expect("platform");
-    let m = sim_model::Motion::sine(p.home, sim_model::Axis::Z, 0.01, 0.5, 0.0);
+    let m = sim_model::Motion::sine(p.home(), sim_model::Axis::Z, 0.01, 0.5, 0.0);
     for row in rows.iter().step_by(250) {
         let s = m.sample(row[0]);
         let f =

@@ -30,8 +30,8 @@ fn print_rig(name: &str, platform: Option<&std::path::Path>) -> Result<()> {
     let drawing = sim_lab::machine::drawing(platform, &m, None)?;
     let built = m.true_platform(&drawing)?;
     say!("rig: {} (valid): {}", m.source, m.title);
-    say!("drawing: {}", drawing.source);
-    let kf = drawing.actuation.force_constant_n_per_a;
+    say!("drawing: {}", drawing.source());
+    let kf = drawing.actuation().force_constant_n_per_a;
     say!(
         "{:<6} {:>10} {:>9} {:>9} {:>9} {:>10} {:>9} {:>9} {:>9} {:>9}",
         "slider",
@@ -50,7 +50,7 @@ fn print_rig(name: &str, platform: Option<&std::path::Path>) -> Result<()> {
         say!(
             "{:<6} {:>10.3} {:>9.2} {:>9.3} {:>9.2} {:>10.3} {:>9.3} {:>9.4} {:>9.4} {:>9.3}",
             i + 1,
-            built.joints[i].slider_mass_kg,
+            built.joints()[i].slider_mass_kg,
             s.force_constant_n_per_a.unwrap_or(kf),
             s.friction.coulomb_n,
             s.friction.viscous_n_s_per_m,
@@ -61,8 +61,9 @@ fn print_rig(name: &str, platform: Option<&std::path::Path>) -> Result<()> {
             s.chain.feedforward_offset_n
         );
     }
-    let pose = sim_model::kinematics::forward_kinematics(&built, &drawing.home_q_m, &drawing.home)?;
-    let d = pose - drawing.home;
+    let pose =
+        sim_model::kinematics::forward_kinematics(&built, &drawing.home_q_m(), &drawing.home())?;
+    let d = pose - drawing.home();
     say!(
         "home as built, at the drawing's home slider positions: dx {:.1} um, dy {:.1} um, dz {:.1} um, dalpha {:.1} urad, dbeta {:.1} urad, dgamma {:.1} urad",
         d[0] * 1e6,
@@ -116,7 +117,7 @@ fn fmt6(v: &Vector6<f64>, scale: f64, prec: usize) -> String {
 
 /// Why a pose just past the reachable edge fails, in words.
 fn edge_reason(p: &Platform, axis: Axis, offset: f64) -> String {
-    let mut pose = p.home;
+    let mut pose = p.home();
     pose[axis.index()] += offset;
     match inverse_kinematics(p, &pose) {
         Err(e) => e.to_string(),
@@ -136,24 +137,24 @@ pub fn run(mut args: Args) -> Result<()> {
     if let Some(rig) = &args.rig {
         sim_lab::machine::RigSelection::named(rig).machine()?;
     }
-    let a = &p.actuation;
+    let a = &p.actuation();
     let v6 = |v: &Vector6<f64>| v.iter().copied().collect::<Vec<f64>>();
     let mut json = serde_json::json!({
-        "platform": p.source,
+        "platform": p.source(),
         "force_limit_n": a.force_limit_n(),
         "current_limit_a": a.current_limit_a(),
-        "home_pose": v6(&p.home),
-        "home_q_m": v6(&p.home_q_m),
+        "home_pose": v6(&p.home()),
+        "home_q_m": v6(&p.home_q_m()),
     });
     let mut ranges = Vec::new();
-    say!("platform: {} (valid)", p.source);
+    say!("platform: {} (valid)", p.source());
     say!(
         "moving bodies: plate {:.3} kg, payload {:.3} kg, 6 sliders x {:.3} kg, 6 legs x {:.3} kg ({:.3} m long)",
-        p.plate.mass_kg,
-        p.payload.mass_kg,
-        p.joints[0].slider_mass_kg,
-        p.leg.mass_kg,
-        p.joints[0].leg_length_m
+        p.plate().mass_kg,
+        p.payload().mass_kg,
+        p.joints()[0].slider_mass_kg,
+        p.leg().mass_kg,
+        p.joints()[0].leg_length_m
     );
     say!(
         "force limit per slider: {:.2} N ({:.3} A: lowest of motor peak {:.1} A, drive peak {:.1} A, analogue full scale {:.1} V x {:.3} A/V; {:.1} N/A)",
@@ -165,7 +166,7 @@ pub fn run(mut args: Args) -> Result<()> {
         a.analog_a_per_v,
         a.force_constant_n_per_a
     );
-    let h = p.home;
+    let h = p.home();
     say!(
         "home pose: x {:.3} mm, y {:.3} mm, z {:.3} mm, alpha {:.3} deg, beta {:.3} deg, gamma {:.3} deg",
         h[0] * 1e3,
@@ -175,12 +176,12 @@ pub fn run(mut args: Args) -> Result<()> {
         h[4].to_degrees(),
         h[5].to_degrees()
     );
-    say!("home slider positions [mm]:{}", fmt6(&p.home_q_m, 1e3, 3));
+    say!("home slider positions [mm]:{}", fmt6(&p.home_q_m(), 1e3, 3));
     say!("");
     say!(
         "reachable range from home (stroke, reach, |n.e| >= {}, condition number <= {}):",
-        p.limits.min_leg_rail_cos,
-        p.limits.max_condition_number
+        p.limits().min_leg_rail_cos,
+        p.limits().max_condition_number
     );
     say!(
         "{:<6} {:>11} {:>11} {:>10} {:>10} {:>9}  limited by (minus side | plus side)",
@@ -205,7 +206,7 @@ pub fn run(mut args: Args) -> Result<()> {
         let (mut min_cos, mut max_cond) = (f64::INFINITY, 0.0f64);
         for k in 0..=400 {
             let d = -lo + (lo + hi) * k as f64 / 400.0;
-            let mut pose = p.home;
+            let mut pose = p.home();
             pose[axis.index()] += d;
             if let Ok(cfg) = inverse_kinematics(&p, &pose) {
                 min_cos = cfg
@@ -222,10 +223,10 @@ pub fn run(mut args: Args) -> Result<()> {
             (
                 180.0 / std::f64::consts::PI,
                 "deg",
-                p.limits.rotation_range_rad[axis.index() - 3],
+                p.limits().rotation_range_rad[axis.index() - 3],
             )
         } else {
-            (1e3, "mm", p.limits.translation_range_m[axis.index()])
+            (1e3, "mm", p.limits().translation_range_m[axis.index()])
         };
         let mark = if lo >= table && hi >= table {
             ""
@@ -263,36 +264,36 @@ pub fn run(mut args: Args) -> Result<()> {
     say!("");
     let empty = p.with_payload(sim_model::MassProperties::principal(
         0.0,
-        p.payload.com_in_body_m,
+        p.payload().com_in_body_m,
         Default::default(),
     ))?;
-    let rated_mass = p.rated_payload.mass_kg;
+    let rated_mass = p.rated_payload().mass_kg;
     let rated = p.with_payload(p.rated_payload_scaled(rated_mass))?;
     say!("static slider forces at home [N]:");
     say!(
         "  no payload        {}",
-        fmt6(&static_forces(&empty, &empty.home)?, 1.0, 3)
+        fmt6(&static_forces(&empty, &empty.home())?, 1.0, 3)
     );
     say!(
         "  rated {rated_mass:>5.2} kg    {}",
-        fmt6(&static_forces(&rated, &rated.home)?, 1.0, 3)
+        fmt6(&static_forces(&rated, &rated.home())?, 1.0, 3)
     );
-    if p.payload.mass_kg > 0.0 && p.payload.mass_kg != rated_mass {
+    if p.payload().mass_kg > 0.0 && p.payload().mass_kg != rated_mass {
         say!(
             "  file's {:>5.2} kg   {}",
-            p.payload.mass_kg,
-            fmt6(&static_forces(&p, &p.home)?, 1.0, 3)
+            p.payload().mass_kg,
+            fmt6(&static_forces(&p, &p.home())?, 1.0, 3)
         );
     }
     json["ranges"] = ranges.into();
     json["min_leg_rail_cos"] = worst_cos.into();
     json["max_condition_number"] = worst_cond.into();
     json["static_forces_n"] = serde_json::json!({
-        "no_payload": v6(&static_forces(&empty, &empty.home)?),
+        "no_payload": v6(&static_forces(&empty, &empty.home())?),
         "rated_payload_kg": rated_mass,
-        "rated_payload": v6(&static_forces(&rated, &rated.home)?),
-        "file_payload_kg": p.payload.mass_kg,
-        "file_payload": v6(&static_forces(&p, &p.home)?),
+        "rated_payload": v6(&static_forces(&rated, &rated.home())?),
+        "file_payload_kg": p.payload().mass_kg,
+        "file_payload": v6(&static_forces(&p, &p.home())?),
     });
     if let Some(rig) = &args.rig {
         say!("");

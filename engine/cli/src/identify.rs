@@ -121,8 +121,8 @@ pub fn run(args: &Args) -> Result<()> {
         kinds.push(Kind::Viscous);
     }
     let params = default_params(
-        drawing.actuation.force_constant_n_per_a,
-        drawing.joints[0].slider_mass_kg,
+        drawing.actuation().force_constant_n_per_a,
+        drawing.joints()[0].slider_mass_kg,
         &kinds,
     );
     say!(

@@ -61,7 +61,7 @@ pub fn run(args: &Args) -> Result<()> {
                 report.samples,
                 path.display(),
                 report.max_force_n,
-                platform.actuation.force_limit_n(),
+                platform.actuation().force_limit_n(),
                 1e3 * (report.q_max_m - report.q_min_m).amax()
             );
         }

@@ -56,7 +56,7 @@ impl PlatformArgs {
                         moments.len()
                     );
                 }
-                let mut payload = platform.payload.clone();
+                let mut payload = platform.payload().clone();
                 payload.inertia_about_com_kg_m2 = nalgebra::Matrix3::from_diagonal(
                     &nalgebra::Vector3::new(moments[0], moments[1], moments[2]),
                 );
@@ -141,7 +141,7 @@ impl MotionArgs {
             bail!("--duration: expected a positive time, found {duration_s} s");
         }
         Ok((
-            Motion::sine(platform.home, self.axis, amplitude, freq_hz, phase),
+            Motion::sine(platform.home(), self.axis, amplitude, freq_hz, phase),
             duration_s,
         ))
     }

@@ -144,7 +144,7 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let label = args.motion.label();
     let spec = RunSpec {
-        platform,
+        platform: platform.into(),
         motion,
         motion_label: label.clone(),
         duration_s,
@@ -191,7 +191,7 @@ pub fn run(args: &Args) -> Result<()> {
     say!(
         "files: controller {}, platform {}, rig {}, instruments {}",
         spec.controller.name(),
-        spec.platform.source,
+        spec.platform.source(),
         spec.rig.machine.source,
         spec.rig.instruments_source
     );
@@ -211,7 +211,7 @@ pub fn run(args: &Args) -> Result<()> {
         s.servo_period_s * 1e3
     );
     print_sliders(&s.sliders);
-    warn_saturation(&record, spec.platform.actuation.force_limit_n());
+    warn_saturation(&record, spec.platform.actuation().force_limit_n());
     write_outputs(&record, &spec, &outputs)?;
     crate::hardware::write_gate_record(&spec, &args.controller, &record, &args.rig_args)?;
     emit_record_json(&record, &outputs);

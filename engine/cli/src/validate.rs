@@ -55,7 +55,7 @@ pub fn run(args: &Args) -> Result<()> {
         }
     }
     crate::emit_json(&serde_json::json!({
-        "platform": p.source,
+        "platform": p.source(),
         "checks": checks.iter().map(|c| serde_json::json!({
             "name": c.name,
             "value": c.value,

@@ -1,7 +1,7 @@
 //! The controller's own model of the platform: the true description with its masses wrong, as a real
 //! identified model is. Relative errors: +0.1 means the model believes a body 10 % heavier.
 
-use sim_model::{MassProperties, Platform};
+use sim_model::{MassScales, Platform};
 
 /// The kinds of body a model's mass error applies to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -23,15 +23,19 @@ impl Body {
     }
 }
 
-/// A mass error a model cannot have.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-#[error(
-    "{} mass error: expected a relative error above -1 (e.g. -0.2 for 20 % light), found {found}",
-    body.name()
-)]
-pub struct ModelErrorsError {
-    pub body: Body,
-    pub found: f64,
+/// Why a model with these mass errors cannot be built.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ModelErrorsError {
+    /// A relative error of -1 or below (a mass that is not positive), or not finite.
+    #[error(
+        "{} mass error: expected a relative error above -1 (e.g. -0.2 for 20 % light), found {found}",
+        body.name()
+    )]
+    Factor { body: Body, found: f64 },
+    /// The model the errors give fails the platform's own checks (the platform's
+    /// [`Platform::with_mass_scales`]), e.g. drives that could not hold the body it believes in.
+    #[error("the model with these mass errors is refused: {0}")]
+    Platform(#[from] sim_model::DescriptionError),
 }
 
 /// Relative mass errors of the controller's model, per kind of body. Inertia tensors scale with their
@@ -75,25 +79,15 @@ impl ModelErrors {
             (Body::Slider, self.slider),
         ] {
             if !ModelErrors::is_valid(e) {
-                return Err(ModelErrorsError { body, found: e });
+                return Err(ModelErrorsError::Factor { body, found: e });
             }
         }
-        let scale = |m: &MassProperties, e: f64| MassProperties {
-            mass_kg: m.mass_kg * (1.0 + e),
-            com_in_body_m: m.com_in_body_m,
-            inertia_about_com_kg_m2: m.inertia_about_com_kg_m2 * (1.0 + e),
-        };
-        let mut p = truth.clone();
-        p.plate = scale(&truth.plate, self.plate);
-        p.payload = scale(&truth.payload, self.payload);
-        p.top = p.plate.combined(&p.payload);
-        p.leg.mass_kg *= 1.0 + self.leg;
-        p.leg.inertia_transverse_kg_m2 *= 1.0 + self.leg;
-        for chain in &mut p.joints {
-            chain.slider_mass_kg *= 1.0 + self.slider;
-        }
-        p.slider_inertia_kg_m2 *= 1.0 + self.slider;
-        Ok(p)
+        Ok(truth.with_mass_scales(&MassScales {
+            plate: 1.0 + self.plate,
+            payload: 1.0 + self.payload,
+            leg: 1.0 + self.leg,
+            slider: 1.0 + self.slider,
+        })?)
     }
 }
 
@@ -109,8 +103,8 @@ mod tests {
         let p = Platform::default_platform().expect("platform");
         assert_eq!(ModelErrors::default().apply(&p).expect("valid"), p);
         let heavy = ModelErrors::uniform(0.2).apply(&p).expect("valid");
-        let f0 = static_forces(&p, &p.home).expect("statics");
-        let f1 = static_forces(&heavy, &p.home).expect("statics");
+        let f0 = static_forces(&p, &p.home()).expect("statics");
+        let f1 = static_forces(&heavy, &p.home()).expect("statics");
         assert!((f1 - f0 * 1.2).amax() < 1e-12 * f0.amax().max(1.0));
         assert!(ModelErrors::uniform(-1.0).apply(&p).is_err());
         let light_payload = ModelErrors {
@@ -118,7 +112,26 @@ mod tests {
             ..ModelErrors::default()
         };
         let e = light_payload.apply(&p).expect_err("a negative mass");
-        assert_eq!(e.body, Body::Payload);
+        assert!(
+            matches!(
+                e,
+                ModelErrorsError::Factor {
+                    body: Body::Payload,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
         assert!(e.to_string().starts_with("payload mass error"), "{e}");
+        // A valid factor whose model fails the platform's own checks: a plate believed 100
+        // times heavier than it is, which no drive could hold.
+        let e = ModelErrors {
+            plate: 99.0,
+            ..ModelErrors::default()
+        }
+        .apply(&p)
+        .expect_err("too heavy to hold");
+        assert!(matches!(e, ModelErrorsError::Platform(_)), "{e:?}");
+        assert!(e.to_string().contains("cannot hold the platform"), "{e}");
     }
 }

@@ -50,6 +50,9 @@ pub enum ParamError {
     Missing { name: String },
     #[error("this controller takes its parameters at start only")]
     AtStartOnly,
+    /// The controller's model that the parameters give fails the platform's checks.
+    #[error("the model these parameters give is refused: {0}")]
+    Model(sim_model::DescriptionError),
 }
 
 /// A parameter's new value: as written by a user (`--set kp_n_per_m=2e5`: parsed as the default's

@@ -5,6 +5,7 @@ use sim_model::kinematics::{
     accel_from_pose_rates, bias_acceleration, inverse_kinematics, jacobian, twist_from_pose_rates,
 };
 use sim_model::{KinematicsError, Motion, MotionSample, Platform};
+use std::sync::Arc;
 
 /// The planned motion at one instant: the platform's pose and its rates, and the sliders'.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -48,7 +49,8 @@ pub enum Trajectory {
 /// the motion runs with its own time `t - hold_s`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plan {
-    pub platform: Platform,
+    /// Shared, not copied: the plant's truth, the controller's model and the record read one.
+    pub platform: Arc<Platform>,
     pub motion: Motion,
     pub hold_s: f64,
     pub trajectory: Trajectory,
@@ -77,9 +79,9 @@ fn bspline_weights(u: f64) -> [[f64; 4]; 3] {
 }
 
 impl Plan {
-    pub fn new(platform: Platform, motion: Motion, hold_s: f64) -> Plan {
+    pub fn new(platform: impl Into<Arc<Platform>>, motion: Motion, hold_s: f64) -> Plan {
         Plan {
-            platform,
+            platform: platform.into(),
             motion,
             hold_s,
             trajectory: Trajectory::Exact,
@@ -171,7 +173,7 @@ mod tests {
     #[test]
     fn slider_rates_match_finite_differences() {
         let p = Platform::default_platform().expect("platform");
-        let m = Motion::sine(p.home, Axis::Alpha, 0.05, 1.0, 0.3);
+        let m = Motion::sine(p.home(), Axis::Alpha, 0.05, 1.0, 0.3);
         let plan = Plan::new(p, m, 0.2);
         let h = 1e-4;
         for t in [0.31, 0.57, 0.9] {
@@ -204,7 +206,7 @@ mod tests {
     #[test]
     fn spline1_passes_the_knots_at_the_waypoints_and_differentiates_itself() {
         let p = Platform::default_platform().expect("platform");
-        let m = Motion::sine(p.home, Axis::Z, 0.06, 0.5, 0.0);
+        let m = Motion::sine(p.home(), Axis::Z, 0.06, 0.5, 0.0);
         let t = 0.05;
         let plan = Plan::new(p, m, 0.2).with_trajectory(Trajectory::Spline1 { segment_s: t });
         for k in [7.0, 13.0, 40.0] {
@@ -230,7 +232,7 @@ mod tests {
         let scale = (2.0 + (w * t).cos()) / 3.0;
         for k in 0..40 {
             let time = 1.0 + k as f64 * 0.0371;
-            let z = plan.at(time).expect("ik").pose.z - plan.platform.home.z;
+            let z = plan.at(time).expect("ik").pose.z - plan.platform.home().z;
             let exact = 0.06 * (w * (time - 0.2)).cos() * scale;
             assert!((z - exact).abs() < 2e-7, "{time}: {z} vs {exact}");
         }

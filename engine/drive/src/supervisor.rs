@@ -52,12 +52,12 @@ impl Limits {
     pub fn for_platform(p: &Platform) -> Limits {
         Limits {
             stroke_m: std::array::from_fn(|i| {
-                let [lo, hi] = p.joints[i].stroke_m;
+                let [lo, hi] = p.joints()[i].stroke_m;
                 [lo + 5e-3, hi - 5e-3]
             }),
             braking_m_per_s2: 20.0,
-            speed_m_per_s: p.limits.slider_speed_m_per_s * 1.2,
-            force_n: p.actuation.force_limit_n(),
+            speed_m_per_s: p.limits().slider_speed_m_per_s * 1.2,
+            force_n: p.actuation().force_limit_n(),
             following_error_m: 1e-3,
             model_deviation_n: 50.0,
             deadline_s: None,

@@ -19,7 +19,7 @@ const PERIOD_S: f64 = 0.5e-3;
 
 fn plan(amplitude_m: f64) -> Arc<Plan> {
     let p = Platform::default_platform().expect("platform");
-    let m = Motion::sine(p.home, Axis::Z, amplitude_m, 0.5, 0.0);
+    let m = Motion::sine(p.home(), Axis::Z, amplitude_m, 0.5, 0.0);
     Arc::new(Plan::new(p, m, 0.5))
 }
 

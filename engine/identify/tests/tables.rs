@@ -74,7 +74,7 @@ fn a_table_made_from_a_known_rig_is_fitted_back_within_its_uncertainties() {
     // through (1 - g) times the static load's change along the motion). So each slider's truth is
     // the one of its two mirror images nearer the estimate, and every parameter must lie within
     // 3 u of it; that the mirror fits the cells is checked below with the rest.
-    let statics = sim_model::dynamics::static_forces(&drawing, &drawing.home).expect("statics");
+    let statics = sim_model::dynamics::static_forces(&drawing, &drawing.home()).expect("statics");
     let find = |kind: Kind, slider: usize| {
         params
             .iter()

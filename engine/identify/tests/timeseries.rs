@@ -40,14 +40,14 @@ fn motor_forces(
     let q_dot = jacobian(cfg) * twist;
     let q = cfg.q_m();
     Vector6::from_fn(|i, _| {
-        let mut load = SliderLoad::new(&machine.sliders[i], drawing.home_q_m[i]);
+        let mut load = SliderLoad::new(&machine.sliders[i], drawing.home_q_m()[i]);
         id[i] - load.force_n(q[i], q_dot[i], 4e-4)
     })
 }
 
 fn excitation_motion(p: &sim_model::Platform) -> Motion {
     let motion = excitation_spec(&[], known_rig()).motion;
-    assert_eq!(motion.centre, p.home);
+    assert_eq!(motion.centre, p.home());
     motion
 }
 
@@ -158,7 +158,7 @@ fn the_excitation_is_well_conditioned_and_a_single_sine_is_not() {
     let opts = Options::default();
     let ex =
         analyse_motion(&excitation_motion(&p), 4.0, 100.0, &p, &known, &opts).expect("excitation");
-    let z = Motion::sine(p.home, Axis::Z, 0.01, 1.0, 0.0);
+    let z = Motion::sine(p.home(), Axis::Z, 0.01, 1.0, 0.0);
     let single = analyse_motion(&z, 4.0, 100.0, &p, &known, &opts).expect("z sine");
     println!(
         "excitation: {} parameters, {} base, condition number {:.1} (all non-structural: {:.1}), not identifiable {:?}",
@@ -433,7 +433,7 @@ fn bad_records_are_refused_with_one_line_naming_what_is_wrong() {
     let short: String = good.lines().take(2000).map(|l| format!("{l}\n")).collect();
     refuse(&short, &["too few", "parameters", "record a longer run"]);
     // A single z sine excites neither the platform's inertias nor its first moments.
-    let z = Motion::sine(p.home, Axis::Z, 0.02, 1.0, 0.0);
+    let z = Motion::sine(p.home(), Axis::Z, 0.02, 1.0, 0.0);
     refuse(
         &model_csv(&z, 4.0, &truth),
         &[

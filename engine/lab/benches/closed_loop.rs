@@ -14,7 +14,7 @@ use std::sync::Arc;
 
 fn setup() -> (Platform, Arc<Plan>) {
     let p = Platform::default_platform().expect("platform");
-    let motion = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
+    let motion = Motion::sine(p.home(), Axis::Z, 0.01, 0.5, 0.0);
     let plan = Arc::new(Plan::new(p.clone(), motion, 0.0));
     (p, plan)
 }
@@ -103,13 +103,13 @@ fn as_built(c: &mut Criterion) {
         // the calibration instruments the two steps differ by the imperfections alone.
         cfg.calibration_instruments = false;
         let mut rig = Rig::new(&p, &cfg, &plan.start_pose(), &Vector6::zeros()).expect("rig");
-        let statics = sim_model::dynamics::static_forces(&p, &p.home).expect("statics");
+        let statics = sim_model::dynamics::static_forces(&p, &p.home()).expect("statics");
         // A weak PD about home keeps the (open-loop unstable) mechanism in place; its cost is a few
         // nanoseconds against the step's microseconds.
         group.bench_function(format!("rig_step_{rig_name}"), |b| {
             b.iter(|| {
                 let e = &rig.read().instruments.encoders;
-                let f = statics + (p.home_q_m - e.position_m) * 1e4 - e.velocity_m_per_s * 300.0;
+                let f = statics + (p.home_q_m() - e.position_m) * 1e4 - e.velocity_m_per_s * 300.0;
                 rig.write_command(&f, &Vector6::zeros()).expect("write");
                 black_box(rig.step().expect("step"));
             })
@@ -118,7 +118,7 @@ fn as_built(c: &mut Criterion) {
     let spline = Arc::new(
         Plan::new(
             p.clone(),
-            Motion::sine(p.home, Axis::Z, 0.02, 0.5, 0.0),
+            Motion::sine(p.home(), Axis::Z, 0.02, 0.5, 0.0),
             0.0,
         )
         .with_trajectory(sim_control::plan::Trajectory::Spline1 { segment_s: 0.05 }),

@@ -118,10 +118,10 @@ mod tests {
     fn lifecycle_guards_read_and_write() {
         let p = Platform::default_platform().expect("platform");
         let cfg = RigConfig::default_for(&p).expect("config");
-        let rig = Rig::new(&p, &cfg, &p.home, &Vector6::zeros()).expect("rig");
+        let rig = Rig::new(&p, &cfg, &p.home(), &Vector6::zeros()).expect("rig");
         let mut b = SimBackend::new(rig, "rapier");
         let hold = Command {
-            feedback_n: sim_model::dynamics::static_forces(&p, &p.home).expect("statics"),
+            feedback_n: sim_model::dynamics::static_forces(&p, &p.home()).expect("statics"),
             feedforward_n: Vector6::zeros(),
         };
         assert!(matches!(

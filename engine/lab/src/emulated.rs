@@ -38,7 +38,7 @@ impl EmulatedPlant for RigPlant {
 /// continuous current, the peak current the lower of their peak ratings, the motor's force
 /// constant, 0.1 um encoder counts and counts per second.
 pub fn akd_scaling(p: &Platform, m_per_count: f64) -> Scaling {
-    let a = &p.actuation;
+    let a = &p.actuation();
     Scaling {
         force_constant_n_per_a: a.force_constant_n_per_a,
         rated_current_a: a

@@ -388,7 +388,7 @@ fn covered(g: &GateInputs) -> Covered {
         motion: serde_json::to_value(g.motion).unwrap_or_default(),
         hold_s: g.hold_s,
         duration_s: g.duration_s,
-        platform: g.platform.source.clone(),
+        platform: g.platform.source().to_string(),
         servo_period_s: g.servo_period_s,
         limits: serde_json::to_value(g.limits).unwrap_or_default(),
     }

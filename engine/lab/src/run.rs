@@ -22,7 +22,8 @@ use crate::record::{
 /// Everything that defines one run.
 #[derive(Clone, Debug)]
 pub struct RunSpec {
-    pub platform: Platform,
+    /// The platform the run moves; shared with the plan and the controller's model.
+    pub platform: Arc<Platform>,
     pub motion: Motion,
     /// How the motion is named in records, e.g. `z 10 mm 0.5 Hz`.
     pub motion_label: String,
@@ -398,7 +399,7 @@ fn record(
         controller: spec.controller.name(),
         plant: (backend.kind != "rig").then(|| spec.rig.plant.name()),
         backend,
-        platform: spec.platform.source.clone(),
+        platform: spec.platform.source().to_string(),
         rig: spec.rig.machine.source.clone(),
         instruments: spec.rig.instruments_source.clone(),
         motion: MotionSummary::of(&spec.motion, &spec.motion_label),

@@ -72,7 +72,7 @@ fn spec(
     rig.machine = Arc::new(machine);
     RunSpec {
         motion_label: "as-built test".into(),
-        platform: p,
+        platform: p.into(),
         motion,
         duration_s,
         hold_s,
@@ -99,7 +99,7 @@ fn run(spec: &RunSpec) -> RunRecord {
 
 /// The home pose held: a zero-amplitude motion.
 fn at_rest(p: &Platform) -> Motion {
-    Motion::sine(p.home, Axis::Z, 0.0, 0.5, 0.0)
+    Motion::sine(p.home(), Axis::Z, 0.0, 0.5, 0.0)
 }
 
 /// K = k_loop I + dG/dq at `pose`: the loop's stiffness and the geometric stiffness of the
@@ -228,7 +228,7 @@ fn friction_rig(model: &str, ratio: f64) -> MachineAsBuilt {
 /// z = 20 mm cos(pi t / 2) after a 0.5 s hold: the sliders pass home at 28 mm/s at 1.5 s of run
 /// time (a quarter period in), at rest again at 2.5 s (half a period).
 fn slow_sine(p: &Platform) -> Motion {
-    Motion::sine(p.home, Axis::Z, 0.02, 0.25, 0.0)
+    Motion::sine(p.home(), Axis::Z, 0.02, 0.25, 0.0)
 }
 const HOLD_S: f64 = 0.5;
 const PEAK_SPEED_AT_S: f64 = 1.5;
@@ -258,7 +258,7 @@ const FRICTION_SHARE: f64 = 0.01;
 #[test]
 fn friction_adds_its_force_over_kp_to_the_following_error_while_sliding() {
     let p = platform();
-    let k = loop_stiffness(&p, &p.home, KP_N_PER_M);
+    let k = loop_stiffness(&p, &p.home(), KP_N_PER_M);
     let k_inv = k.try_inverse().expect("regular");
     let share = geometric_share(&k, KP_N_PER_M);
     for model in ["stribeck", "lugre"] {
@@ -453,9 +453,9 @@ fn assert_within(what: &str, got: &Vector6<f64>, expected: &Vector6<f64>, tol_m:
 #[test]
 fn a_constant_cable_force_moves_the_rest_position_by_its_force_over_kp() {
     let p = platform();
-    let k = loop_stiffness(&p, &p.home, KP_N_PER_M);
+    let k = loop_stiffness(&p, &p.home(), KP_N_PER_M);
     let k_inv = k.try_inverse().expect("regular");
-    let g = static_forces(&p, &p.home).expect("statics");
+    let g = static_forces(&p, &p.home()).expect("statics");
     let set = pd(KP_N_PER_M, KD_N_S_PER_M);
     let ideal = held_at_home("native:pid", &set, MachineAsBuilt::ideal());
     assert_within("ideal rig", &ideal, &(k_inv * g), QUANTISATION_M);
@@ -495,14 +495,14 @@ fn a_constant_cable_force_moves_the_rest_position_by_its_force_over_kp() {
 #[test]
 fn a_command_gain_scales_the_loop_and_an_offset_adds_its_force_over_the_scaled_stiffness() {
     let p = platform();
-    let g = static_forces(&p, &p.home).expect("statics");
-    let a_per_v = p.actuation.analog_a_per_v;
-    let kf = p.actuation.force_constant_n_per_a;
+    let g = static_forces(&p, &p.home()).expect("statics");
+    let a_per_v = p.actuation().analog_a_per_v;
+    let kf = p.actuation().force_constant_n_per_a;
     let pd_set = pd(KP_N_PER_M, KD_N_S_PER_M);
     let mut ff_set = pd_set.clone();
     ff_set.push("mode=full_rate".into());
     let nominal = held_at_home("native:pid", &pd_set, MachineAsBuilt::ideal());
-    let k_nominal = loop_stiffness(&p, &p.home, KP_N_PER_M);
+    let k_nominal = loop_stiffness(&p, &p.home(), KP_N_PER_M);
     assert_within(
         "(a) nominal",
         &nominal,
@@ -511,7 +511,7 @@ fn a_command_gain_scales_the_loop_and_an_offset_adds_its_force_over_the_scaled_s
     );
     let geometric = geometric_share(&k_nominal, KP_N_PER_M);
     for gain in [0.9, 1.1] {
-        let k = loop_stiffness(&p, &p.home, gain * KP_N_PER_M);
+        let k = loop_stiffness(&p, &p.home(), gain * KP_N_PER_M);
         let k_inv = k.try_inverse().expect("regular");
         // The geometric share of the weaker loop, on the largest force the test holds.
         let share = geometric / gain;
@@ -686,7 +686,7 @@ fn both_plants_carry_the_paper_machine_alike_in_closed_loop() {
         .map(String::from)
         .to_vec();
     let record = |plant: PlantKind, machine: MachineAsBuilt| {
-        let motion = Motion::sine(p.home, Axis::Z, 0.02, 0.5, 0.0);
+        let motion = Motion::sine(p.home(), Axis::Z, 0.02, 0.5, 0.0);
         let mut s = spec("native:pmac", motion, 0.5, 2.0, &set, machine);
         s.rig.plant = plant;
         s.rig.settings = sim_lab::run::servo_settings(0.442e-3).expect("0.442 ms");

@@ -20,11 +20,11 @@ fn platform() -> Platform {
 /// z = A cos(pi t) about home, the paper's tracking motion.
 fn paper_spec(controller: &str, amplitude_m: f64, duration_s: f64, set: &[&str]) -> RunSpec {
     let p = platform();
-    let motion = Motion::sine(p.home, Axis::Z, amplitude_m, 0.5, 0.0);
+    let motion = Motion::sine(p.home(), Axis::Z, amplitude_m, 0.5, 0.0);
     let rig = RigConfig::default_for(&p).expect("rig");
     RunSpec {
         motion_label: format!("z {} mm 0.5 Hz", amplitude_m * 1e3),
-        platform: p,
+        platform: p.into(),
         motion,
         duration_s,
         hold_s: 1.0,
@@ -69,7 +69,7 @@ fn pid_holds_home_under_gravity() {
     let r = run(&spec);
     let last = r.samples.last().expect("samples");
     let statics =
-        sim_model::dynamics::static_forces(&spec.platform, &spec.platform.home).expect("statics");
+        sim_model::dynamics::static_forces(&spec.platform, &spec.platform.home()).expect("statics");
     assert!(
         (last.feedback_n - statics).amax() < 0.05,
         "feedback {} vs statics {}",

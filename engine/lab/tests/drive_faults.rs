@@ -24,7 +24,7 @@ fn platform() -> Platform {
 
 fn plan(amplitude_m: f64) -> Arc<Plan> {
     let p = platform();
-    let m = Motion::sine(p.home, Axis::Z, amplitude_m, 0.5, 0.0);
+    let m = Motion::sine(p.home(), Axis::Z, amplitude_m, 0.5, 0.0);
     Arc::new(Plan::new(p, m, 0.5))
 }
 
@@ -311,7 +311,7 @@ fn a_limit_breach_trips_before_the_limit_and_ramps_down() {
 fn a_nan_or_an_over_limit_command_is_never_sent() {
     let p = plan(0.0);
     let statics =
-        sim_model::dynamics::static_forces(&p.platform, &p.platform.home).expect("statics");
+        sim_model::dynamics::static_forces(&p.platform, &p.platform.home()).expect("statics");
     let good = Command {
         feedback_n: statics,
         feedforward_n: Vector6::zeros(),
@@ -497,7 +497,7 @@ fn a_loop_that_misses_its_heartbeat_trips() {
     s.configure().expect("configure");
     s.activate().expect("activate");
     let statics =
-        sim_model::dynamics::static_forces(&p.platform, &p.platform.home).expect("statics");
+        sim_model::dynamics::static_forces(&p.platform, &p.platform.home()).expect("statics");
     let hold = Command {
         feedback_n: statics,
         feedforward_n: Vector6::zeros(),

@@ -2,13 +2,14 @@
 //! overrides, motion, platform, limits and servo period; a simulated run that passed opens the gate
 //! for that hash only; a missing, failed or unreadable record keeps it shut.
 
+use nalgebra::Vector3;
 use sim_control::Params;
 use sim_lab::gate::{
     GateError, GateInputs, SpecGate, Verdict, check_gate, gate_hash, gate_record, rig_limits,
     write_gate,
 };
 use sim_lab::{BackendChoice, ControllerChoice, RunSpec, run_motion};
-use sim_model::{Axis, Motion, Platform};
+use sim_model::{Axis, ChainDeviations, Motion, Platform};
 use sim_plant::RigConfig;
 use std::path::PathBuf;
 
@@ -36,7 +37,7 @@ impl Fixture {
     fn new(params: &[(&str, f64)]) -> Fixture {
         let platform = platform();
         Fixture {
-            motion: Motion::sine(platform.home, Axis::Z, 0.01, 0.5, 0.0),
+            motion: Motion::sine(platform.home(), Axis::Z, 0.01, 0.5, 0.0),
             params: Params::from_numbers(params),
             limits: rig_limits(&platform, PERIOD_S),
             platform,
@@ -66,8 +67,12 @@ fn the_hash_changes_with_every_input_and_with_nothing_else() {
     let h0 = gate_hash(&base);
     assert_eq!(h0.len(), 16);
     // The same inputs from another folder, cloned: the same hash.
-    let mut moved = p.clone();
-    moved.source = "/elsewhere/platform.toml".into();
+    let moved = Platform::from_toml_str(
+        sim_model::description::DEFAULT_PLATFORM_TOML,
+        "/elsewhere/platform.toml",
+    )
+    .expect("platform");
+    assert_ne!(moved.source(), p.source());
     assert_eq!(
         gate_hash(&GateInputs {
             platform: &moved,
@@ -76,7 +81,7 @@ fn the_hash_changes_with_every_input_and_with_nothing_else() {
         h0
     );
     let params2 = Params::from_numbers(&[("kp_n_per_m", 2.0e5), ("ki_n_per_m_s", 1.0 + 1e-12)]);
-    let motion2 = Motion::sine(p.home, Axis::Z, 0.0100001, 0.5, 0.0);
+    let motion2 = Motion::sine(p.home(), Axis::Z, 0.0100001, 0.5, 0.0);
     let heavier = p
         .with_payload(sim_model::description::MassProperties::principal(
             1.0,
@@ -153,14 +158,14 @@ fn the_hashed_text_is_the_canonical_json_of_the_typed_inputs() {
         .iter()
         .map(|x| x.as_f64().expect("a number"))
         .collect();
-    assert_eq!(home, p.home_q_m.as_slice());
+    assert_eq!(home, p.home_q_m().as_slice());
     assert_eq!(
         v["platform"]["joints"][2]["rail_dir_in_base"][1],
-        p.joints[2].rail_dir_in_base.y
+        p.joints()[2].rail_dir_in_base.y
     );
     assert_eq!(
         v["platform"]["plate"]["inertia_about_com_kg_m2"][1][1],
-        p.plate.inertia_about_com_kg_m2[(1, 1)]
+        p.plate().inertia_about_com_kg_m2[(1, 1)]
     );
     assert_eq!(v["limits"]["force_n"], limits.force_n);
     assert!(v["platform"].get("source").is_none(), "{text}");
@@ -170,30 +175,44 @@ fn the_hashed_text_is_the_canonical_json_of_the_typed_inputs() {
     );
     // Values that live in nalgebra types change the hash like any other.
     let h0 = gate_hash(&base);
-    let mut tilted = p.clone();
-    tilted.joints[2].rail_dir_in_base.y += 1e-12;
-    let mut spun = p.clone();
-    spun.plate.inertia_about_com_kg_m2[(0, 1)] += 1e-15;
-    for (what, q) in [("a rail direction", &tilted), ("an inertia", &spun)] {
-        assert_ne!(
-            gate_hash(&GateInputs {
-                platform: q,
-                ..base.clone()
-            }),
-            h0,
-            "{what}"
-        );
-    }
+    // A platform is sealed: the changes go through its validating constructors.
+    let mut turn = ChainDeviations::none();
+    turn.rail_rotation_rad[2] = Vector3::new(0.0, 0.0, 1e-12);
+    let tilted = p.as_built(&turn, "a turned rail").expect("tilted");
+    assert_ne!(
+        tilted.joints()[2].rail_dir_in_base,
+        p.joints()[2].rail_dir_in_base
+    );
+    let hash_of = |q: &Platform| {
+        gate_hash(&GateInputs {
+            platform: q,
+            ..base.clone()
+        })
+    };
+    assert_ne!(hash_of(&tilted), h0, "a rail direction");
+    // Two payloads whose products of inertia differ by 1e-15 kg m^2.
+    let mounted = |extra: f64| {
+        let mut m = p.rated_payload().clone();
+        m.inertia_about_com_kg_m2[(0, 1)] += extra;
+        m.inertia_about_com_kg_m2[(1, 0)] += extra;
+        p.with_payload(m).expect("payload")
+    };
+    let (still, spun) = (mounted(0.0), mounted(1e-15));
+    assert_ne!(
+        spun.top().inertia_about_com_kg_m2,
+        still.top().inertia_about_com_kg_m2
+    );
+    assert_ne!(hash_of(&spun), hash_of(&still), "an inertia");
 }
 
 fn spec() -> RunSpec {
     let p = platform();
-    let motion = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
+    let motion = Motion::sine(p.home(), Axis::Z, 0.01, 0.5, 0.0);
     let mut rig = RigConfig::default_for(&p).expect("rig");
     rig.settings = sim_lab::run::servo_settings(PERIOD_S).expect("0.5 ms");
     RunSpec {
         motion_label: "z 10 mm 0.5 Hz".into(),
-        platform: p,
+        platform: p.into(),
         motion,
         duration_s: 1.0,
         hold_s: 0.5,

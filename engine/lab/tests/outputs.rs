@@ -85,10 +85,10 @@ fn the_summary_json_fields_are_the_documented_ones() {
 
 fn common_run() -> sim_lab::RunSpec {
     let platform = sim_model::Platform::default_platform().expect("platform");
-    let motion = sim_model::Motion::sine(platform.home, sim_model::Axis::Z, 0.005, 1.0, 0.0);
+    let motion = sim_model::Motion::sine(platform.home(), sim_model::Axis::Z, 0.005, 1.0, 0.0);
     let rig = sim_plant::RigConfig::default_for(&platform).expect("rig");
     sim_lab::RunSpec {
-        platform,
+        platform: platform.into(),
         motion,
         motion_label: "z 5 mm 1 Hz".into(),
         duration_s: 0.2,

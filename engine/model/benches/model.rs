@@ -9,7 +9,7 @@ use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     let p = Platform::default_platform().expect("default platform");
-    let mut m = Motion::sine(p.home, Axis::Z, 0.03, 0.5, 0.0);
+    let mut m = Motion::sine(p.home(), Axis::Z, 0.03, 0.5, 0.0);
     m.sines.push(sim_model::motion::Sine {
         axis: Axis::Beta,
         amplitude: 0.05,
@@ -35,7 +35,7 @@ fn bench(c: &mut Criterion) {
     });
     let q = inverse_kinematics(&p, &s.pose).expect("pose").q_m();
     c.bench_function("forward_kinematics_from_home", |b| {
-        b.iter(|| forward_kinematics(black_box(&p), black_box(&q), black_box(&p.home)))
+        b.iter(|| forward_kinematics(black_box(&p), black_box(&q), black_box(&p.home())))
     });
 }
 

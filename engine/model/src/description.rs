@@ -245,6 +245,34 @@ impl Actuation {
     }
 }
 
+/// Factors on the masses of each kind of body, for [`Platform::with_mass_scales`]: 1.1 means a
+/// body believed 10 % heavier.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MassScales {
+    /// The plate (the moving platform without payload).
+    pub plate: f64,
+    /// The payload (the accelerometer and its fixture).
+    pub payload: f64,
+    /// Each leg.
+    pub leg: f64,
+    /// Each slider.
+    pub slider: f64,
+}
+
+/// The inertial parameters of [`Platform::inertial_basis`]: what the inverse dynamics are
+/// linear in. A basis vector sets one of them and zeroes the rest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InertialBasis {
+    /// Plate and payload as one body.
+    pub top: MassProperties,
+    /// The legs (all six alike).
+    pub leg: Leg,
+    /// Each slider's moving mass (kg).
+    pub slider_mass_kg: [f64; 6],
+    /// Viscous friction of each slider on its rail (N s/m).
+    pub slider_viscous_n_s_per_m: f64,
+}
+
 /// Limits every planned motion is checked against.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Limits {
@@ -260,41 +288,125 @@ pub struct Limits {
     pub max_condition_number: f64,
 }
 
-/// The validated platform description; immutable once built (state lives elsewhere).
+/// The validated platform description, sealed: its fields are read through accessors and every
+/// platform comes from a constructor that validates it ([`Platform::load`] and the other
+/// loaders, [`Platform::with_payload`], [`Platform::with_mass_scales`], [`Platform::as_built`]);
+/// derived quantities (the combined top body, the home slider positions) are computed there once.
+/// State lives elsewhere (MuJoCo's model/data split). The one unvalidated constructor,
+/// [`Platform::inertial_basis`], is named for what it gives: a basis vector of the inertial
+/// parameters for identification, not a machine.
+///
+/// Its fields cannot be written, or read, from outside the model crate:
+///
+/// ```compile_fail
+/// let mut p = sim_model::Platform::default_platform().unwrap();
+/// p.home = nalgebra::Vector6::zeros();
+/// ```
+///
+/// ```
+/// let p = sim_model::Platform::default_platform().unwrap();
+/// assert_ne!(p.home(), nalgebra::Vector6::zeros()); // read through the accessor
+/// ```
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Platform {
     /// Where the description came from, for messages; not part of what the platform is, so not
     /// serialised (the same description from another folder is the same platform).
     #[serde(skip)]
-    pub source: String,
+    pub(crate) source: String,
     #[serde(serialize_with = "crate::canonical::vector")]
-    pub gravity_m_per_s2: Vector3<f64>,
+    pub(crate) gravity_m_per_s2: Vector3<f64>,
     /// Sign of the square root in the closed-form inverse kinematics (-1 or +1).
-    pub ik_branch: f64,
-    pub characteristic_length_m: f64,
+    pub(crate) ik_branch: f64,
+    pub(crate) characteristic_length_m: f64,
     /// The plate alone.
-    pub plate: MassProperties,
+    pub(crate) plate: MassProperties,
     /// The payload alone (mass 0 when none is mounted).
-    pub payload: MassProperties,
-    pub rated_payload: MassProperties,
+    pub(crate) payload: MassProperties,
+    pub(crate) rated_payload: MassProperties,
     /// Plate and payload combined: the body the dynamics moves.
-    pub top: MassProperties,
+    pub(crate) top: MassProperties,
     #[serde(serialize_with = "crate::canonical::vector")]
-    pub slider_inertia_kg_m2: Vector3<f64>,
-    pub slider_viscous_n_s_per_m: f64,
-    pub leg: Leg,
-    pub actuation: Actuation,
-    pub limits: Limits,
-    pub joints: [Joint; 6],
+    pub(crate) slider_inertia_kg_m2: Vector3<f64>,
+    pub(crate) slider_viscous_n_s_per_m: f64,
+    pub(crate) leg: Leg,
+    pub(crate) actuation: Actuation,
+    pub(crate) limits: Limits,
+    pub(crate) joints: [Joint; 6],
     /// Home pose (x, y, z in m; alpha, beta, gamma in rad).
     #[serde(serialize_with = "crate::canonical::vector")]
-    pub home: Vector6<f64>,
+    pub(crate) home: Vector6<f64>,
     /// Slider positions at home (m).
     #[serde(serialize_with = "crate::canonical::vector")]
-    pub home_q_m: Vector6<f64>,
+    pub(crate) home_q_m: Vector6<f64>,
 }
 
 impl Platform {
+    /// Where the description came from, for messages.
+    pub fn source(&self) -> &str {
+        &self.source
+    }
+    /// Gravity in the base frame (m/s^2).
+    pub fn gravity_m_per_s2(&self) -> Vector3<f64> {
+        self.gravity_m_per_s2
+    }
+    /// Sign of the square root in the closed-form inverse kinematics (-1 or +1).
+    pub fn ik_branch(&self) -> f64 {
+        self.ik_branch
+    }
+    /// The length that makes rotations and translations comparable in the Jacobian's condition
+    /// number (m).
+    pub fn characteristic_length_m(&self) -> f64 {
+        self.characteristic_length_m
+    }
+    /// The plate alone.
+    pub fn plate(&self) -> &MassProperties {
+        &self.plate
+    }
+    /// The payload alone (mass 0 when none is mounted).
+    pub fn payload(&self) -> &MassProperties {
+        &self.payload
+    }
+    /// The payload the platform is rated for (Table 1: 5 kg).
+    pub fn rated_payload(&self) -> &MassProperties {
+        &self.rated_payload
+    }
+    /// Plate and payload combined: the body the dynamics moves.
+    pub fn top(&self) -> &MassProperties {
+        &self.top
+    }
+    /// Each slider's principal moments of inertia (kg m^2).
+    pub fn slider_inertia_kg_m2(&self) -> Vector3<f64> {
+        self.slider_inertia_kg_m2
+    }
+    /// Viscous friction of each slider on its rail (N s/m).
+    pub fn slider_viscous_n_s_per_m(&self) -> f64 {
+        self.slider_viscous_n_s_per_m
+    }
+    /// The legs' mass properties.
+    pub fn leg(&self) -> &Leg {
+        &self.leg
+    }
+    /// Motor and drive figures.
+    pub fn actuation(&self) -> &Actuation {
+        &self.actuation
+    }
+    /// Limits every planned motion is checked against.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+    /// The six chains.
+    pub fn joints(&self) -> &[Joint; 6] {
+        &self.joints
+    }
+    /// Home pose (x, y, z in m; alpha, beta, gamma in rad).
+    pub fn home(&self) -> Vector6<f64> {
+        self.home
+    }
+    /// Slider positions at home (m).
+    pub fn home_q_m(&self) -> Vector6<f64> {
+        self.home_q_m
+    }
+
     /// The built-in default description.
     pub fn default_platform() -> Result<Platform, DescriptionError> {
         Self::from_toml_str(DEFAULT_PLATFORM_TOML, DEFAULT_PLATFORM_NAME)
@@ -319,6 +431,78 @@ impl Platform {
     /// Parses and validates a description; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Platform, DescriptionError> {
         build(&parse_toml(text, source)?, source)
+    }
+
+    /// The same platform with every body's mass scaled by its factor (a controller's model of
+    /// it, believing the masses wrong), re-validated. Inertia tensors scale with their mass (same
+    /// shape, other density); centres of mass stay. Each factor must be finite and positive.
+    pub fn with_mass_scales(&self, s: &MassScales) -> Result<Platform, DescriptionError> {
+        let mut p = self.clone();
+        for (field, factor) in [
+            ("plate", s.plate),
+            ("payload", s.payload),
+            ("leg", s.leg),
+            ("slider", s.slider),
+        ] {
+            if !(factor.is_finite() && factor > 0.0) {
+                return Err(err(
+                    &p.source,
+                    &format!("{field}.mass_kg"),
+                    format!("expected a positive, finite mass factor, found {factor}"),
+                ));
+            }
+        }
+        let scale = |m: &MassProperties, f: f64| MassProperties {
+            mass_kg: m.mass_kg * f,
+            com_in_body_m: m.com_in_body_m,
+            inertia_about_com_kg_m2: m.inertia_about_com_kg_m2 * f,
+        };
+        p.plate = scale(&self.plate, s.plate);
+        p.payload = scale(&self.payload, s.payload);
+        p.top = p.plate.combined(&p.payload);
+        p.leg.mass_kg *= s.leg;
+        p.leg.inertia_transverse_kg_m2 *= s.leg;
+        for chain in &mut p.joints {
+            chain.slider_mass_kg *= s.slider;
+        }
+        p.slider_inertia_kg_m2 *= s.slider;
+        check_mass(&p.source, "platform.mass_kg", p.plate.mass_kg, false)?;
+        check_inertia(
+            &p.source,
+            "platform.inertia_kg_m2",
+            &p.plate.inertia_about_com_kg_m2,
+            p.plate.mass_kg,
+        )?;
+        check_mass(&p.source, "payload.mass_kg", p.payload.mass_kg, true)?;
+        check_mass(&p.source, "leg.mass_kg", p.leg.mass_kg, false)?;
+        for (i, chain) in p.joints.iter().enumerate() {
+            check_mass(
+                &p.source,
+                &format!("joint[{}] slider mass_kg", i + 1),
+                chain.slider_mass_kg,
+                false,
+            )?;
+        }
+        finish(p)
+    }
+
+    /// This platform's geometry with other inertial parameters: the plate-and-payload body, the
+    /// legs, the sliders' masses and their viscous friction. **Not a machine and not
+    /// validated**: the inverse dynamics are linear in these parameters, so identification
+    /// evaluates them on basis vectors (a unit mass, a unit product of inertia, zero elsewhere),
+    /// which no body has. Use it only to build such columns; the dynamics of a basis platform are
+    /// a regressor column, never a force to command.
+    pub fn inertial_basis(&self, basis: &InertialBasis) -> Platform {
+        let mut p = self.clone();
+        p.plate = basis.top.clone();
+        p.payload = MassProperties::principal(0.0, Vector3::zeros(), Vector3::zeros());
+        p.top = basis.top.clone();
+        p.leg = basis.leg.clone();
+        for (chain, m) in p.joints.iter_mut().zip(basis.slider_mass_kg) {
+            chain.slider_mass_kg = m;
+        }
+        p.slider_viscous_n_s_per_m = basis.slider_viscous_n_s_per_m;
+        p
     }
 
     /// The same platform with another payload mounted, re-validated (home must stay reachable).
@@ -1138,5 +1322,83 @@ mod tests {
         assert!((q.top.inertia_about_com_kg_m2[(0, 0)] - expect).abs() < 1e-15);
         let bad = MassProperties::principal(-1.0, Vector3::zeros(), Vector3::zeros());
         assert!(p.with_payload(bad).is_err());
+    }
+
+    /// A model's mass scales reach every body and nothing else, and the scaled platform is
+    /// validated again: a factor that is not a positive number, or a body the drives could not
+    /// hold, is refused with its field.
+    #[test]
+    fn mass_scales_scale_every_body_and_are_validated_again() {
+        let p = Platform::default_platform().expect("default");
+        let p = p
+            .with_payload(p.rated_payload_scaled(5.0))
+            .expect("payload");
+        let s = MassScales {
+            plate: 1.1,
+            payload: 0.9,
+            leg: 1.2,
+            slider: 0.8,
+        };
+        let q = p.with_mass_scales(&s).expect("scaled");
+        assert_eq!(q.plate.mass_kg, p.plate.mass_kg * 1.1);
+        assert_eq!(q.plate.com_in_body_m, p.plate.com_in_body_m);
+        assert_eq!(
+            q.plate.inertia_about_com_kg_m2,
+            p.plate.inertia_about_com_kg_m2 * 1.1
+        );
+        assert_eq!(q.payload.mass_kg, p.payload.mass_kg * 0.9);
+        assert_eq!(q.top, q.plate.combined(&q.payload));
+        assert_eq!(q.leg.mass_kg, p.leg.mass_kg * 1.2);
+        assert_eq!(
+            q.leg.inertia_transverse_kg_m2,
+            p.leg.inertia_transverse_kg_m2 * 1.2
+        );
+        assert_eq!(q.leg.com_from_lower_joint_m, p.leg.com_from_lower_joint_m);
+        for (a, b) in q.joints.iter().zip(&p.joints) {
+            assert_eq!(a.slider_mass_kg, b.slider_mass_kg * 0.8);
+            assert_eq!(a.rail_dir_in_base, b.rail_dir_in_base);
+        }
+        assert_eq!(q.slider_inertia_kg_m2, p.slider_inertia_kg_m2 * 0.8);
+        assert_eq!(q.home_q_m, p.home_q_m);
+        let unit = MassScales {
+            plate: 1.0,
+            payload: 1.0,
+            leg: 1.0,
+            slider: 1.0,
+        };
+        assert_eq!(p.with_mass_scales(&unit).expect("unit"), p);
+
+        for (bad, field) in [
+            (MassScales { plate: 0.0, ..unit }, "plate.mass_kg"),
+            (
+                MassScales {
+                    leg: f64::NAN,
+                    ..unit
+                },
+                "leg.mass_kg",
+            ),
+            (
+                MassScales {
+                    slider: -2.0,
+                    ..unit
+                },
+                "slider.mass_kg",
+            ),
+        ] {
+            let e = p.with_mass_scales(&bad).expect_err("a bad factor");
+            assert!(
+                matches!(&e, DescriptionError::Invalid { field: f, .. } if f == field),
+                "{e}"
+            );
+            assert!(e.to_string().contains("mass factor"), "{e}");
+        }
+        // A plate believed 100 times heavier (400 kg) needs more than the drives give.
+        let e = p
+            .with_mass_scales(&MassScales {
+                plate: 100.0,
+                ..unit
+            })
+            .expect_err("too heavy to hold");
+        assert!(e.to_string().contains("cannot hold the platform"), "{e}");
     }
 }

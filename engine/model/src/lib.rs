@@ -8,7 +8,7 @@
 //! ```
 //! use sim_model::{Platform, dynamics::static_forces};
 //! let platform = Platform::default_platform()?;
-//! let forces_n = static_forces(&platform, &platform.home)?;
+//! let forces_n = static_forces(&platform, &platform.home())?;
 //! assert!((forces_n[0] - 9.463).abs() < 1e-3); // platform_checks.md: 9.463 N per slider at home
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
@@ -23,6 +23,6 @@ pub mod kinematics;
 pub mod motion;
 
 pub use as_built::ChainDeviations;
-pub use description::{MassProperties, Platform};
+pub use description::{InertialBasis, MassProperties, MassScales, Platform};
 pub use error::{DescriptionError, KinematicsError, LimitError, MotionError, Quantity};
 pub use motion::{Axis, Motion, MotionSample};

@@ -33,7 +33,7 @@ fn lopsided() -> Platform {
 
 /// A smooth six-axis motion well inside the workspace.
 fn six_axis_motion(p: &Platform) -> Motion {
-    let mut m = Motion::sine(p.home, Axis::X, 0.020, 0.7, 0.3);
+    let mut m = Motion::sine(p.home(), Axis::X, 0.020, 0.7, 0.3);
     for (axis, amp, f, ph) in [
         (Axis::Y, 0.015, 0.9, 1.1),
         (Axis::Z, 0.030, 0.5, 0.0),
@@ -74,10 +74,10 @@ proptest! {
         a in -8f64..8.0, b in -8f64..8.0, g in -8f64..8.0,
     ) {
         let p = platform();
-        let pose = p.home + Vector6::new(x, y, z, a.to_radians(), b.to_radians(), g.to_radians());
+        let pose = p.home() + Vector6::new(x, y, z, a.to_radians(), b.to_radians(), g.to_radians());
         let cfg = inverse_kinematics(&p, &pose).expect("inside workspace");
         prop_assume!(kinematics::check_pose(&p, &cfg).is_ok());
-        let found = forward_kinematics(&p, &cfg.q_m(), &p.home).expect("converges");
+        let found = forward_kinematics(&p, &cfg.q_m(), &p.home()).expect("converges");
         // Slider residual below 1e-12 m; with cond(J) ~ 3 the pose then agrees to ~1e-11 m / 1e-11 rad.
         prop_assert!((found - pose).amax() < 1e-10, "pose error {:e}", (found - pose).amax());
         let q_back = inverse_kinematics(&p, &found).expect("reachable").q_m();
@@ -165,11 +165,11 @@ fn jacobian_dot_matches_finite_differences() {
 /// function of time (velocities by differences), never from M_X or the Jacobians.
 fn energy(p: &Platform, m: &Motion, t: f64) -> f64 {
     let h = 1e-4;
-    let g = p.gravity_m_per_s2;
+    let g = p.gravity_m_per_s2();
     let cfg_at = |t: f64| inverse_kinematics(p, &m.sample(t).pose).expect("pose");
     let mut e = 0.0;
     // Platform with payload.
-    let top = &p.top;
+    let top = &p.top();
     let com = |t: f64| {
         let s = m.sample(t);
         s.pose.fixed_rows::<3>(0).into_owned()
@@ -184,15 +184,15 @@ fn energy(p: &Platform, m: &Motion, t: f64) -> f64 {
     for i in 0..6 {
         let lower = |t: f64| cfg_at(t).legs[i].lower_joint_m;
         let dir = |t: f64| cfg_at(t).legs[i].n;
-        let leg_com = |t: f64| lower(t) + dir(t) * p.leg.com_from_lower_joint_m;
+        let leg_com = |t: f64| lower(t) + dir(t) * p.leg().com_from_lower_joint_m;
         // Slider.
-        e += 0.5 * p.joints[i].slider_mass_kg * d_dt(lower, t, h).norm_squared()
-            - p.joints[i].slider_mass_kg * g.dot(&lower(t));
+        e += 0.5 * p.joints()[i].slider_mass_kg * d_dt(lower, t, h).norm_squared()
+            - p.joints()[i].slider_mass_kg * g.dot(&lower(t));
         // Leg: an axisymmetric body turning without spin, omega = n x n_dot.
         let w_leg = dir(t).cross(&d_dt(dir, t, h));
-        e += 0.5 * p.leg.mass_kg * d_dt(leg_com, t, h).norm_squared()
-            + 0.5 * p.leg.inertia_transverse_kg_m2 * w_leg.norm_squared()
-            - p.leg.mass_kg * g.dot(&leg_com(t));
+        e += 0.5 * p.leg().mass_kg * d_dt(leg_com, t, h).norm_squared()
+            + 0.5 * p.leg().inertia_transverse_kg_m2 * w_leg.norm_squared()
+            - p.leg().mass_kg * g.dot(&leg_com(t));
     }
     e
 }
@@ -271,7 +271,7 @@ fn joint_space_form_matches_task_space() {
         let q_ddot = jac * s.accel + kinematics::bias_acceleration(&p, &cfg, &s.twist);
         let tau = inverse_dynamics(&p, &s.pose, &s.twist, &s.accel).expect("task");
         let tau_j =
-            inverse_dynamics_joint(&p, &cfg.q_m(), &q_dot, &q_ddot, &p.home).expect("joint");
+            inverse_dynamics_joint(&p, &cfg.q_m(), &q_dot, &q_ddot, &p.home()).expect("joint");
         assert!((tau - tau_j).amax() < 1e-8, "{:e}", (tau - tau_j).amax());
     }
 }
@@ -290,15 +290,15 @@ fn permuted(tau: &Vector6<f64>, to: [usize; 6]) -> Vector6<f64> {
 #[test]
 fn statics_follow_the_symmetry_of_the_design() {
     let p = platform();
-    let home = static_forces(&p, &p.home).expect("home");
+    let home = static_forces(&p, &p.home()).expect("home");
     for f in home.iter() {
         assert!((f - 9.463).abs() < 5e-4, "home force {f}");
     }
     let rated = p.with_payload(p.rated_payload_scaled(5.0)).expect("rated");
-    for f in static_forces(&rated, &rated.home).expect("home").iter() {
+    for f in static_forces(&rated, &rated.home()).expect("home").iter() {
         assert!((f - 18.562).abs() < 5e-4, "home force with 5 kg {f}");
     }
-    let pose = p.home + Vector6::new(0.04, -0.03, 0.05, 0.05, -0.03, 0.08);
+    let pose = p.home() + Vector6::new(0.04, -0.03, 0.05, 0.05, -0.03, 0.08);
     let tau = static_forces(&p, &pose).expect("pose");
     let terms = task_space_terms(&p, &pose, &Vector6::zeros()).expect("terms");
     let via_g = terms
@@ -333,8 +333,18 @@ fn statics_follow_the_symmetry_of_the_design() {
         "{tau:?} vs {tau_mir:?}"
     );
 
-    let mut up = p.clone();
-    up.gravity_m_per_s2 = -p.gravity_m_per_s2;
+    // The same machine with gravity pointing up: a description of its own (a platform is
+    // sealed), with the same payload mounted.
+    let up_toml = sim_model::description::DEFAULT_PLATFORM_TOML.replace(
+        "gravity_m_per_s2 = [0.0, 0.0, -9.81]",
+        "gravity_m_per_s2 = [0.0, 0.0, 9.81]",
+    );
+    assert_ne!(up_toml, sim_model::description::DEFAULT_PLATFORM_TOML);
+    let up = Platform::from_toml_str(&up_toml, "gravity up")
+        .expect("gravity up")
+        .with_payload(p.payload().clone())
+        .expect("payload");
+    assert_eq!(up.gravity_m_per_s2(), -p.gravity_m_per_s2());
     assert!((static_forces(&up, &pose).expect("pose") + tau).amax() < 1e-12);
 }
 
@@ -346,7 +356,7 @@ fn forces_do_not_depend_on_how_the_path_is_parameterised() {
     let d = Vector6::new(0.03, -0.02, 0.04, 0.05, -0.04, 0.06);
     let c = Vector6::new(-0.01, 0.02, -0.03, -0.02, 0.03, -0.05);
     for s in [0.0, 0.3, 0.7, 1.0] {
-        let pose = p.home + d * s + c * (s * s);
+        let pose = p.home() + d * s + c * (s * s);
         let dx_ds = d + c * (2.0 * s);
         let d2x_ds2 = c * 2.0;
         let forces = |k: f64| {

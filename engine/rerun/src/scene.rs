@@ -78,7 +78,7 @@ fn position_rotation(pose: &Vector6<f64>) -> (Vector3<f64>, Matrix3<f64>) {
 
 /// Slider i's ball-joint centre b_i = rail_origin_i + q_i e_i (base frame, m).
 fn slider_joint_in_base(p: &Platform, i: usize, q_m: f64) -> Vector3<f64> {
-    let j = &p.joints[i];
+    let j = &p.joints()[i];
     j.rail_origin_in_base_m + j.rail_dir_in_base * q_m
 }
 
@@ -114,7 +114,7 @@ pub(crate) fn log_static_scene(
 
     // Rails through their stroke, and a circle around their outer ends for the base.
     let rail_ends: Vec<[Vector3<f64>; 2]> = p
-        .joints
+        .joints()
         .iter()
         .map(|j| {
             j.stroke_m
@@ -169,7 +169,7 @@ fn log_interferometer(
 ) -> Result<String, RerunError> {
     let cfg = &instruments.interferometer;
     let axis = Vector3::from(cfg.axis_in_base).normalize();
-    let (position, r) = position_rotation(&p.home);
+    let (position, r) = position_rotation(&p.home());
     let reflector = position + r * Vector3::from(cfg.mount_in_platform_m);
     let head = reflector + axis * BEAM_LENGTH_M;
     log_static(
@@ -190,7 +190,7 @@ fn log_slider_and_leg_looks(
     p: &Platform,
 ) -> Result<Vec<String>, RerunError> {
     let mut entities = Vec::new();
-    for (i, joint) in p.joints.iter().enumerate() {
+    for (i, joint) in p.joints().iter().enumerate() {
         let n = i + 1;
         let e = joint.rail_dir_in_base;
         // The box's long axis along the rail: a rotation about z (the rails lie in the base plane).
@@ -226,7 +226,7 @@ fn log_platform_parts(
     p: &Platform,
     instruments: &InstrumentsConfig,
 ) -> Result<Vec<String>, RerunError> {
-    let joints: Vec<Vector3<f64>> = p.joints.iter().map(|j| j.joint_in_platform_m).collect();
+    let joints: Vec<Vector3<f64>> = p.joints().iter().map(|j| j.joint_in_platform_m).collect();
     let mut around: Vec<&Vector3<f64>> = joints.iter().collect();
     around.sort_by(|a, b| a.y.atan2(a.x).total_cmp(&b.y.atan2(b.x)));
     let mut outline: Vec<[f32; 3]> = around.iter().map(|v| f32s(v)).collect();
@@ -314,7 +314,7 @@ pub(crate) fn log_motion(
     )?;
     let mut entities = vec![platform];
 
-    for (i, joint) in p.joints.iter().enumerate() {
+    for (i, joint) in p.joints().iter().enumerate() {
         let n = i + 1;
         let q = |k: usize| samples[k].q_m[i];
         let slider = format!("{base}/sliders/{n}");

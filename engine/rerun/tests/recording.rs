@@ -3,7 +3,7 @@
 //! values, two runs in one file, a failed run, and the errors a user can meet.
 
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use sim_control::run::Phase;
 use sim_lab::{BackendChoice, ControllerChoice, RunRecord, RunSpec, run_motion};
@@ -68,7 +68,7 @@ impl Drop for TempDir {
 fn simulate(axis: Axis, amplitude: f64, duration_s: f64, hold_s: f64) -> (Platform, RunRecord) {
     let platform = Platform::default_platform().expect("built-in platform");
     let spec = RunSpec {
-        motion: Motion::sine(platform.home, axis, amplitude, 2.0, 0.0),
+        motion: Motion::sine(platform.home(), axis, amplitude, 2.0, 0.0),
         motion_label: format!("{} {amplitude} (SI) 2 Hz phase 0 deg", axis.name()),
         duration_s,
         hold_s,
@@ -79,7 +79,7 @@ fn simulate(axis: Axis, amplitude: f64, duration_s: f64, hold_s: f64) -> (Platfo
         rig: RigConfig::default_for(&platform).expect("default rig"),
         backend: BackendChoice::Sim,
         max_ticks: sim_lab::run::MAX_TICKS,
-        platform: platform.clone(),
+        platform: Arc::new(platform.clone()),
     };
     let record = run_motion(&spec).expect("the run starts");
     assert_eq!(
@@ -236,7 +236,7 @@ fn check_values(contents: &Contents, root: &str, platform: &Platform, record: &R
             let length_m =
                 ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
             assert!(
-                (length_m - platform.joints[n - 1].leg_length_m).abs() < LEG_LENGTH_TOLERANCE_M,
+                (length_m - platform.joints()[n - 1].leg_length_m).abs() < LEG_LENGTH_TOLERANCE_M,
                 "{root} leg {n} at {t} s: {length_m} m"
             );
         }

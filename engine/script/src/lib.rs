@@ -41,6 +41,6 @@ fn default_plan() -> sim_control::Plan {
         Ok(p) => p,
         Err(e) => panic!("the built-in platform is valid (a test checks it): {e}"),
     };
-    let motion = sim_model::Motion::sine(platform.home, sim_model::Axis::Z, 0.0, 0.0, 0.0);
+    let motion = sim_model::Motion::sine(platform.home(), sim_model::Axis::Z, 0.0, 0.0, 0.0);
     sim_control::Plan::new(platform, motion, 0.0)
 }

@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 fn plan() -> Arc<Plan> {
     let p = Platform::default_platform().expect("platform");
-    let m = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
+    let m = Motion::sine(p.home(), Axis::Z, 0.01, 0.5, 0.0);
     Arc::new(Plan::new(p, m, 0.0))
 }
 

@@ -130,7 +130,7 @@ impl DriveConfig {
     /// The drive of `platform`: its force constant, analogue scaling, and the lower of the motor and
     /// drive current ratings; everything else at its default.
     pub fn from_platform(platform: &Platform) -> Self {
-        let a = &platform.actuation;
+        let a = &platform.actuation();
         Self {
             analog_full_scale_v: a.analog_full_scale_v,
             analog_a_per_v: a.analog_a_per_v,

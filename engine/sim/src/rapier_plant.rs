@@ -126,7 +126,7 @@ impl RapierPlant {
 
         // The platform with its payload: a free body whose frame is the platform frame.
         let r = cfg.rotation;
-        let top = &p.top;
+        let top = &p.top();
         let com_world_offset = r * top.com_in_body_m;
         let v_origin = twist.fixed_rows::<3>(0).into_owned();
         let omega = twist.fixed_rows::<3>(3).into_owned();
@@ -148,10 +148,10 @@ impl RapierPlant {
                 .allow_fast_rotation(true),
         );
 
-        let leg = &p.leg;
+        let leg = &p.leg();
         let mut legs = Vec::with_capacity(6);
         for (i, lc) in cfg.legs.iter().enumerate() {
-            let joint = &p.joints[i];
+            let joint = &p.joints()[i];
             let e = joint.rail_dir_in_base;
             let ground =
                 bodies.insert(RigidBodyBuilder::fixed().translation(gv(&lc.lower_joint_m)));
@@ -161,7 +161,7 @@ impl RapierPlant {
                     .additional_mass_properties(MassProperties::new(
                         Vector::ZERO,
                         joint.slider_mass_kg,
-                        gv(&p.slider_inertia_kg_m2),
+                        gv(&p.slider_inertia_kg_m2()),
                     ))
                     .can_sleep(false),
             );
@@ -244,7 +244,7 @@ impl RapierPlant {
         };
         let mut plant = RapierPlant {
             settings,
-            gravity: gv(&p.gravity_m_per_s2),
+            gravity: gv(&p.gravity_m_per_s2()),
             params,
             pipeline: PhysicsPipeline::new(),
             islands: IslandManager::new(),

@@ -183,9 +183,9 @@ mod tests {
     fn static_forces_hold_the_home_pose_for_one_step() {
         let p = Platform::default_platform().expect("platform");
         let mut plant =
-            ReducedPlant::new(&p, ReducedSettings::default(), &p.home, &Vector6::zeros())
+            ReducedPlant::new(&p, ReducedSettings::default(), &p.home(), &Vector6::zeros())
                 .expect("plant");
-        let f = sim_model::dynamics::static_forces(&p, &p.home).expect("statics");
+        let f = sim_model::dynamics::static_forces(&p, &p.home()).expect("statics");
         plant.set_forces(&f).expect("finite");
         plant.step().expect("step");
         assert!(

@@ -216,17 +216,17 @@ impl Rig {
                 .force_constant_n_per_a
                 .unwrap_or(cfg.drive.force_constant_n_per_a);
             drives.push(Drive::as_built(cfg.drive.clone(), s.chain, kf, dt)?);
-            let mass = built.joints[i].slider_mass_kg;
+            let mass = built.joints()[i].slider_mass_kg;
             s.check_step(mass, dt).map_err(|problem| {
                 as_built(format!(
                     "slider {}'s friction and cable drag: {problem}",
                     i + 1
                 ))
             })?;
-            loads.push(SliderLoad::new(s, p.home_q_m[i]));
+            loads.push(SliderLoad::new(s, p.home_q_m()[i]));
         }
         let mut instruments =
-            Instruments::new(&cfg.instruments, dt, built.gravity_m_per_s2, cfg.seed)?;
+            Instruments::new(&cfg.instruments, dt, built.gravity_m_per_s2(), cfg.seed)?;
         for (i, s) in m.sliders.iter().enumerate() {
             if let Some(r) = s.chain.encoder_resolution_m {
                 instruments.encoders.set_resolution(i, r)?;
@@ -365,8 +365,8 @@ mod tests {
     fn rig_holds_home_with_static_commands_and_reads_gravity() {
         let p = Platform::default_platform().expect("platform");
         let cfg = RigConfig::default_for(&p).expect("config");
-        let mut rig = Rig::new(&p, &cfg, &p.home, &Vector6::zeros()).expect("rig");
-        let f = sim_model::dynamics::static_forces(&p, &p.home).expect("statics");
+        let mut rig = Rig::new(&p, &cfg, &p.home(), &Vector6::zeros()).expect("rig");
+        let f = sim_model::dynamics::static_forces(&p, &p.home()).expect("statics");
         rig.write(&f).expect("finite");
         for _ in 0..10 {
             rig.step().expect("step");
@@ -375,7 +375,7 @@ mod tests {
         // The drives start at zero current and deliver the command one period (0.4 ms) plus the current
         // loop's 0.11 ms later, so the platform first falls for ~0.5 ms: ~g * 0.5 ms * 4 ms = 20 um of
         // sag in 4 ms, not more than 50 um; and by then the full static force acts.
-        let sag = (rig.true_state().q_m - p.home_q_m).amax();
+        let sag = (rig.true_state().q_m - p.home_q_m()).amax();
         assert!(sag > 1e-7 && sag < 50e-6, "sag {sag:e} m");
         for (d, f) in r.drives.iter().zip(f.iter()) {
             assert!(
@@ -386,7 +386,7 @@ mod tests {
         }
         // The beam is vertical at the plate's centre: it sees the platform's fall (the plate does not
         // tilt at home by symmetry), to the interferometer's picometre noise.
-        let fall = rig.true_state().pose.z - p.home.z;
+        let fall = rig.true_state().pose.z - p.home().z;
         let seen = r.instruments.interferometer.displacement_m;
         assert!(
             fall < -1e-7 && (seen - fall).abs() < 1e-9,

@@ -160,8 +160,8 @@ pub fn static_acceleration(
     kind: PlantKind,
     settings: &PlantSettings,
 ) -> Result<f64, PlantError> {
-    let mut plant = build_plant(kind, p, settings, &p.home, &Vector6::zeros())?;
-    let f = static_forces(p, &p.home).map_err(|reason| PlantError::Kinematics {
+    let mut plant = build_plant(kind, p, settings, &p.home(), &Vector6::zeros())?;
+    let f = static_forces(p, &p.home()).map_err(|reason| PlantError::Kinematics {
         time_s: 0.0,
         reason,
     })?;
@@ -170,7 +170,7 @@ pub fn static_acceleration(
     let st = plant.state();
     let dt = plant.dt_s();
     let lin = st.accel.fixed_rows::<3>(0).amax();
-    let ang = st.accel.fixed_rows::<3>(3).amax() * p.characteristic_length_m;
+    let ang = st.accel.fixed_rows::<3>(3).amax() * p.characteristic_length_m();
     // Sliders (and through the kinematics the legs) start at rest: their speed after one step over dt.
     let slider = st.q_dot_m_per_s.amax() / dt;
     Ok(lin.max(ang).max(slider))
@@ -178,12 +178,12 @@ pub fn static_acceleration(
 
 /// The paper's tracking motion z = A cos(pi t) about home.
 pub fn paper_motion(p: &Platform, amplitude_m: f64) -> Motion {
-    Motion::sine(p.home, Axis::Z, amplitude_m, 0.5, 0.0)
+    Motion::sine(p.home(), Axis::Z, amplitude_m, 0.5, 0.0)
 }
 
 /// A combined motion on all six axes, starting at rest (all cosines).
 pub fn six_axis_motion(p: &Platform) -> Motion {
-    let mut m = Motion::sine(p.home, Axis::X, 0.010, 0.7, 0.0);
+    let mut m = Motion::sine(p.home(), Axis::X, 0.010, 0.7, 0.0);
     for (axis, amplitude, freq_hz) in [
         (Axis::Y, 0.008, 0.9),
         (Axis::Z, 0.010, 0.5),

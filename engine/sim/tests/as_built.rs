@@ -110,7 +110,7 @@ fn heavier_sliders(p: &Platform) -> (Platform, [f64; 6]) {
     let mut d = ChainDeviations::none();
     d.slider_mass_kg = masses.map(Some);
     let built = p.as_built(&d, "test masses").expect("assembles");
-    (built, masses.map(|m| m - p.joints[0].slider_mass_kg))
+    (built, masses.map(|m| m - p.joints()[0].slider_mass_kg))
 }
 
 /// A slider's moving mass enters the virtual-work inverse dynamics only through the slider's own
@@ -121,7 +121,7 @@ fn heavier_sliders(p: &Platform) -> (Platform, [f64; 6]) {
 #[test]
 fn a_moving_mass_change_shows_in_the_inverse_dynamics_exactly() {
     let p = platform();
-    assert!(p.joints.iter().all(|j| j.slider_mass_kg == 2.0));
+    assert!(p.joints().iter().all(|j| j.slider_mass_kg == 2.0));
     let (built, delta) = heavier_sliders(&p);
     let motion = six_axis_motion(&p);
     let mut checked = 0;
@@ -135,7 +135,7 @@ fn a_moving_mass_change_shows_in_the_inverse_dynamics_exactly() {
         let as_built = inverse_dynamics(&built, &s.pose, &s.twist, &s.accel).expect("as built");
         let tol = INVERSE_DYNAMICS_ROUNDING * drawn.amax();
         for i in 0..6 {
-            let g_e = p.gravity_m_per_s2.dot(&p.joints[i].rail_dir_in_base);
+            let g_e = p.gravity_m_per_s2().dot(&p.joints()[i].rail_dir_in_base);
             let expected = delta[i] * (q_ddot[i] - g_e);
             let got = as_built[i] - drawn[i];
             worst = worst.max((got - expected).abs() / drawn.amax());
@@ -235,7 +235,7 @@ fn small_deviations() -> ChainDeviations {
 
 /// A pose error in one length (m): rotations weighed by the characteristic length.
 fn pose_norm(p: &Platform, d: &Vector6<f64>) -> f64 {
-    let l = p.characteristic_length_m;
+    let l = p.characteristic_length_m();
     Vector6::new(d[0], d[1], d[2], d[3] * l, d[4] * l, d[5] * l).norm()
 }
 
@@ -274,9 +274,9 @@ fn geometric_deviations_move_the_pose_as_the_jacobian_predicts() {
     let built = p
         .as_built(&small_deviations(), "test geometry")
         .expect("assembles");
-    let mut displaced = p.home;
+    let mut displaced = p.home();
     displaced += Vector6::new(0.03, -0.02, 0.04, 0.05, -0.04, 0.06);
-    for (name, pose) in [("home", p.home), ("displaced", displaced)] {
+    for (name, pose) in [("home", p.home()), ("displaced", displaced)] {
         let (miss, moved) = first_order_miss(&p, &built, &pose);
         eprintln!(
             "{name}: pose moved {:.3} um, first-order miss {:.2e} of it",
@@ -423,7 +423,7 @@ fn rig_refuses(p: &Platform, machine: MachineAsBuilt) -> String {
     let mut cfg = RigConfig::default_for(p).expect("config");
     cfg.plant = PlantKind::Reduced;
     cfg.machine = Arc::new(machine);
-    match Rig::new(p, &cfg, &p.home, &Vector6::zeros()) {
+    match Rig::new(p, &cfg, &p.home(), &Vector6::zeros()) {
         Ok(_) => panic!("the rig was built"),
         Err(e) => e.to_string(),
     }
@@ -487,7 +487,7 @@ fn a_machine_that_does_not_assemble_is_refused_by_the_rig() {
     let mut cfg = RigConfig::default_for(&p).expect("config");
     cfg.plant = PlantKind::Reduced;
     cfg.machine = Arc::new(rig_file(moved));
-    assert!(Rig::new(&p, &cfg, &p.home, &Vector6::zeros()).is_ok());
+    assert!(Rig::new(&p, &cfg, &p.home(), &Vector6::zeros()).is_ok());
 }
 
 /// Friction whose slope at rest times the servo period exceeds the slider's mass would make the

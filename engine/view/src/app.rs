@@ -59,7 +59,7 @@ impl Viewer {
     /// A viewer on `platform` with the paper's motion (z, 10 mm, 0.5 Hz) under feedforward, not
     /// started yet; `results` opens an experiment's results.json at once.
     pub fn new(platform: Platform, results: Option<&Path>) -> Viewer {
-        let payload_kg = platform.payload.mass_kg;
+        let payload_kg = platform.payload().mass_kg;
         let mut v = Viewer {
             setup: Setup {
                 platform,
@@ -122,7 +122,7 @@ impl Viewer {
         };
         match loaded {
             Ok(p) => {
-                self.setup.payload_kg = p.payload.mass_kg;
+                self.setup.payload_kg = p.payload().mass_kg;
                 self.setup.platform = p;
                 self.message =
                     Some("platform loaded: press Start (or Restart) to run on it".into());
@@ -169,7 +169,7 @@ impl Viewer {
 
     fn setup_ui(&mut self, ui: &mut Ui) {
         ui.heading("Setup");
-        ui.label(format!("platform: {}", self.setup.platform.source));
+        ui.label(format!("platform: {}", self.setup.platform.source()));
         ui.horizontal(|ui| {
             ui.text_edit_singleline(&mut self.platform_path)
                 .on_hover_text("a platform description (.toml); empty for the built-in one");
@@ -319,7 +319,7 @@ impl Viewer {
         ui.label(format!(
             "{} on {}, {} {}{} {} Hz   t = {:.2} s   {status}",
             live.setup.controller,
-            live.platform.source,
+            live.platform.source(),
             live.setup.axis.name(),
             live.setup.amplitude,
             if live.setup.axis.is_rotation() {
@@ -331,7 +331,10 @@ impl Viewer {
             t
         ));
         let avail = ui.available_size();
-        let pose = live.latest().map(|s| s.pose).unwrap_or(live.platform.home);
+        let pose = live
+            .latest()
+            .map(|s| s.pose)
+            .unwrap_or(live.platform.home());
         ui.horizontal(|ui| {
             let side = (avail.x * 0.42).min(avail.y - 30.0).max(120.0);
             wire::show(

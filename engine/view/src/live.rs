@@ -118,7 +118,7 @@ impl Live {
             setup.amplitude * 1e-3
         };
         let motion = Motion::sine(
-            platform.home,
+            platform.home(),
             setup.axis,
             amplitude,
             setup.frequency_hz,
@@ -136,7 +136,7 @@ impl Live {
         let choice = ControllerChoice::parse(&setup.controller)?;
         // The run is open-ended; its spec covers the span the start checks (a sinusoid repeats).
         let spec = RunSpec {
-            platform: platform.clone(),
+            platform: Arc::new(platform.clone()),
             motion,
             motion_label: String::new(),
             duration_s: span,

@@ -28,7 +28,7 @@ impl Default for Camera {
 /// The segments of the mechanism at `pose` (base frame, m): (from, to, what).
 pub fn segments(p: &Platform, pose: &Vector6<f64>) -> Vec<(Vector3<f64>, Vector3<f64>, Part)> {
     let mut out = Vec::new();
-    for j in &p.joints {
+    for j in p.joints() {
         let e = j.rail_dir_in_base;
         out.push((
             j.rail_origin_in_base_m + e * j.stroke_m[0],
@@ -103,7 +103,7 @@ pub fn show(ui: &mut Ui, p: &Platform, pose: &Vector6<f64>, camera: &mut Camera,
         camera.azimuth_rad += d.x * 0.01;
         camera.elevation_rad = (camera.elevation_rad + d.y * 0.01).clamp(-1.5, 1.5);
     }
-    let home = p.home;
+    let home = p.home();
     let shown = home + (pose - home) * camera.exaggeration;
     let segs = segments(p, &shown);
     let (ca, sa) = (

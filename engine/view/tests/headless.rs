@@ -69,7 +69,7 @@ fn frames_run_before_and_during_a_run_and_the_platform_follows() {
     let dz = live
         .history
         .iter()
-        .map(|s| (s.pose[2] - live.platform.home[2]).abs())
+        .map(|s| (s.pose[2] - live.platform.home()[2]).abs())
         .fold(0.0, f64::max);
     assert!(dz > 1e-3 && dz < 10.5e-3, "z moved {dz} m");
     // The accelerometer's plot takes off its mean over the plot: gravity on z (about 1 V at
@@ -225,9 +225,9 @@ fn a_platform_file_is_loaded_for_the_next_run_and_a_bad_one_is_named() {
     v.platform_path = format!("{}/../../assets/platform.toml", env!("CARGO_MANIFEST_DIR"));
     v.load_platform();
     assert!(
-        v.setup.platform.source.ends_with("platform.toml"),
+        v.setup.platform.source().ends_with("platform.toml"),
         "{}",
-        v.setup.platform.source
+        v.setup.platform.source()
     );
     v.start();
     assert!(v.live.is_some(), "{:?}", v.message);

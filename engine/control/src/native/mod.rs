@@ -17,7 +17,7 @@ pub use pmac::{Pmac, PmacGains, pmac_defaults};
 use sim_model::Platform;
 
 use crate::command::{ControlError, Controller};
-use crate::model_errors::ModelErrors;
+use crate::model_errors::{ModelErrors, ModelErrorsError};
 use crate::params::{ParamError, Params};
 use crate::plan::Plan;
 
@@ -35,10 +35,13 @@ fn model_with(
         .apply(&plan.platform)
         .map_err(|e| ControlError::Param {
             controller: controller.into(),
-            reason: ParamError::WrongKind {
-                name: format!("the model's {} mass", e.body.name()),
-                expected: "a relative error above -1",
-                found: e.found.to_string(),
+            reason: match e {
+                ModelErrorsError::Factor { body, found } => ParamError::WrongKind {
+                    name: format!("the model's {} mass", body.name()),
+                    expected: "a relative error above -1",
+                    found: found.to_string(),
+                },
+                ModelErrorsError::Platform(e) => ParamError::Model(e),
             },
         })
 }
@@ -114,7 +117,7 @@ mod tests {
     #[test]
     fn a_mass_error_below_minus_one_is_named_by_its_parameter() {
         let p = Platform::default_platform().expect("platform");
-        let m = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
+        let m = Motion::sine(p.home(), Axis::Z, 0.01, 0.5, 0.0);
         let plan = Plan::new(p, m, 0.0);
         for (controller, name) in [
             ("feedforward", "model_payload_error"),

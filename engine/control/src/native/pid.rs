@@ -148,7 +148,7 @@ mod tests {
     #[test]
     fn tuning_mass_is_the_effective_slider_mass_at_home() {
         let p = Platform::default_platform().expect("platform");
-        let t = task_space_terms(&p, &p.home, &Vector6::zeros()).expect("terms");
+        let t = task_space_terms(&p, &p.home(), &Vector6::zeros()).expect("terms");
         let j_inv = t.jacobian.try_inverse().expect("regular at home");
         let m_q = j_inv.transpose() * t.mass_matrix_x * j_inv;
         for i in 0..6 {

@@ -183,7 +183,7 @@ impl Pmac {
             last_counts: None,
             saturated: [false; 6],
             feedforward,
-            count_n: plan.platform.actuation.dac_count_n(),
+            count_n: plan.platform.actuation().dac_count_n(),
         })
     }
 

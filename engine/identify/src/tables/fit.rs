@@ -178,9 +178,12 @@ fn surrogates(
     amps: &[f64],
     x0: &[[f64; 4]; 6],
 ) -> Result<[Surrogate; 6], TableError> {
-    let terms =
-        sim_model::dynamics::task_space_terms(drawing, &drawing.home, &nalgebra::Vector6::zeros())
-            .map_err(|e| TableError::Fit(e.to_string()))?;
+    let terms = sim_model::dynamics::task_space_terms(
+        drawing,
+        &drawing.home(),
+        &nalgebra::Vector6::zeros(),
+    )
+    .map_err(|e| TableError::Fit(e.to_string()))?;
     let j_inv = terms
         .jacobian
         .try_inverse()
@@ -204,7 +207,7 @@ fn surrogates(
         let (p0, k) = line(&peaks);
         let [m, kf, _, _] = x0[i];
         let model = m_q[(i, i)];
-        let rest = model - drawing.joints[i].slider_mass_kg;
+        let rest = model - drawing.joints()[i].slider_mass_kg;
         let stiffness = statics_n[i] / p0.max(1e-9);
         *s = Surrogate {
             g_n: statics_n[i],
@@ -427,8 +430,8 @@ pub fn fit_tables(
     progress: &mut dyn FnMut(Progress),
 ) -> Result<TableFit, TableError> {
     let clock = Instant::now();
-    let kf0 = drawing.actuation.force_constant_n_per_a;
-    let kg0 = drawing.joints[0].slider_mass_kg;
+    let kf0 = drawing.actuation().force_constant_n_per_a;
+    let kg0 = drawing.joints()[0].slider_mass_kg;
     let amps = tables.amplitudes_mm();
     let start: Vec<f64> = params
         .iter()
@@ -439,7 +442,7 @@ pub fn fit_tables(
         evaluations += 1;
         sim.predict(&sim.overrides(params, x, kf0, kg0))
     };
-    let statics = sim_model::dynamics::static_forces(drawing, &drawing.home)
+    let statics = sim_model::dynamics::static_forces(drawing, &drawing.home())
         .map_err(|e| TableError::Fit(e.to_string()))?;
     let statics_n: [f64; 6] = std::array::from_fn(|i| statics[i].abs());
     progress(Progress::Stage("simulating the start"));
@@ -638,8 +641,8 @@ pub fn predict_cells(
     params: &[ParamSpec],
     x: &[f64],
 ) -> Result<Vec<CellFit>, TableError> {
-    let kf0 = drawing.actuation.force_constant_n_per_a;
-    let kg0 = drawing.joints[0].slider_mass_kg;
+    let kf0 = drawing.actuation().force_constant_n_per_a;
+    let kg0 = drawing.joints()[0].slider_mass_kg;
     let p = sim.predict(&sim.overrides(params, x, kf0, kg0))?;
     Ok(tables
         .cells

@@ -201,8 +201,8 @@ impl TimeSeriesFit {
             options: opts.clone(),
             force_constants_n_per_a: super::force_constants(drawing, known),
             known: known.clone(),
-            drawing_leg_mass_kg: drawing.leg.mass_kg,
-            drawing_viscous_n_s_per_m: drawing.slider_viscous_n_s_per_m,
+            drawing_leg_mass_kg: drawing.leg().mass_kg,
+            drawing_viscous_n_s_per_m: drawing.slider_viscous_n_s_per_m(),
         }
     }
 
@@ -266,11 +266,11 @@ pub(crate) fn check_units(
 ) -> Result<(), IdentifyError> {
     // A servo holds its slider within the stroke; 1 mm beyond it is not a position of this rig.
     const STROKE_MARGIN_M: f64 = 1e-3;
-    let a = &drawing.actuation;
+    let a = &drawing.actuation();
     let current_limit = 1.5 * a.motor_current_peak_a.max(a.drive_current_peak_a);
     for (k, (q, c)) in ts.q_m.iter().zip(&ts.current_a).enumerate() {
         for i in 0..6 {
-            let [lo, hi] = built.joints[i].stroke_m;
+            let [lo, hi] = built.joints()[i].stroke_m;
             if q[i] < lo - STROKE_MARGIN_M || q[i] > hi + STROKE_MARGIN_M {
                 let mm = q[i] * 1e-3;
                 let hint = if mm >= lo && mm <= hi {

@@ -146,7 +146,7 @@ pub fn force_constants(drawing: &Platform, known: &MachineAsBuilt) -> [f64; 6] {
     std::array::from_fn(|i| {
         known.sliders[i]
             .force_constant_n_per_a
-            .unwrap_or(drawing.actuation.force_constant_n_per_a)
+            .unwrap_or(drawing.actuation().force_constant_n_per_a)
     })
 }
 

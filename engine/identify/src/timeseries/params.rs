@@ -260,21 +260,21 @@ pub fn parameter_values(
     machine: &MachineAsBuilt,
 ) -> Result<Vec<f64>, sim_model::DescriptionError> {
     let built = machine.true_platform(drawing)?;
-    let top = &built.top;
+    let top = &built.top();
     let c = top.com_in_body_m;
     let origin_inertia: Matrix3<f64> = top.inertia_about_com_kg_m2
         + (Matrix3::identity() * c.dot(&c) - c * c.transpose()) * top.mass_kg;
     let moment: Vector3<f64> = c * top.mass_kg;
-    let leg = &built.leg;
+    let leg = &built.leg();
     Ok(params
         .iter()
         .map(|p| {
             let s = p.slider.map(|i| &machine.sliders[i]);
             match (p.kind, s) {
-                (Kind::SliderMass, _) => built.joints[p.slider.unwrap_or(0)].slider_mass_kg,
+                (Kind::SliderMass, _) => built.joints()[p.slider.unwrap_or(0)].slider_mass_kg,
                 (Kind::Coulomb, Some(s)) => s.friction.coulomb_n + s.cable.drag_n,
                 (Kind::Viscous, Some(s)) => {
-                    built.slider_viscous_n_s_per_m + s.friction.viscous_n_s_per_m
+                    built.slider_viscous_n_s_per_m() + s.friction.viscous_n_s_per_m
                 }
                 (Kind::CableForce, Some(s)) => s.cable.force_n,
                 (Kind::CableStiffness, Some(s)) => s.cable.stiffness_n_per_m,

@@ -117,7 +117,7 @@ fn mechanical_all(
         .collect::<Vec<_>>()
         .into_par_iter()
         .map(|start| {
-            let mut pose = reg.platform.home;
+            let mut pose = reg.platform.home();
             let mut out = Vec::with_capacity(CHUNK);
             for k in start..(start + CHUNK).min(s.len()) {
                 let at = reg

@@ -2,7 +2,8 @@
 //!
 //! The virtual-work inverse dynamics (sim_model::dynamics::inverse_dynamics_at) is linear in each
 //! body's standard parameters, so each column is the inverse dynamics of a platform whose bodies
-//! are all zero but one unit parameter (the function does not validate, so such bodies are fine):
+//! are all zero but one unit parameter ([`Platform::inertial_basis`], the one platform constructor
+//! that does not validate, so such bodies are possible):
 //! - platform mass: m = 1, c = 0, I = 0;
 //! - first moment m c_k: m = 1, c = e_k, and the inertia about the centre of mass chosen as
 //!   -(|c|^2 1 - c c^T) so that the inertia about the origin is zero; minus the mass column. The
@@ -25,11 +26,12 @@
 //! point masses at the legs' ends and a share of m_L d.
 
 use nalgebra::{Matrix3, Vector3, Vector6};
-use sim_model::Platform;
+use sim_model::description::Leg;
 use sim_model::dynamics::inverse_dynamics_at;
 use sim_model::kinematics::{
     Configuration, bias_acceleration, forward_kinematics, inverse_kinematics, jacobian,
 };
+use sim_model::{InertialBasis, Platform};
 use sim_model::{KinematicsError, MassProperties};
 use sim_plant::MachineAsBuilt;
 use std::f64::consts::PI;
@@ -76,17 +78,22 @@ pub struct Instant {
     pub accel: Vector6<f64>,
 }
 
-fn zero_bodies(p: &Platform) -> Platform {
-    let mut z = p.clone();
-    z.top = MassProperties::principal(0.0, Vector3::zeros(), Vector3::zeros());
-    z.leg.mass_kg = 0.0;
-    z.leg.com_from_lower_joint_m = 0.0;
-    z.leg.inertia_transverse_kg_m2 = 0.0;
-    z.slider_viscous_n_s_per_m = 0.0;
-    for j in &mut z.joints {
-        j.slider_mass_kg = 0.0;
-    }
-    z
+/// `p`'s geometry with only the given inertial parameters (a basis vector of the columns):
+/// the plate-and-payload body `top`, the legs' mass, centre-of-mass distance and transverse
+/// inertia, and each slider's mass; no viscous friction (a load column of its own).
+fn basis(p: &Platform, top: MassProperties, leg: [f64; 3], slider_mass_kg: f64) -> Platform {
+    let [mass_kg, com_from_lower_joint_m, inertia_transverse_kg_m2] = leg;
+    p.inertial_basis(&InertialBasis {
+        top,
+        leg: Leg {
+            mass_kg,
+            com_from_lower_joint_m,
+            inertia_transverse_kg_m2,
+            inertia_axial_kg_m2: p.leg().inertia_axial_kg_m2,
+        },
+        slider_mass_kg: [slider_mass_kg; 6],
+        slider_viscous_n_s_per_m: 0.0,
+    })
 }
 
 impl Regressor {
@@ -96,16 +103,15 @@ impl Regressor {
         known: &MachineAsBuilt,
     ) -> Result<Regressor, sim_model::DescriptionError> {
         let platform = known.true_platform(drawing)?;
-        let zero = zero_bodies(&platform);
+        let massless = || MassProperties::principal(0.0, Vector3::zeros(), Vector3::zeros());
         let mut variants = Vec::new();
         let top = |m: f64, c: Vector3<f64>, i: Matrix3<f64>| {
-            let mut v = zero.clone();
-            v.top = MassProperties {
+            let body = MassProperties {
                 mass_kg: m,
                 com_in_body_m: c,
                 inertia_about_com_kg_m2: i,
             };
-            v
+            basis(&platform, body, [0.0; 3], 0.0)
         };
         variants.push(top(1.0, Vector3::zeros(), Matrix3::zeros()));
         for k in 0..3 {
@@ -122,22 +128,12 @@ impl Regressor {
             i[(c, r)] = 1.0;
             variants.push(top(0.0, Vector3::zeros(), i));
         }
-        let leg = |m: f64, d: f64, it: f64| {
-            let mut v = zero.clone();
-            v.leg.mass_kg = m;
-            v.leg.com_from_lower_joint_m = d;
-            v.leg.inertia_transverse_kg_m2 = it;
-            v
-        };
+        let leg = |m: f64, d: f64, it: f64| basis(&platform, massless(), [m, d, it], 0.0);
         variants.push(leg(1.0, 0.0, 0.0));
         variants.push(leg(1.0, 1.0, 0.0));
         variants.push(leg(1.0, -1.0, 0.0));
         variants.push(leg(0.0, 0.0, 1.0));
-        let mut sliders = zero.clone();
-        for j in &mut sliders.joints {
-            j.slider_mass_kg = 1.0;
-        }
-        variants.push(sliders);
+        variants.push(basis(&platform, massless(), [0.0; 3], 1.0));
         let constants = (0..6)
             .map(|i| {
                 let s = &known.sliders[i];
@@ -145,7 +141,7 @@ impl Regressor {
                 SliderConstants {
                     coulomb_velocity_m_per_s: v_brk / 10.0,
                     stribeck_velocity_m_per_s: v_brk * std::f64::consts::SQRT_2,
-                    home_q_m: drawing.home_q_m[i],
+                    home_q_m: drawing.home_q_m()[i],
                     pitch_m: s.cogging.pitch_m,
                 }
             })

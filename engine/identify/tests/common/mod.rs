@@ -162,7 +162,7 @@ pub fn model_csv(motion: &sim_model::Motion, duration_s: f64, machine: &MachineA
         let id = inverse_dynamics_at(&built, &cfg, &m.twist, &m.accel).expect("id");
         let (q, qd) = (cfg.q_m(), jacobian(&cfg) * m.twist);
         Vector6::from_fn(|i, _| {
-            let mut load = SliderLoad::new(&machine.sliders[i], p.home_q_m[i]);
+            let mut load = SliderLoad::new(&machine.sliders[i], p.home_q_m()[i]);
             id[i] - load.force_n(q[i], qd[i], dt)
         })
     };

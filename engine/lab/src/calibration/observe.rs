@@ -105,12 +105,12 @@ pub fn observe(
     let [t1, t2] = setup.transverse();
     let main = setup.main;
     // Gravity along the sensor's main axis for a pose: -(R R_ps)^T g.
-    let g = drawing.gravity_m_per_s2;
+    let g = drawing.gravity_m_per_s2();
     let along_main =
         |r: &Matrix3<f64>| -> f64 { -((r * sensor_in_platform).transpose() * g)[main] };
     let dec: Vec<usize> = idx.clone().step_by(TILT_DECIMATION).collect();
     let td: Vec<f64> = dec.iter().map(|&k| sig.t_s[k] - t0).collect();
-    let mut start = sig.pose.get(idx.start).copied().unwrap_or(drawing.home);
+    let mut start = sig.pose.get(idx.start).copied().unwrap_or(drawing.home());
     let mut estimate = Vec::with_capacity(dec.len());
     let mut truth = Vec::with_capacity(dec.len());
     for &k in &dec {

@@ -76,7 +76,7 @@ impl Setup {
             filter: Butterworth2::new(ins.accelerometer.cutoff_hz, spec.rig.settings.rapier.dt_s),
             main,
             wavelength_m: ins.interferometer.wavelength_m,
-            gravity_m_s2: spec.platform.gravity_m_per_s2.norm(),
+            gravity_m_s2: spec.platform.gravity_m_per_s2().norm(),
         }
     }
 
@@ -228,20 +228,20 @@ pub fn reaction_force(platform: &Platform, pose: &[Vector6<f64>], dt_s: f64) -> 
         return vec![Vector3::zeros(); n];
     }
     let leg_ratio =
-        |j: &sim_model::description::Joint| platform.leg.com_from_lower_joint_m / j.leg_length_m;
+        |j: &sim_model::description::Joint| platform.leg().com_from_lower_joint_m / j.leg_length_m;
     let moment: Vec<Vector3<f64>> = pose
         .iter()
         .map(|x| {
             let p = x.fixed_rows::<3>(0).into_owned();
             let r = rotation(&x.fixed_rows::<3>(3).into_owned());
-            let mut m = platform.top.mass_kg * (p + r * platform.top.com_in_body_m);
+            let mut m = platform.top().mass_kg * (p + r * platform.top().com_in_body_m);
             // A pose the drawing cannot reach has no slider positions: the platform alone.
             if let Ok(cfg) = inverse_kinematics(platform, x) {
-                for (j, leg) in platform.joints.iter().zip(cfg.legs.iter()) {
+                for (j, leg) in platform.joints().iter().zip(cfg.legs.iter()) {
                     let lower = j.rail_origin_in_base_m + leg.q_m * j.rail_dir_in_base;
                     let upper = p + r * j.joint_in_platform_m;
                     m += j.slider_mass_kg * lower;
-                    m += platform.leg.mass_kg * (lower + leg_ratio(j) * (upper - lower));
+                    m += platform.leg().mass_kg * (lower + leg_ratio(j) * (upper - lower));
                 }
             }
             m

@@ -401,7 +401,7 @@ impl Experiment {
             ));
         }
         let mut motion = Motion::sine(
-            platform.home,
+            platform.home(),
             axis,
             amplitude,
             m.frequency_hz,
@@ -451,7 +451,7 @@ impl Experiment {
                 amplitude_label(m),
                 m.frequency_hz
             ),
-            platform,
+            platform: platform.into(),
             motion,
             duration_s,
             hold_s: d.hold_s,

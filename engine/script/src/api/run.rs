@@ -47,7 +47,7 @@ impl ServoPeriod {
 /// The functions that know the run: the controller's model, the planned motion and the servo period.
 pub fn register_run(engine: &mut Engine, plan: Arc<Plan>, period: ServoPeriod) {
     engine.register_type_with_name::<Model>("Model");
-    let truth = Arc::new(plan.platform.clone());
+    let truth = plan.platform.clone();
     let t = truth.clone();
     doc!(
         engine,
@@ -155,7 +155,7 @@ pub fn register_run(engine: &mut Engine, plan: Arc<Plan>, period: ServoPeriod) {
         "force_limit_n",
         ["model: Model", "float"],
         "The largest force a drive can deliver (N): the analogue full scale.",
-        |m: &mut Model| m.0.actuation.force_limit_n()
+        |m: &mut Model| m.0.actuation().force_limit_n()
     );
     doc!(
         engine,
@@ -164,7 +164,7 @@ pub fn register_run(engine: &mut Engine, plan: Arc<Plan>, period: ServoPeriod) {
         "One count of the motion controller's 16-bit DAC over the analogue full scale, as a force
          (N): the unit of a PMAC's servo output, whatever chain the run models (obs.force_step_n
          is the chain's own step: the same count on the analogue chain, one per mille on EtherCAT).",
-        |m: &mut Model| m.0.actuation.dac_count_n()
+        |m: &mut Model| m.0.actuation().dac_count_n()
     );
     let programmed = plan.clone();
     doc!(

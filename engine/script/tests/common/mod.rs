@@ -12,7 +12,7 @@ pub const DT_S: f64 = 0.4e-3;
 
 pub fn plan() -> Arc<Plan> {
     let p = Platform::default_platform().expect("platform");
-    let m = Motion::sine(p.home, Axis::Z, 0.01, 0.5, 0.0);
+    let m = Motion::sine(p.home(), Axis::Z, 0.01, 0.5, 0.0);
     Arc::new(Plan::new(p, m, 0.0))
 }
 
