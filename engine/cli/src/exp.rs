@@ -237,16 +237,15 @@ pub fn run(args: &Args) -> Result<()> {
     let sink = |p: &sim_lab::experiment::Point,
                 spec: &sim_lab::RunSpec,
                 record: &sim_lab::RunRecord|
-     -> Result<(), String> {
+     -> Result<(), sim_lab::experiment::PointFailure> {
         if !args.no_figures && crate::figures::wants_record(&exp, p) {
             kept.lock()
-                .map_err(|_| "a worker panicked".to_string())?
+                .map_err(|_| "a worker panicked")?
                 .insert(p.index, record.clone());
         }
         if !on_rig
             && record.summary.status.is_completed()
-            && sim_lab::rig::write_point_gate(spec, &p.controller.script, record, &args.rig.gate)
-                .map_err(|e| e.to_string())?
+            && sim_lab::rig::write_point_gate(spec, &p.controller.script, record, &args.rig.gate)?
                 .is_some()
         {
             gates.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
@@ -261,8 +260,7 @@ pub fn run(args: &Args) -> Result<()> {
                 &spec.platform,
                 record,
                 &opts,
-            )
-            .map_err(|e| e.to_string())?;
+            )?;
             recorded.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         }
         Ok(())

@@ -357,10 +357,11 @@ pub fn experiment(
     let mut cfg = segment_config(&interface, period_s);
     cfg.lockstep = rig.lockstep;
     let faults = rig.faults()?;
-    let runner = move |spec: &RunSpec| -> Result<RunRecord, String> {
+    let runner = move |spec: &RunSpec| -> Result<RunRecord, sim_lab::experiment::PointFailure> {
         let limits = sim_lab::gate::rig_limits(&spec.platform, period_s);
-        run_on_rig(spec, &limits, period_s, &cfg, &faults, &|m| say!("{m}"))
-            .map_err(|e| format!("{e:#}"))
+        Ok(run_on_rig(spec, &limits, period_s, &cfg, &faults, &|m| {
+            say!("{m}")
+        })?)
     };
     Ok(Some(Box::new(runner)))
 }

@@ -38,7 +38,7 @@ pub fn run(args: Args) -> Result<()> {
         return Err(anyhow!("{m}"));
     }
     let Some(png) = args.screenshot else {
-        return sim_view::run_window(viewer).map_err(|e| anyhow!(e));
+        return Ok(sim_view::run_window(viewer)?);
     };
     let run_for = args
         .run_for

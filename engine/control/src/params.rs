@@ -44,6 +44,13 @@ pub enum ParamError {
         expected: &'static str,
         found: String,
     },
+    /// A text parameter declared with its allowed values, given another.
+    #[error("parameter `{name}`: expected one of {allowed}; found \"{found}\"")]
+    NotAllowed {
+        name: String,
+        allowed: String,
+        found: String,
+    },
     #[error("parameter override `{text}`: expected name=value")]
     Syntax { text: String },
     #[error("parameter `{name}` is missing")]

@@ -105,11 +105,46 @@ impl EmulatedDrive {
     }
 }
 
+/// Why the plant behind emulated drives could not take a period (a simulated rig refusing a
+/// non-finite force, say): the plant's own error, kept whole as the source, shared so that the
+/// transport errors that carry it stay `Clone`.
+#[derive(Clone, Debug)]
+pub struct PlantError(std::sync::Arc<dyn std::error::Error + Send + Sync>);
+
+impl PlantError {
+    pub fn new(e: impl std::error::Error + Send + Sync + 'static) -> PlantError {
+        PlantError(std::sync::Arc::new(e))
+    }
+    /// The plant's error.
+    pub fn inner(&self) -> &(dyn std::error::Error + Send + Sync + 'static) {
+        &*self.0
+    }
+}
+
+impl std::fmt::Display for PlantError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for PlantError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
+}
+
+/// Two plant errors are equal when they say the same (the transport's errors compare).
+impl PartialEq for PlantError {
+    fn eq(&self, other: &PlantError) -> bool {
+        std::sync::Arc::ptr_eq(&self.0, &other.0) || self.0.to_string() == other.0.to_string()
+    }
+}
+
 /// The plant behind the emulated drives: six forces in, encoder readings out, one period per call.
 pub trait EmulatedPlant {
     /// Applies the six forces (N) for one servo period and returns the encoder positions (m) and
     /// velocity estimates (m/s) after it.
-    fn step(&mut self, forces_n: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), String>;
+    fn step(&mut self, forces_n: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), PlantError>;
     /// The encoder positions and velocities now, without stepping.
     fn read(&self) -> ([f64; 6], [f64; 6]);
 }
@@ -124,7 +159,7 @@ pub fn plant_period<P: EmulatedPlant + ?Sized>(
     forces_n: &[f64; 6],
     any_enabled: bool,
     moving: &mut bool,
-) -> Result<([f64; 6], [f64; 6]), String> {
+) -> Result<([f64; 6], [f64; 6]), PlantError> {
     *moving |= any_enabled;
     if *moving {
         plant.step(forces_n)
@@ -251,7 +286,7 @@ impl<P: EmulatedPlant> ProcessImage for EmulatedSegment<P> {
         self.last_forces_n = forces;
         let enabled = self.drives.iter().any(EmulatedDrive::torque_enabled);
         let (q, v) = plant_period(&mut self.plant, &forces, enabled, &mut self.moving)
-            .map_err(|message| TransportError::Segment { message })?;
+            .map_err(TransportError::Plant)?;
         // The drives latch their inputs every cycle, whether or not a frame reads them.
         let now = self.tx(&q, &v, &torque);
         let inputs = self.delayed(now);

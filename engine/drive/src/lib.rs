@@ -16,7 +16,7 @@ pub mod scaling;
 pub mod supervisor;
 
 pub use adapter::{AdapterConfig, DriveBackend};
-pub use emulated::{EmulatedDrive, EmulatedPlant, EmulatedSegment, plant_period};
+pub use emulated::{EmulatedDrive, EmulatedPlant, EmulatedSegment, PlantError, plant_period};
 pub use process::{ProcessImage, RxPdo, TransportError, TxPdo};
 pub use scaling::Scaling;
 pub use supervisor::{Clock, Limits, Supervisor, Trip, TripReason};

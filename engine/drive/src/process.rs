@@ -42,6 +42,9 @@ pub enum TransportError {
     },
     #[error("segment: {message}")]
     Segment { message: String },
+    /// The plant behind emulated drives failed (its error is the source).
+    #[error("segment: {0}")]
+    Plant(crate::emulated::PlantError),
 }
 
 /// One exchange of outputs and inputs per servo period.

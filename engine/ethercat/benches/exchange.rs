@@ -9,7 +9,7 @@ use sim_ethercat::{EmulatedRing, EthercatSegment, SegmentConfig};
 struct Still;
 
 impl EmulatedPlant for Still {
-    fn step(&mut self, _: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), String> {
+    fn step(&mut self, _: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), sim_drive::PlantError> {
         Ok(([0.0; 6], [0.0; 6]))
     }
 

@@ -3,7 +3,7 @@
 //! supervisor it will meet on the rig.
 
 use nalgebra::Vector6;
-use sim_drive::{AdapterConfig, DriveBackend, EmulatedPlant, EmulatedSegment, Scaling};
+use sim_drive::{AdapterConfig, DriveBackend, EmulatedPlant, EmulatedSegment, PlantError, Scaling};
 use sim_model::Platform;
 use sim_plant::Rig;
 
@@ -20,11 +20,11 @@ impl RigPlant {
 }
 
 impl EmulatedPlant for RigPlant {
-    fn step(&mut self, forces_n: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), String> {
+    fn step(&mut self, forces_n: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), PlantError> {
         self.0
             .write(&Vector6::from_row_slice(forces_n))
-            .map_err(|e| e.to_string())?;
-        self.0.step().map_err(|e| e.to_string())?;
+            .map_err(PlantError::new)?;
+        self.0.step().map_err(PlantError::new)?;
         Ok(self.read())
     }
 
@@ -68,4 +68,34 @@ pub fn emulated_drives(
         },
         "emulated EtherCAT drives",
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim_plant::{RigConfig, RigError};
+
+    /// A plant that fails keeps its own error: the segment's transport error carries the rig's
+    /// error itself (not its text), which a caller can still match.
+    #[test]
+    fn a_failing_plant_keeps_its_error_as_the_source() {
+        let p = Platform::default_platform().expect("platform");
+        let cfg = RigConfig::default_for(&p).expect("rig");
+        let rig = Rig::new(&p, &cfg, &p.home(), &Vector6::zeros()).expect("rig");
+        let mut plant = RigPlant::new(rig);
+        let mut forces = [0.0; 6];
+        forces[3] = f64::NAN;
+        let e = plant.step(&forces).expect_err("a NaN force");
+        assert!(
+            matches!(
+                e.inner().downcast_ref::<RigError>(),
+                Some(RigError::NonFiniteCommand { slider: 4, .. })
+            ),
+            "{e}"
+        );
+        // The segment reports it as its transport error, with the rig's words.
+        let t = sim_drive::TransportError::Plant(e.clone());
+        assert_eq!(t.to_string(), format!("segment: {e}"));
+        assert!(t.to_string().contains("slider 4"), "{t}");
+    }
 }

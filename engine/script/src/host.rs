@@ -143,7 +143,8 @@ impl Script {
                 None,
             ));
         };
-        Declared::from_map(map).map_err(|m| script_error(&self.name, Position::NONE, m, None))
+        Declared::from_map(map)
+            .map_err(|e| script_error(&self.name, Position::NONE, e.to_string(), None))
     }
 }
 
@@ -284,7 +285,10 @@ fn check(name: &str, declared: &Declared, params: &Params) -> Result<(), Control
         })?;
     declared
         .check_choices(params)
-        .map_err(|m| script_error(name, Position::NONE, m, None))
+        .map_err(|reason| ControlError::Param {
+            controller: name.to_string(),
+            reason,
+        })
 }
 
 impl Controller for ScriptController {

@@ -16,10 +16,21 @@ pub struct Declared {
     pub choices: BTreeMap<String, Choice>,
 }
 
+/// A value `params()` declared that is not a parameter.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "params(): `{name}` is {type_name}; a parameter is a number, true/false, text or choice(default, [allowed, ...])"
+)]
+pub struct NotAParameter {
+    pub name: String,
+    /// The Rhai type of the value declared.
+    pub type_name: String,
+}
+
 impl Declared {
     /// The declaration from the map `params()` returned; the error names the parameter whose
     /// value is not a number, true/false, text or a choice.
-    pub fn from_map(map: Map) -> Result<Declared, String> {
+    pub fn from_map(map: Map) -> Result<Declared, NotAParameter> {
         let mut declared = Declared::default();
         for (k, v) in map {
             let p = if let Ok(f) = v.as_float() {
@@ -35,11 +46,10 @@ impl Declared {
             } else if let Ok(s) = v.clone().into_string() {
                 Param::Text(s)
             } else {
-                return Err(format!(
-                    "params(): `{k}` is {}; a parameter is a number, true/false, text or \
-                     choice(default, [allowed, ...])",
-                    v.type_name()
-                ));
+                return Err(NotAParameter {
+                    name: k.to_string(),
+                    type_name: v.type_name().to_string(),
+                });
             };
             declared.params.0.insert(k.to_string(), p);
         }
@@ -71,15 +81,16 @@ impl Declared {
 
     /// Every text of `params` declared with `choice` is one of its allowed values; the message
     /// lists them.
-    pub fn check_choices(&self, params: &Params) -> Result<(), String> {
+    pub fn check_choices(&self, params: &Params) -> Result<(), ParamError> {
         for (k, c) in &self.choices {
             if let Some(Param::Text(v)) = params.0.get(k)
                 && !c.allows(v)
             {
-                return Err(format!(
-                    "parameter `{k}`: expected one of {}; found \"{v}\"",
-                    c.listed()
-                ));
+                return Err(ParamError::NotAllowed {
+                    name: k.clone(),
+                    allowed: c.listed(),
+                    found: v.clone(),
+                });
             }
         }
         Ok(())
@@ -121,9 +132,11 @@ mod tests {
         let mut p = d.params.clone();
         assert_eq!(d.check_choices(&p), Ok(()));
         p.set("mode", "ful").expect("text");
+        let e = d.check_choices(&p).expect_err("not allowed");
+        assert!(matches!(&e, ParamError::NotAllowed { name, .. } if name == "mode"));
         assert_eq!(
-            d.check_choices(&p),
-            Err("parameter `mode`: expected one of \"paper\", \"full_rate\"; found \"ful\"".into())
+            e.to_string(),
+            "parameter `mode`: expected one of \"paper\", \"full_rate\"; found \"ful\""
         );
         p.set("kp", "3").expect("number");
         assert!(d.check_kinds(&p).is_ok());

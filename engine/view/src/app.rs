@@ -518,14 +518,25 @@ impl eframe::App for App {
     }
 }
 
+/// The viewer's window could not open (no display, no GPU driver): eframe's error.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "cannot open the viewer's window: {0} (it needs a display; figures and recordings need none)"
+)]
+pub struct WindowError(#[source] pub eframe::Error);
+
 /// Opens the viewer's window (needs a display: X11).
-pub fn run_window(viewer: Viewer) -> Result<(), String> {
+pub fn run_window(viewer: Viewer) -> Result<(), WindowError> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1280.0, 800.0])
             .with_title("sim view: 6-PSS platform"),
         ..Default::default()
     };
-    eframe::run_native("sim view", options, Box::new(|_cc| Ok(Box::new(App(viewer)))))
-        .map_err(|e| format!("cannot open the viewer's window: {e} (it needs a display; figures and recordings need none)"))
+    eframe::run_native(
+        "sim view",
+        options,
+        Box::new(|_cc| Ok(Box::new(App(viewer)))),
+    )
+    .map_err(WindowError)
 }

@@ -9,7 +9,7 @@ pub mod app;
 pub mod live;
 pub mod wire;
 
-pub use app::{Page, Viewer, run_window};
+pub use app::{Page, Viewer, WindowError, run_window};
 pub use live::{Live, LiveError, LiveSample, Setup, Status};
 
 use sim_figures::{Image, Offscreen, RenderError};

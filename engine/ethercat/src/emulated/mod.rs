@@ -58,7 +58,7 @@ pub struct Ring {
     /// Frames refused, with the reason.
     pub refused: Vec<String>,
     /// The plant's last error, if it failed to step.
-    pub plant_error: Option<String>,
+    pub plant_error: Option<sim_drive::PlantError>,
     /// A drive was enabled: the plant moves (`sim_drive::plant_period`).
     moving: bool,
     /// The segment's time of the run's start ([`Ring::started_ns`]).
@@ -392,7 +392,7 @@ mod tests {
     struct Still;
 
     impl EmulatedPlant for Still {
-        fn step(&mut self, _: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), String> {
+        fn step(&mut self, _: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), sim_drive::PlantError> {
             Ok(([0.0; 6], [0.0; 6]))
         }
 

@@ -28,7 +28,7 @@ impl Sliders {
 }
 
 impl EmulatedPlant for Sliders {
-    fn step(&mut self, forces_n: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), String> {
+    fn step(&mut self, forces_n: &[f64; 6]) -> Result<([f64; 6], [f64; 6]), sim_drive::PlantError> {
         for ((q, v), f) in self.q.iter_mut().zip(&mut self.v).zip(forces_n) {
             *v += f / 2.0 * self.dt;
             *q += *v * self.dt;

@@ -22,7 +22,7 @@ pub use report::{
 /// The content hash the results and the dry-run gate (`crate::gate`) use.
 pub(crate) use results::fnv1a_hex;
 pub use results::{PointResult, RESULTS_SCHEMA_VERSION, Results, merge, read_results};
-pub use runner::{Experiment, PointRunner, Progress, RecordSink, RunOptions, Shard};
+pub use runner::{Experiment, PointFailure, PointRunner, Progress, RecordSink, RunOptions, Shard};
 pub use spec::{
     ConditionsSpec, EXPERIMENT_SCHEMA_VERSION, FigureKind, FigureSpec, PaperData, Point, PointDecl,
     ReportKind, ReportSpec, describe, expand, parse_value, set_path, values_match,

@@ -78,11 +78,16 @@ pub enum Progress<'a> {
     },
 }
 
+/// Why a point's runner or its record's sink failed: their own error, kept whole (the point's
+/// result and the experiment's error then say it in words).
+pub type PointFailure = Box<dyn std::error::Error + Send + Sync>;
+
 /// What makes a point's run from its spec in [`Experiment::run_on`].
-pub type PointRunner<'a> = dyn Fn(&RunSpec) -> Result<RunRecord, String> + Sync + 'a;
+pub type PointRunner<'a> = dyn Fn(&RunSpec) -> Result<RunRecord, PointFailure> + Sync + 'a;
 
 /// What [`Experiment::run_with`] hands each point's record to.
-pub type RecordSink<'a> = dyn Fn(&Point, &RunSpec, &RunRecord) -> Result<(), String> + Sync + 'a;
+pub type RecordSink<'a> =
+    dyn Fn(&Point, &RunSpec, &RunRecord) -> Result<(), PointFailure> + Sync + 'a;
 
 /// A loaded experiment: its declaration (after `--set`), its points, its controllers compiled once.
 pub struct Experiment {
@@ -534,7 +539,7 @@ impl Experiment {
         on_record: &RecordSink<'_>,
     ) -> Result<Results, ExperimentError> {
         self.run_on(opts, progress, on_record, &|spec| {
-            run_motion(spec).map_err(|e| e.to_string())
+            run_motion(spec).map_err(PointFailure::from)
         })
     }
 
@@ -658,7 +663,7 @@ impl Experiment {
         };
         let record = match runner(&spec) {
             Ok(r) => r,
-            Err(e) => return Ok(failed(e)),
+            Err(e) => return Ok(failed(e.to_string())),
         };
         if opts.series {
             let dir = opts.out.join("points").join(format!("p{:04}", p.index));
@@ -669,7 +674,7 @@ impl Experiment {
         }
         on_record(p, &spec, &record).map_err(|problem| ExperimentError::Output {
             file: format!("the outputs of point {}", p.index),
-            problem,
+            problem: problem.to_string(),
         })?;
         let s = &record.summary;
         Ok(PointResult {

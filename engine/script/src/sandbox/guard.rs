@@ -57,20 +57,27 @@ fn payload_text(payload: &(dyn Any + Send)) -> String {
     }
 }
 
+/// A panic caught by [`catch_panic`]: its message, with where it happened when the hook saw it.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
+pub struct Panicked {
+    pub message: String,
+}
+
 /// Runs `f`; a panic inside it is returned as its message instead of unwinding.
 ///
 /// Rhai's values are plain data, so the state a panicking native function leaves is at worst
 /// stale; the host stops the controller on the error all the same.
-pub fn catch_panic<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+pub fn catch_panic<T>(f: impl FnOnce() -> T) -> Result<T, Panicked> {
     install_hook();
     GUARDED.with(|g| g.set(g.get() + 1));
     CAUGHT.with(|c| c.borrow_mut().take());
     let result = std::panic::catch_unwind(AssertUnwindSafe(f));
     GUARDED.with(|g| g.set(g.get().saturating_sub(1)));
-    result.map_err(|payload| {
-        CAUGHT
+    result.map_err(|payload| Panicked {
+        message: CAUGHT
             .with(|c| c.borrow_mut().take())
-            .unwrap_or_else(|| payload_text(payload.as_ref()))
+            .unwrap_or_else(|| payload_text(payload.as_ref())),
     })
 }
 
@@ -81,7 +88,7 @@ mod tests {
     #[test]
     fn a_panic_becomes_its_message() {
         let caught = catch_panic(|| -> u32 { panic!("slider {} out of range", 7) });
-        let message = caught.expect_err("panicked");
+        let message = caught.expect_err("panicked").message;
         assert!(
             message.starts_with("slider 7 out of range (at "),
             "{message}"

@@ -85,7 +85,7 @@ pub enum Stop {
     /// A limit of the budget, which may have been hit inside a callback whose error was swallowed.
     Limit(Limit),
     /// A native function panicked: its message.
-    Panic(String),
+    Panic(guard::Panicked),
 }
 
 /// A sandboxed engine and the budget of its calls.
@@ -156,7 +156,7 @@ impl Sandbox {
     }
 
     /// Runs `f` under the panic guard only (no script code runs in it).
-    pub fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    pub fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, guard::Panicked> {
         guard::catch_panic(f)
     }
 }
