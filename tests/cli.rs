@@ -305,7 +305,7 @@ fn run_reports_script_mistakes_clearly() {
 #[test]
 fn exp_prints_table2_and_shards_merge_into_the_whole_run() {
     let dir = std::env::temp_dir().join(format!("sim-e2e-exp-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
     let d = |s: &str| dir.join(s).to_str().expect("utf-8").to_string();
     let short = [
         "--set",
@@ -402,7 +402,7 @@ fn run_through_the_emulated_drives() {
 #[test]
 fn the_rig_backend_needs_a_passed_simulation_of_the_identical_run() {
     let gate = std::env::temp_dir().join(format!("sim-cli-gate-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&gate);
+    std::fs::remove_dir_all(&gate).ok();
     let gate_s = gate.display().to_string();
     let base = [
         "run",
@@ -515,7 +515,7 @@ fn stopped_on_timing(stdout: &str, stderr: &str) -> bool {
 fn the_emulated_segment_runs_the_rig_path_end_to_end() {
     let _one = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let gate = std::env::temp_dir().join(format!("sim-cli-gate-emu-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&gate);
+    std::fs::remove_dir_all(&gate).ok();
     let gate_s = gate.display().to_string();
     let common = [
         "run",
@@ -569,7 +569,7 @@ fn faults_injected_on_the_emulated_wire_trip_and_name_the_drive() {
     let _one = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let gate = std::env::temp_dir().join(format!("sim-cli-gate-fault-{}", std::process::id()));
     let out = std::env::temp_dir().join(format!("sim-cli-fault-out-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&gate);
+    std::fs::remove_dir_all(&gate).ok();
     let (gate_s, out_s) = (gate.display().to_string(), out.display().to_string());
     let common = [
         "run",
@@ -599,7 +599,7 @@ fn faults_injected_on_the_emulated_wire_trip_and_name_the_drive() {
         ("lost-frame@0.05", "no process data"),
         ("sdo-abort:5", "drive 5: SDO download of 0x1C12:00 failed"),
     ] {
-        let _ = std::fs::remove_dir_all(&out);
+        std::fs::remove_dir_all(&out).ok();
         let mut a = common.to_vec();
         a.extend_from_slice(&[
             "--backend",
@@ -664,8 +664,8 @@ fn faults_injected_on_the_emulated_wire_trip_and_name_the_drive() {
         !ok && e.contains("drive `9`") && e.lines().count() == 1,
         "{e}"
     );
-    let _ = std::fs::remove_dir_all(&gate);
-    let _ = std::fs::remove_dir_all(&out);
+    std::fs::remove_dir_all(&gate).ok();
+    std::fs::remove_dir_all(&out).ok();
 }
 
 /// Width and height of a PNG file, from its IHDR chunk.
@@ -956,7 +956,7 @@ fn an_experiment_reaches_the_rig_only_through_the_gate_of_every_point() {
 #[test]
 fn identify_from_a_run_record_gives_the_rig_back_and_refuses_bad_data_writing_nothing() {
     let dir = std::env::temp_dir().join(format!("sim-e2e-identify-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
     let run = dir.join("run");
     let (ok, _, err) = sim(&[
         "exp",
@@ -1062,13 +1062,13 @@ fn identify_from_a_run_record_gives_the_rig_back_and_refuses_bad_data_writing_no
     // Both routes at once, or neither: refused by the command line.
     let (ok, _, _) = sim(&["identify", "--out", nothing.to_str().expect("a UTF-8 path")]);
     assert!(!ok);
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn invdyn_refuses_a_duration_it_cannot_count_and_writes_nothing() {
     let dir = std::env::temp_dir().join(format!("sim-e2e-invdyn-long-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
     std::fs::create_dir_all(&dir).expect("temp dir");
     let out = dir.join("forces.csv");
     // 1e16 s at 2500 Hz overflowed the sample count: "wrote 0 samples", exit 0. 1e6 s would run
@@ -1102,7 +1102,7 @@ fn invdyn_refuses_a_duration_it_cannot_count_and_writes_nothing() {
     assert!(!ok);
     assert_eq!(err.matches("the run is too long").count(), 1, "{err}");
     assert!(err.contains("shorten the run"), "{err}");
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -1161,7 +1161,7 @@ fn arm_and_interface_are_refused_off_the_rig() {
 #[test]
 fn unbounded_work_is_refused_before_it_starts() {
     let dir = std::env::temp_dir().join(format!("sim-e2e-work-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
     let out = dir.join("o");
     let out_s = out.to_str().expect("utf-8");
     for (args, why) in [
@@ -1230,7 +1230,7 @@ fn unbounded_work_is_refused_before_it_starts() {
 #[test]
 fn a_second_run_into_a_folder_being_written_is_refused() {
     let dir = std::env::temp_dir().join(format!("sim-e2e-lock-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
     let out_s = dir.to_str().expect("utf-8").to_string();
     let first = Command::new(env!("CARGO_BIN_EXE_sim"))
         .args([
@@ -1307,7 +1307,7 @@ fn messages_say_what_is_wrong_once() {
         );
     }
     let dir = std::env::temp_dir().join(format!("sim-e2e-msg-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
     std::fs::create_dir_all(&dir).expect("scratch");
     let exp = dir.join("nan.rhai");
     std::fs::write(
@@ -1407,7 +1407,7 @@ fn misspelt_parameters_and_what_a_run_refuses_are_refused_by_the_dry_run() {
 #[test]
 fn a_run_that_saturates_the_drives_warns() {
     let dir = std::env::temp_dir().join(format!("sim-e2e-sat-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
     std::fs::create_dir_all(&dir).expect("scratch");
     let script = dir.join("dither.rhai");
     // Holds the platform on the model's force and adds +-150 N every other tick, while the
@@ -1506,7 +1506,7 @@ fn first_peak(stdout: &str) -> String {
 fn a_local_copy_of_a_shipped_file_is_what_runs_and_every_run_says_which() {
     let root = env!("CARGO_MANIFEST_DIR");
     let dir = std::env::temp_dir().join(format!("sim-e2e-local-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
     for sub in ["scripts", "assets/rigs"] {
         std::fs::create_dir_all(dir.join(sub)).expect("scratch");
     }
@@ -1732,7 +1732,7 @@ fn a_closed_standard_output_stops_the_printing_not_the_work() {
     // `sim exp ... | head -3`: the reader goes away after a few lines; the experiment still
     // writes its results, report and figures' data, and succeeds.
     let dir = std::env::temp_dir().join(format!("sim-e2e-pipe-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
     let mut child = Command::new(env!("CARGO_BIN_EXE_sim"))
         .args(["exp", "experiments/feedforward.rhai", "--no-figures"])
         .args([
@@ -1758,7 +1758,7 @@ fn a_closed_standard_output_stops_the_printing_not_the_work() {
 #[test]
 fn an_experiment_draws_positions_and_currents_with_the_limit() {
     let dir = std::env::temp_dir().join(format!("sim-e2e-series-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
     let figures = r#"figures=[{"kind":"series","title":"Positions","y":"position","where":{"controller":"PMAC"}},{"kind":"series","title":"Currents","y":"current","where":{"controller":"PMAC"}}]"#;
     let (ok, out, err) = sim(&[
         "exp",
@@ -1822,7 +1822,7 @@ fn a_recording_reads_back_in_python_as_documented() {
         return;
     };
     let dir = std::env::temp_dir().join(format!("sim-e2e-python-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
     let rrd = dir.join("run.rrd");
     let (ok, _, err) = sim(&[
         "run",
@@ -1865,7 +1865,7 @@ fn a_recording_reads_back_in_python_as_documented() {
 fn a_lockstep_run_on_the_emulated_wire_is_deterministic_and_matches_the_emulated_drives() {
     let _one = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = std::env::temp_dir().join(format!("sim-cli-lockstep-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
     let gate = dir.join("gate").display().to_string();
     let common = |controller: &'static str| {
         [

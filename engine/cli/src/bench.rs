@@ -50,7 +50,7 @@ pub fn run(args: &Args) -> Result<()> {
     let sample = m.sample(0.37);
     say!("model (median of 11 rounds):");
     let ik = per_call(11, 20_000, || {
-        let _ = black_box(inverse_kinematics(black_box(&p), black_box(&sample.pose)));
+        let _configuration = black_box(inverse_kinematics(black_box(&p), black_box(&sample.pose)));
     });
     say!(
         "  inverse kinematics, six legs   {:>8.3} us   (target <= 0.2 us)",
@@ -63,7 +63,7 @@ pub fn run(args: &Args) -> Result<()> {
         Some(0.2e-6),
     )];
     let id = per_call(11, 20_000, || {
-        let _ = black_box(inverse_dynamics(
+        let _forces = black_box(inverse_dynamics(
             black_box(&p),
             &sample.pose,
             &sample.twist,
@@ -76,7 +76,7 @@ pub fn run(args: &Args) -> Result<()> {
     );
     json.push(measure("inverse_dynamics", id, "s_per_call", Some(2e-6)));
     let ts = per_call(11, 20_000, || {
-        let _ = black_box(task_space_terms(black_box(&p), &sample.pose, &sample.twist));
+        let _terms = black_box(task_space_terms(black_box(&p), &sample.pose, &sample.twist));
     });
     say!("  M_X, V_X X_dot, G_X assembled  {:>8.3} us", ts * 1e6);
     json.push(measure("task_space_terms", ts, "s_per_call", None));

@@ -331,11 +331,18 @@ impl Drop for EthercatSegment {
             return;
         };
         let md = &self.maindevice;
-        let _ = block_on(self.link.as_mut(), async {
+        let stepped_down = block_on(self.link.as_mut(), async {
             let g = group.into_safe_op(md).await?;
             let g = g.into_pre_op(md).await?;
             g.into_init(md).await
         });
+        // A drop has no caller to return this to; the operator is told, since the drives then
+        // stop on their watchdog instead (a fault to clear at the next bring-up).
+        if let Err(e) = stepped_down {
+            eprintln!(
+                "warning: the EtherCAT drives did not step down to INIT ({e}); they stop on their watchdog instead and report a fault to clear"
+            );
+        }
     }
 }
 

@@ -33,7 +33,7 @@ fn a_capture_reads_back_frame_for_frame() {
     ring.lock().write_capture(&path).expect("write");
     let bytes = std::fs::read(&path).expect("read");
     if keep.is_none() {
-        let _ = std::fs::remove_file(&path);
+        std::fs::remove_file(&path).ok();
     }
     let back = pcap::read(&bytes).expect("pcapng");
     assert_eq!(back.len(), captured.len());

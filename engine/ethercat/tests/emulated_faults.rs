@@ -384,7 +384,8 @@ fn malformed_frames_are_refused_with_a_reason_and_never_panic() {
             let at = (seed >> 8) as usize % g.len();
             g[at] = (seed >> 24) as u8;
         }
-        let _ = ring.process_at(&mut g, 0);
+        // Refused or answered, either is right for a garbled frame: what is tested is no panic.
+        ring.process_at(&mut g, 0).ok();
     }
     // Registers written with nonsense: a write mailbox configured past the end of the ESC's
     // memory, then written to its end; FMMUs pointing anywhere; then process data.

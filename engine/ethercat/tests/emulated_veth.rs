@@ -68,7 +68,8 @@ impl Veth {
 
 impl Drop for Veth {
     fn drop(&mut self) {
-        let _ = ip(&["netns", "del", &self.namespace]);
+        // Clean-up: a namespace that is already gone is fine.
+        ip(&["netns", "del", &self.namespace]).ok();
     }
 }
 

@@ -254,7 +254,8 @@ impl Offscreen {
         let slice = readback.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
+            // The receiver waits below; if it is gone, no one needs the result.
+            tx.send(r).ok();
         });
         self.device
             .poll(wgpu::PollType::wait_indefinitely())

@@ -57,7 +57,8 @@ impl OutputLock {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
                 let mut holder = String::new();
-                let _ = (&file).take(4096).read_to_string(&mut holder);
+                // Who holds it is a courtesy: unreadable, the message says it has not said.
+                (&file).take(4096).read_to_string(&mut holder).ok();
                 let holder = holder.trim().replace('\n', ", ");
                 return Err(LockError::Held {
                     dir: dir.display().to_string(),
@@ -107,8 +108,10 @@ impl Drop for OutputLock {
                 })
                 .unwrap_or(false);
             if only_lock {
-                let _ = std::fs::remove_file(&self.path);
-                let _ = std::fs::remove_dir(dir);
+                // Best effort: a lock file left behind holds nothing (the lock is the system's,
+                // released with the handle), and the next writer takes it.
+                std::fs::remove_file(&self.path).ok();
+                std::fs::remove_dir(dir).ok();
             }
         }
     }
@@ -121,7 +124,7 @@ mod tests {
     #[test]
     fn a_second_writer_is_refused_with_the_holder_and_the_folder_frees_on_drop() {
         let dir = std::env::temp_dir().join(format!("sim-lock-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::remove_dir_all(&dir).ok();
         let held = OutputLock::acquire(&dir, "sim exp first.rhai").expect("first");
         let e = OutputLock::acquire(&dir, "sim exp second.rhai").expect_err("second");
         let msg = e.to_string();

@@ -284,7 +284,7 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
     // On failure (a full disk, a folder that vanished) nothing is left behind but what was there
     // before; the caller names the file.
     written.inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
+        std::fs::remove_file(&tmp).ok();
     })
 }
 
@@ -354,7 +354,7 @@ mod tests {
     #[test]
     fn a_failed_atomic_write_leaves_the_old_file_and_no_part_file() {
         let dir = std::env::temp_dir().join(format!("sim-atomic-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::remove_dir_all(&dir).ok();
         std::fs::create_dir_all(&dir).expect("temp dir");
         // A write that works replaces the file whole.
         let file = dir.join("a.csv");
@@ -368,6 +368,6 @@ mod tests {
         assert!(write_atomic(&blocked, b"data\n").is_err());
         assert!(!dir.join("b.csv.part").exists());
         assert!(blocked.join("inside").exists());
-        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

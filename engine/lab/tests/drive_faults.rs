@@ -236,7 +236,9 @@ fn losing_process_data_trips_and_the_drives_watchdog_faults() {
     // every drive faults with the watchdog's code.
     let segment = s.inner().process();
     for _ in 0..30 {
-        let _ = sim_drive::ProcessImage::exchange(segment, &[sim_drive::RxPdo::default(); 6]);
+        // The last of the 30 lost frames run out within these cycles, and frames come back:
+        // what matters is that the watchdog faulted the drives while they were away.
+        sim_drive::ProcessImage::exchange(segment, &[sim_drive::RxPdo::default(); 6]).ok();
     }
     assert!(
         segment

@@ -13,7 +13,7 @@ use std::sync::Mutex;
 
 fn temp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("sim-exp-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+    std::fs::remove_dir_all(&d).ok();
     d
 }
 
@@ -127,10 +127,10 @@ fn shards_merge_into_the_unsharded_results_and_resume_skips_finished_points() {
         "{e}"
     );
     for d in [whole_dir, merged_dir, resume_dir] {
-        let _ = std::fs::remove_dir_all(d);
+        std::fs::remove_dir_all(d).ok();
     }
     for k in 1..=3 {
-        let _ = std::fs::remove_dir_all(temp(&format!("shard{k}")));
+        std::fs::remove_dir_all(temp(&format!("shard{k}"))).ok();
     }
 }
 
@@ -236,7 +236,7 @@ fn a_point_that_fails_while_running_is_recorded_and_the_rest_finish() {
         );
     }
     assert_eq!(r.points.iter().filter(|p| p.status.is_failed()).count(), 2);
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// The shipped experiment, shortened to one measured cycle after one discarded, on the reduced
@@ -289,7 +289,7 @@ fn the_feedforward_experiment_shows_the_papers_effect() {
     assert_eq!(agreement.within_30_percent, 56, "{report}");
     assert!(agreement.worst_ratio_deviation < 0.10, "{report}");
     assert!(agreement.worst_cut_points < 5.0, "{report}");
-    let _ = std::fs::remove_dir_all(temp("ff"));
+    std::fs::remove_dir_all(temp("ff")).ok();
 }
 
 fn calibration(golden: &str, sets: &[&str]) -> Vec<sim_lab::experiment::CalibrationRow> {
@@ -309,7 +309,7 @@ fn calibration(golden: &str, sets: &[&str]) -> Vec<sim_lab::experiment::Calibrat
     assert_eq!(exp.points.len(), 9);
     let out = temp(&format!("cal{}", sets.len() * 7 + sets[0].len()));
     let (r, _) = run(&exp, &out, None, false, 2);
-    let _ = std::fs::remove_dir_all(&out);
+    std::fs::remove_dir_all(&out).ok();
     assert_golden(golden, &r);
     let rows = sim_lab::experiment::calibration_rows(&r);
     assert_eq!(
@@ -439,7 +439,7 @@ fn every_shipped_experiment_runs_shortened() {
         assert_eq!(exp.points.len(), points, "{name}");
         let out = temp(name);
         let (r, _) = run(&exp, &out, None, false, 2);
-        let _ = std::fs::remove_dir_all(&out);
+        std::fs::remove_dir_all(&out).ok();
         assert_golden(&format!("experiment_{name}"), &r);
         if name == "ablation" {
             // The feedforward path is most of the feedforward's remaining error on zhai2024

@@ -21,7 +21,7 @@ fn platform() -> Platform {
 
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("sim-gate-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+    std::fs::remove_dir_all(&d).ok();
     d
 }
 
@@ -299,7 +299,7 @@ fn a_passed_simulation_opens_the_gate_and_nothing_else_does() {
         check_gate(&dir, &inputs),
         Err(GateError::Unreadable { .. })
     ));
-    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// A run that stopped (here: a following-error trip of the supervisor) writes a failed record.

@@ -57,7 +57,8 @@ pub fn write_definitions(engine: &Engine) -> String {
     declarations.sort_by(|a, b| a.key.cmp(&b.key));
     let mut out = String::from(HEADER);
     for d in declarations {
-        let _ = write!(out, "\n{}\n", d.text);
+        // Into a String: cannot fail.
+        write!(out, "\n{}\n", d.text).ok();
     }
     out
 }

@@ -447,17 +447,19 @@ pub fn calibration_certificate(
     let q = |x: sim_plant::as_built::Quantity, unit: &str| {
         format!("{} {unit} (u = {} {unit})", x.value, x.u)
     };
+    // Writing into a String cannot fail: `.ok()` drops the result that is always Ok.
     let mut out = String::new();
-    let _ = writeln!(
+    writeln!(
         out,
         "# Calibration certificate: triaxial accelerometer, sensitivity by laser interferometry\n"
-    );
-    let _ = writeln!(
+    )
+    .ok();
+    writeln!(
         out,
         "This certificate was produced by a simulation (sixdof-sim), not by a laboratory: every value below is what the simulated laboratory measured of a configured sensor, with the uncertainty its budget assigns.\n"
-    );
-    let _ = writeln!(out, "## 1. Item calibrated\n");
-    let _ = writeln!(
+    ).ok();
+    writeln!(out, "## 1. Item calibrated\n").ok();
+    writeln!(
         out,
         "- Triaxial accelerometer of nominal sensitivity matrix {:?} mV/(m/s^2) (row: channel), mounted at {:?} m on the platform, axes at {:?} rad to the platform's.\n- Acquisition: {}-bit ADC over +-{} V, sensor bandwidth {} Hz.\n",
         acc.sensitivity_mv_per_m_s2,
@@ -466,15 +468,15 @@ pub fn calibration_certificate(
         acc.adc_bits,
         acc.adc_range_v,
         acc.cutoff_hz
-    );
-    let _ = writeln!(out, "## 2. Method\n");
-    let _ = writeln!(
+    ).ok();
+    writeln!(out, "## 2. Method\n").ok();
+    writeln!(
         out,
         "ISO 16063-11, method 3 (sine approximation): sine motion along x, y and z of the 6-PSS platform, the displacement by a homodyne laser interferometer, both signals fitted over whole periods; S = u^ / (w^2 s^), phase phi_u - phi_s - pi. Corrected for the tilt estimated from the encoders, the frame's motion, and the stated values of every source below. Monte Carlo by GUM Supplement 1 with {} trials per point.\n",
         report.trials.unwrap_or(crate::calibration::DEFAULT_TRIALS)
-    );
-    let _ = writeln!(out, "## 3. Conditions\n");
-    let _ = writeln!(
+    ).ok();
+    writeln!(out, "## 3. Conditions\n").ok();
+    writeln!(
         out,
         "- Machine: {} (`{}`).\n- Air: {}, {}, {}.\n- Sensor temperature {}; reference temperature {} degrees C.\n- Frame: {}.\n- Floor: {}.\n- Each point is checked against: distortion <= {} %, transverse motion <= {} %, noise <= {} %.\n",
         m.title,
@@ -497,20 +499,20 @@ pub fn calibration_certificate(
         100.0 * report.conditions.max_distortion,
         100.0 * report.conditions.max_transverse,
         100.0 * report.conditions.max_noise
-    );
-    let _ = writeln!(out, "## 4. Traceability\n");
-    let _ = writeln!(
+    ).ok();
+    writeln!(out, "## 4. Traceability\n").ok();
+    writeln!(
         out,
         "Length: the laser's vacuum wavelength {} nm (relative u = {:e}), in air by Edlen's equation as updated by Birch and Downs (1993/94) from the temperature, pressure and humidity above. Time: the acquisition's time base (relative u = {:e}).\n",
         spec.rig.instruments.interferometer.wavelength_m * 1e9,
         s.wavelength_relative.u,
         s.time_base_relative.u
-    );
-    let _ = writeln!(out, "## 5. Results\n");
-    let _ = writeln!(
+    ).ok();
+    writeln!(out, "## 5. Results\n").ok();
+    writeln!(
         out,
         "| axis | f (Hz) | displacement (mm) | S (mV/(m/s^2)) | U (k = 2) | MC 95 % interval | phase (degrees) | U (k = 2) | conditions |\n|---|---|---|---|---|---|---|---|---|"
-    );
+    ).ok();
     let mut outside = Vec::new();
     for axis in ["x", "y", "z"] {
         for r in rows.iter().filter(|r| r.axis == axis) {
@@ -526,7 +528,7 @@ pub fn calibration_certificate(
                 ));
                 "**outside**".to_string()
             };
-            let _ = writeln!(
+            writeln!(
                 out,
                 "| {} | {} | {} | {:.4} | {:.4} | [{:.4}, {:.4}] | {:.4} | {:.4} | {} |",
                 r.axis,
@@ -539,10 +541,11 @@ pub fn calibration_certificate(
                 r.phase_rad.to_degrees(),
                 r.phase_expanded_uncertainty_rad.to_degrees(),
                 ok
-            );
+            )
+            .ok();
         }
     }
-    let _ = writeln!(
+    writeln!(
         out,
         "\nThe expanded uncertainty U is the combined standard uncertainty multiplied by the coverage factor k = 2, which for a normal distribution corresponds to a coverage probability of about 95 %. {}\n",
         if outside.is_empty() {
@@ -553,15 +556,16 @@ pub fn calibration_certificate(
                 outside.join("; ")
             )
         }
-    );
+    ).ok();
     let budget: Vec<Block> = budget_tables(&rows).into_iter().map(Block::Table).collect();
-    let _ = writeln!(
+    writeln!(
         out,
         "## 6. Uncertainty budget\n\n{}\n",
         super::table::markdown(&budget)
-    );
+    )
+    .ok();
     if !figures.is_empty() {
-        let _ = writeln!(out, "## 7. Figures\n\n{figures}");
+        writeln!(out, "## 7. Figures\n\n{figures}").ok();
     }
     out
 }

@@ -27,11 +27,14 @@ fn install_hook() {
         std::panic::set_hook(Box::new(move |info| {
             // `try_`: a hook must not panic itself (a panic while panicking aborts).
             if GUARDED.try_with(Cell::get).unwrap_or(0) > 0 {
-                let _ = CAUGHT.try_with(|c| {
-                    if let Ok(mut slot) = c.try_borrow_mut() {
-                        *slot = Some(describe(info));
-                    }
-                });
+                // A thread being torn down has no slot: the message is then the payload's.
+                CAUGHT
+                    .try_with(|c| {
+                        if let Ok(mut slot) = c.try_borrow_mut() {
+                            *slot = Some(describe(info));
+                        }
+                    })
+                    .ok();
             } else {
                 previous(info);
             }

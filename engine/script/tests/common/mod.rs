@@ -82,7 +82,8 @@ pub fn script_message(err: &ControlError, location: &str, time_s: Option<f64>) -
 pub fn within<T: Send + 'static>(limit_s: f64, f: impl FnOnce() -> T + Send + 'static) -> T {
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
-        let _ = tx.send(f());
+        // After a timeout the receiver is gone: the test has failed already.
+        tx.send(f()).ok();
     });
     rx.recv_timeout(std::time::Duration::from_secs_f64(limit_s))
         .unwrap_or_else(|_| panic!("did not finish within {limit_s} s"))
