@@ -63,22 +63,7 @@ pub struct Args {
 
 pub fn run(args: &Args) -> Result<()> {
     use crate::hardware::BackendArg;
-    // The rig's points are rehearsed on the emulated drives: the declaration is loaded as that.
-    let mut sets = args.set.clone();
-    if let Some(p) = &args.platform {
-        // As text, whatever the file's name looks like.
-        sets.push(format!(
-            "platform={}",
-            serde_json::Value::from(p.display().to_string())
-        ));
-    }
-    if let Some(b) = args.backend {
-        let name = match b.lab() {
-            sim_lab::BackendChoice::Sim => "sim",
-            sim_lab::BackendChoice::EmulatedDrives => "emulated",
-        };
-        sets.push(format!("backend={name}"));
-    }
+    let sets = declaration_sets(args);
     args.rig
         .refuse_off_rig(args.backend == Some(BackendArg::Ethercat))?;
     let exp = Experiment::load(&args.file, &sets)?;
@@ -105,31 +90,7 @@ pub fn run(args: &Args) -> Result<()> {
         None
     };
     if args.dry_run {
-        say!(
-            "{}: {} points ({}), declaration {}",
-            exp.source,
-            exp.points.len(),
-            exp.base.title,
-            exp.hash
-        );
-        let mut failed = 0;
-        for (p, check) in exp.points.iter().zip(exp.check()) {
-            if shard.is_some_and(|s| !s.contains(p.index)) {
-                continue;
-            }
-            match check {
-                Ok(line) => say!("ok   {line}   [{}]", describe(&p.values)),
-                Err(e) => {
-                    failed += 1;
-                    say!("FAIL {e}");
-                }
-            }
-        }
-        if failed > 0 {
-            bail!("{failed} of {} points cannot run", exp.points.len());
-        }
-        say!("all points can run");
-        return Ok(());
+        return dry_run(&exp, shard);
     }
     let out = args
         .out
@@ -153,82 +114,9 @@ pub fn run(args: &Args) -> Result<()> {
     let gates = std::sync::atomic::AtomicUsize::new(0);
     let bar = ProgressBar::hidden();
     let started = std::time::Instant::now();
-    let progress = |p: Progress| match p {
-        Progress::Planned {
-            total,
-            to_run,
-            kept,
-        } => {
-            let (ticks, simulated_s) = exp.work();
-            eprintln!(
-                "{}: {total} points ({ticks:.3e} servo ticks, {simulated_s:.0} s simulated in all), {to_run} to run{}",
-                exp.source,
-                if kept > 0 {
-                    format!(", {kept} kept from the previous run")
-                } else {
-                    String::new()
-                }
-            );
-            bar.set_length(to_run as u64);
-            bar.set_style(
-                ProgressStyle::with_template("{bar:30} {pos}/{len} points, ETA {eta}  {msg}")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
-            );
-            bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
-        }
-        Progress::Started { point } => {
-            bar.set_message(format!(
-                "running point {}: {}",
-                point.index,
-                describe(&point.values)
-            ));
-        }
-        Progress::Finished { result, .. } => {
-            bar.inc(1);
-            // Without a terminal (CI, Slurm, nohup) the bar draws nothing: one plain line per
-            // finished point instead, so a log shows the run advancing.
-            if bar.is_hidden() && result.status.is_completed() {
-                eprintln!(
-                    "point {} done ({}/{}, {:.1} s): {}",
-                    result.index,
-                    bar.position(),
-                    bar.length().unwrap_or(0),
-                    started.elapsed().as_secs_f64(),
-                    describe(&result.values)
-                );
-            }
-            if !result.status.is_completed() {
-                let line = format!(
-                    "point {} failed: {}",
-                    result.index,
-                    result.error.clone().unwrap_or_default()
-                );
-                // A bar on a terminal prints above itself; without a terminal it draws nothing,
-                // and the line goes straight to stderr.
-                if bar.is_hidden() {
-                    eprintln!("{line}");
-                } else {
-                    bar.println(line);
-                }
-            }
-        }
-    };
+    let progress = |p: Progress| show_progress(&exp, &bar, started, &p);
     let kept: crate::figures::Kept = Default::default();
-    let mut rerun_filter = std::collections::BTreeMap::new();
-    for w in &args.rerun_where {
-        let (k, v) = w
-            .split_once('=')
-            .with_context(|| format!("--rerun-where {w}: expected KEY=VALUE"))?;
-        rerun_filter.insert(k.trim().to_string(), parse_value(v.trim()));
-    }
-    if !rerun_filter.is_empty()
-        && !exp
-            .points
-            .iter()
-            .any(|p| values_match(&p.values, &rerun_filter))
-    {
-        bail!("--rerun-where: no point has {}", describe(&rerun_filter));
-    }
+    let rerun_filter = rerun_filter(args, &exp)?;
     let recording = match &args.rerun {
         Some(path) => Some(sim_rerun::create_recording(path, &exp.base.name)?),
         None => None,
@@ -310,34 +198,7 @@ pub fn run(args: &Args) -> Result<()> {
     }
     std::fs::write(out.join("report.md"), md)
         .with_context(|| format!("writing {}", out.join("report.md").display()))?;
-    if let Some(report) = exp
-        .base
-        .report
-        .as_ref()
-        .filter(|r| r.kind == ReportKind::Calibration)
-        && let Some(first) = exp.points.first()
-    {
-        let spec = exp.run_spec(first)?;
-        let figures_md = if args.no_figures {
-            String::new()
-        } else {
-            crate::figures::markdown(&figures, &out)
-        };
-        let certificate =
-            sim_lab::experiment::calibration_certificate(&results, report, &spec, &figures_md);
-        for (name, text) in [
-            ("certificate.md", certificate),
-            ("budget.csv", budget_csv(&results)),
-        ] {
-            std::fs::write(out.join(name), text)
-                .with_context(|| format!("writing {}", out.join(name).display()))?;
-        }
-        say!(
-            "wrote {} and {} (the uncertainty budget of every point)",
-            out.join("certificate.md").display(),
-            out.join("budget.csv").display()
-        );
-    }
+    write_certificate(&exp, &results, &figures, args.no_figures, &out)?;
     say!(
         "{} points in {:.1} s; wrote {}",
         results.points.len(),
@@ -354,6 +215,184 @@ pub fn run(args: &Args) -> Result<()> {
         bail!(
             "{} failed (the errors are in results.json)",
             count(failed.len(), "point", "points")
+        );
+    }
+    Ok(())
+}
+
+/// The `--set` edits with `--platform` and `--backend` folded in: the rig's points are rehearsed
+/// on the emulated drives, so the declaration is loaded as that.
+fn declaration_sets(args: &Args) -> Vec<String> {
+    let mut sets = args.set.clone();
+    if let Some(p) = &args.platform {
+        // As text, whatever the file's name looks like.
+        sets.push(format!(
+            "platform={}",
+            serde_json::Value::from(p.display().to_string())
+        ));
+    }
+    if let Some(b) = args.backend {
+        let name = match b.lab() {
+            sim_lab::BackendChoice::Sim => "sim",
+            sim_lab::BackendChoice::EmulatedDrives => "emulated",
+        };
+        sets.push(format!("backend={name}"));
+    }
+    sets
+}
+
+/// `--dry-run`: every point (of the shard) checked without running, one line each; an error
+/// when any cannot run.
+fn dry_run(exp: &Experiment, shard: Option<Shard>) -> Result<()> {
+    say!(
+        "{}: {} points ({}), declaration {}",
+        exp.source,
+        exp.points.len(),
+        exp.base.title,
+        exp.hash
+    );
+    let mut failed = 0;
+    for (p, check) in exp.points.iter().zip(exp.check()) {
+        if shard.is_some_and(|s| !s.contains(p.index)) {
+            continue;
+        }
+        match check {
+            Ok(line) => say!("ok   {line}   [{}]", describe(&p.values)),
+            Err(e) => {
+                failed += 1;
+                say!("FAIL {e}");
+            }
+        }
+    }
+    if failed > 0 {
+        bail!("{failed} of {} points cannot run", exp.points.len());
+    }
+    say!("all points can run");
+    Ok(())
+}
+
+/// One line or one step of the progress bar per event of the run.
+fn show_progress(exp: &Experiment, bar: &ProgressBar, started: std::time::Instant, p: &Progress) {
+    match *p {
+        Progress::Planned {
+            total,
+            to_run,
+            kept,
+        } => {
+            let (ticks, simulated_s) = exp.work();
+            eprintln!(
+                "{}: {total} points ({ticks:.3e} servo ticks, {simulated_s:.0} s simulated in all), {to_run} to run{}",
+                exp.source,
+                if kept > 0 {
+                    format!(", {kept} kept from the previous run")
+                } else {
+                    String::new()
+                }
+            );
+            bar.set_length(to_run as u64);
+            bar.set_style(
+                ProgressStyle::with_template("{bar:30} {pos}/{len} points, ETA {eta}  {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+        Progress::Started { point } => {
+            bar.set_message(format!(
+                "running point {}: {}",
+                point.index,
+                describe(&point.values)
+            ));
+        }
+        Progress::Finished { result, .. } => {
+            bar.inc(1);
+            // Without a terminal (CI, Slurm, nohup) the bar draws nothing: one plain line per
+            // finished point instead, so a log shows the run advancing.
+            if bar.is_hidden() && result.status.is_completed() {
+                eprintln!(
+                    "point {} done ({}/{}, {:.1} s): {}",
+                    result.index,
+                    bar.position(),
+                    bar.length().unwrap_or(0),
+                    started.elapsed().as_secs_f64(),
+                    describe(&result.values)
+                );
+            }
+            if !result.status.is_completed() {
+                let line = format!(
+                    "point {} failed: {}",
+                    result.index,
+                    result.error.clone().unwrap_or_default()
+                );
+                // A bar on a terminal prints above itself; without a terminal it draws nothing,
+                // and the line goes straight to stderr.
+                if bar.is_hidden() {
+                    eprintln!("{line}");
+                } else {
+                    bar.println(line);
+                }
+            }
+        }
+    }
+}
+
+/// `--rerun-where KEY=VALUE`s: the points whose runs go into the recording; an error when no
+/// point matches.
+fn rerun_filter(
+    args: &Args,
+    exp: &Experiment,
+) -> Result<std::collections::BTreeMap<String, serde_json::Value>> {
+    let mut rerun_filter = std::collections::BTreeMap::new();
+    for w in &args.rerun_where {
+        let (k, v) = w
+            .split_once('=')
+            .with_context(|| format!("--rerun-where {w}: expected KEY=VALUE"))?;
+        rerun_filter.insert(k.trim().to_string(), parse_value(v.trim()));
+    }
+    if !rerun_filter.is_empty()
+        && !exp
+            .points
+            .iter()
+            .any(|p| values_match(&p.values, &rerun_filter))
+    {
+        bail!("--rerun-where: no point has {}", describe(&rerun_filter));
+    }
+    Ok(rerun_filter)
+}
+
+/// A calibration experiment's certificate and uncertainty budget, next to its report.
+fn write_certificate(
+    exp: &Experiment,
+    results: &Results,
+    figures: &crate::figures::Written,
+    no_figures: bool,
+    out: &std::path::Path,
+) -> Result<()> {
+    if let Some(report) = exp
+        .base
+        .report
+        .as_ref()
+        .filter(|r| r.kind == ReportKind::Calibration)
+        && let Some(first) = exp.points.first()
+    {
+        let spec = exp.run_spec(first)?;
+        let figures_md = if no_figures {
+            String::new()
+        } else {
+            crate::figures::markdown(figures, out)
+        };
+        let certificate =
+            sim_lab::experiment::calibration_certificate(results, report, &spec, &figures_md);
+        for (name, text) in [
+            ("certificate.md", certificate),
+            ("budget.csv", budget_csv(results)),
+        ] {
+            std::fs::write(out.join(name), text)
+                .with_context(|| format!("writing {}", out.join(name).display()))?;
+        }
+        say!(
+            "wrote {} and {} (the uncertainty budget of every point)",
+            out.join("certificate.md").display(),
+            out.join("budget.csv").display()
         );
     }
     Ok(())

@@ -1,5 +1,7 @@
-//! The interface between a controller host and what it drives: the simulated rig now, a physical
-//! drive adapter later. Modelled on ros2_control's hardware interface: a lifecycle (configure,
+//! The interface between a controller host and what it drives: the simulated rig
+//! (`sim_lab::SimBackend`), or the drive adapter over CiA 402 drives (`sim_drive::DriveBackend`,
+//! on emulated drives or an EtherCAT segment), each behind the safety supervisor when it is
+//! hardware. Modelled on ros2_control's hardware interface: a lifecycle (configure,
 //! activate, deactivate) and, while active, one `read` and one `write` per servo period.
 
 use nalgebra::Vector6;

@@ -178,6 +178,180 @@ impl Colors {
     }
 }
 
+/// What a metric figure's panels share: the declaration, the units' scales, and whether the
+/// quantity is per channel (`<c>`) and the figure has one group of points.
+struct MetricAxes<'a> {
+    spec: &'a FigureSpec,
+    x_scale: f64,
+    y_scale: f64,
+    c_mode: bool,
+    one_group: bool,
+}
+
+/// `q` with `<c>` replaced by channel `c` (x, y or z), or as it is.
+fn of_channel(q: &str, c: Option<&str>) -> String {
+    match c {
+        Some(c) => q.replace("<c>", c),
+        None => q.to_string(),
+    }
+}
+
+impl MetricAxes<'_> {
+    /// A point's x in the figure's unit.
+    fn x_of(&self, p: &PointResult) -> Option<f64> {
+        p.values
+            .get(&self.spec.x)
+            .and_then(Value::as_f64)
+            .map(|x| x * self.x_scale)
+    }
+
+    /// `<c>` in the quantity: one series per channel (x, y, z) that has a value.
+    fn channels(&self) -> Vec<Option<&'static str>> {
+        if self.c_mode {
+            ["x", "y", "z"].into_iter().map(Some).collect()
+        } else {
+            vec![None]
+        }
+    }
+
+    /// The measured series of a panel's points: one per combination of `series` (and per
+    /// channel), sorted by x, with error bars when the figure declares them.
+    fn measured(&self, points: &[&PointResult], colors: &mut Colors) -> Vec<Series> {
+        let spec = self.spec;
+        let mut groups: Vec<(String, Vec<&PointResult>)> = Vec::new();
+        for p in points.iter().copied() {
+            let label = series_label(&spec.series, &p.values);
+            match groups.iter_mut().find(|(l, _)| *l == label) {
+                Some((_, ps)) => ps.push(p),
+                None => groups.push((label, vec![p])),
+            }
+        }
+        let mut series: Vec<Series> = Vec::new();
+        for (label, mut ps) in groups {
+            // With one series of points in the whole figure, the channel alone names a line.
+            let label = if self.one_group && self.c_mode {
+                String::new()
+            } else {
+                label
+            };
+            ps.sort_by(|a, b| {
+                self.x_of(a)
+                    .partial_cmp(&self.x_of(b))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            });
+            for c in self.channels() {
+                let y = of_channel(&spec.y, c);
+                let mut points = Vec::new();
+                let mut error = Vec::new();
+                for p in &ps {
+                    if let (Some(x), Some(v)) =
+                        (self.x_of(p), sim_lab::experiment::point_value(p, &y))
+                    {
+                        points.push([x, v * self.y_scale]);
+                        let e = spec
+                            .error
+                            .as_ref()
+                            .and_then(|e| sim_lab::experiment::point_value(p, &of_channel(e, c)))
+                            .map_or(0.0, |e| e * self.y_scale);
+                        error.push(e);
+                    }
+                }
+                if points.is_empty() && c.is_some() {
+                    // The excited axis's own channel has no cross-axis term.
+                    continue;
+                }
+                if spec.error.is_none() {
+                    error.clear();
+                }
+                let name = match (c, label.is_empty()) {
+                    (Some(c), true) => format!("channel {c}"),
+                    (Some(c), false) => format!("{label}, channel {c}"),
+                    (None, _) => label.clone(),
+                };
+                series.push(Series {
+                    color: colors.of(&name),
+                    name,
+                    points,
+                    error,
+                    style: Style::LineMarkers,
+                });
+            }
+        }
+        series
+    }
+
+    /// The reference quantity `r` of a panel's points as dashed lines: per channel in the
+    /// channel's colour (of the `measured` series), else in the paper's grey.
+    fn reference(&self, points: &[&PointResult], r: &str, measured: &[Series]) -> Vec<Series> {
+        let mut series = Vec::new();
+        for c in self.channels() {
+            let r = of_channel(r, c);
+            let mut pts: Vec<[f64; 2]> = points
+                .iter()
+                .filter_map(|p| {
+                    Some([
+                        self.x_of(p)?,
+                        sim_lab::experiment::point_value(p, &r)? * self.y_scale,
+                    ])
+                })
+                .collect();
+            if pts.is_empty() && c.is_some() {
+                continue;
+            }
+            pts.sort_by(|a, b| a[0].partial_cmp(&b[0]).unwrap_or(std::cmp::Ordering::Equal));
+            pts.dedup_by(|a, b| a[0] == b[0]);
+            let (name, color) = match c {
+                // Per channel, in the channel's colour, so each dashed line is read against its
+                // own measured one.
+                Some(c) => {
+                    let name = format!("{}, channel {c}", reference_name(&r));
+                    let color = measured
+                        .iter()
+                        .find(|s| {
+                            s.style == Style::LineMarkers
+                                && s.name.ends_with(&format!("channel {c}"))
+                        })
+                        .map_or(6, |s| s.color);
+                    (name, color)
+                }
+                None => (reference_name(&r), 6),
+            };
+            series.push(Series {
+                color,
+                name,
+                points: pts,
+                error: Vec::new(),
+                style: Style::Dashed,
+            });
+        }
+        series
+    }
+
+    /// The paper's numbers of this panel (its axis), as open markers in the paper's grey.
+    fn paper(&self, paper: sim_lab::experiment::PaperData, points: &[&PointResult]) -> Vec<Series> {
+        let value = self
+            .spec
+            .panel
+            .as_ref()
+            .and_then(|k| points.first()?.values.get(k).map(value_text));
+        sim_lab::experiment::paper_series(paper)
+            .into_iter()
+            .filter(|ps| ps.panel == value)
+            .map(|ps| Series {
+                color: 6,
+                points: ps
+                    .points
+                    .iter()
+                    .map(|p| [p[0] * self.x_scale, p[1] * self.y_scale])
+                    .collect(),
+                name: ps.name,
+                error: Vec::new(),
+                style: Style::Markers,
+            })
+            .collect()
+    }
+}
+
 /// The figure `spec` (kind "metric") of `results`: one panel per value of `spec.panel`, one series
 /// per combination of `spec.series`, the points sorted by x. Failed points are left out and
 /// counted in the subtitle.
@@ -206,12 +380,6 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
         }
     }
     let mut colors = Colors::default();
-    let x_of = |p: &PointResult| {
-        p.values
-            .get(&spec.x)
-            .and_then(Value::as_f64)
-            .map(|x| x * x_scale)
-    };
     let c_mode = spec.y.contains("<c>");
     let one_group = {
         let mut labels: Vec<String> = panels
@@ -228,144 +396,23 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
             colors.of(&format!("channel {c}"));
         }
     }
+    let m = MetricAxes {
+        spec,
+        x_scale,
+        y_scale,
+        c_mode,
+        one_group,
+    };
     let panels = panels
         .into_iter()
         .map(|(title, points)| {
-            let mut groups: Vec<(String, Vec<&PointResult>)> = Vec::new();
-            for p in points.iter().copied() {
-                let label = series_label(&spec.series, &p.values);
-                match groups.iter_mut().find(|(l, _)| *l == label) {
-                    Some((_, ps)) => ps.push(p),
-                    None => groups.push((label, vec![p])),
-                }
-            }
-            // `<c>` in the quantity: one series per channel (x, y, z) that has a value.
-            let channels: Vec<Option<&str>> = if c_mode {
-                ["x", "y", "z"].into_iter().map(Some).collect()
-            } else {
-                vec![None]
-            };
-            let of_channel = |q: &str, c: Option<&str>| match c {
-                Some(c) => q.replace("<c>", c),
-                None => q.to_string(),
-            };
-            let mut series: Vec<Series> = Vec::new();
-            for (label, mut ps) in groups {
-                // With one series of points in the whole figure, the channel alone names a line.
-                let label = if one_group && c_mode {
-                    String::new()
-                } else {
-                    label
-                };
-                ps.sort_by(|a, b| {
-                    x_of(a)
-                        .partial_cmp(&x_of(b))
-                        .unwrap_or(std::cmp::Ordering::Equal)
-                });
-                for &c in &channels {
-                    let y = of_channel(&spec.y, c);
-                    let mut points = Vec::new();
-                    let mut error = Vec::new();
-                    for p in &ps {
-                        if let (Some(x), Some(v)) =
-                            (x_of(p), sim_lab::experiment::point_value(p, &y))
-                        {
-                            points.push([x, v * y_scale]);
-                            let e = spec
-                                .error
-                                .as_ref()
-                                .and_then(|e| {
-                                    sim_lab::experiment::point_value(p, &of_channel(e, c))
-                                })
-                                .map_or(0.0, |e| e * y_scale);
-                            error.push(e);
-                        }
-                    }
-                    if points.is_empty() && c.is_some() {
-                        // The excited axis's own channel has no cross-axis term.
-                        continue;
-                    }
-                    if spec.error.is_none() {
-                        error.clear();
-                    }
-                    let name = match (c, label.is_empty()) {
-                        (Some(c), true) => format!("channel {c}"),
-                        (Some(c), false) => format!("{label}, channel {c}"),
-                        (None, _) => label.clone(),
-                    };
-                    series.push(Series {
-                        color: colors.of(&name),
-                        name,
-                        points,
-                        error,
-                        style: Style::LineMarkers,
-                    });
-                }
-            }
+            let mut series = m.measured(&points, &mut colors);
             if let Some(r) = &spec.reference {
-                for &c in &channels {
-                    let r = of_channel(r, c);
-                    let mut pts: Vec<[f64; 2]> = points
-                        .iter()
-                        .filter_map(|p| {
-                            Some([x_of(p)?, sim_lab::experiment::point_value(p, &r)? * y_scale])
-                        })
-                        .collect();
-                    if pts.is_empty() && c.is_some() {
-                        continue;
-                    }
-                    pts.sort_by(|a, b| {
-                        a[0].partial_cmp(&b[0]).unwrap_or(std::cmp::Ordering::Equal)
-                    });
-                    pts.dedup_by(|a, b| a[0] == b[0]);
-                    let (name, color) = match c {
-                        // Per channel, in the channel's colour, so each dashed line is read
-                        // against its own measured one.
-                        Some(c) => {
-                            let name = format!("{}, channel {c}", reference_name(&r));
-                            let measured = series
-                                .iter()
-                                .find(|s| {
-                                    s.style == Style::LineMarkers
-                                        && s.name.ends_with(&format!("channel {c}"))
-                                })
-                                .map_or(6, |s| s.color);
-                            (name, measured)
-                        }
-                        None => (reference_name(&r), 6),
-                    };
-                    series.push(Series {
-                        color,
-                        name,
-                        points: pts,
-                        error: Vec::new(),
-                        style: Style::Dashed,
-                    });
-                }
+                let reference = m.reference(&points, r, &series);
+                series.extend(reference);
             }
             if let Some(paper) = spec.paper {
-                // The paper's numbers of this panel (its axis), as open markers.
-                let value = spec
-                    .panel
-                    .as_ref()
-                    .and_then(|k| points.first()?.values.get(k).map(value_text));
-                for ps in sim_lab::experiment::paper_series(paper) {
-                    if ps.panel != value {
-                        continue;
-                    }
-                    series.push(Series {
-                        // The paper's grey; each series its own open marker.
-                        color: 6,
-                        points: ps
-                            .points
-                            .iter()
-                            .map(|p| [p[0] * x_scale, p[1] * y_scale])
-                            .collect(),
-                        name: ps.name,
-                        error: Vec::new(),
-                        style: Style::Markers,
-                    });
-                }
+                series.extend(m.paper(paper, &points));
             }
             Panel {
                 title,

@@ -1,6 +1,6 @@
-//! The simulated rig behind the controller API's [`Backend`]: what a physical drive adapter will
-//! replace. `write` applies the command and lets one servo period pass; `read` reports the encoders
-//! and drives after it.
+//! The simulated rig behind the controller API's [`Backend`], where the drive adapter
+//! (`sim_drive::DriveBackend`) stands on the rig. `write` applies the command and lets one servo
+//! period pass; `read` reports the encoders and drives after it.
 
 use nalgebra::Vector6;
 use sim_control::backend::LifecycleMachine;

@@ -1,6 +1,6 @@
 //! The simulated rig behind six emulated CiA 402 drives: the hardware path (`sim_drive`) run
 //! against the simulation, so a controller goes through the same adapter, per-mille scaling and
-//! supervisor it will meet on the rig.
+//! supervisor it meets on the rig.
 
 use nalgebra::Vector6;
 use sim_drive::{AdapterConfig, DriveBackend, EmulatedPlant, EmulatedSegment, PlantError, Scaling};

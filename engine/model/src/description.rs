@@ -698,6 +698,38 @@ fn build(r: &raw::Description, file: &str) -> Result<Platform, DescriptionError>
         r.kinematics.characteristic_length_m,
     )?;
 
+    let (plate, payload, rated_payload) = bodies(r, file)?;
+    let (slider_inertia, viscous, leg) = slider_and_leg(r, file)?;
+    let actuation = actuation(&r.motor, &r.drive, file)?;
+    let limits = limits(&r.limits, file)?;
+    let joints = joints(r, file)?;
+    let top = plate.combined(&payload);
+    let platform = Platform {
+        source: file.to_string(),
+        gravity_m_per_s2: v3(r.gravity_m_per_s2),
+        ik_branch,
+        characteristic_length_m: r.kinematics.characteristic_length_m,
+        plate,
+        payload,
+        rated_payload,
+        top,
+        slider_inertia_kg_m2: slider_inertia,
+        slider_viscous_n_s_per_m: viscous,
+        leg,
+        actuation,
+        limits,
+        joints,
+        home: Vector6::from_row_slice(&r.platform.home_pose),
+        home_q_m: Vector6::zeros(),
+    };
+    finish(platform)
+}
+
+/// The plate, the payload mounted and the rated payload, each checked (mass, inertia).
+fn bodies(
+    r: &raw::Description,
+    file: &str,
+) -> Result<(MassProperties, MassProperties, MassProperties), DescriptionError> {
     check_mass(file, "platform.mass_kg", r.platform.mass_kg, false)?;
     check_finite(file, "platform.com_m", &r.platform.com_m)?;
     check_finite(file, "platform.home_pose", &r.platform.home_pose)?;
@@ -738,7 +770,14 @@ fn build(r: &raw::Description, file: &str) -> Result<Platform, DescriptionError>
         &rated_payload.inertia_about_com_kg_m2,
         rated_payload.mass_kg,
     )?;
+    Ok((plate, payload, rated_payload))
+}
 
+/// Each slider's inertia and viscous friction, and the legs' mass properties, checked.
+fn slider_and_leg(
+    r: &raw::Description,
+    file: &str,
+) -> Result<(Vector3<f64>, f64, Leg), DescriptionError> {
     check_mass(file, "slider.mass_kg", r.slider.mass_kg, false)?;
     let slider_inertia = v3(r.slider.inertia_kg_m2);
     check_inertia(
@@ -786,9 +825,20 @@ fn build(r: &raw::Description, file: &str) -> Result<Platform, DescriptionError>
             ),
         ));
     }
+    Ok((
+        slider_inertia,
+        viscous,
+        Leg {
+            mass_kg: r.leg.mass_kg,
+            com_from_lower_joint_m: com,
+            inertia_transverse_kg_m2: li[0],
+            inertia_axial_kg_m2: li[2],
+        },
+    ))
+}
 
-    let m = &r.motor;
-    let d = &r.drive;
+/// The motor and drive figures, all positive, the peak current at least the continuous.
+fn actuation(m: &raw::Motor, d: &raw::Drive, file: &str) -> Result<Actuation, DescriptionError> {
     for (field, v) in [
         ("motor.force_constant_n_per_a", m.force_constant_n_per_a),
         ("motor.current_continuous_a", m.current_continuous_a),
@@ -810,8 +860,19 @@ fn build(r: &raw::Description, file: &str) -> Result<Platform, DescriptionError>
             ),
         ));
     }
+    Ok(Actuation {
+        force_constant_n_per_a: m.force_constant_n_per_a,
+        motor_current_continuous_a: m.current_continuous_a,
+        motor_current_peak_a: m.current_peak_a,
+        drive_current_continuous_a: d.current_continuous_a,
+        drive_current_peak_a: d.current_peak_a,
+        analog_a_per_v: d.analog_a_per_v,
+        analog_full_scale_v: d.analog_full_scale_v,
+    })
+}
 
-    let l = &r.limits;
+/// The motion limits: positive ranges, speeds and accelerations, a leg-rail cosine below 1.
+fn limits(l: &raw::Limits, file: &str) -> Result<Limits, DescriptionError> {
     for (field, values) in [
         ("limits.translation_range_m", &l.translation_range_m),
         ("limits.rotation_range_rad", &l.rotation_range_rad),
@@ -848,7 +909,21 @@ fn build(r: &raw::Description, file: &str) -> Result<Platform, DescriptionError>
             format!("expected a value below 1, found {}", l.min_leg_rail_cos),
         ));
     }
+    Ok(Limits {
+        translation_range_m: v3(l.translation_range_m),
+        rotation_range_rad: v3(l.rotation_range_rad),
+        platform_speed_m_per_s: l.platform_speed_m_per_s,
+        platform_acceleration_m_per_s2: l.platform_acceleration_m_per_s2,
+        slider_speed_m_per_s: l.slider_speed_m_per_s,
+        slider_acceleration_m_per_s2: l.slider_acceleration_m_per_s2,
+        min_leg_rail_cos: l.min_leg_rail_cos,
+        max_condition_number: l.max_condition_number,
+    })
+}
 
+/// The six chains: unit, nearly horizontal rail directions, strokes in order and within reach,
+/// every leg the drawing's length and every slider its mass.
+fn joints(r: &raw::Description, file: &str) -> Result<[Joint; 6], DescriptionError> {
     if r.joint.len() != 6 {
         return Err(err(
             file,
@@ -914,52 +989,9 @@ fn build(r: &raw::Description, file: &str) -> Result<Platform, DescriptionError>
             slider_mass_kg: r.slider.mass_kg,
         });
     }
-    let joints: [Joint; 6] = joints
+    joints
         .try_into()
-        .map_err(|_| err(file, "joint", "expected six joints".to_string()))?;
-
-    let top = plate.combined(&payload);
-    let platform = Platform {
-        source: file.to_string(),
-        gravity_m_per_s2: v3(r.gravity_m_per_s2),
-        ik_branch,
-        characteristic_length_m: r.kinematics.characteristic_length_m,
-        plate,
-        payload,
-        rated_payload,
-        top,
-        slider_inertia_kg_m2: slider_inertia,
-        slider_viscous_n_s_per_m: viscous,
-        leg: Leg {
-            mass_kg: r.leg.mass_kg,
-            com_from_lower_joint_m: com,
-            inertia_transverse_kg_m2: li[0],
-            inertia_axial_kg_m2: li[2],
-        },
-        actuation: Actuation {
-            force_constant_n_per_a: m.force_constant_n_per_a,
-            motor_current_continuous_a: m.current_continuous_a,
-            motor_current_peak_a: m.current_peak_a,
-            drive_current_continuous_a: d.current_continuous_a,
-            drive_current_peak_a: d.current_peak_a,
-            analog_a_per_v: d.analog_a_per_v,
-            analog_full_scale_v: d.analog_full_scale_v,
-        },
-        limits: Limits {
-            translation_range_m: v3(l.translation_range_m),
-            rotation_range_rad: v3(l.rotation_range_rad),
-            platform_speed_m_per_s: l.platform_speed_m_per_s,
-            platform_acceleration_m_per_s2: l.platform_acceleration_m_per_s2,
-            slider_speed_m_per_s: l.slider_speed_m_per_s,
-            slider_acceleration_m_per_s2: l.slider_acceleration_m_per_s2,
-            min_leg_rail_cos: l.min_leg_rail_cos,
-            max_condition_number: l.max_condition_number,
-        },
-        joints,
-        home: Vector6::from_row_slice(&r.platform.home_pose),
-        home_q_m: Vector6::zeros(),
-    };
-    finish(platform)
+        .map_err(|_| err(file, "joint", "expected six joints".to_string()))
 }
 
 /// Checks the home pose against the geometry and fills in the home slider positions; also run on

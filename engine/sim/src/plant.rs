@@ -1,4 +1,6 @@
-//! The plant interface every simulated (and later physical) mechanism implements, and its true state.
+//! The plant interface the simulated mechanisms implement (the rapier multibody and the reduced
+//! model), and its true state. The physical machine is not a plant: it is reached through the
+//! drive adapter (`sim_drive::DriveBackend`), which reports what its drives measure.
 
 use nalgebra::{Matrix3, Vector6};
 use sim_model::kinematics::rotation;
