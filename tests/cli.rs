@@ -601,18 +601,8 @@ fn faults_injected_on_the_emulated_wire_trip_and_name_the_drive() {
     ] {
         std::fs::remove_dir_all(&out).ok();
         let mut a = common.to_vec();
-        a.extend_from_slice(&[
-            "--backend",
-            "ethercat",
-            "--interface",
-            "emulated",
-            "--arm",
-            "--lockstep",
-            "--emulated-fault",
-            fault,
-            "--out",
-            &out_s,
-        ]);
+        a.extend_from_slice(&LOCKSTEP_WIRE);
+        a.extend_from_slice(&["--emulated-fault", fault, "--out", &out_s]);
         let (ok, o, e) = sim(&a);
         assert!(!ok, "{fault}: the run did not stop: {o}");
         if fault.starts_with("sdo-abort") {
@@ -1400,6 +1390,28 @@ fn misspelt_parameters_and_what_a_run_refuses_are_refused_by_the_dry_run() {
             "{set}: {out}"
         );
     }
+    // A SPLINE1 segment of no time: the experiment's and `sim run`'s refusal is the same rule.
+    let (ok, out, _) = sim(&[
+        "exp",
+        "experiments/controllers.rhai",
+        "--dry-run",
+        "--set",
+        "trajectory=spline1",
+        "--set",
+        "segment_ms=0",
+    ]);
+    let why = "the SPLINE1 segment time (--segment, or segment_ms in an experiment): expected a positive time, found 0 s";
+    assert!(!ok && out.contains("FAIL") && out.contains(why), "{out}");
+    let (ok, _, err) = sim(&[
+        "run",
+        "--trajectory",
+        "spline1",
+        "--segment",
+        "0ms",
+        "--duration",
+        "0.1s",
+    ]);
+    assert!(!ok && err.contains(why), "{err}");
 }
 
 /// A run whose command saturates the drives on every tick exited 0 without a word (issue 16): it
@@ -1853,21 +1865,32 @@ fn a_recording_reads_back_in_python_as_documented() {
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
 
-/// `--lockstep` on the emulated wire: the segment's time advances one cycle per exchange, so an
-/// armed run cannot stop on the host's scheduling (here it must complete), two runs write the
-/// same record byte for byte, and the following errors are those of `--backend emulated` at the
-/// same cycle within what the wire adds. The wire adds one cycle of measurement latency (the
-/// LRW reads the inputs the drives latched before it, as a real segment does) and a few more
-/// cycles of sag before the drives are enabled; with the per-mille rounding's own noise, about
-/// 0.04 um RMS of error (drive_faults.rs derives it), 0.05 um bounds the difference of the RMS
-/// errors. Lockstep is refused off the emulated segment.
-#[test]
-fn a_lockstep_run_on_the_emulated_wire_is_deterministic_and_matches_the_emulated_drives() {
-    let _one = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = std::env::temp_dir().join(format!("sim-cli-lockstep-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    let gate = dir.join("gate").display().to_string();
-    let common = |controller: &'static str| {
+/// The options that put a run on the emulated wire, armed, in lockstep.
+const LOCKSTEP_WIRE: [&str; 6] = [
+    "--backend",
+    "ethercat",
+    "--interface",
+    "emulated",
+    "--arm",
+    "--lockstep",
+];
+
+/// The runs of the lockstep test: its scratch folder and the gate folder the runs share.
+struct LockstepRuns {
+    dir: std::path::PathBuf,
+    gate: String,
+}
+
+impl LockstepRuns {
+    fn new() -> LockstepRuns {
+        let dir = std::env::temp_dir().join(format!("sim-cli-lockstep-{}", std::process::id()));
+        std::fs::remove_dir_all(&dir).ok();
+        let gate = dir.join("gate").display().to_string();
+        LockstepRuns { dir, gate }
+    }
+
+    /// A short PID-style run of `controller` on the reduced plant at 0.5 ms, its gate here.
+    fn common(&self, controller: &str) -> Vec<String> {
         [
             "run",
             "--controller",
@@ -1882,29 +1905,29 @@ fn a_lockstep_run_on_the_emulated_wire_is_deterministic_and_matches_the_emulated
             "0.2s",
             "--no-figures",
             "--gate",
-            &gate,
+            &self.gate,
         ]
         .map(String::from)
-    };
-    let with = |controller: &'static str, extra: &[&str], out: &str| {
-        let mut a: Vec<String> = common(controller).to_vec();
+        .to_vec()
+    }
+
+    /// `sim` with the common options, `extra`, and its record in the folder `out`.
+    fn run(&self, controller: &str, extra: &[&str], out: &str) -> (bool, String, String) {
+        let mut a = self.common(controller);
         a.extend(extra.iter().map(|s| s.to_string()));
-        a.extend(["--out".into(), dir.join(out).display().to_string()]);
+        a.extend(["--out".into(), self.dir.join(out).display().to_string()]);
         sim(&a.iter().map(String::as_str).collect::<Vec<_>>())
-    };
-    let wire = [
-        "--backend",
-        "ethercat",
-        "--interface",
-        "emulated",
-        "--arm",
-        "--lockstep",
-    ];
-    let read = |out: &str, f: &str| std::fs::read_to_string(dir.join(out).join(f)).expect(f);
-    // The record without the instruments' columns: on the wire the rig is behind the segment, and
-    // its interferometer and accelerometer are not read (NaN).
-    let without_instruments = |out: &str| -> Vec<String> {
-        let csv = read(out, "timeseries.csv");
+    }
+
+    /// The file `f` of the record in `out`.
+    fn read(&self, out: &str, f: &str) -> String {
+        std::fs::read_to_string(self.dir.join(out).join(f)).expect(f)
+    }
+
+    /// The record without the instruments' columns: on the wire the rig is behind the segment,
+    /// and its interferometer and accelerometer are not read (NaN).
+    fn without_instruments(&self, out: &str) -> Vec<String> {
+        let csv = self.read(out, "timeseries.csv");
         let header: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
         let keep: Vec<usize> = (0..header.len())
             .filter(|&i| {
@@ -1917,7 +1940,25 @@ fn a_lockstep_run_on_the_emulated_wire_is_deterministic_and_matches_the_emulated
                 keep.iter().map(|&i| cells[i]).collect::<Vec<_>>().join(",")
             })
             .collect()
-    };
+    }
+}
+
+/// `--lockstep` on the emulated wire: the segment's time advances one cycle per exchange, so an
+/// armed run cannot stop on the host's scheduling (here it must complete), two runs write the
+/// same record byte for byte, and the following errors are those of `--backend emulated` at the
+/// same cycle within what the wire adds. The wire adds one cycle of measurement latency (the
+/// LRW reads the inputs the drives latched before it, as a real segment does) and a few more
+/// cycles of sag before the drives are enabled; with the per-mille rounding's own noise, about
+/// 0.04 um RMS of error (drive_faults.rs derives it), 0.05 um bounds the difference of the RMS
+/// errors. Lockstep is refused off the emulated segment.
+#[test]
+fn a_lockstep_run_on_the_emulated_wire_is_deterministic_and_matches_the_emulated_drives() {
+    let _one = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let runs = LockstepRuns::new();
+    let with = |controller: &str, extra: &[&str], out: &str| runs.run(controller, extra, out);
+    let wire = LOCKSTEP_WIRE;
+    let read = |out: &str, f: &str| runs.read(out, f);
+    let without_instruments = |out: &str| runs.without_instruments(out);
     // Every shipped script: the wire in lockstep and the process image (`--backend emulated`)
     // write the same record, sample for sample: both read inputs one cycle old, quantise to the
     // same per mille, and start the run when the drives take the parked rig. The PMAC law with the
@@ -1989,12 +2030,12 @@ fn a_lockstep_run_on_the_emulated_wire_is_deterministic_and_matches_the_emulated
         read("again", "timeseries.csv")
     );
     // --json on the rig path: the armed run's document is its summary, the dry run's says so.
-    let mut armed: Vec<String> = common("pid").to_vec();
+    let mut armed = runs.common("pid");
     armed.extend(wire.iter().map(|s| s.to_string()));
     armed.push("--json".into());
     let (v, _) = json_of(&armed.iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(v["summary"]["status"], "completed", "{v}");
-    let mut dry: Vec<String> = common("pid").to_vec();
+    let mut dry = runs.common("pid");
     dry.extend(["--backend", "ethercat", "--interface", "emulated", "--json"].map(String::from));
     let (v, _) = json_of(&dry.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(
@@ -2004,5 +2045,5 @@ fn a_lockstep_run_on_the_emulated_wire_is_deterministic_and_matches_the_emulated
     // Refused off the emulated segment.
     let (ok, _, err) = with("pid", &["--backend", "emulated", "--lockstep"], "refused");
     assert!(!ok && err.contains("--lockstep goes only with"), "{err}");
-    std::fs::remove_dir_all(&dir).expect("clean up");
+    std::fs::remove_dir_all(&runs.dir).expect("clean up");
 }

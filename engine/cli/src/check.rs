@@ -138,7 +138,6 @@ pub fn run(mut args: Args) -> Result<()> {
         sim_lab::machine::RigSelection::named(rig).machine()?;
     }
     let a = &p.actuation();
-    let v6 = |v: &Vector6<f64>| v.iter().copied().collect::<Vec<f64>>();
     let mut json = serde_json::json!({
         "platform": p.source(),
         "force_limit_n": a.force_limit_n(),
@@ -146,7 +145,56 @@ pub fn run(mut args: Args) -> Result<()> {
         "home_pose": v6(&p.home()),
         "home_q_m": v6(&p.home_q_m()),
     });
+    print_platform(&p);
+    say!("");
+    say!(
+        "reachable range from home (stroke, reach, |n.e| >= {}, condition number <= {}):",
+        p.limits().min_leg_rail_cos,
+        p.limits().max_condition_number
+    );
+    say!(
+        "{:<6} {:>11} {:>11} {:>10} {:>10} {:>9}  limited by (minus side | plus side)",
+        "axis",
+        "minus",
+        "plus",
+        "Table 1",
+        "min |n.e|",
+        "max cond"
+    );
     let mut ranges = Vec::new();
+    let mut worst_cos = f64::INFINITY;
+    let mut worst_cond: f64 = 0.0;
+    for axis in Axis::ALL {
+        let (range, min_cos, max_cond) = axis_range(&p, axis);
+        worst_cos = worst_cos.min(min_cos);
+        worst_cond = worst_cond.max(max_cond);
+        ranges.push(range);
+    }
+    say!(
+        "over all single-axis ranges: min |n.e| {worst_cos:.3}, max condition number {worst_cond:.3}"
+    );
+    say!("");
+    json["ranges"] = ranges.into();
+    json["min_leg_rail_cos"] = worst_cos.into();
+    json["max_condition_number"] = worst_cond.into();
+    json["static_forces_n"] = static_forces_at_home(&p)?;
+    if let Some(rig) = &args.rig {
+        say!("");
+        print_rig(rig, args.platform.as_deref())?;
+        json["rig"] = rig.as_str().into();
+    }
+    crate::emit_json(&json);
+    Ok(())
+}
+
+/// A vector's six values as a list, for the JSON output.
+fn v6(v: &Vector6<f64>) -> Vec<f64> {
+    v.iter().copied().collect()
+}
+
+/// The platform's masses, force limit and home, as `sim check` prints them first.
+fn print_platform(p: &Platform) {
+    let a = &p.actuation();
     say!("platform: {} (valid)", p.source());
     say!(
         "moving bodies: plate {:.3} kg, payload {:.3} kg, 6 sliders x {:.3} kg, 6 legs x {:.3} kg ({:.3} m long)",
@@ -177,91 +225,77 @@ pub fn run(mut args: Args) -> Result<()> {
         h[5].to_degrees()
     );
     say!("home slider positions [mm]:{}", fmt6(&p.home_q_m(), 1e3, 3));
-    say!("");
-    say!(
-        "reachable range from home (stroke, reach, |n.e| >= {}, condition number <= {}):",
-        p.limits().min_leg_rail_cos,
-        p.limits().max_condition_number
-    );
-    say!(
-        "{:<6} {:>11} {:>11} {:>10} {:>10} {:>9}  limited by (minus side | plus side)",
-        "axis",
-        "minus",
-        "plus",
-        "Table 1",
-        "min |n.e|",
-        "max cond"
-    );
-    let mut worst_cos = f64::INFINITY;
-    let mut worst_cond: f64 = 0.0;
-    for axis in Axis::ALL {
-        let span = if axis.is_rotation() {
-            SEARCH_SPAN_RAD
-        } else {
-            SEARCH_SPAN_M
-        };
-        let lo = reachable_extent(&p, axis, -1.0, span);
-        let hi = reachable_extent(&p, axis, 1.0, span);
-        // Extremes of the margins over the range, sampled finely.
-        let (mut min_cos, mut max_cond) = (f64::INFINITY, 0.0f64);
-        for k in 0..=400 {
-            let d = -lo + (lo + hi) * k as f64 / 400.0;
-            let mut pose = p.home();
-            pose[axis.index()] += d;
-            if let Ok(cfg) = inverse_kinematics(&p, &pose) {
-                min_cos = cfg
-                    .legs
-                    .iter()
-                    .map(|l| l.n_dot_e.abs())
-                    .fold(min_cos, f64::min);
-                max_cond = max_cond.max(condition_number(&p, &jacobian(&cfg)));
-            }
+}
+
+/// One axis's reachable range from home, printed as a row of the table: its JSON entry, and the
+/// smallest |n.e| and largest condition number over the range.
+fn axis_range(p: &Platform, axis: Axis) -> (serde_json::Value, f64, f64) {
+    let span = if axis.is_rotation() {
+        SEARCH_SPAN_RAD
+    } else {
+        SEARCH_SPAN_M
+    };
+    let lo = reachable_extent(p, axis, -1.0, span);
+    let hi = reachable_extent(p, axis, 1.0, span);
+    // Extremes of the margins over the range, sampled finely.
+    let (mut min_cos, mut max_cond) = (f64::INFINITY, 0.0f64);
+    for k in 0..=400 {
+        let d = -lo + (lo + hi) * k as f64 / 400.0;
+        let mut pose = p.home();
+        pose[axis.index()] += d;
+        if let Ok(cfg) = inverse_kinematics(p, &pose) {
+            min_cos = cfg
+                .legs
+                .iter()
+                .map(|l| l.n_dot_e.abs())
+                .fold(min_cos, f64::min);
+            max_cond = max_cond.max(condition_number(p, &jacobian(&cfg)));
         }
-        worst_cos = worst_cos.min(min_cos);
-        worst_cond = worst_cond.max(max_cond);
-        let (scale, unit, table) = if axis.is_rotation() {
-            (
-                180.0 / std::f64::consts::PI,
-                "deg",
-                p.limits().rotation_range_rad[axis.index() - 3],
-            )
-        } else {
-            (1e3, "mm", p.limits().translation_range_m[axis.index()])
-        };
-        let mark = if lo >= table && hi >= table {
-            ""
-        } else {
-            "  (short of Table 1)"
-        };
-        let (minus_why, plus_why) = (
-            edge_reason(&p, axis, -lo - 1e-4 * span),
-            edge_reason(&p, axis, hi + 1e-4 * span),
-        );
-        say!(
-            "{:<6} {:>8.1} {unit:<3}{:>8.1} {unit:<3}{:>6.0} {unit:<3} {:>10.3} {:>9.3}  {minus_why} | {plus_why}{mark}",
-            axis.name(),
-            -lo * scale,
-            hi * scale,
-            table * scale,
-            min_cos,
-            max_cond,
-        );
-        ranges.push(serde_json::json!({
-            "axis": axis.name(),
-            // m for x, y, z; rad for alpha, beta, gamma.
-            "unit": if axis.is_rotation() { "rad" } else { "m" },
-            "minus": -lo,
-            "plus": hi,
-            "table_1": table,
-            "min_leg_rail_cos": min_cos,
-            "max_condition_number": max_cond,
-            "limited_by": [minus_why, plus_why],
-        }));
     }
-    say!(
-        "over all single-axis ranges: min |n.e| {worst_cos:.3}, max condition number {worst_cond:.3}"
+    let (scale, unit, table) = if axis.is_rotation() {
+        (
+            180.0 / std::f64::consts::PI,
+            "deg",
+            p.limits().rotation_range_rad[axis.index() - 3],
+        )
+    } else {
+        (1e3, "mm", p.limits().translation_range_m[axis.index()])
+    };
+    let mark = if lo >= table && hi >= table {
+        ""
+    } else {
+        "  (short of Table 1)"
+    };
+    let (minus_why, plus_why) = (
+        edge_reason(p, axis, -lo - 1e-4 * span),
+        edge_reason(p, axis, hi + 1e-4 * span),
     );
-    say!("");
+    say!(
+        "{:<6} {:>8.1} {unit:<3}{:>8.1} {unit:<3}{:>6.0} {unit:<3} {:>10.3} {:>9.3}  {minus_why} | {plus_why}{mark}",
+        axis.name(),
+        -lo * scale,
+        hi * scale,
+        table * scale,
+        min_cos,
+        max_cond,
+    );
+    let range = serde_json::json!({
+        "axis": axis.name(),
+        // m for x, y, z; rad for alpha, beta, gamma.
+        "unit": if axis.is_rotation() { "rad" } else { "m" },
+        "minus": -lo,
+        "plus": hi,
+        "table_1": table,
+        "min_leg_rail_cos": min_cos,
+        "max_condition_number": max_cond,
+        "limited_by": [minus_why, plus_why],
+    });
+    (range, min_cos, max_cond)
+}
+
+/// The static slider forces at home with no payload, the rated payload and the file's, printed
+/// and as JSON.
+fn static_forces_at_home(p: &Platform) -> Result<serde_json::Value> {
     let empty = p.with_payload(sim_model::MassProperties::principal(
         0.0,
         p.payload().com_in_body_m,
@@ -282,24 +316,14 @@ pub fn run(mut args: Args) -> Result<()> {
         say!(
             "  file's {:>5.2} kg   {}",
             p.payload().mass_kg,
-            fmt6(&static_forces(&p, &p.home())?, 1.0, 3)
+            fmt6(&static_forces(p, &p.home())?, 1.0, 3)
         );
     }
-    json["ranges"] = ranges.into();
-    json["min_leg_rail_cos"] = worst_cos.into();
-    json["max_condition_number"] = worst_cond.into();
-    json["static_forces_n"] = serde_json::json!({
+    Ok(serde_json::json!({
         "no_payload": v6(&static_forces(&empty, &empty.home())?),
         "rated_payload_kg": rated_mass,
         "rated_payload": v6(&static_forces(&rated, &rated.home())?),
         "file_payload_kg": p.payload().mass_kg,
-        "file_payload": v6(&static_forces(&p, &p.home())?),
-    });
-    if let Some(rig) = &args.rig {
-        say!("");
-        print_rig(rig, args.platform.as_deref())?;
-        json["rig"] = rig.as_str().into();
-    }
-    crate::emit_json(&json);
-    Ok(())
+        "file_payload": v6(&static_forces(p, &p.home())?),
+    }))
 }

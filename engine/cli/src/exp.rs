@@ -67,21 +67,10 @@ pub fn run(args: &Args) -> Result<()> {
     args.rig
         .refuse_off_rig(args.backend == Some(BackendArg::Ethercat))?;
     let exp = Experiment::load(&args.file, &sets)?;
-    // Which file each named controller is (the shipped-file rule: a local copy wins).
-    let files: Vec<String> = exp
-        .controller_files()
-        .into_iter()
-        .map(|(spec, file)| format!("{spec} = {file}"))
-        .collect();
-    say!("controllers: {}", files.join(", "));
+    say_controller_files(&exp);
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
     let rig_runner = if args.backend == Some(BackendArg::Ethercat) {
-        let rehearse = std::iter::once(format!("sim exp {}", args.file.display()))
-            .chain(args.set.iter().map(|s| format!("--set '{s}'")))
-            .chain(std::iter::once("--backend emulated".to_string()))
-            .collect::<Vec<_>>()
-            .join(" ");
-        match crate::hardware::experiment(&exp, shard, &args.rig, &rehearse)? {
+        match crate::hardware::experiment(&exp, shard, &args.rig, &rehearsal(args))? {
             Some(r) => Some(r),
             // The dry run ends at the gate.
             None => return Ok(()),
@@ -98,19 +87,15 @@ pub fn run(args: &Args) -> Result<()> {
         .unwrap_or_else(|| PathBuf::from("out").join(&exp.base.name));
     // Held until the report and the figures are written: one run per folder.
     let _lock = sim_lab::lock::OutputLock::acquire(&out, &command_line())?;
+    let on_rig = rig_runner.is_some();
     let opts = RunOptions {
         out: out.clone(),
         shard,
         resume: args.resume,
         // The rig runs one point at a time.
-        jobs: if rig_runner.is_some() {
-            Some(1)
-        } else {
-            args.jobs
-        },
+        jobs: if on_rig { Some(1) } else { args.jobs },
         series: args.series,
     };
-    let on_rig = rig_runner.is_some();
     let gates = std::sync::atomic::AtomicUsize::new(0);
     let bar = ProgressBar::hidden();
     let started = std::time::Instant::now();
@@ -122,37 +107,19 @@ pub fn run(args: &Args) -> Result<()> {
         None => None,
     };
     let recorded = std::sync::atomic::AtomicUsize::new(0);
+    let sink = PointSink {
+        args,
+        exp: &exp,
+        kept: &kept,
+        on_rig,
+        gates: &gates,
+        recording: recording.as_ref(),
+        rerun_filter: &rerun_filter,
+        recorded: &recorded,
+    };
     let sink = |p: &sim_lab::experiment::Point,
                 spec: &sim_lab::RunSpec,
-                record: &sim_lab::RunRecord|
-     -> Result<(), sim_lab::experiment::PointFailure> {
-        if !args.no_figures && crate::figures::wants_record(&exp, p) {
-            kept.lock()
-                .map_err(|_| "a worker panicked")?
-                .insert(p.index, record.clone());
-        }
-        if !on_rig
-            && record.summary.status.is_completed()
-            && sim_lab::rig::write_point_gate(spec, &p.controller.script, record, &args.rig.gate)?
-                .is_some()
-        {
-            gates.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        }
-        if let Some(rec) = &recording
-            && values_match(&p.values, &rerun_filter)
-        {
-            let opts = crate::run::recording_options(spec);
-            sim_rerun::log_run(
-                rec,
-                &format!("points/p{:04}", p.index),
-                &spec.platform,
-                record,
-                &opts,
-            )?;
-            recorded.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        }
-        Ok(())
-    };
+                record: &sim_lab::RunRecord| sink.take(p, spec, record);
     let results = match &rig_runner {
         Some(runner) => exp.run_on(&opts, &progress, &sink, runner.as_ref())?,
         None => exp.run_with(&opts, &progress, &sink)?,
@@ -174,31 +141,7 @@ pub fn run(args: &Args) -> Result<()> {
             path.display()
         );
     }
-    let blocks = report(&exp, &results);
-    say!("{}", sim_lab::experiment::table::text(&blocks));
-    let figures = if args.no_figures {
-        crate::figures::Written::default()
-    } else {
-        let records = kept.into_inner().unwrap_or_default();
-        let (figures, notes) = crate::figures::experiment_figures(&exp, &results, &records);
-        let mut w = crate::figures::write(&figures, &out);
-        w.notes = notes;
-        w
-    };
-    crate::figures::report(&figures);
-    let mut md = report_md(
-        &exp,
-        &results,
-        &sets,
-        &sim_lab::experiment::table::markdown(&blocks),
-    )?;
-    if !args.no_figures {
-        md.push('\n');
-        md.push_str(&crate::figures::markdown(&figures, &out));
-    }
-    std::fs::write(out.join("report.md"), md)
-        .with_context(|| format!("writing {}", out.join("report.md").display()))?;
-    write_certificate(&exp, &results, &figures, args.no_figures, &out)?;
+    write_report(args, &exp, &results, &sets, kept, &out)?;
     say!(
         "{} points in {:.1} s; wrote {}",
         results.points.len(),
@@ -218,6 +161,119 @@ pub fn run(args: &Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The command that rehearses the rig's points on the emulated drives, as the gate's refusal
+/// prints it.
+fn rehearsal(args: &Args) -> String {
+    std::iter::once(format!("sim exp {}", args.file.display()))
+        .chain(args.set.iter().map(|s| format!("--set '{s}'")))
+        .chain(std::iter::once("--backend emulated".to_string()))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Which file each named controller is (the shipped-file rule: a local copy wins).
+fn say_controller_files(exp: &Experiment) {
+    let files: Vec<String> = exp
+        .controller_files()
+        .into_iter()
+        .map(|(spec, file)| format!("{spec} = {file}"))
+        .collect();
+    say!("controllers: {}", files.join(", "));
+}
+
+/// What happens to each point's record as it finishes: kept for the figures, written as a gate
+/// record (a simulated run at a drives' cycle), logged into the recording.
+struct PointSink<'a> {
+    args: &'a Args,
+    exp: &'a Experiment,
+    kept: &'a crate::figures::Kept,
+    on_rig: bool,
+    gates: &'a std::sync::atomic::AtomicUsize,
+    recording: Option<&'a sim_rerun::RecordingStream>,
+    rerun_filter: &'a std::collections::BTreeMap<String, serde_json::Value>,
+    recorded: &'a std::sync::atomic::AtomicUsize,
+}
+
+impl PointSink<'_> {
+    fn take(
+        &self,
+        p: &sim_lab::experiment::Point,
+        spec: &sim_lab::RunSpec,
+        record: &sim_lab::RunRecord,
+    ) -> Result<(), sim_lab::experiment::PointFailure> {
+        if !self.args.no_figures && crate::figures::wants_record(self.exp, p) {
+            self.kept
+                .lock()
+                .map_err(|_| "a worker panicked")?
+                .insert(p.index, record.clone());
+        }
+        if !self.on_rig
+            && record.summary.status.is_completed()
+            && sim_lab::rig::write_point_gate(
+                spec,
+                &p.controller.script,
+                record,
+                &self.args.rig.gate,
+            )?
+            .is_some()
+        {
+            self.gates.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        }
+        if let Some(rec) = self.recording
+            && values_match(&p.values, self.rerun_filter)
+        {
+            let opts = crate::run::recording_options(spec);
+            sim_rerun::log_run(
+                rec,
+                &format!("points/p{:04}", p.index),
+                &spec.platform,
+                record,
+                &opts,
+            )?;
+            self.recorded
+                .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        }
+        Ok(())
+    }
+}
+
+/// The results' table (printed), the figures, report.md and, for a calibration, the
+/// certificate and its budget, all into `out`.
+fn write_report(
+    args: &Args,
+    exp: &Experiment,
+    results: &Results,
+    sets: &[String],
+    kept: crate::figures::Kept,
+    out: &std::path::Path,
+) -> Result<()> {
+    let blocks = report(exp, results);
+    say!("{}", sim_lab::experiment::table::text(&blocks));
+    let figures = if args.no_figures {
+        crate::figures::Written::default()
+    } else {
+        let records = kept.into_inner().unwrap_or_default();
+        let (figures, notes) = crate::figures::experiment_figures(exp, results, &records);
+        let mut w = crate::figures::write(&figures, out);
+        w.notes = notes;
+        w
+    };
+    crate::figures::report(&figures);
+    let mut md = report_md(
+        exp,
+        results,
+        sets,
+        &sim_lab::experiment::table::markdown(&blocks),
+    )?;
+    if !args.no_figures {
+        md.push('\n');
+        md.push_str(&crate::figures::markdown(&figures, out));
+    }
+    std::fs::write(out.join("report.md"), md)
+        .with_context(|| format!("writing {}", out.join("report.md").display()))?;
+    write_certificate(exp, results, &figures, args.no_figures, out)
 }
 
 /// The `--set` edits with `--platform` and `--backend` folded in: the rig's points are rehearsed

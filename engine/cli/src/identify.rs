@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use sim_identify::tables::{
-    Arm, FitOptions, Kind, Progress, Simulation, Tables, default_params, fit_tables, predict_cells,
+    Arm, Cell, CellFit, FitOptions, Kind, ParamSpec, Progress, Simulation, TableFit, Tables,
+    default_params, fit_tables, predict_cells,
 };
 
 /// Identifies a rig from a record of a run (slider positions and motor currents, any trajectory;
@@ -141,59 +142,17 @@ pub fn run(args: &Args) -> Result<()> {
         branch_search: !args.no_global_start,
         ..FitOptions::default()
     };
-    let fit = fit_tables(&tables, &sim, &drawing, &params, &opts, &mut |p| match p {
-        Progress::Stage(s) => {
-            bar.set_message(s.to_string());
-            if bar.is_hidden() {
-                eprintln!("{s}");
-            }
-        }
-        Progress::Iteration { k, cost } => {
-            bar.set_message(format!(
-                "Levenberg-Marquardt: iteration {k}, cost {cost:.3}"
-            ));
-            if !bar.is_hidden() {
-                return;
-            }
-            eprintln!("iteration {k}: cost {cost:.3}");
-        }
+    let fit = fit_tables(&tables, &sim, &drawing, &params, &opts, &mut |p| {
+        show_progress(&bar, &p);
     })?;
     bar.finish_and_clear();
     let title = format!("The rig identified from {}", all.sources.join(", "));
     let mut report = fit.report_markdown(&title);
-    let mut predicted = Vec::new();
-    if tables.cells.len() < all.cells.len() {
-        let held: Vec<_> = all.cells.iter().filter(|c| drop(c)).copied().collect();
-        let held = Tables {
-            cells: held,
-            sources: all.sources.clone(),
-        };
-        predicted = predict_cells(&held, &sim, &drawing, &params, &fit.estimate)?;
-        let worst = predicted
-            .iter()
-            .map(|c| c.residual().abs())
-            .fold(0.0, f64::max);
-        report.push_str(&format!(
-            "\n## Held out\n\n{} cells left out of the fit and predicted by it: the largest deviation {:.1} %.\n\n\
-             | cell | measured (um) | predicted (um) | predicted / measured - 1 |\n|---|---|---|---|\n",
-            predicted.len(),
-            worst * 100.0
-        ));
-        for c in &predicted {
-            report.push_str(&format!(
-                "| {} | {:.1} | {:.1} | {:+.1} % |\n",
-                c.cell.name(),
-                c.cell.value_m * 1e6,
-                c.fitted_m * 1e6,
-                c.residual() * 100.0
-            ));
-        }
-        say!(
-            "held out: {} cells predicted within {:.1} %",
-            predicted.len(),
-            worst * 100.0
-        );
-    }
+    let predicted = if tables.cells.len() < all.cells.len() {
+        held_out(&all, &drop, &sim, &drawing, &params, &fit, &mut report)?
+    } else {
+        Vec::new()
+    };
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let rig = fit.rig_toml(&rig_text(&sim.rig)?.text, &all.sources, &command);
     let figures = table_figures(&fit, &predicted, &title);
@@ -218,6 +177,71 @@ pub fn run(args: &Args) -> Result<()> {
         fit.elapsed_s
     );
     Ok(())
+}
+
+/// One line of the fit's progress: on the spinner, and on stderr without a terminal.
+fn show_progress(bar: &indicatif::ProgressBar, p: &Progress) {
+    match p {
+        Progress::Stage(s) => {
+            bar.set_message(s.to_string());
+            if bar.is_hidden() {
+                eprintln!("{s}");
+            }
+        }
+        Progress::Iteration { k, cost } => {
+            bar.set_message(format!(
+                "Levenberg-Marquardt: iteration {k}, cost {cost:.3}"
+            ));
+            if !bar.is_hidden() {
+                return;
+            }
+            eprintln!("iteration {k}: cost {cost:.3}");
+        }
+    }
+}
+
+/// The cells `--leave-out` kept out of the fit, predicted by it: appended to the report as a
+/// table and said in one line; the predictions.
+fn held_out(
+    all: &Tables,
+    drop: &impl Fn(&Cell) -> bool,
+    sim: &Simulation,
+    drawing: &sim_model::Platform,
+    params: &[ParamSpec],
+    fit: &TableFit,
+    report: &mut String,
+) -> Result<Vec<CellFit>> {
+    let held: Vec<_> = all.cells.iter().filter(|c| drop(c)).copied().collect();
+    let held = Tables {
+        cells: held,
+        sources: all.sources.clone(),
+    };
+    let predicted = predict_cells(&held, sim, drawing, params, &fit.estimate)?;
+    let worst = predicted
+        .iter()
+        .map(|c| c.residual().abs())
+        .fold(0.0, f64::max);
+    report.push_str(&format!(
+        "\n## Held out\n\n{} cells left out of the fit and predicted by it: the largest deviation {:.1} %.\n\n\
+         | cell | measured (um) | predicted (um) | predicted / measured - 1 |\n|---|---|---|---|\n",
+        predicted.len(),
+        worst * 100.0
+    ));
+    for c in &predicted {
+        report.push_str(&format!(
+            "| {} | {:.1} | {:.1} | {:+.1} % |\n",
+            c.cell.name(),
+            c.cell.value_m * 1e6,
+            c.fitted_m * 1e6,
+            c.residual() * 100.0
+        ));
+    }
+    say!(
+        "held out: {} cells predicted within {:.1} %",
+        predicted.len(),
+        worst * 100.0
+    );
+    Ok(predicted)
 }
 
 /// Writes the identified rig, the figures and the report into `out`, after checking that the rig
@@ -314,7 +338,7 @@ fn table_figures(
     held: &[sim_identify::tables::CellFit],
     title: &str,
 ) -> Vec<sim_figures::Figure> {
-    use sim_figures::{Figure, Panel, Series, Style};
+    use sim_figures::Figure;
     use sim_identify::tables::Figure as Kind;
     let groups = [
         (
@@ -329,107 +353,10 @@ fn table_figures(
         ),
         (Kind::Rms, None, "RMS error"),
     ];
-    let mut values = Vec::new();
-    let mut residuals = Vec::new();
-    for (kind, arm, name) in groups {
-        let mut cells: Vec<(&sim_identify::tables::CellFit, bool)> = fit
-            .cells
-            .iter()
-            .map(|c| (c, false))
-            .chain(held.iter().map(|c| (c, true)))
-            .filter(|(c, _)| c.cell.figure == kind && arm.is_none_or(|a| c.cell.arm == a))
-            .collect();
-        if cells.is_empty() {
-            continue;
-        }
-        cells.sort_by(|a, b| {
-            (a.0.cell.arm, a.0.cell.slider)
-                .cmp(&(b.0.cell.arm, b.0.cell.slider))
-                .then(a.0.cell.amplitude_mm.total_cmp(&b.0.cell.amplitude_mm))
-        });
-        let categories: Vec<String> = cells
-            .iter()
-            .map(|(c, _)| match (kind, c.cell.arm) {
-                (Kind::Peak, _) => format!("s{} {}", c.cell.slider, c.cell.amplitude_mm),
-                (Kind::Rms, Arm::Baseline) => format!("{}", c.cell.amplitude_mm),
-                (Kind::Rms, Arm::Feedforward) => format!("{} FF", c.cell.amplitude_mm),
-            })
-            .collect();
-        let series =
-            |name: &str,
-             color: usize,
-             style: Style,
-             f: &dyn Fn(&sim_identify::tables::CellFit, bool) -> Option<f64>| Series {
-                name: name.into(),
-                points: cells
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, (c, h))| f(c, *h).map(|y| [i as f64, y]))
-                    .collect(),
-                error: Vec::new(),
-                style,
-                color,
-            };
-        // A cell is fitted or held out, never both: the two share one slot beside the measured.
-        let mut v = vec![
-            series("measured", 6, Style::Bars, &|c, _| {
-                Some(c.cell.value_m * 1e6)
-            }),
-            series("fitted", 0, Style::Bars, &|c, h| {
-                (!h).then_some(c.fitted_m * 1e6)
-            }),
-        ];
-        let mut r = vec![series("fitted", 0, Style::Bars, &|c, h| {
-            (!h).then_some(c.residual() * 100.0)
-        })];
-        if !held.is_empty() {
-            v.push(series(
-                "predicted (held out)",
-                1,
-                Style::BarsSharedSlot,
-                &|c, h| h.then_some(c.fitted_m * 1e6),
-            ));
-            r.push(series(
-                "predicted (held out)",
-                1,
-                Style::BarsSharedSlot,
-                &|c, h| h.then_some(c.residual() * 100.0),
-            ));
-        }
-        let n = categories.len() as f64;
-        for sign in [1.0, -1.0] {
-            r.push(Series {
-                name: "+-5 %".into(),
-                points: vec![[-0.5, 5.0 * sign], [n - 0.5, 5.0 * sign]],
-                error: Vec::new(),
-                style: Style::Dashed,
-                color: 6,
-            });
-        }
-        let x_label = if kind == Kind::Peak {
-            "slider and amplitude (mm)"
-        } else {
-            "slider 1, amplitude (mm); FF: with feedforward"
-        };
-        values.push(Panel {
-            title: name.into(),
-            x_label: x_label.into(),
-            y_label: "following error (um)".into(),
-            log_x: false,
-            log_y: false,
-            x_categories: categories.clone(),
-            series: v,
-        });
-        residuals.push(Panel {
-            title: name.into(),
-            x_label: x_label.into(),
-            y_label: "fitted / measured - 1 (%)".into(),
-            log_x: false,
-            log_y: false,
-            x_categories: categories,
-            series: r,
-        });
-    }
+    let (values, residuals): (Vec<_>, Vec<_>) = groups
+        .into_iter()
+        .filter_map(|(kind, arm, name)| group_panels(fit, held, kind, arm, name))
+        .unzip();
     vec![
         Figure {
             title: "Measured and fitted following errors".into(),
@@ -444,6 +371,118 @@ fn table_figures(
             columns: 1,
         },
     ]
+}
+
+/// The panels of one group of the tables' cells (one figure kind, one arm or both): measured
+/// beside fitted (and held-out predictions), and the residuals. None when the group has no cell.
+fn group_panels(
+    fit: &sim_identify::tables::TableFit,
+    held: &[sim_identify::tables::CellFit],
+    kind: sim_identify::tables::Figure,
+    arm: Option<Arm>,
+    name: &str,
+) -> Option<(sim_figures::Panel, sim_figures::Panel)> {
+    use sim_figures::{Panel, Series, Style};
+    use sim_identify::tables::Figure as Kind;
+    let mut cells: Vec<(&sim_identify::tables::CellFit, bool)> = fit
+        .cells
+        .iter()
+        .map(|c| (c, false))
+        .chain(held.iter().map(|c| (c, true)))
+        .filter(|(c, _)| c.cell.figure == kind && arm.is_none_or(|a| c.cell.arm == a))
+        .collect();
+    if cells.is_empty() {
+        return None;
+    }
+    cells.sort_by(|a, b| {
+        (a.0.cell.arm, a.0.cell.slider)
+            .cmp(&(b.0.cell.arm, b.0.cell.slider))
+            .then(a.0.cell.amplitude_mm.total_cmp(&b.0.cell.amplitude_mm))
+    });
+    let categories: Vec<String> = cells
+        .iter()
+        .map(|(c, _)| match (kind, c.cell.arm) {
+            (Kind::Peak, _) => format!("s{} {}", c.cell.slider, c.cell.amplitude_mm),
+            (Kind::Rms, Arm::Baseline) => format!("{}", c.cell.amplitude_mm),
+            (Kind::Rms, Arm::Feedforward) => format!("{} FF", c.cell.amplitude_mm),
+        })
+        .collect();
+    let series =
+        |name: &str,
+         color: usize,
+         style: Style,
+         f: &dyn Fn(&sim_identify::tables::CellFit, bool) -> Option<f64>| Series {
+            name: name.into(),
+            points: cells
+                .iter()
+                .enumerate()
+                .filter_map(|(i, (c, h))| f(c, *h).map(|y| [i as f64, y]))
+                .collect(),
+            error: Vec::new(),
+            style,
+            color,
+        };
+    // A cell is fitted or held out, never both: the two share one slot beside the measured.
+    let mut v = vec![
+        series("measured", 6, Style::Bars, &|c, _| {
+            Some(c.cell.value_m * 1e6)
+        }),
+        series("fitted", 0, Style::Bars, &|c, h| {
+            (!h).then_some(c.fitted_m * 1e6)
+        }),
+    ];
+    let mut r = vec![series("fitted", 0, Style::Bars, &|c, h| {
+        (!h).then_some(c.residual() * 100.0)
+    })];
+    if !held.is_empty() {
+        v.push(series(
+            "predicted (held out)",
+            1,
+            Style::BarsSharedSlot,
+            &|c, h| h.then_some(c.fitted_m * 1e6),
+        ));
+        r.push(series(
+            "predicted (held out)",
+            1,
+            Style::BarsSharedSlot,
+            &|c, h| h.then_some(c.residual() * 100.0),
+        ));
+    }
+    let n = categories.len() as f64;
+    for sign in [1.0, -1.0] {
+        r.push(Series {
+            name: "+-5 %".into(),
+            points: vec![[-0.5, 5.0 * sign], [n - 0.5, 5.0 * sign]],
+            error: Vec::new(),
+            style: Style::Dashed,
+            color: 6,
+        });
+    }
+    let x_label = if kind == Kind::Peak {
+        "slider and amplitude (mm)"
+    } else {
+        "slider 1, amplitude (mm); FF: with feedforward"
+    };
+    Some((
+        Panel {
+            title: name.into(),
+            x_label: x_label.into(),
+            y_label: "following error (um)".into(),
+            log_x: false,
+            log_y: false,
+            x_categories: categories.clone(),
+            series: v,
+        },
+        Panel {
+            title: name.into(),
+            x_label: x_label.into(),
+            y_label: "fitted / measured - 1 (%)".into(),
+            log_x: false,
+            log_y: false,
+            x_categories: categories,
+            series: r,
+        },
+    ))
 }
 
 #[cfg(test)]

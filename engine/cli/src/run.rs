@@ -107,6 +107,65 @@ pub fn run(args: &Args) -> Result<()> {
         }
         return Ok(());
     }
+    let spec = run_spec(args, controller)?;
+    let outputs = Outputs {
+        out: args.out.clone(),
+        no_figures: args.no_figures,
+        rerun: args.rerun.clone(),
+    };
+    args.rig_args
+        .refuse_off_rig(args.backend == BackendArg::Ethercat)?;
+    // One run per output folder, held from before the run until its files are written.
+    let _lock = match &outputs.out {
+        Some(dir) => Some(sim_lab::lock::OutputLock::acquire(
+            dir,
+            &crate::exp::command_line(),
+        )?),
+        None => None,
+    };
+    // Which file of each kind this run reads (the shipped-file rule: a local copy wins).
+    say!(
+        "files: controller {}, platform {}, rig {}, instruments {}",
+        spec.controller.name(),
+        spec.platform.source(),
+        spec.rig.machine.source,
+        spec.rig.instruments_source
+    );
+    if args.backend == BackendArg::Ethercat {
+        return crate::hardware::run(&spec, &args.controller, &args.rig_args, &outputs);
+    }
+    let record = run_motion(&spec)?;
+    let s = &record.summary;
+    say!(
+        "{} on {}, {} plant, {}, {} s after a {} s hold ({} ticks of {} ms)",
+        s.controller,
+        s.backend.name,
+        args.plant.name(),
+        spec.motion_label,
+        spec.duration_s,
+        spec.hold_s,
+        s.ticks,
+        s.servo_period_s * 1e3
+    );
+    print_sliders(&s.sliders);
+    warn_saturation(&record, spec.platform.actuation().force_limit_n());
+    write_outputs(&record, &spec, &outputs)?;
+    crate::hardware::write_gate_record(&spec, &args.controller, &record, &args.rig_args)?;
+    emit_record_json(&record, &outputs);
+    if let Some(e) = &s.error {
+        let kept = match &outputs.out {
+            Some(dir) => format!("the record up to then is in {}", dir.display()),
+            None => "--out DIR keeps the record up to such a stop".into(),
+        };
+        bail!("the run stopped: {e} (the commands were ramped to zero; {kept})");
+    }
+    Ok(())
+}
+
+/// The run the command line describes: the rig selected, the platform (the machine's drawing),
+/// the motion, the hold, the servo period (a drives' cycle when the back end has drives), the
+/// controller with its overrides and the reference's trajectory.
+fn run_spec(args: &Args, controller: ControllerChoice) -> Result<RunSpec> {
     let selection = sim_lab::machine::RigSelection {
         rig: args.rig.clone(),
         off: args.rig_off.clone(),
@@ -142,87 +201,29 @@ pub fn run(args: &Args) -> Result<()> {
             anyhow::anyhow!("--period: {e}, as the drives of --backend {backend} need")
         })?;
     }
-    let label = args.motion.label();
-    let spec = RunSpec {
+    Ok(RunSpec {
         platform: platform.into(),
         motion,
-        motion_label: label.clone(),
+        motion_label: args.motion.label(),
         duration_s,
         hold_s,
         discard_s: 0.0,
         controller,
         overrides: sim_control::Override::parse_all(&args.set)?,
         trajectory: match args.trajectory.as_str() {
+            // Its time is checked with the rest of the run (a positive time).
             "spline1" => sim_control::plan::Trajectory::Spline1 {
                 segment_s: args
                     .segment
                     .expect(Kind::Time, "--segment")
-                    .map_err(anyhow::Error::msg)
-                    .and_then(|t| {
-                        if t > 0.0 {
-                            Ok(t)
-                        } else {
-                            bail!("--segment: expected a positive time, found {t} s")
-                        }
-                    })?,
+                    .map_err(anyhow::Error::msg)?,
             },
             _ => sim_control::plan::Trajectory::Exact,
         },
         rig,
         backend: args.backend.lab(),
         max_ticks: args.max_ticks,
-    };
-    let outputs = Outputs {
-        out: args.out.clone(),
-        no_figures: args.no_figures,
-        rerun: args.rerun.clone(),
-    };
-    args.rig_args
-        .refuse_off_rig(args.backend == BackendArg::Ethercat)?;
-    // One run per output folder, held from before the run until its files are written.
-    let _lock = match &outputs.out {
-        Some(dir) => Some(sim_lab::lock::OutputLock::acquire(
-            dir,
-            &crate::exp::command_line(),
-        )?),
-        None => None,
-    };
-    // Which file of each kind this run reads (the shipped-file rule: a local copy wins).
-    say!(
-        "files: controller {}, platform {}, rig {}, instruments {}",
-        spec.controller.name(),
-        spec.platform.source(),
-        spec.rig.machine.source,
-        spec.rig.instruments_source
-    );
-    if args.backend == BackendArg::Ethercat {
-        return crate::hardware::run(&spec, &args.controller, &args.rig_args, &outputs);
-    }
-    let record = run_motion(&spec)?;
-    let s = &record.summary;
-    say!(
-        "{} on {}, {} plant, {label}, {} s after a {} s hold ({} ticks of {} ms)",
-        s.controller,
-        s.backend.name,
-        args.plant.name(),
-        duration_s,
-        hold_s,
-        s.ticks,
-        s.servo_period_s * 1e3
-    );
-    print_sliders(&s.sliders);
-    warn_saturation(&record, spec.platform.actuation().force_limit_n());
-    write_outputs(&record, &spec, &outputs)?;
-    crate::hardware::write_gate_record(&spec, &args.controller, &record, &args.rig_args)?;
-    emit_record_json(&record, &outputs);
-    if let Some(e) = &s.error {
-        let kept = match &outputs.out {
-            Some(dir) => format!("the record up to then is in {}", dir.display()),
-            None => "--out DIR keeps the record up to such a stop".into(),
-        };
-        bail!("the run stopped: {e} (the commands were ramped to zero; {kept})");
-    }
-    Ok(())
+    })
 }
 
 /// Where a run's record goes: files in a folder, figures, a recording.

@@ -11,10 +11,11 @@ use std::time::{Duration, Instant};
 
 use ethercrab::error::Error as BusError;
 use ethercrab::std::{ethercat_now, tx_rx_task};
-use ethercrab::subdevice_group::{DcConfiguration, HasDc, Op, PreOpPdi};
+use ethercrab::subdevice_group::{DcConfiguration, HasDc, NoDc, Op, PreOp, PreOpPdi};
 use ethercrab::{
     AlStatusCode, Command, DcSync, DefaultLock, EtherCrabWireRead, MainDevice, MainDeviceConfig,
-    PduLoop, PduStorage, RegisterAddress, SubDeviceGroup, SubDeviceState, Timeouts,
+    PduLoop, PduStorage, RegisterAddress, SubDevice, SubDeviceGroup, SubDeviceRef, SubDeviceState,
+    Timeouts,
 };
 use sim_drive::{ProcessImage, RxPdo, TransportError, TxPdo};
 
@@ -486,6 +487,28 @@ async fn bring_up(
     interpolation: (u8, i8),
     watchdog_ticks: u16,
 ) -> Result<(Group<Op, HasDc>, Vec<DriveInfo>, u16), EthercatError> {
+    let mut group = init_to_pre_op(md, cfg).await?;
+    let mut drives = Vec::with_capacity(DRIVES);
+    for (i, mut sd) in group.iter_mut(md).enumerate() {
+        drives.push(configure_drive(&mut sd, i + 1, interpolation, watchdog_ticks).await?);
+    }
+    let group = match group.into_pre_op_pdi(md).await {
+        Ok(g) => g,
+        Err(e) => {
+            return Err(refusal(md, DRIVES, "process data image at PRE-OP", "PRE-OP", e).await);
+        }
+    };
+    let sizes = check_process_data(&group, md).await?;
+    align_clocks(&group, md, cfg, cycle).await?;
+    let group = pre_op_to_op(group, md, cfg, cycle).await?;
+    Ok((group, drives, expected_wkc(&sizes)))
+}
+
+/// INIT to PRE-OP: finds the devices on the segment and refuses unless they are the six drives.
+async fn init_to_pre_op(
+    md: &MainDevice<'_>,
+    cfg: &SegmentConfig,
+) -> Result<Group<PreOp, NoDc>, EthercatError> {
     let init = md
         .init_single_group::<MAX_SUBDEVICES, MAX_PDI>(ethercat_now)
         .await;
@@ -498,7 +521,7 @@ async fn bring_up(
         other => other,
     };
     let found = md.num_subdevices();
-    let mut group = init.map_err(|e| match e {
+    let group = init.map_err(|e| match e {
             // Only a frame that nothing answered means nothing is there.
             BusError::Timeout(ethercrab::error::TimeoutError::Pdu) if found == 0 => EthercatError::Bus {
                 step: "INIT to PRE-OP",
@@ -530,59 +553,69 @@ async fn bring_up(
             },
         });
     }
-    let mut drives = Vec::with_capacity(DRIVES);
-    for (i, mut sd) in group.iter_mut(md).enumerate() {
-        let drive = i + 1;
-        let sdo = |what, index, sub| {
-            move |e: BusError| EthercatError::Sdo {
-                drive,
-                what,
-                index,
-                sub,
-                message: e.to_string(),
-            }
-        };
-        let modes: u32 = sd
-            .sdo_read(0x6502, 0)
-            .await
-            .map_err(sdo("upload", 0x6502, 0))?;
-        let rated_ma: u32 = sd
-            .sdo_read(0x6075, 0)
-            .await
-            .map_err(sdo("upload", 0x6075, 0))?;
-        for w in mapping_writes() {
-            let r = match w.value {
-                SdoValue::U8(v) => sd.sdo_write(w.index, w.sub, v).await,
-                SdoValue::U16(v) => sd.sdo_write(w.index, w.sub, v).await,
-                SdoValue::U32(v) => sd.sdo_write(w.index, w.sub, v).await,
-            };
-            r.map_err(sdo("download", w.index, w.sub))?;
-        }
-        sd.sdo_write(INTERPOLATION_TIME, 1, interpolation.0)
-            .await
-            .map_err(sdo("download", INTERPOLATION_TIME, 1))?;
-        sd.sdo_write(INTERPOLATION_TIME, 2, interpolation.1)
-            .await
-            .map_err(sdo("download", INTERPOLATION_TIME, 2))?;
-        sd.register_write(REG_WATCHDOG_DIVIDER, WATCHDOG_DIVIDER)
-            .await
-            .map_err(bus("watchdog divider (0x0400)"))?;
-        sd.register_write(REG_WATCHDOG_TIME_PD, watchdog_ticks)
-            .await
-            .map_err(bus("process-data watchdog (0x0420)"))?;
-        sd.set_dc_sync(DcSync::Sync0);
-        drives.push(DriveInfo {
-            name: sd.name().to_string(),
-            supported_modes: modes,
-            rated_current_a: f64::from(rated_ma) / 1000.0,
-        });
-    }
-    let group = match group.into_pre_op_pdi(md).await {
-        Ok(g) => g,
-        Err(e) => {
-            return Err(refusal(md, DRIVES, "process data image at PRE-OP", "PRE-OP", e).await);
+    Ok(group)
+}
+
+/// Configures drive `drive` (1-based) at PRE-OP: reads its supported modes (0x6502) and rated
+/// current (0x6075), writes the PDO mapping, the interpolation time (0x60C2) and the process-data
+/// watchdog (0x0400, 0x0420), and selects SYNC0; returns what it reported.
+async fn configure_drive(
+    sd: &mut SubDeviceRef<'_, &mut SubDevice>,
+    drive: usize,
+    interpolation: (u8, i8),
+    watchdog_ticks: u16,
+) -> Result<DriveInfo, EthercatError> {
+    let sdo = |what, index, sub| {
+        move |e: BusError| EthercatError::Sdo {
+            drive,
+            what,
+            index,
+            sub,
+            message: e.to_string(),
         }
     };
+    let modes: u32 = sd
+        .sdo_read(0x6502, 0)
+        .await
+        .map_err(sdo("upload", 0x6502, 0))?;
+    let rated_ma: u32 = sd
+        .sdo_read(0x6075, 0)
+        .await
+        .map_err(sdo("upload", 0x6075, 0))?;
+    for w in mapping_writes() {
+        let r = match w.value {
+            SdoValue::U8(v) => sd.sdo_write(w.index, w.sub, v).await,
+            SdoValue::U16(v) => sd.sdo_write(w.index, w.sub, v).await,
+            SdoValue::U32(v) => sd.sdo_write(w.index, w.sub, v).await,
+        };
+        r.map_err(sdo("download", w.index, w.sub))?;
+    }
+    sd.sdo_write(INTERPOLATION_TIME, 1, interpolation.0)
+        .await
+        .map_err(sdo("download", INTERPOLATION_TIME, 1))?;
+    sd.sdo_write(INTERPOLATION_TIME, 2, interpolation.1)
+        .await
+        .map_err(sdo("download", INTERPOLATION_TIME, 2))?;
+    sd.register_write(REG_WATCHDOG_DIVIDER, WATCHDOG_DIVIDER)
+        .await
+        .map_err(bus("watchdog divider (0x0400)"))?;
+    sd.register_write(REG_WATCHDOG_TIME_PD, watchdog_ticks)
+        .await
+        .map_err(bus("process-data watchdog (0x0420)"))?;
+    sd.set_dc_sync(DcSync::Sync0);
+    Ok(DriveInfo {
+        name: sd.name().to_string(),
+        supported_modes: modes,
+        rated_current_a: f64::from(rated_ma) / 1000.0,
+    })
+}
+
+/// Checks each drive's process data at PRE-OP: its input and output sizes (bytes), and the
+/// watchdog trigger in sync manager 2's control byte (0x0814); returns the sizes, drive order.
+async fn check_process_data(
+    group: &Group<PreOpPdi, NoDc>,
+    md: &MainDevice<'_>,
+) -> Result<Vec<(usize, usize)>, EthercatError> {
     let mut sizes = Vec::with_capacity(DRIVES);
     for (i, sd) in group.iter(md).enumerate() {
         let (inputs, outputs) = (sd.inputs_raw().len(), sd.outputs_raw().len());
@@ -601,7 +634,17 @@ async fn bring_up(
             });
         }
     }
-    align_clocks(&group, md, cfg, cycle).await?;
+    Ok(sizes)
+}
+
+/// PRE-OP to OP with the clocks aligned: configures SYNC0 at `cycle`, then SAFE-OP, then OP, with
+/// process data flowing at the DC cycle until every drive is in OP or `settle_s` has passed.
+async fn pre_op_to_op(
+    group: Group<PreOpPdi, NoDc>,
+    md: &MainDevice<'_>,
+    cfg: &SegmentConfig,
+    cycle: Duration,
+) -> Result<Group<Op, HasDc>, EthercatError> {
     let group = group
         .configure_dc_sync(
             md,
@@ -636,7 +679,7 @@ async fn bring_up(
         }
         wait_until(t + r.extra.next_cycle_wait);
     }
-    Ok((group, drives, expected_wkc(&sizes)))
+    Ok(group)
 }
 
 /// Sends process data with the reference clock's time until every drive's clock is within

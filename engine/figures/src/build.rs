@@ -725,93 +725,7 @@ pub fn series_figure(
         .map(|i| {
             let mut series = Vec::new();
             for (label, record) in runs {
-                // The measurement window (the discarded start transient left out), and a failed
-                // run's ramp-down after it.
-                let t0 = record.summary.hold_s;
-                let from = record.summary.window_s[0];
-                let shown = record
-                    .samples
-                    .iter()
-                    .filter(|s| s.time_s >= from - sim_lab::record::WINDOW_TOLERANCE_S);
-                match kind {
-                    SeriesKind::FollowingError => {
-                        let pts: Vec<[f64; 2]> =
-                            shown.map(|s| [s.time_s - t0, s.error_m[i] * 1e6]).collect();
-                        series.push(Series {
-                            color: colors.of(label),
-                            name: label.clone(),
-                            points: decimate_min_max(&pts, MAX_SERIES_POINTS),
-                            error: Vec::new(),
-                            style: Style::Line,
-                        });
-                    }
-                    SeriesKind::Command => {
-                        let samples: Vec<_> = shown
-                            .filter(|s| s.phase == Phase::Control || s.phase == Phase::RampDown)
-                            .collect();
-                        let total: Vec<[f64; 2]> = samples
-                            .iter()
-                            .map(|s| [s.time_s - t0, s.feedback_n[i] + s.feedforward_n[i]])
-                            .collect();
-                        let ff: Vec<[f64; 2]> = samples
-                            .iter()
-                            .map(|s| [s.time_s - t0, s.feedforward_n[i]])
-                            .collect();
-                        let c = colors.of(label);
-                        series.push(Series {
-                            color: c,
-                            name: format!("{label}: command"),
-                            points: decimate_min_max(&total, MAX_SERIES_POINTS),
-                            error: Vec::new(),
-                            style: Style::Line,
-                        });
-                        if ff.iter().any(|p| p[1] != 0.0) {
-                            series.push(Series {
-                                color: c,
-                                name: format!("{label}: feedforward part"),
-                                points: decimate_min_max(&ff, MAX_SERIES_POINTS),
-                                error: Vec::new(),
-                                style: Style::Dashed,
-                            });
-                        }
-                    }
-                    SeriesKind::Position => {
-                        let c = colors.of(label);
-                        // Two lines of the same shown window.
-                        let of = |f: &dyn Fn(&sim_lab::Sample) -> f64| -> Vec<[f64; 2]> {
-                            let pts: Vec<[f64; 2]> =
-                                shown.clone().map(|s| [s.time_s - t0, f(s) * 1e3]).collect();
-                            decimate_min_max(&pts, MAX_SERIES_POINTS)
-                        };
-                        series.push(Series {
-                            color: c,
-                            name: format!("{label}: measured"),
-                            points: of(&|s| s.q_m[i]),
-                            error: Vec::new(),
-                            style: Style::Line,
-                        });
-                        series.push(Series {
-                            color: c,
-                            name: format!("{label}: reference"),
-                            points: of(&|s| s.q_ref_m[i]),
-                            error: Vec::new(),
-                            style: Style::Dashed,
-                        });
-                    }
-                    SeriesKind::Current => {
-                        let pts: Vec<[f64; 2]> =
-                            shown.map(|s| [s.time_s - t0, s.current_a[i]]).collect();
-                        series.push(Series {
-                            color: colors.of(label),
-                            name: label.clone(),
-                            points: decimate_min_max(&pts, MAX_SERIES_POINTS),
-                            error: Vec::new(),
-                            style: Style::Line,
-                        });
-                    }
-                    // Drawn by spectrum_figure, returned above.
-                    SeriesKind::Spectrum => {}
-                }
+                slider_series(kind, i, label, record, &mut colors, &mut series);
             }
             if kind == SeriesKind::Current {
                 series.extend(current_limit_lines(runs));
@@ -839,6 +753,123 @@ pub fn series_figure(
         panels,
         columns: 2,
     }
+}
+
+/// The lines one labelled run adds to slider `i`'s panel of `kind` (appended to `series`), time
+/// from the start of the motion (s).
+fn slider_series(
+    kind: SeriesKind,
+    i: usize,
+    label: &str,
+    record: &RunRecord,
+    colors: &mut Colors,
+    series: &mut Vec<Series>,
+) {
+    // The measurement window (the discarded start transient left out), and a failed
+    // run's ramp-down after it.
+    let t0 = record.summary.hold_s;
+    let from = record.summary.window_s[0];
+    let shown = record
+        .samples
+        .iter()
+        .filter(|s| s.time_s >= from - sim_lab::record::WINDOW_TOLERANCE_S);
+    match kind {
+        SeriesKind::FollowingError => {
+            let pts: Vec<[f64; 2]> = shown.map(|s| [s.time_s - t0, s.error_m[i] * 1e6]).collect();
+            series.push(line(label, colors, &pts));
+        }
+        SeriesKind::Command => command_series(shown, t0, i, label, colors, series),
+        SeriesKind::Position => position_series(&shown, t0, i, label, colors, series),
+        SeriesKind::Current => {
+            let pts: Vec<[f64; 2]> = shown.map(|s| [s.time_s - t0, s.current_a[i]]).collect();
+            series.push(line(label, colors, &pts));
+        }
+        // Drawn by spectrum_figure: series_figure returns it before any slider's lines.
+        SeriesKind::Spectrum => {}
+    }
+}
+
+/// A run's plain line named `label`, in its colour, thinned to what a figure shows.
+fn line(label: &str, colors: &mut Colors, pts: &[[f64; 2]]) -> Series {
+    Series {
+        color: colors.of(label),
+        name: label.to_string(),
+        points: decimate_min_max(pts, MAX_SERIES_POINTS),
+        error: Vec::new(),
+        style: Style::Line,
+    }
+}
+
+/// Slider `i`'s whole force command (N) over the `shown` samples of the control and ramp-down
+/// phases, and its feedforward part dashed when there is one, time from `t0` (s).
+fn command_series<'a>(
+    shown: impl Iterator<Item = &'a sim_lab::Sample>,
+    t0: f64,
+    i: usize,
+    label: &str,
+    colors: &mut Colors,
+    series: &mut Vec<Series>,
+) {
+    let samples: Vec<_> = shown
+        .filter(|s| s.phase == Phase::Control || s.phase == Phase::RampDown)
+        .collect();
+    let total: Vec<[f64; 2]> = samples
+        .iter()
+        .map(|s| [s.time_s - t0, s.feedback_n[i] + s.feedforward_n[i]])
+        .collect();
+    let ff: Vec<[f64; 2]> = samples
+        .iter()
+        .map(|s| [s.time_s - t0, s.feedforward_n[i]])
+        .collect();
+    let c = colors.of(label);
+    series.push(Series {
+        color: c,
+        name: format!("{label}: command"),
+        points: decimate_min_max(&total, MAX_SERIES_POINTS),
+        error: Vec::new(),
+        style: Style::Line,
+    });
+    if ff.iter().any(|p| p[1] != 0.0) {
+        series.push(Series {
+            color: c,
+            name: format!("{label}: feedforward part"),
+            points: decimate_min_max(&ff, MAX_SERIES_POINTS),
+            error: Vec::new(),
+            style: Style::Dashed,
+        });
+    }
+}
+
+/// Slider `i`'s measured position and its reference dashed (mm) over the `shown` samples, time
+/// from `t0` (s).
+fn position_series<'a>(
+    shown: &(impl Iterator<Item = &'a sim_lab::Sample> + Clone),
+    t0: f64,
+    i: usize,
+    label: &str,
+    colors: &mut Colors,
+    series: &mut Vec<Series>,
+) {
+    let c = colors.of(label);
+    // Two lines of the same shown window.
+    let of = |f: &dyn Fn(&sim_lab::Sample) -> f64| -> Vec<[f64; 2]> {
+        let pts: Vec<[f64; 2]> = shown.clone().map(|s| [s.time_s - t0, f(s) * 1e3]).collect();
+        decimate_min_max(&pts, MAX_SERIES_POINTS)
+    };
+    series.push(Series {
+        color: c,
+        name: format!("{label}: measured"),
+        points: of(&|s| s.q_m[i]),
+        error: Vec::new(),
+        style: Style::Line,
+    });
+    series.push(Series {
+        color: c,
+        name: format!("{label}: reference"),
+        points: of(&|s| s.q_ref_m[i]),
+        error: Vec::new(),
+        style: Style::Dashed,
+    });
 }
 
 /// The figure an experiment gets when it declares none: the worst slider's RMS following error

@@ -4,7 +4,7 @@
 use egui::{Color32, Ui, Vec2};
 use egui_plot::{
     AxisHints, Bar, BarChart, GridInput, GridMark, Line, LineStyle, MarkerShape, Plot, PlotPoints,
-    Points,
+    PlotUi, Points,
 };
 
 /// One figure: a title over a grid of panels.
@@ -522,6 +522,8 @@ fn linear_label(m: GridMark, range: &std::ops::RangeInclusive<f64>) -> String {
 /// end, none below it.
 const AXIS_LABEL_SPACING: std::ops::RangeInclusive<f32> = 28.0..=36.0;
 
+/// Draws one panel as a `w` x `h` plot identified by `id`: its axes, grid marks and series, on
+/// the figure's shared y range when it has one.
 fn show_panel(
     ui: &mut Ui,
     panel: &Panel,
@@ -532,9 +534,66 @@ fn show_panel(
 ) {
     let log_x = panel.log_x;
     let log_y = panel.log_y;
-    let x = |v: f64| if log_x { v.log10() } else { v };
-    // A value at or below zero has no place on a log axis: it is left out.
-    let y = |v: f64| if log_y { v.log10() } else { v };
+    let (x_axis, y_axis) = panel_axes(panel);
+    let mut plot = Plot::new(id)
+        .width(w)
+        .height(h)
+        .custom_x_axes(vec![x_axis])
+        .custom_y_axes(vec![y_axis])
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .allow_boxed_zoom(false);
+    // The legend is the figure's, drawn above the panels (`show_legend`).
+    if let Some((lo, hi)) = shared_y {
+        plot = plot.include_y(lo).include_y(hi);
+    }
+    plot = if log_y {
+        plot.y_grid_spacer(|g| log_marks(&g))
+    } else {
+        plot.y_grid_spacer(|g| linear_marks(&g, 5.0))
+    };
+    let slots = BarSlots::of(panel);
+    if !slots.bars.is_empty() {
+        // Bars stand on zero, with a little room above the tallest.
+        let values = || {
+            slots
+                .bars
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p[1]))
+        };
+        let top = values().fold(0.0, f64::max);
+        let bottom = values().fold(0.0, f64::min);
+        plot = plot.include_y(0.0).include_y(top + 0.05 * (top - bottom));
+    }
+    plot = if !panel.x_categories.is_empty() {
+        // One labelled mark per category.
+        plot.x_grid_spacer(|g| {
+            let (lo, hi) = g.bounds;
+            (lo.ceil().max(0.0) as i64..=hi.floor() as i64)
+                .map(|i| GridMark {
+                    value: i as f64,
+                    step_size: 1.0,
+                })
+                .collect()
+        })
+    } else if log_x {
+        plot.x_grid_spacer(|g| log_marks(&g))
+    } else {
+        plot.x_grid_spacer(|g| linear_marks(&g, 4.0))
+    };
+    plot.show(ui, |plot_ui| {
+        for s in &panel.series {
+            show_series(plot_ui, panel, s, &slots);
+        }
+    });
+}
+
+/// A panel's x and y axes: their labels (units spelled out), label spacing, and tick labels as
+/// category names, log10 or linear values.
+fn panel_axes(panel: &Panel) -> (AxisHints<'static>, AxisHints<'static>) {
+    let log_x = panel.log_x;
+    let log_y = panel.log_y;
     let categories = panel.x_categories.clone();
     let spacing = AXIS_LABEL_SPACING;
     // Category names are short words, one a line: they need less room than numbers.
@@ -572,146 +631,145 @@ fn show_panel(
     } else {
         y_axis.formatter(linear_label)
     };
-    let mut plot = Plot::new(id)
-        .width(w)
-        .height(h)
-        .custom_x_axes(vec![x_axis])
-        .custom_y_axes(vec![y_axis])
-        .allow_drag(false)
-        .allow_zoom(false)
-        .allow_scroll(false)
-        .allow_boxed_zoom(false);
-    // The legend is the figure's, drawn above the panels (`show_legend`).
-    if let Some((lo, hi)) = shared_y {
-        plot = plot.include_y(lo).include_y(hi);
-    }
-    plot = if log_y {
-        plot.y_grid_spacer(|g| log_marks(&g))
-    } else {
-        plot.y_grid_spacer(|g| linear_marks(&g, 5.0))
-    };
-    let bars: Vec<&Series> = panel
-        .series
-        .iter()
-        .filter(|s| matches!(s.style, Style::Bars | Style::BarsSharedSlot))
-        .collect();
-    // Each bar series' slot in its category: a shared one takes the slot of the series before it.
-    let mut slots = Vec::with_capacity(bars.len());
-    for b in &bars {
-        let k = match (b.style, slots.last()) {
-            (Style::BarsSharedSlot, Some(&last)) => last,
-            (_, Some(&last)) => last + 1,
-            (_, None) => 0usize,
-        };
-        slots.push(k);
-    }
-    let n_slots = slots.last().map_or(1, |k| k + 1) as f64;
-    if !bars.is_empty() {
-        // Bars stand on zero, with a little room above the tallest.
-        let values = || bars.iter().flat_map(|s| s.points.iter().map(|p| p[1]));
-        let top = values().fold(0.0, f64::max);
-        let bottom = values().fold(0.0, f64::min);
-        plot = plot.include_y(0.0).include_y(top + 0.05 * (top - bottom));
-    }
-    plot = if !panel.x_categories.is_empty() {
-        // One labelled mark per category.
-        plot.x_grid_spacer(|g| {
-            let (lo, hi) = g.bounds;
-            (lo.ceil().max(0.0) as i64..=hi.floor() as i64)
-                .map(|i| GridMark {
-                    value: i as f64,
-                    step_size: 1.0,
-                })
-                .collect()
-        })
-    } else if log_x {
-        plot.x_grid_spacer(|g| log_marks(&g))
-    } else {
-        plot.x_grid_spacer(|g| linear_marks(&g, 4.0))
-    };
-    plot.show(ui, |plot_ui| {
-        for s in &panel.series {
-            let col = color(s.color);
-            let pts: Vec<[f64; 2]> = s
-                .points
-                .iter()
-                .filter(|p| !log_y || p[1] > 0.0)
-                .map(|p| [x(p[0]), y(p[1])])
-                .collect();
-            match s.style {
-                Style::Bars | Style::BarsSharedSlot => {
-                    // Side by side in each category: 80 % of the category's width shared out.
-                    let k = bars
-                        .iter()
-                        .position(|b| std::ptr::eq(*b, s))
-                        .map_or(0.0, |i| slots[i] as f64);
-                    let width = 0.8 / n_slots;
-                    let offset = (k - (n_slots - 1.0) / 2.0) * width;
-                    let items = pts
-                        .iter()
-                        .map(|p| Bar::new(p[0] + offset, p[1]).width(width * 0.95).fill(col))
-                        .collect();
-                    plot_ui.bar_chart(BarChart::new(s.name.clone(), items).color(col));
-                }
-                Style::Line => {
-                    plot_ui.line(
-                        Line::new(s.name.clone(), PlotPoints::from(pts.clone()))
-                            .color(col)
-                            .width(1.5),
-                    );
-                }
-                Style::Dashed => {
-                    plot_ui.line(
-                        Line::new(s.name.clone(), PlotPoints::from(pts.clone()))
-                            .color(col)
-                            .width(1.5)
-                            .style(LineStyle::dashed_loose()),
-                    );
-                }
-                Style::Markers => {
-                    let k = panel
-                        .series
-                        .iter()
-                        .take_while(|o| !std::ptr::eq(*o, s))
-                        .filter(|o| o.style == Style::Markers)
-                        .count();
-                    plot_ui.points(
-                        Points::new(s.name.clone(), PlotPoints::from(pts.clone()))
-                            .color(col)
-                            .radius(6.0)
-                            .shape(open_marker(k))
-                            .filled(false),
-                    );
-                }
-                Style::LineMarkers => {
-                    plot_ui.line(
-                        Line::new(s.name.clone(), PlotPoints::from(pts.clone()))
-                            .color(col)
-                            .width(1.5),
-                    );
-                    plot_ui.points(
-                        Points::new("", PlotPoints::from(pts.clone()))
-                            .color(col)
-                            .radius(3.5)
-                            .shape(marker(s.color))
-                            .filled(true),
-                    );
-                }
-            }
-            for (p, e) in pts.iter().zip(&s.error) {
-                if e.is_finite() && *e > 0.0 && !log_y {
-                    plot_ui.line(
-                        Line::new(
-                            "",
-                            PlotPoints::from(vec![[p[0], p[1] - e], [p[0], p[1] + e]]),
-                        )
-                        .color(col)
-                        .width(1.2),
-                    );
-                }
-            }
+    (x_axis, y_axis)
+}
+
+/// A panel's bar series, each with its slot in a category (a shared one takes the slot of the
+/// series before it), and how many slots a category has.
+struct BarSlots<'a> {
+    bars: Vec<&'a Series>,
+    slots: Vec<usize>,
+    n_slots: f64,
+}
+
+impl<'a> BarSlots<'a> {
+    /// The bar series of `panel` and their slots.
+    fn of(panel: &'a Panel) -> BarSlots<'a> {
+        let bars: Vec<&Series> = panel
+            .series
+            .iter()
+            .filter(|s| matches!(s.style, Style::Bars | Style::BarsSharedSlot))
+            .collect();
+        // Each bar series' slot in its category: a shared one takes the slot of the series
+        // before it.
+        let mut slots = Vec::with_capacity(bars.len());
+        for b in &bars {
+            let k = match (b.style, slots.last()) {
+                (Style::BarsSharedSlot, Some(&last)) => last,
+                (_, Some(&last)) => last + 1,
+                (_, None) => 0usize,
+            };
+            slots.push(k);
         }
-    });
+        let n_slots = slots.last().map_or(1, |k| k + 1) as f64;
+        BarSlots {
+            bars,
+            slots,
+            n_slots,
+        }
+    }
+}
+
+/// Draws series `s` of `panel` in its style (bars in their `slots`), with its error bars; on a
+/// log y axis its points at or below zero are left out.
+fn show_series(plot_ui: &mut PlotUi<'_>, panel: &Panel, s: &Series, slots: &BarSlots<'_>) {
+    let log_x = panel.log_x;
+    let log_y = panel.log_y;
+    let x = |v: f64| if log_x { v.log10() } else { v };
+    // A value at or below zero has no place on a log axis: it is left out.
+    let y = |v: f64| if log_y { v.log10() } else { v };
+    let col = color(s.color);
+    let pts: Vec<[f64; 2]> = s
+        .points
+        .iter()
+        .filter(|p| !log_y || p[1] > 0.0)
+        .map(|p| [x(p[0]), y(p[1])])
+        .collect();
+    match s.style {
+        Style::Bars | Style::BarsSharedSlot => {
+            // Side by side in each category: 80 % of the category's width shared out.
+            let k = slots
+                .bars
+                .iter()
+                .position(|b| std::ptr::eq(*b, s))
+                .map_or(0.0, |i| slots.slots[i] as f64);
+            let width = 0.8 / slots.n_slots;
+            let offset = (k - (slots.n_slots - 1.0) / 2.0) * width;
+            let items = pts
+                .iter()
+                .map(|p| Bar::new(p[0] + offset, p[1]).width(width * 0.95).fill(col))
+                .collect();
+            plot_ui.bar_chart(BarChart::new(s.name.clone(), items).color(col));
+        }
+        Style::Line => {
+            plot_ui.line(
+                Line::new(s.name.clone(), PlotPoints::from(pts.clone()))
+                    .color(col)
+                    .width(1.5),
+            );
+        }
+        Style::Dashed => {
+            plot_ui.line(
+                Line::new(s.name.clone(), PlotPoints::from(pts.clone()))
+                    .color(col)
+                    .width(1.5)
+                    .style(LineStyle::dashed_loose()),
+            );
+        }
+        Style::Markers => {
+            let k = panel
+                .series
+                .iter()
+                .take_while(|o| !std::ptr::eq(*o, s))
+                .filter(|o| o.style == Style::Markers)
+                .count();
+            plot_ui.points(
+                Points::new(s.name.clone(), PlotPoints::from(pts.clone()))
+                    .color(col)
+                    .radius(6.0)
+                    .shape(open_marker(k))
+                    .filled(false),
+            );
+        }
+        Style::LineMarkers => {
+            plot_ui.line(
+                Line::new(s.name.clone(), PlotPoints::from(pts.clone()))
+                    .color(col)
+                    .width(1.5),
+            );
+            plot_ui.points(
+                Points::new("", PlotPoints::from(pts.clone()))
+                    .color(col)
+                    .radius(3.5)
+                    .shape(marker(s.color))
+                    .filled(true),
+            );
+        }
+    }
+    show_error_bars(plot_ui, &pts, &s.error, col, log_y);
+}
+
+/// Draws the error bars of drawn points `pts` (half-widths `error` in y's unit) as vertical lines
+/// in `col`; none on a log y axis.
+fn show_error_bars(
+    plot_ui: &mut PlotUi<'_>,
+    pts: &[[f64; 2]],
+    error: &[f64],
+    col: Color32,
+    log_y: bool,
+) {
+    for (p, e) in pts.iter().zip(error) {
+        if e.is_finite() && *e > 0.0 && !log_y {
+            plot_ui.line(
+                Line::new(
+                    "",
+                    PlotPoints::from(vec![[p[0], p[1] - e], [p[0], p[1] + e]]),
+                )
+                .color(col)
+                .width(1.2),
+            );
+        }
+    }
 }
 
 #[cfg(test)]

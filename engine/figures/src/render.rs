@@ -132,8 +132,48 @@ impl Offscreen {
         width: u32,
         height: u32,
         pixels_per_point: f32,
-        mut draw: impl FnMut(&mut egui::Ui),
+        draw: impl FnMut(&mut egui::Ui),
     ) -> Result<Image, RenderError> {
+        let (primitives, delta, ppp) = self.tessellate(width, height, pixels_per_point, draw);
+        // Each texture's deltas in order (the whole atlas first, then patches).
+        for (id, deltas) in &delta.set {
+            for d in deltas {
+                self.renderer
+                    .update_texture(&self.device, &self.queue, *id, d);
+            }
+        }
+        let texture = self.target(width, height);
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [width, height],
+            pixels_per_point: ppp,
+        };
+        let (mut encoder, mut buffers) = self.encode_pass(&view, &primitives, &screen);
+        let readback = Readback::new(&self.device, width, height);
+        readback.copy_from(&mut encoder, &texture);
+        buffers.push(encoder.finish());
+        self.queue.submit(buffers);
+        let rgba = readback.read(&self.device)?;
+        for id in &delta.free {
+            self.renderer.free_texture(id);
+        }
+        Ok(Image {
+            width,
+            height,
+            rgba,
+        })
+    }
+
+    /// Runs `draw` twice in a light theme on a `width` x `height` pixel canvas at
+    /// `pixels_per_point`: the second pass's triangles, the texture changes of both passes and
+    /// the pixels per point they were laid out at.
+    fn tessellate(
+        &self,
+        width: u32,
+        height: u32,
+        pixels_per_point: f32,
+        mut draw: impl FnMut(&mut egui::Ui),
+    ) -> (Vec<egui::ClippedPrimitive>, egui::TexturesDelta, f32) {
         let ctx = egui::Context::default();
         ctx.set_visuals(egui::Visuals::light());
         ctx.set_pixels_per_point(pixels_per_point);
@@ -159,14 +199,12 @@ impl Offscreen {
         let ppp = out.pixels_per_point;
         let primitives = ctx.tessellate(std::mem::take(&mut out.shapes), ppp);
         let delta = std::mem::take(&mut out.textures_delta);
-        // Each texture's deltas in order (the whole atlas first, then patches).
-        for (id, deltas) in &delta.set {
-            for d in deltas {
-                self.renderer
-                    .update_texture(&self.device, &self.queue, *id, d);
-            }
-        }
-        let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+        (primitives, delta, ppp)
+    }
+
+    /// The `width` x `height` texture a figure is drawn into and copied from.
+    fn target(&self, width: u32, height: u32) -> wgpu::Texture {
+        self.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("figure"),
             size: wgpu::Extent3d {
                 width,
@@ -179,30 +217,35 @@ impl Offscreen {
             format: FORMAT,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
-        });
-        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let screen = egui_wgpu::ScreenDescriptor {
-            size_in_pixels: [width, height],
-            pixels_per_point: ppp,
-        };
+        })
+    }
+
+    /// A command encoder holding the render pass of `primitives` into `view` (cleared to white),
+    /// and the command buffers egui's renderer filled its vertex and index buffers with.
+    fn encode_pass(
+        &mut self,
+        view: &wgpu::TextureView,
+        primitives: &[egui::ClippedPrimitive],
+        screen: &egui_wgpu::ScreenDescriptor,
+    ) -> (wgpu::CommandEncoder, Vec<wgpu::CommandBuffer>) {
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("figure"),
             });
-        let mut buffers = self.renderer.update_buffers(
+        let buffers = self.renderer.update_buffers(
             &self.device,
             &self.queue,
             &mut encoder,
-            &primitives,
-            &screen,
+            primitives,
+            screen,
         );
         {
             let mut pass = encoder
                 .begin_render_pass(&wgpu::RenderPassDescriptor {
                     label: Some("figure"),
                     color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &view,
+                        view,
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
@@ -216,27 +259,56 @@ impl Offscreen {
                     multiview_mask: None,
                 })
                 .forget_lifetime();
-            self.renderer.render(&mut pass, &primitives, &screen);
+            self.renderer.render(&mut pass, primitives, screen);
         }
+        (encoder, buffers)
+    }
+}
+
+/// A buffer the device copies a `width` x `height` texture into and the CPU reads back, its rows
+/// `padded` bytes apart (wgpu's alignment) where `row` bytes are the pixels'.
+struct Readback {
+    buffer: wgpu::Buffer,
+    width: u32,
+    height: u32,
+    row: u32,
+    padded: u32,
+}
+
+impl Readback {
+    /// A readback buffer on `device` for a `width` x `height` RGBA8 texture.
+    fn new(device: &wgpu::Device, width: u32, height: u32) -> Readback {
         // Rows of the copy are padded to wgpu's alignment.
         let row = width * 4;
         let padded =
             row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("figure readback"),
             size: u64::from(padded) * u64::from(height),
             usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
             mapped_at_creation: false,
         });
+        Readback {
+            buffer,
+            width,
+            height,
+            row,
+            padded,
+        }
+    }
+
+    /// Records in `encoder` the copy of all of `texture` into the buffer.
+    fn copy_from(&self, encoder: &mut wgpu::CommandEncoder, texture: &wgpu::Texture) {
+        let (width, height, padded) = (self.width, self.height, self.padded);
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
-                texture: &texture,
+                texture,
                 mip_level: 0,
                 origin: wgpu::Origin3d::ZERO,
                 aspect: wgpu::TextureAspect::All,
             },
             wgpu::TexelCopyBufferInfo {
-                buffer: &readback,
+                buffer: &self.buffer,
                 layout: wgpu::TexelCopyBufferLayout {
                     offset: 0,
                     bytes_per_row: Some(padded),
@@ -249,15 +321,19 @@ impl Offscreen {
                 depth_or_array_layers: 1,
             },
         );
-        buffers.push(encoder.finish());
-        self.queue.submit(buffers);
-        let slice = readback.slice(..);
+    }
+
+    /// The copied pixels, top row first without the padding, once `device` has finished the
+    /// submitted copy; the buffer is unmapped again.
+    fn read(&self, device: &wgpu::Device) -> Result<Vec<u8>, RenderError> {
+        let (height, row, padded) = (self.height, self.row, self.padded);
+        let slice = self.buffer.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             // The receiver waits below; if it is gone, no one needs the result.
             tx.send(r).ok();
         });
-        self.device
+        device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| RenderError::Device(e.to_string()))?;
         rx.recv()
@@ -272,14 +348,7 @@ impl Offscreen {
             rgba.extend_from_slice(&data[start..start + row as usize]);
         }
         drop(data);
-        readback.unmap();
-        for id in &delta.free {
-            self.renderer.free_texture(id);
-        }
-        Ok(Image {
-            width,
-            height,
-            rgba,
-        })
+        self.buffer.unmap();
+        Ok(rgba)
     }
 }

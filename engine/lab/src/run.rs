@@ -364,6 +364,17 @@ fn checked(spec: &RunSpec, dt: f64) -> Result<(sim_control::Params, usize), LabE
             });
         }
     }
+    // The reference's segment time, wherever it was given (`--segment`, an experiment's
+    // `segment_ms`): the one rule, here.
+    if let Trajectory::Spline1 { segment_s } = spec.trajectory
+        && !(segment_s.is_finite() && segment_s > 0.0)
+    {
+        return Err(LabError::Invalid {
+            what: "the SPLINE1 segment time (--segment, or segment_ms in an experiment)",
+            expected: "a positive time",
+            found: format!("{segment_s} s"),
+        });
+    }
     let steps = checked_ticks(spec.hold_s, spec.duration_s, dt, spec.max_ticks)?;
     check_motion(&spec.platform, &spec.motion, spec.duration_s, 1.0 / dt)?;
     let mut params = spec.controller.defaults()?;

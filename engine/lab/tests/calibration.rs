@@ -141,6 +141,128 @@ fn with_frame(mut s: MeasurementSources) -> MeasurementSources {
     s
 }
 
+/// The cases of `every_source_the_chain_applies_the_model_removes` for the sources acting on the
+/// motion and the interferometer: `base` with one of tilt, transverse motion, beam alignment,
+/// wavelength, air and periodic error set far beyond its usual size, each seen by a laboratory
+/// that knows `ideal_sources`.
+fn motion_source_cases<'a>(
+    base: &World,
+    ideal_sources: &'a MeasurementSources,
+) -> Vec<(&'static str, World, &'a MeasurementSources)> {
+    vec![
+        (
+            "tilt",
+            World {
+                tilt_rad_per_m: 0.05,
+                ..base.clone()
+            },
+            ideal_sources,
+        ),
+        (
+            "transverse",
+            World {
+                transverse: [0.3, -0.2],
+                ..base.clone()
+            },
+            ideal_sources,
+        ),
+        (
+            "beam",
+            World {
+                beam_rad: [0.02, -0.015],
+                ..base.clone()
+            },
+            ideal_sources,
+        ),
+        (
+            "wavelength",
+            World {
+                wavelength_relative: 2e-4,
+                ..base.clone()
+            },
+            ideal_sources,
+        ),
+        (
+            "air",
+            World {
+                air: [35.0, 80_000.0, 90.0],
+                ..base.clone()
+            },
+            ideal_sources,
+        ),
+        (
+            "nonlinearity",
+            World {
+                periodic_m: [5e-9, -3e-9, 4e-9, 2e-9],
+                ..base.clone()
+            },
+            ideal_sources,
+        ),
+    ]
+}
+
+/// The cases of `every_source_the_chain_applies_the_model_removes` for the sources acting on the
+/// accelerometer's channel and its support: `base` with one of channel gain, time skew, time
+/// base, temperature, mounting and the frame set far beyond its usual size, each seen by a
+/// laboratory that knows `ideal_sources` (`knows_frame` for the frame).
+fn channel_source_cases<'a>(
+    base: &World,
+    ideal_sources: &'a MeasurementSources,
+    knows_frame: &'a MeasurementSources,
+) -> Vec<(&'static str, World, &'a MeasurementSources)> {
+    vec![
+        (
+            "gain",
+            World {
+                gain_relative: 3e-3,
+                ..base.clone()
+            },
+            ideal_sources,
+        ),
+        (
+            "skew",
+            World {
+                skew_s: 1.3e-4,
+                ..base.clone()
+            },
+            ideal_sources,
+        ),
+        (
+            "time base",
+            World {
+                time_base_relative: 1e-3,
+                ..base.clone()
+            },
+            ideal_sources,
+        ),
+        (
+            "temperature",
+            World {
+                temperature_coefficient_per_k: 1e-3,
+                sensor_temperature_c: 13.0,
+                ..base.clone()
+            },
+            ideal_sources,
+        ),
+        (
+            "mounting",
+            World {
+                mounting_rad: [0.03, -0.02],
+                ..base.clone()
+            },
+            ideal_sources,
+        ),
+        (
+            "frame",
+            World {
+                frame: Some([400.0, 2e6, 0.05]),
+                ..base.clone()
+            },
+            knows_frame,
+        ),
+    ]
+}
+
 /// Each source, set alone to a value far beyond its usual size, changes method 3's raw result by
 /// the source's effect (checked to be at least 50 ppm or 50 urad, so the check below is not
 /// vacuous), and the budget's model, evaluated at that value, removes it: the corrected
@@ -160,105 +282,8 @@ fn every_source_the_chain_applies_the_model_removes() {
         let base = World::stated(&MeasurementSources::ideal(), 1);
         let (y0, obs0) = lab.corrected_at(&base, &MeasurementSources::ideal());
         let raw0 = obs0.raw();
-        let cases: Vec<(&str, World, &MeasurementSources)> = vec![
-            (
-                "tilt",
-                World {
-                    tilt_rad_per_m: 0.05,
-                    ..base.clone()
-                },
-                &ideal_sources,
-            ),
-            (
-                "transverse",
-                World {
-                    transverse: [0.3, -0.2],
-                    ..base.clone()
-                },
-                &ideal_sources,
-            ),
-            (
-                "beam",
-                World {
-                    beam_rad: [0.02, -0.015],
-                    ..base.clone()
-                },
-                &ideal_sources,
-            ),
-            (
-                "wavelength",
-                World {
-                    wavelength_relative: 2e-4,
-                    ..base.clone()
-                },
-                &ideal_sources,
-            ),
-            (
-                "air",
-                World {
-                    air: [35.0, 80_000.0, 90.0],
-                    ..base.clone()
-                },
-                &ideal_sources,
-            ),
-            (
-                "nonlinearity",
-                World {
-                    periodic_m: [5e-9, -3e-9, 4e-9, 2e-9],
-                    ..base.clone()
-                },
-                &ideal_sources,
-            ),
-            (
-                "gain",
-                World {
-                    gain_relative: 3e-3,
-                    ..base.clone()
-                },
-                &ideal_sources,
-            ),
-            (
-                "skew",
-                World {
-                    skew_s: 1.3e-4,
-                    ..base.clone()
-                },
-                &ideal_sources,
-            ),
-            (
-                "time base",
-                World {
-                    time_base_relative: 1e-3,
-                    ..base.clone()
-                },
-                &ideal_sources,
-            ),
-            (
-                "temperature",
-                World {
-                    temperature_coefficient_per_k: 1e-3,
-                    sensor_temperature_c: 13.0,
-                    ..base.clone()
-                },
-                &ideal_sources,
-            ),
-            (
-                "mounting",
-                World {
-                    mounting_rad: [0.03, -0.02],
-                    ..base.clone()
-                },
-                &ideal_sources,
-            ),
-            (
-                "frame",
-                World {
-                    frame: Some([400.0, 2e6, 0.05]),
-                    ..base.clone()
-                },
-                &knows_frame,
-            ),
-        ];
+        let mut cases = motion_source_cases(&base, &ideal_sources);
+        cases.extend(channel_source_cases(&base, &ideal_sources, &knows_frame));
         for (name, w, knows) in cases {
             let (y, obs) = lab.corrected_at(&w, knows);
             let raw = obs.raw();

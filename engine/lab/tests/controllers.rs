@@ -404,3 +404,21 @@ fn pmac_script_and_native_twin_agree() {
     let largest = assert_twins_on("pmac", "native:pmac", &set, &plan, &obs);
     assert!(largest > 5.0, "the servo did work: {largest} N");
 }
+
+/// A SPLINE1 segment time that is not a positive time is refused before anything runs, by the
+/// one check every run passes (`sim run --segment`, an experiment's `segment_ms`, the viewer).
+#[test]
+fn a_spline1_segment_that_is_not_a_positive_time_is_refused_before_the_run() {
+    for segment_s in [0.0, -0.05, f64::NAN, f64::INFINITY] {
+        let mut spec = paper_spec("pid", 0.01, 0.5, &[]);
+        spec.trajectory = sim_control::plan::Trajectory::Spline1 { segment_s };
+        let e = run_motion(&spec).expect_err("refused");
+        let text = e.to_string();
+        assert!(
+            text.starts_with("the SPLINE1 segment time")
+                && text.contains("expected a positive time")
+                && text.contains(&format!("found {segment_s} s")),
+            "{text}"
+        );
+    }
+}

@@ -166,6 +166,30 @@ pub fn check_motion(
     duration_s: f64,
     rate_hz: f64,
 ) -> Result<MotionReport, MotionError> {
+    check_sines(motion)?;
+    let n = sample_count(duration_s, rate_hz)?;
+    let force_limit = p.actuation.force_limit_n();
+    let mut rep = MotionReport {
+        samples: n,
+        q_min_m: Vector6::repeat(f64::INFINITY),
+        q_max_m: Vector6::repeat(f64::NEG_INFINITY),
+        max_slider_speed_m_per_s: 0.0,
+        max_slider_acceleration_m_per_s2: 0.0,
+        max_force_n: 0.0,
+        min_leg_rail_cos: f64::INFINITY,
+        max_condition_number: 0.0,
+        max_platform_speed_m_per_s: 0.0,
+        max_platform_acceleration_m_per_s2: 0.0,
+    };
+    for k in 0..n {
+        let t = k as f64 / rate_hz;
+        check_sample(p, motion, t, force_limit, &mut rep)?;
+    }
+    Ok(rep)
+}
+
+/// Checks each sinusoid's values: a frequency of zero or more, a finite amplitude and phase.
+fn check_sines(motion: &Motion) -> Result<(), MotionError> {
     for (k, s) in motion.sines.iter().enumerate() {
         let refuse = |what, expected, found| MotionError::Sine {
             index: k + 1,
@@ -188,6 +212,12 @@ pub fn check_motion(
             return Err(refuse("phase", "a finite angle", s.phase_rad));
         }
     }
+    Ok(())
+}
+
+/// The number of samples over `[0, duration_s]` at `rate_hz`, both ends included; refused past
+/// [`MAX_CHECKED_SAMPLES`] or when the count is not a number.
+fn sample_count(duration_s: f64, rate_hz: f64) -> Result<usize, MotionError> {
     let count = duration_s * rate_hz;
     if !(count.is_finite() && (0.0..=MAX_CHECKED_SAMPLES).contains(&count)) {
         return Err(MotionError::TooLong {
@@ -198,126 +228,152 @@ pub fn check_motion(
             max_s: MAX_CHECKED_SAMPLES / rate_hz,
         });
     }
-    let n = count.round() as usize + 1;
+    Ok(count.round() as usize + 1)
+}
+
+/// The error of a limit broken at `time_s`: `quantity` (of `leg`, 1-based, or of the platform)
+/// at `value` beyond `limit`, both in `unit`.
+fn limit_error(
+    time_s: f64,
+    leg: Option<usize>,
+    quantity: Quantity,
+    value: f64,
+    limit: f64,
+    unit: &'static str,
+) -> MotionError {
+    MotionError::Limit(LimitError {
+        time_s: Some(time_s),
+        leg,
+        quantity,
+        value,
+        limit,
+        unit,
+    })
+}
+
+/// Checks the motion at time `t` (s): translation and rotation range, the pose (reach, stroke,
+/// leg-to-rail angle, condition number), platform speed and acceleration, then each slider's
+/// speed, acceleration and force; and widens the report's extremes by what the sample reaches.
+fn check_sample(
+    p: &Platform,
+    motion: &Motion,
+    t: f64,
+    force_limit: f64,
+    rep: &mut MotionReport,
+) -> Result<(), MotionError> {
     let lim = &p.limits;
-    let force_limit = p.actuation.force_limit_n();
-    let mut rep = MotionReport {
-        samples: n,
-        q_min_m: Vector6::repeat(f64::INFINITY),
-        q_max_m: Vector6::repeat(f64::NEG_INFINITY),
-        max_slider_speed_m_per_s: 0.0,
-        max_slider_acceleration_m_per_s2: 0.0,
-        max_force_n: 0.0,
-        min_leg_rail_cos: f64::INFINITY,
-        max_condition_number: 0.0,
-        max_platform_speed_m_per_s: 0.0,
-        max_platform_acceleration_m_per_s2: 0.0,
+    let s = motion.sample(t);
+    let at = |e: LimitError| {
+        MotionError::Limit(LimitError {
+            time_s: Some(t),
+            ..e
+        })
     };
-    for k in 0..n {
-        let t = k as f64 / rate_hz;
-        let s = motion.sample(t);
-        let at = |e: LimitError| {
-            MotionError::Limit(LimitError {
-                time_s: Some(t),
-                ..e
-            })
-        };
-        let over = |leg: Option<usize>, quantity, value: f64, limit: f64, unit| {
-            MotionError::Limit(LimitError {
-                time_s: Some(t),
+    check_range(p, &s.pose, t)?;
+    let cfg = inverse_kinematics(p, &s.pose)
+        .map_err(|reason| MotionError::Kinematics { time_s: t, reason })?;
+    let margins = check_pose(p, &cfg).map_err(at)?;
+    let speed = s.twist.fixed_rows::<3>(0).norm();
+    if speed > lim.platform_speed_m_per_s {
+        return Err(limit_error(
+            t,
+            None,
+            Quantity::PlatformSpeed,
+            speed,
+            lim.platform_speed_m_per_s,
+            "m/s",
+        ));
+    }
+    let acc = s.accel.fixed_rows::<3>(0).norm();
+    if acc > lim.platform_acceleration_m_per_s2 {
+        return Err(limit_error(
+            t,
+            None,
+            Quantity::PlatformAcceleration,
+            acc,
+            lim.platform_acceleration_m_per_s2,
+            "m/s^2",
+        ));
+    }
+    let jac = jacobian(&cfg);
+    let q_dot = jac * s.twist;
+    let q_ddot = jac * s.accel + kinematics::bias_acceleration(p, &cfg, &s.twist);
+    let force = inverse_dynamics_at(p, &cfg, &s.twist, &s.accel)
+        .map_err(|reason| MotionError::Kinematics { time_s: t, reason })?;
+    for i in 0..6 {
+        let leg = Some(i + 1);
+        if q_dot[i].abs() > lim.slider_speed_m_per_s {
+            return Err(limit_error(
+                t,
                 leg,
-                quantity,
-                value,
-                limit,
-                unit,
-            })
-        };
-        for a in 0..3 {
-            let d = s.pose[a] - p.home[a];
-            if d.abs() > lim.translation_range_m[a] * (1.0 + 1e-12) {
-                return Err(over(
-                    None,
-                    Quantity::Translation,
-                    d,
-                    lim.translation_range_m[a].copysign(d),
-                    "m",
-                ));
-            }
-            let r = s.pose[a + 3] - p.home[a + 3];
-            if r.abs() > lim.rotation_range_rad[a] * (1.0 + 1e-12) {
-                return Err(over(
-                    None,
-                    Quantity::Rotation,
-                    r,
-                    lim.rotation_range_rad[a].copysign(r),
-                    "rad",
-                ));
-            }
-        }
-        let cfg = inverse_kinematics(p, &s.pose)
-            .map_err(|reason| MotionError::Kinematics { time_s: t, reason })?;
-        let margins = check_pose(p, &cfg).map_err(at)?;
-        let speed = s.twist.fixed_rows::<3>(0).norm();
-        if speed > lim.platform_speed_m_per_s {
-            return Err(over(
-                None,
-                Quantity::PlatformSpeed,
-                speed,
-                lim.platform_speed_m_per_s,
+                Quantity::SliderSpeed,
+                q_dot[i],
+                lim.slider_speed_m_per_s,
                 "m/s",
             ));
         }
-        let acc = s.accel.fixed_rows::<3>(0).norm();
-        if acc > lim.platform_acceleration_m_per_s2 {
-            return Err(over(
-                None,
-                Quantity::PlatformAcceleration,
-                acc,
-                lim.platform_acceleration_m_per_s2,
+        if q_ddot[i].abs() > lim.slider_acceleration_m_per_s2 {
+            return Err(limit_error(
+                t,
+                leg,
+                Quantity::SliderAcceleration,
+                q_ddot[i],
+                lim.slider_acceleration_m_per_s2,
                 "m/s^2",
             ));
         }
-        let jac = jacobian(&cfg);
-        let q_dot = jac * s.twist;
-        let q_ddot = jac * s.accel + kinematics::bias_acceleration(p, &cfg, &s.twist);
-        let force = inverse_dynamics_at(p, &cfg, &s.twist, &s.accel)
-            .map_err(|reason| MotionError::Kinematics { time_s: t, reason })?;
-        for i in 0..6 {
-            let leg = Some(i + 1);
-            if q_dot[i].abs() > lim.slider_speed_m_per_s {
-                return Err(over(
-                    leg,
-                    Quantity::SliderSpeed,
-                    q_dot[i],
-                    lim.slider_speed_m_per_s,
-                    "m/s",
-                ));
-            }
-            if q_ddot[i].abs() > lim.slider_acceleration_m_per_s2 {
-                return Err(over(
-                    leg,
-                    Quantity::SliderAcceleration,
-                    q_ddot[i],
-                    lim.slider_acceleration_m_per_s2,
-                    "m/s^2",
-                ));
-            }
-            if force[i].is_nan() || force[i].abs() > force_limit {
-                return Err(over(leg, Quantity::SliderForce, force[i], force_limit, "N"));
-            }
-            rep.q_min_m[i] = rep.q_min_m[i].min(cfg.legs[i].q_m);
-            rep.q_max_m[i] = rep.q_max_m[i].max(cfg.legs[i].q_m);
+        if force[i].is_nan() || force[i].abs() > force_limit {
+            return Err(limit_error(
+                t,
+                leg,
+                Quantity::SliderForce,
+                force[i],
+                force_limit,
+                "N",
+            ));
         }
-        rep.max_slider_speed_m_per_s = rep.max_slider_speed_m_per_s.max(q_dot.amax());
-        rep.max_slider_acceleration_m_per_s2 =
-            rep.max_slider_acceleration_m_per_s2.max(q_ddot.amax());
-        rep.max_force_n = rep.max_force_n.max(force.amax());
-        rep.min_leg_rail_cos = rep.min_leg_rail_cos.min(margins.min_leg_rail_cos);
-        rep.max_condition_number = rep.max_condition_number.max(margins.condition_number);
-        rep.max_platform_speed_m_per_s = rep.max_platform_speed_m_per_s.max(speed);
-        rep.max_platform_acceleration_m_per_s2 = rep.max_platform_acceleration_m_per_s2.max(acc);
+        rep.q_min_m[i] = rep.q_min_m[i].min(cfg.legs[i].q_m);
+        rep.q_max_m[i] = rep.q_max_m[i].max(cfg.legs[i].q_m);
     }
-    Ok(rep)
+    rep.max_slider_speed_m_per_s = rep.max_slider_speed_m_per_s.max(q_dot.amax());
+    rep.max_slider_acceleration_m_per_s2 = rep.max_slider_acceleration_m_per_s2.max(q_ddot.amax());
+    rep.max_force_n = rep.max_force_n.max(force.amax());
+    rep.min_leg_rail_cos = rep.min_leg_rail_cos.min(margins.min_leg_rail_cos);
+    rep.max_condition_number = rep.max_condition_number.max(margins.condition_number);
+    rep.max_platform_speed_m_per_s = rep.max_platform_speed_m_per_s.max(speed);
+    rep.max_platform_acceleration_m_per_s2 = rep.max_platform_acceleration_m_per_s2.max(acc);
+    Ok(())
+}
+
+/// Checks the translation (m) and rotation (rad) of `pose` from home at time `t` (s) against
+/// the limits' ranges, axis by axis.
+fn check_range(p: &Platform, pose: &Vector6<f64>, t: f64) -> Result<(), MotionError> {
+    let lim = &p.limits;
+    for a in 0..3 {
+        let d = pose[a] - p.home[a];
+        if d.abs() > lim.translation_range_m[a] * (1.0 + 1e-12) {
+            return Err(limit_error(
+                t,
+                None,
+                Quantity::Translation,
+                d,
+                lim.translation_range_m[a].copysign(d),
+                "m",
+            ));
+        }
+        let r = pose[a + 3] - p.home[a + 3];
+        if r.abs() > lim.rotation_range_rad[a] * (1.0 + 1e-12) {
+            return Err(limit_error(
+                t,
+                None,
+                Quantity::Rotation,
+                r,
+                lim.rotation_range_rad[a].copysign(r),
+                "rad",
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// How far the platform can go from home along one axis, in one direction, before a single-pose check

@@ -60,6 +60,8 @@ use sim_plant::instruments::InstrumentsConfig;
 pub use decimate::decimate;
 pub use error::RerunError;
 pub use read::{Contents, EntityRows, read_back};
+/// The recording that [`create_recording`] opens and [`log_run`] writes into.
+pub use rerun::RecordingStream;
 
 /// The application id recordings are written under: the viewer groups recordings by it.
 pub const APPLICATION_ID: &str = "sixdof-sim";

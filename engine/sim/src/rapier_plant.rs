@@ -11,7 +11,9 @@
 use nalgebra::{Matrix3, Vector3, Vector6};
 use rapier3d_f64::prelude::*;
 use sim_model::Platform;
-use sim_model::kinematics::{euler_from_rotation, inverse_kinematics, jacobian};
+use sim_model::kinematics::{
+    Configuration, LegConfiguration, euler_from_rotation, inverse_kinematics, jacobian,
+};
 
 use crate::plant::{Plant, PlantError, PlantKind, PlantState, check_forces};
 
@@ -82,6 +84,169 @@ struct LegBodies {
     joint_in_platform: Vector3<f64>,
 }
 
+/// The motion the multibody starts with: the platform origin's velocity (m/s) and the platform's
+/// angular velocity (rad/s), both in the base frame, and the slider speeds along the rails (m/s).
+struct StartMotion {
+    v_origin: Vector3<f64>,
+    omega: Vector3<f64>,
+    q_dot: Vector6<f64>,
+}
+
+/// The rapier sets the multibody is built into: the bodies and both kinds of joint.
+struct Sets {
+    bodies: RigidBodySet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+}
+
+impl Sets {
+    /// Inserts the platform with its payload: a free body whose frame is the platform frame, at
+    /// `pose` and moving with the platform's starting twist.
+    fn insert_platform(
+        &mut self,
+        p: &Platform,
+        cfg: &Configuration,
+        pose: &Vector6<f64>,
+        start: &StartMotion,
+    ) -> RigidBodyHandle {
+        let r = cfg.rotation;
+        let top = &p.top();
+        let com_world_offset = r * top.com_in_body_m;
+        let (v_origin, omega) = (start.v_origin, start.omega);
+        self.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .pose(Pose::from_parts(
+                    gv(&pose.fixed_rows::<3>(0).into_owned()),
+                    Rotation::from_mat3(&gm(&r)),
+                ))
+                .additional_mass_properties(MassProperties::with_inertia_matrix(
+                    gv(&top.com_in_body_m),
+                    top.mass_kg,
+                    gm(&top.inertia_about_com_kg_m2),
+                ))
+                // linvel is the centre of mass's velocity.
+                .linvel(gv(&(v_origin + omega.cross(&com_world_offset))))
+                .angvel(gv(&omega))
+                .can_sleep(false)
+                .allow_fast_rotation(true),
+        )
+    }
+
+    /// Inserts leg `i` at its configuration `lc`: a fixed ground body at the slider's ball-joint
+    /// centre, the slider on a prismatic joint along the rail (the stroke as limits), the leg on a
+    /// spherical joint, and the spherical impulse joint that closes the loop at `platform`; then
+    /// sets the leg's starting joint velocities.
+    fn insert_leg(
+        &mut self,
+        p: &Platform,
+        i: usize,
+        lc: &LegConfiguration,
+        platform: RigidBodyHandle,
+        start: &StartMotion,
+    ) -> Result<LegBodies, PlantError> {
+        let leg = &p.leg();
+        let joint = &p.joints()[i];
+        let e = joint.rail_dir_in_base;
+        let ground = self
+            .bodies
+            .insert(RigidBodyBuilder::fixed().translation(gv(&lc.lower_joint_m)));
+        let slider = self.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(gv(&lc.lower_joint_m))
+                .additional_mass_properties(MassProperties::new(
+                    Vector::ZERO,
+                    joint.slider_mass_kg,
+                    gv(&p.slider_inertia_kg_m2()),
+                ))
+                .can_sleep(false),
+        );
+        // Leg body: origin at the lower joint, axes of the base; its inertia tensor is the tube's,
+        // turned so its axis lies along n_i.
+        let n = lc.n;
+        let inertia = Matrix3::identity() * leg.inertia_transverse_kg_m2
+            + n * n.transpose() * (leg.inertia_axial_kg_m2 - leg.inertia_transverse_kg_m2);
+        let leg_body = self.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(gv(&lc.lower_joint_m))
+                .additional_mass_properties(MassProperties::with_inertia_matrix(
+                    gv(&(n * leg.com_from_lower_joint_m)),
+                    leg.mass_kg,
+                    gm(&inertia),
+                ))
+                .can_sleep(false),
+        );
+        let stroke = joint.stroke_m;
+        let prismatic =
+            PrismaticJointBuilder::new(gv(&e)).limits([stroke[0] - lc.q_m, stroke[1] - lc.q_m]);
+        let h = self
+            .multibody_joints
+            .insert(ground, slider, prismatic, true);
+        let ball = SphericalJointBuilder::new();
+        let h2 = self.multibody_joints.insert(slider, leg_body, ball, true);
+        let (Some(_), Some(h2)) = (h, h2) else {
+            return Err(PlantError::Build(format!(
+                "leg {}: rapier refused the joint chain",
+                i + 1
+            )));
+        };
+        let upper_in_leg = n * joint.leg_length_m;
+        self.impulse_joints.insert(
+            leg_body,
+            platform,
+            SphericalJointBuilder::new()
+                .local_anchor1(gv(&upper_in_leg))
+                .local_anchor2(gv(&joint.joint_in_platform_m)),
+            true,
+        );
+        // Initial joint velocities: the slider along its rail, the leg turning with omega_L = n x n_dot.
+        let l_dot = start.v_origin + start.omega.cross(&lc.joint_offset_m) - e * start.q_dot[i];
+        let omega_leg = n.cross(&(l_dot / joint.leg_length_m));
+        self.set_leg_velocities(h2, slider, leg_body, start.q_dot[i], &omega_leg);
+        Ok(LegBodies {
+            slider,
+            leg: leg_body,
+            rail_dir: e,
+            rail_start: lc.lower_joint_m,
+            q_start_m: lc.q_m,
+            upper_in_leg,
+            joint_in_platform: joint.joint_in_platform_m,
+        })
+    }
+
+    /// Sets the starting velocities of the leg multibody that holds joint `h2`, with its default
+    /// damping zeroed: the slider at `q_dot_m_per_s` along its rail, the leg body turning at
+    /// `omega_leg` (rad/s, base frame); then moves the rigid bodies to match.
+    fn set_leg_velocities(
+        &mut self,
+        h2: MultibodyJointHandle,
+        slider: RigidBodyHandle,
+        leg_body: RigidBodyHandle,
+        q_dot_m_per_s: f64,
+        omega_leg: &Vector3<f64>,
+    ) {
+        if let Some((mb, _)) = self.multibody_joints.get_mut(h2) {
+            mb.forward_kinematics(&self.bodies, true);
+            mb.damping_mut().fill(0.0);
+            let slider_link = mb
+                .links()
+                .find(|l| l.rigid_body_handle() == slider)
+                .map(|l| l.assembly_id());
+            let leg_link = mb
+                .links()
+                .find(|l| l.rigid_body_handle() == leg_body)
+                .map(|l| l.assembly_id());
+            let mut vel = mb.generalized_velocity_mut();
+            if let (Some(s), Some(l)) = (slider_link, leg_link) {
+                vel[s] = q_dot_m_per_s;
+                vel[l] = omega_leg.x;
+                vel[l + 1] = omega_leg.y;
+                vel[l + 2] = omega_leg.z;
+            }
+            mb.update_rigid_bodies(&mut self.bodies, true);
+        }
+    }
+}
+
 /// The rapier plant. Build with [`RapierPlant::new`] at an initial pose and twist.
 pub struct RapierPlant {
     settings: RapierSettings,
@@ -120,119 +285,20 @@ impl RapierPlant {
         };
         let cfg = inverse_kinematics(p, pose).map_err(at_start)?;
         let q_dot = jacobian(&cfg) * twist;
-        let mut bodies = RigidBodySet::new();
-        let mut impulse_joints = ImpulseJointSet::new();
-        let mut multibody_joints = MultibodyJointSet::new();
-
-        // The platform with its payload: a free body whose frame is the platform frame.
-        let r = cfg.rotation;
-        let top = &p.top();
-        let com_world_offset = r * top.com_in_body_m;
-        let v_origin = twist.fixed_rows::<3>(0).into_owned();
-        let omega = twist.fixed_rows::<3>(3).into_owned();
-        let platform = bodies.insert(
-            RigidBodyBuilder::dynamic()
-                .pose(Pose::from_parts(
-                    gv(&pose.fixed_rows::<3>(0).into_owned()),
-                    Rotation::from_mat3(&gm(&r)),
-                ))
-                .additional_mass_properties(MassProperties::with_inertia_matrix(
-                    gv(&top.com_in_body_m),
-                    top.mass_kg,
-                    gm(&top.inertia_about_com_kg_m2),
-                ))
-                // linvel is the centre of mass's velocity.
-                .linvel(gv(&(v_origin + omega.cross(&com_world_offset))))
-                .angvel(gv(&omega))
-                .can_sleep(false)
-                .allow_fast_rotation(true),
-        );
-
-        let leg = &p.leg();
+        let mut sets = Sets {
+            bodies: RigidBodySet::new(),
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints: MultibodyJointSet::new(),
+        };
+        let start = StartMotion {
+            v_origin: twist.fixed_rows::<3>(0).into_owned(),
+            omega: twist.fixed_rows::<3>(3).into_owned(),
+            q_dot,
+        };
+        let platform = sets.insert_platform(p, &cfg, pose, &start);
         let mut legs = Vec::with_capacity(6);
         for (i, lc) in cfg.legs.iter().enumerate() {
-            let joint = &p.joints()[i];
-            let e = joint.rail_dir_in_base;
-            let ground =
-                bodies.insert(RigidBodyBuilder::fixed().translation(gv(&lc.lower_joint_m)));
-            let slider = bodies.insert(
-                RigidBodyBuilder::dynamic()
-                    .translation(gv(&lc.lower_joint_m))
-                    .additional_mass_properties(MassProperties::new(
-                        Vector::ZERO,
-                        joint.slider_mass_kg,
-                        gv(&p.slider_inertia_kg_m2()),
-                    ))
-                    .can_sleep(false),
-            );
-            // Leg body: origin at the lower joint, axes of the base; its inertia tensor is the tube's,
-            // turned so its axis lies along n_i.
-            let n = lc.n;
-            let inertia = Matrix3::identity() * leg.inertia_transverse_kg_m2
-                + n * n.transpose() * (leg.inertia_axial_kg_m2 - leg.inertia_transverse_kg_m2);
-            let leg_body = bodies.insert(
-                RigidBodyBuilder::dynamic()
-                    .translation(gv(&lc.lower_joint_m))
-                    .additional_mass_properties(MassProperties::with_inertia_matrix(
-                        gv(&(n * leg.com_from_lower_joint_m)),
-                        leg.mass_kg,
-                        gm(&inertia),
-                    ))
-                    .can_sleep(false),
-            );
-            let stroke = joint.stroke_m;
-            let prismatic =
-                PrismaticJointBuilder::new(gv(&e)).limits([stroke[0] - lc.q_m, stroke[1] - lc.q_m]);
-            let h = multibody_joints.insert(ground, slider, prismatic, true);
-            let ball = SphericalJointBuilder::new();
-            let h2 = multibody_joints.insert(slider, leg_body, ball, true);
-            let (Some(_), Some(h2)) = (h, h2) else {
-                return Err(PlantError::Build(format!(
-                    "leg {}: rapier refused the joint chain",
-                    i + 1
-                )));
-            };
-            let upper_in_leg = n * joint.leg_length_m;
-            impulse_joints.insert(
-                leg_body,
-                platform,
-                SphericalJointBuilder::new()
-                    .local_anchor1(gv(&upper_in_leg))
-                    .local_anchor2(gv(&joint.joint_in_platform_m)),
-                true,
-            );
-            // Initial joint velocities: the slider along its rail, the leg turning with omega_L = n x n_dot.
-            let l_dot = v_origin + omega.cross(&lc.joint_offset_m) - e * q_dot[i];
-            let omega_leg = n.cross(&(l_dot / joint.leg_length_m));
-            if let Some((mb, _)) = multibody_joints.get_mut(h2) {
-                mb.forward_kinematics(&bodies, true);
-                mb.damping_mut().fill(0.0);
-                let slider_link = mb
-                    .links()
-                    .find(|l| l.rigid_body_handle() == slider)
-                    .map(|l| l.assembly_id());
-                let leg_link = mb
-                    .links()
-                    .find(|l| l.rigid_body_handle() == leg_body)
-                    .map(|l| l.assembly_id());
-                let mut vel = mb.generalized_velocity_mut();
-                if let (Some(s), Some(l)) = (slider_link, leg_link) {
-                    vel[s] = q_dot[i];
-                    vel[l] = omega_leg.x;
-                    vel[l + 1] = omega_leg.y;
-                    vel[l + 2] = omega_leg.z;
-                }
-                mb.update_rigid_bodies(&mut bodies, true);
-            }
-            legs.push(LegBodies {
-                slider,
-                leg: leg_body,
-                rail_dir: e,
-                rail_start: lc.lower_joint_m,
-                q_start_m: lc.q_m,
-                upper_in_leg,
-                joint_in_platform: joint.joint_in_platform_m,
-            });
+            legs.push(sets.insert_leg(p, i, lc, platform, &start)?);
         }
 
         let params = IntegrationParameters {
@@ -242,6 +308,11 @@ impl RapierPlant {
             num_internal_stabilization_iterations: settings.stabilization_iterations,
             ..IntegrationParameters::default()
         };
+        let Sets {
+            bodies,
+            impulse_joints,
+            multibody_joints,
+        } = sets;
         let mut plant = RapierPlant {
             settings,
             gravity: gv(&p.gravity_m_per_s2()),
@@ -257,7 +328,7 @@ impl RapierPlant {
             soft_bodies: SoftBodySet::new(),
             ccd: CCDSolver::new(),
             platform,
-            platform_com: top.com_in_body_m,
+            platform_com: p.top().com_in_body_m,
             legs,
             forces_n: Vector6::zeros(),
             time_s: 0.0,

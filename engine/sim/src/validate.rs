@@ -240,118 +240,165 @@ pub mod bounds {
     pub const REDUCED_OPEN_LOOP_M: f64 = 0.1e-6;
 }
 
-/// Runs every check at the given settings.
-pub fn run_all(p: &Platform, settings: &PlantSettings) -> Result<Vec<Check>, PlantError> {
-    use bounds::*;
-    let z = paper_motion(p, 0.010);
-    let z60 = paper_motion(p, 0.060);
-    let six = six_axis_motion(p);
-    let pd = Some(WeakPd::default());
-    let mut out = Vec::new();
-    let mut add = |name: &str, value: f64, bound: f64, unit| {
-        out.push(Check {
+/// The motions the checks run: the paper's at 10 mm and 60 mm, the six-axis one, and the weak PD
+/// loop of the stabilised runs.
+struct Motions {
+    z: Motion,
+    z60: Motion,
+    six: Motion,
+    pd: Option<WeakPd>,
+}
+
+/// The lines of the validation report, in the order their checks ran.
+struct Report {
+    out: Vec<Check>,
+}
+
+impl Report {
+    /// Adds the line `name`: the figure `value` beside its `bound`, both in `unit`.
+    fn add(&mut self, name: &str, value: f64, bound: f64, unit: &'static str) {
+        self.out.push(Check {
             name: name.to_string(),
             value,
             bound,
             unit,
-        })
+        });
+    }
+}
+
+/// Runs every check at the given settings.
+pub fn run_all(p: &Platform, settings: &PlantSettings) -> Result<Vec<Check>, PlantError> {
+    let m = Motions {
+        z: paper_motion(p, 0.010),
+        z60: paper_motion(p, 0.060),
+        six: six_axis_motion(p),
+        pd: Some(WeakPd::default()),
     };
-    let rz = track(p, PlantKind::Rapier, settings, &z, 0.5, None)?;
-    add(
+    let mut report = Report { out: Vec::new() };
+    rapier_checks(p, settings, &m, &mut report)?;
+    reduced_checks(p, settings, &m, &mut report)?;
+    Ok(report.out)
+}
+
+/// The rapier plant's checks: open loop and stabilised tracking of the paper's and the six-axis
+/// motions, loop closure, and statics at home.
+fn rapier_checks(
+    p: &Platform,
+    settings: &PlantSettings,
+    m: &Motions,
+    report: &mut Report,
+) -> Result<(), PlantError> {
+    use bounds::*;
+    let (z, z60, six, pd) = (&m.z, &m.z60, &m.six, m.pd);
+    let rz = track(p, PlantKind::Rapier, settings, z, 0.5, None)?;
+    report.add(
         "rapier open loop, z = 10 mm cos(pi t), 0.5 s: slider error",
         rz.max_slider_error_m,
         OPEN_LOOP_Z_M,
         "m",
     );
-    let r6 = track(p, PlantKind::Rapier, settings, &six, 0.5, None)?;
-    add(
+    let r6 = track(p, PlantKind::Rapier, settings, six, 0.5, None)?;
+    report.add(
         "rapier open loop, six-axis motion, 0.5 s: slider error",
         r6.max_slider_error_m,
         OPEN_LOOP_SIX_AXIS_M,
         "m",
     );
-    let sz = track(p, PlantKind::Rapier, settings, &z60, 4.0, pd)?;
-    add(
+    let sz = track(p, PlantKind::Rapier, settings, z60, 4.0, pd)?;
+    report.add(
         "rapier closure gap, z = 60 mm cos(pi t), 4 s",
         sz.max_closure_gap_m,
         CLOSURE_GAP_M,
         "m",
     );
-    let sz10 = track(p, PlantKind::Rapier, settings, &z, 4.0, pd)?;
-    add(
+    let sz10 = track(p, PlantKind::Rapier, settings, z, 4.0, pd)?;
+    report.add(
         "rapier stabilised, z = 10 mm, 4 s: PD share of peak force",
         sz10.pd_share,
         PD_SHARE,
         "",
     );
-    add(
+    report.add(
         "rapier stabilised, z = 10 mm, 4 s: slider error",
         sz10.max_slider_error_m,
         STABILISED_ERROR_M,
         "m",
     );
-    let s6 = track(p, PlantKind::Rapier, settings, &six, 4.0, pd)?;
-    add(
+    let s6 = track(p, PlantKind::Rapier, settings, six, 4.0, pd)?;
+    report.add(
         "rapier closure gap, six-axis motion, 4 s",
         s6.max_closure_gap_m,
         CLOSURE_GAP_M,
         "m",
     );
-    add(
+    report.add(
         "rapier stabilised, six-axis, 4 s: PD share of peak force",
         s6.pd_share,
         PD_SHARE,
         "",
     );
-    add(
+    report.add(
         "rapier stabilised, six-axis, 4 s: slider error",
         s6.max_slider_error_m,
         STABILISED_ERROR_M,
         "m",
     );
     let st = static_acceleration(p, PlantKind::Rapier, settings)?;
-    add(
+    report.add(
         "rapier statics at home: largest body acceleration, first step",
         st,
         STATIC_ACCEL_M_PER_S2,
         "m/s^2",
     );
-    let red = track(p, PlantKind::Reduced, settings, &z, 0.5, None)?;
-    add(
+    Ok(())
+}
+
+/// The reduced plant's checks, open loop against the model, and the two plants against each other
+/// under the same forces.
+fn reduced_checks(
+    p: &Platform,
+    settings: &PlantSettings,
+    m: &Motions,
+    report: &mut Report,
+) -> Result<(), PlantError> {
+    use bounds::*;
+    let (z, six, pd) = (&m.z, &m.six, m.pd);
+    let red = track(p, PlantKind::Reduced, settings, z, 0.5, None)?;
+    report.add(
         "reduced open loop, z = 10 mm cos(pi t), 0.5 s: slider error",
         red.max_slider_error_m,
         REDUCED_OPEN_LOOP_M,
         "m",
     );
-    let red6 = track(p, PlantKind::Reduced, settings, &six, 0.5, None)?;
-    add(
+    let red6 = track(p, PlantKind::Reduced, settings, six, 0.5, None)?;
+    report.add(
         "reduced open loop, six-axis motion, 0.5 s: slider error",
         red6.max_slider_error_m,
         REDUCED_OPEN_LOOP_M,
         "m",
     );
-    let cz = compare_plants(p, settings, &z, 0.5, None)?;
-    add(
+    let cz = compare_plants(p, settings, z, 0.5, None)?;
+    report.add(
         "rapier vs reduced, same forces, z = 10 mm, 0.5 s open loop",
         cz,
         PLANTS_OPEN_LOOP_M,
         "m",
     );
-    let c6 = compare_plants(p, settings, &six, 0.5, None)?;
-    add(
+    let c6 = compare_plants(p, settings, six, 0.5, None)?;
+    report.add(
         "rapier vs reduced, same forces, six-axis, 0.5 s open loop",
         c6,
         PLANTS_OPEN_LOOP_SIX_AXIS_M,
         "m",
     );
-    let cs = compare_plants(p, settings, &six, 4.0, pd)?;
-    add(
+    let cs = compare_plants(p, settings, six, 4.0, pd)?;
+    report.add(
         "rapier vs reduced, weak PD, six-axis, 4 s",
         cs,
         PLANTS_STABILISED_M,
         "m",
     );
-    Ok(out)
+    Ok(())
 }
 
 /// Open-loop slider error of the rapier plant on z = 10 mm cos(pi t) over 0.5 s for each substep count.

@@ -167,8 +167,21 @@ impl Viewer {
         });
     }
 
+    /// The setup panel: the platform, controller and motion of the next start, the run's controls,
+    /// and the live parameters of the run going on.
     fn setup_ui(&mut self, ui: &mut Ui) {
         ui.heading("Setup");
+        self.machine_ui(ui);
+        self.controller_ui(ui);
+        self.motion_ui(ui);
+        self.run_controls_ui(ui);
+        ui.separator();
+        ui.heading("Parameters");
+        self.params_ui(ui);
+    }
+
+    /// The platform file and the rig (the machine as built) the next start runs on.
+    fn machine_ui(&mut self, ui: &mut Ui) {
         ui.label(format!("platform: {}", self.setup.platform.source()));
         ui.horizontal(|ui| {
             ui.text_edit_singleline(&mut self.platform_path)
@@ -184,6 +197,10 @@ impl Viewer {
                  the next Start runs on it",
             );
         });
+    }
+
+    /// The controller of the next start: one from the list, or a script file's path.
+    fn controller_ui(&mut self, ui: &mut Ui) {
         egui::ComboBox::from_label("controller")
             .selected_text(self.setup.controller.clone())
             .show_ui(ui, |ui| {
@@ -195,6 +212,11 @@ impl Viewer {
             ui.label("or a script file:");
             ui.text_edit_singleline(&mut self.setup.controller);
         });
+    }
+
+    /// The motion of the next start: its axis, amplitude (mm or degrees) and frequency (Hz), and
+    /// the payload (kg).
+    fn motion_ui(&mut self, ui: &mut Ui) {
         egui::ComboBox::from_label("axis")
             .selected_text(self.setup.axis.name())
             .show_ui(ui, |ui| {
@@ -228,6 +250,11 @@ impl Viewer {
                 .prefix("payload ")
                 .suffix(" kg"),
         );
+    }
+
+    /// The run's controls: start or restart, pause or resume, the simulation speed and the wire
+    /// view's motion exaggeration.
+    fn run_controls_ui(&mut self, ui: &mut Ui) {
         let running = self.live.is_some();
         ui.horizontal(|ui| {
             if ui
@@ -255,8 +282,11 @@ impl Viewer {
                 .logarithmic(true)
                 .text("motion exaggeration"),
         );
-        ui.separator();
-        ui.heading("Parameters");
+    }
+
+    /// The running controller's parameters, each changed in place at the next tick; a refused
+    /// value goes to `message`.
+    fn params_ui(&mut self, ui: &mut Ui) {
         let Some(live) = &mut self.live else {
             ui.label("Start a run to change its parameters while it runs.");
             return;

@@ -16,7 +16,7 @@ use std::time::Instant;
 use super::TableError;
 use super::data::{Arm, Cell, Figure, Tables};
 use super::simulate::{Kind, ParamSpec, Prediction, Simulation, value_in};
-use crate::lm::{LmOptions, solve};
+use crate::lm::{LmOptions, LmResult, solve};
 
 /// Settings of a table fit.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -420,6 +420,235 @@ fn branch_search(
     }
 }
 
+/// The cells of `tables` in the prediction `p` (m), NaN where the prediction lacks one.
+fn cells_at(tables: &Tables, p: &Prediction) -> Vec<f64> {
+    tables
+        .cells
+        .iter()
+        .map(|c| predicted(p, c).unwrap_or(f64::NAN))
+        .collect()
+}
+
+/// The values `x` of `params` arranged per slider in the order of `Kind::ALL` (NaN where a slider
+/// has no parameter of a kind).
+fn per_slider(params: &[ParamSpec], x: &[f64]) -> [[f64; 4]; 6] {
+    std::array::from_fn(|i| {
+        std::array::from_fn(|k| {
+            let kind = Kind::ALL[k];
+            params
+                .iter()
+                .zip(x)
+                .find(|(p, _)| p.kind == kind && p.slider == i)
+                .map_or(f64::NAN, |(_, v)| *v)
+        })
+    })
+}
+
+/// The table fit's problem in the parameters scaled by their priors, u = (x - prior) / prior_sigma.
+struct ScaledProblem<'a> {
+    tables: &'a Tables,
+    params: &'a [ParamSpec],
+    /// The relative scatter of a cell (`FitOptions::data_sigma_rel`).
+    sigma: f64,
+}
+
+impl ScaledProblem<'_> {
+    /// The parameters' values (their units) at the scaled point `u`.
+    fn to_x(&self, u: &DVector<f64>) -> Vec<f64> {
+        self.params
+            .iter()
+            .zip(u.iter())
+            .map(|(p, v)| p.prior + v * p.prior_sigma)
+            .collect()
+    }
+
+    /// The scaled point of the parameters' values `x` (their units).
+    fn to_u(&self, x: &[f64]) -> DVector<f64> {
+        DVector::from_iterator(
+            self.params.len(),
+            self.params
+                .iter()
+                .zip(x)
+                .map(|(p, x)| (x - p.prior) / p.prior_sigma),
+        )
+    }
+
+    /// The parameters' lower and upper bounds in the scaled coordinates.
+    fn bounds(&self) -> (DVector<f64>, DVector<f64>) {
+        let params = self.params;
+        let lower = DVector::from_iterator(
+            params.len(),
+            params.iter().map(|p| (p.lower - p.prior) / p.prior_sigma),
+        );
+        let upper = DVector::from_iterator(
+            params.len(),
+            params.iter().map(|p| (p.upper - p.prior) / p.prior_sigma),
+        );
+        (lower, upper)
+    }
+
+    /// The residuals at `u`, simulated with `run`: each cell's (simulated / measured - 1) / sigma,
+    /// then each parameter's u. A candidate whose runs fail (unstable, out of reach) gets large
+    /// residuals, so that a step to it is refused.
+    fn residuals(
+        &self,
+        u: &DVector<f64>,
+        run: &mut dyn FnMut(&[f64]) -> Result<Prediction, TableError>,
+    ) -> DVector<f64> {
+        let tables = self.tables;
+        let sigma = self.sigma;
+        let x = self.to_x(u);
+        let cells = match run(&x) {
+            Ok(p) => cells_at(tables, &p),
+            Err(_) => vec![f64::NAN; tables.cells.len()],
+        };
+        let mut r: Vec<f64> = tables
+            .cells
+            .iter()
+            .zip(&cells)
+            .map(|(c, v)| {
+                let rel = v / c.value_m - 1.0;
+                if rel.is_finite() { rel / sigma } else { 1e3 }
+            })
+            .collect();
+        r.extend(u.iter().copied());
+        DVector::from_vec(r)
+    }
+}
+
+/// The start `start` with the first four kinds of parameter replaced by the quasi-static global
+/// start's values; `start` itself when a slider lacks one of those kinds. `at_start` is the
+/// simulation at `start`, `statics_n` each slider's static load at home (N).
+fn global_start_proposal(
+    problem: &ScaledProblem,
+    drawing: &Platform,
+    statics_n: &[f64; 6],
+    at_start: &Prediction,
+    amps: &[f64],
+    start: &[f64],
+) -> Result<Vec<f64>, TableError> {
+    let (tables, params) = (problem.tables, problem.params);
+    let mut x_start = start.to_vec();
+    let x0 = per_slider(params, start);
+    if x0.iter().flatten().all(|v| v.is_finite()) {
+        let sur = surrogates(drawing, statics_n, at_start, amps, &x0)?;
+        let g = global_start(tables, &sur, params, &x0, problem.sigma)?;
+        // The surrogate knows the first four kinds; the others keep their start.
+        for (p, v) in params.iter().zip(x_start.iter_mut()) {
+            if let Some(k) = Kind::ALL[..4].iter().position(|k| *k == p.kind) {
+                *v = g[p.slider][k];
+            }
+        }
+    }
+    Ok(x_start)
+}
+
+/// The spread of a table fit's estimate, from the Jacobian at its optimum.
+struct Spread {
+    /// s^2: the residuals' sum of squares over the degrees of freedom.
+    scale: f64,
+    /// Standard uncertainty of each estimate (its unit).
+    uncertainty: Vec<f64>,
+    correlation: DMatrix<f64>,
+}
+
+/// The spread of the estimate of `params` at the optimum `result`: max(1, s^2) (J^T J)^-1 in the
+/// scaled coordinates, scaled back by the priors' widths.
+fn spread(result: &LmResult, params: &[ParamSpec]) -> Result<Spread, TableError> {
+    // Uncertainties: s^2 (J^T J)^-1 in u, scaled back by the priors' widths.
+    let n = result.residuals.len();
+    let p = params.len();
+    let scale = result.residuals.norm_squared() / (n.saturating_sub(p)).max(1) as f64;
+    // A fit better than the assumed scatter keeps the assumed scatter: the uncertainty never
+    // shrinks below what the cells' own 2 % allow (exact synthetic data would otherwise claim a
+    // precision no measured table has).
+    let inflation = scale.max(1.0);
+    let jtj = result.jacobian.transpose() * &result.jacobian;
+    let cov_u = jtj.clone().try_inverse().ok_or_else(|| {
+        TableError::Fit(
+            "the fit's Jacobian is singular: a parameter does not act on any cell".into(),
+        )
+    })? * inflation;
+    let uncertainty: Vec<f64> = params
+        .iter()
+        .enumerate()
+        .map(|(i, s)| cov_u[(i, i)].max(0.0).sqrt() * s.prior_sigma)
+        .collect();
+    let mut correlation = DMatrix::zeros(p, p);
+    for i in 0..p {
+        for j in 0..p {
+            correlation[(i, j)] = cov_u[(i, j)] / (cov_u[(i, i)] * cov_u[(j, j)]).sqrt();
+        }
+    }
+    Ok(Spread {
+        scale,
+        uncertainty,
+        correlation,
+    })
+}
+
+/// Each cell of `tables` with its simulated values at the start and at the optimum (m).
+fn cell_fits(tables: &Tables, start_cells: &[f64], end_cells: &[f64]) -> Vec<CellFit> {
+    tables
+        .cells
+        .iter()
+        .zip(start_cells.iter().zip(end_cells))
+        .map(|(c, (s, e))| CellFit {
+            cell: *c,
+            start_m: *s,
+            fitted_m: *e,
+        })
+        .collect()
+}
+
+/// The scaled point the local fit starts from, and its cost: the global start's proposal
+/// `x_start` or the rig's values `start`, whichever the simulation `run` finds better, then the
+/// branch search's assembly where that is better still (each as `opts` asks).
+fn local_start(
+    problem: &ScaledProblem,
+    opts: &FitOptions,
+    start: &[f64],
+    x_start: &[f64],
+    statics_n: &[f64; 6],
+    run: &mut dyn FnMut(&[f64]) -> Result<Prediction, TableError>,
+    progress: &mut dyn FnMut(Progress),
+) -> (DVector<f64>, f64) {
+    // The global start is a proposal: the simulation decides between it and the rig's values.
+    let mut u0 = problem.to_u(x_start);
+    let mut start_cost = 0.5 * problem.residuals(&u0, run).norm_squared();
+    if opts.global_start {
+        let u_rig = problem.to_u(start);
+        let rig_cost = 0.5 * problem.residuals(&u_rig, run).norm_squared();
+        progress(Progress::Stage(&format!(
+            "the global start's cost {start_cost:.3} against the rig's {rig_cost:.3}"
+        )));
+        if rig_cost < start_cost {
+            u0 = u_rig;
+            start_cost = rig_cost;
+        }
+    }
+    if opts.branch_search {
+        progress(Progress::Stage(&format!(
+            "searching the feedforward path's branches: {} candidates per slider",
+            BRANCH_GAINS.len() * BRANCH_MISSES_N.len()
+        )));
+        let (u, c) = branch_search(
+            &u0,
+            start_cost,
+            problem.params,
+            statics_n,
+            problem.tables,
+            &mut |u: &DVector<f64>| problem.residuals(u, run),
+        );
+        progress(Progress::Stage(&format!(
+            "the branch search's cost {c:.3} against {start_cost:.3}"
+        )));
+        u0 = u;
+        start_cost = c;
+    }
+    (u0, start_cost)
+}
+
 /// Fits `params` of the rig of `sim` to `tables`. `drawing` is the platform the rig was built to.
 pub fn fit_tables(
     tables: &Tables,
@@ -447,182 +676,51 @@ pub fn fit_tables(
     let statics_n: [f64; 6] = std::array::from_fn(|i| statics[i].abs());
     progress(Progress::Stage("simulating the start"));
     let at_start = run(&start)?;
-    let cells_at = |p: &Prediction| -> Vec<f64> {
-        tables
-            .cells
-            .iter()
-            .map(|c| predicted(p, c).unwrap_or(f64::NAN))
-            .collect()
+    let start_cells = cells_at(tables, &at_start);
+    let problem = ScaledProblem {
+        tables,
+        params,
+        sigma: opts.data_sigma_rel,
     };
-    let start_cells = cells_at(&at_start);
     let mut x_start = start.clone();
     if opts.global_start {
         progress(Progress::Stage(
             "global start on the quasi-static surrogate",
         ));
-        let per_slider = |x: &[f64]| -> [[f64; 4]; 6] {
-            std::array::from_fn(|i| {
-                std::array::from_fn(|k| {
-                    let kind = Kind::ALL[k];
-                    params
-                        .iter()
-                        .zip(x)
-                        .find(|(p, _)| p.kind == kind && p.slider == i)
-                        .map_or(f64::NAN, |(_, v)| *v)
-                })
-            })
-        };
-        let x0 = per_slider(&start);
-        if x0.iter().flatten().all(|v| v.is_finite()) {
-            let sur = surrogates(drawing, &statics_n, &at_start, &amps, &x0)?;
-            let g = global_start(tables, &sur, params, &x0, opts.data_sigma_rel)?;
-            // The surrogate knows the first four kinds; the others keep their start.
-            for (p, v) in params.iter().zip(x_start.iter_mut()) {
-                if let Some(k) = Kind::ALL[..4].iter().position(|k| *k == p.kind) {
-                    *v = g[p.slider][k];
-                }
-            }
-        }
+        x_start = global_start_proposal(&problem, drawing, &statics_n, &at_start, &amps, &start)?;
     }
-    // Scaled coordinates: u = (x - prior) / sigma.
-    let to_x = |u: &DVector<f64>| -> Vec<f64> {
-        params
-            .iter()
-            .zip(u.iter())
-            .map(|(p, v)| p.prior + v * p.prior_sigma)
-            .collect()
-    };
-    let lower = DVector::from_iterator(
-        params.len(),
-        params.iter().map(|p| (p.lower - p.prior) / p.prior_sigma),
+    let (lower, upper) = problem.bounds();
+    let (u0, start_cost) = local_start(
+        &problem, opts, &start, &x_start, &statics_n, &mut run, progress,
     );
-    let upper = DVector::from_iterator(
-        params.len(),
-        params.iter().map(|p| (p.upper - p.prior) / p.prior_sigma),
-    );
-    let u0 = DVector::from_iterator(
-        params.len(),
-        params
-            .iter()
-            .zip(&x_start)
-            .map(|(p, x)| (x - p.prior) / p.prior_sigma),
-    );
-    let sigma = opts.data_sigma_rel;
-    // A candidate whose runs fail (unstable, out of reach) gets large residuals: the step is refused.
-    let residuals =
-        |u: &DVector<f64>, run: &mut dyn FnMut(&[f64]) -> Result<Prediction, TableError>| {
-            let x = to_x(u);
-            let cells = match run(&x) {
-                Ok(p) => cells_at(&p),
-                Err(_) => vec![f64::NAN; tables.cells.len()],
-            };
-            let mut r: Vec<f64> = tables
-                .cells
-                .iter()
-                .zip(&cells)
-                .map(|(c, v)| {
-                    let rel = v / c.value_m - 1.0;
-                    if rel.is_finite() { rel / sigma } else { 1e3 }
-                })
-                .collect();
-            r.extend(u.iter().copied());
-            DVector::from_vec(r)
-        };
-    // The global start is a proposal: the simulation decides between it and the rig's values.
-    let mut u0 = u0;
-    let mut start_cost = 0.5 * residuals(&u0, &mut run).norm_squared();
-    if opts.global_start {
-        let u_rig = DVector::from_iterator(
-            params.len(),
-            params
-                .iter()
-                .zip(&start)
-                .map(|(p, x)| (x - p.prior) / p.prior_sigma),
-        );
-        let rig_cost = 0.5 * residuals(&u_rig, &mut run).norm_squared();
-        progress(Progress::Stage(&format!(
-            "the global start's cost {start_cost:.3} against the rig's {rig_cost:.3}"
-        )));
-        if rig_cost < start_cost {
-            u0 = u_rig;
-            start_cost = rig_cost;
-        }
-    }
-    if opts.branch_search {
-        progress(Progress::Stage(&format!(
-            "searching the feedforward path's branches: {} candidates per slider",
-            BRANCH_GAINS.len() * BRANCH_MISSES_N.len()
-        )));
-        let (u, c) = branch_search(
-            &u0,
-            start_cost,
-            params,
-            &statics_n,
-            tables,
-            &mut |u: &DVector<f64>| residuals(u, &mut run),
-        );
-        progress(Progress::Stage(&format!(
-            "the branch search's cost {c:.3} against {start_cost:.3}"
-        )));
-        u0 = u;
-        start_cost = c;
-    }
     progress(Progress::Stage(&format!(
         "Levenberg-Marquardt on the simulation from cost {start_cost:.3}"
     )));
     let result = solve(
-        |u: &DVector<f64>| -> Result<DVector<f64>, TableError> { Ok(residuals(u, &mut run)) },
+        |u: &DVector<f64>| -> Result<DVector<f64>, TableError> {
+            Ok(problem.residuals(u, &mut run))
+        },
         u0,
         &lower,
         &upper,
         opts.lm,
         |k, cost| progress(Progress::Iteration { k, cost }),
     )?;
-    let x = to_x(&result.x);
+    let x = problem.to_x(&result.x);
     let at_end = run(&x)?;
-    let end_cells = cells_at(&at_end);
-    // Uncertainties: s^2 (J^T J)^-1 in u, scaled back by the priors' widths.
-    let n = result.residuals.len();
-    let p = params.len();
-    let scale = result.residuals.norm_squared() / (n.saturating_sub(p)).max(1) as f64;
-    // A fit better than the assumed scatter keeps the assumed scatter: the uncertainty never
-    // shrinks below what the cells' own 2 % allow (exact synthetic data would otherwise claim a
-    // precision no measured table has).
-    let inflation = scale.max(1.0);
-    let jtj = result.jacobian.transpose() * &result.jacobian;
-    let cov_u = jtj.clone().try_inverse().ok_or_else(|| {
-        TableError::Fit(
-            "the fit's Jacobian is singular: a parameter does not act on any cell".into(),
-        )
-    })? * inflation;
-    let uncertainty: Vec<f64> = params
-        .iter()
-        .enumerate()
-        .map(|(i, s)| cov_u[(i, i)].max(0.0).sqrt() * s.prior_sigma)
-        .collect();
-    let mut correlation = DMatrix::zeros(p, p);
-    for i in 0..p {
-        for j in 0..p {
-            correlation[(i, j)] = cov_u[(i, j)] / (cov_u[(i, i)] * cov_u[(j, j)]).sqrt();
-        }
-    }
-    let cells = tables
-        .cells
-        .iter()
-        .zip(start_cells.iter().zip(&end_cells))
-        .map(|(c, (s, e))| CellFit {
-            cell: *c,
-            start_m: *s,
-            fitted_m: *e,
-        })
-        .collect();
+    let end_cells = cells_at(tables, &at_end);
+    let Spread {
+        scale,
+        uncertainty,
+        correlation,
+    } = spread(&result, params)?;
     Ok(TableFit {
         params: params.to_vec(),
         start,
         estimate: x,
         uncertainty,
         correlation,
-        cells,
+        cells: cell_fits(tables, &start_cells, &end_cells),
         scale,
         costs: result.costs,
         iterations: result.iterations,

@@ -99,6 +99,17 @@ impl TableFit {
     /// cell measured, at the start and fitted with its residual, and the parameters' correlations.
     pub fn report_markdown(&self, title: &str) -> String {
         let mut out = format!("# {title}\n\n");
+        self.report_summary(&mut out);
+        self.report_parameters(&mut out);
+        self.report_mirrored_biases(&mut out);
+        self.report_cells(&mut out);
+        self.report_correlations(&mut out);
+        out
+    }
+
+    /// The report's opening paragraph: how many cells fit how well, the fit's effort and the
+    /// residual scale.
+    fn report_summary(&self, out: &mut String) {
         let worst = self
             .cells
             .iter()
@@ -124,6 +135,10 @@ impl TableFit {
             self.elapsed_s,
             self.scale
         ));
+    }
+
+    /// The report's table of parameters: start, estimate, uncertainty and prior of each.
+    fn report_parameters(&self, out: &mut String) {
         out.push_str("## Parameters\n\n| parameter | start | identified | u (k = 1) | prior |\n|---|---|---|---|---|\n");
         for (i, p) in self.params.iter().enumerate() {
             out.push_str(&format!(
@@ -137,7 +152,11 @@ impl TableFit {
                 p.kind.unit()
             ));
         }
-        // The sign a table cannot see: each slider's mirrored bias.
+    }
+
+    /// The report's section on the sign a table cannot see: each slider's static miss and mirrored
+    /// bias, where both its feedforward gain and bias were fitted (nothing otherwise).
+    fn report_mirrored_biases(&self, out: &mut String) {
         let gains = six(self, Kind::FeedforwardGain, &self.estimate);
         let biases = six(self, Kind::FeedforwardOffset, &self.estimate);
         if (0..6).any(|i| gains[i].is_finite() && biases[i].is_finite()) {
@@ -164,6 +183,10 @@ impl TableFit {
                 ));
             }
         }
+    }
+
+    /// The report's table of cells: measured, at the start and fitted (um), with the residual.
+    fn report_cells(&self, out: &mut String) {
         out.push_str("\n## Cells\n\n| cell | measured (um) | start (um) | fitted (um) | fitted / measured - 1 |\n|---|---|---|---|---|\n");
         for c in &self.cells {
             out.push_str(&format!(
@@ -175,6 +198,11 @@ impl TableFit {
                 c.residual() * 100.0
             ));
         }
+    }
+
+    /// The report's correlations: the strongest pairs (|r| > 0.5), strongest first, then the whole
+    /// matrix.
+    fn report_correlations(&self, out: &mut String) {
         out.push_str(
             "\n## Correlations\n\nThe strongest correlations between estimates (|r| > 0.5):\n\n",
         );
@@ -198,6 +226,12 @@ impl TableFit {
                 self.params[j].name()
             ));
         }
+        self.report_correlation_matrix(out);
+    }
+
+    /// The report's whole correlation matrix, each parameter named by a letter for its kind and
+    /// its slider's number.
+    fn report_correlation_matrix(&self, out: &mut String) {
         let symbol = |p: &ParamSpec| {
             format!(
                 "{}{}",
@@ -228,7 +262,6 @@ impl TableFit {
             }
             out.push('\n');
         }
-        out
     }
 }
 

@@ -83,86 +83,125 @@ pub fn cogging_orders(known: &MachineAsBuilt) -> Vec<u32> {
 pub fn parameter_list(known: &MachineAsBuilt) -> Vec<Parameter> {
     let orders = cogging_orders(known);
     let mut list = Vec::new();
-    let mut add = |name: String, unit, slider, kind, reference, hint: String| {
-        list.push(Parameter {
-            name,
-            unit,
-            slider,
-            kind,
-            reference,
-            structural: None,
-            hint,
-        });
-    };
     for i in 0..6 {
-        let s = i + 1;
-        let pitch = known.sliders[i].cogging.pitch_m;
-        add(
-            format!("m_s{s}"),
-            "kg",
-            Some(i),
-            Kind::SliderMass,
-            1.0,
-            format!("accelerate slider {s}"),
-        );
-        add(
-            format!("F_c{s}"),
-            "N",
-            Some(i),
-            Kind::Coulomb,
-            1.0,
-            format!("reverse slider {s} (its velocity must change sign, at speed)"),
-        );
-        add(
-            format!("b_{s}"),
-            "N s/m",
-            Some(i),
-            Kind::Viscous,
-            10.0,
-            format!("move slider {s} at several speeds"),
-        );
-        add(
-            format!("f0_{s}"),
-            "N",
-            Some(i),
-            Kind::CableForce,
-            1.0,
-            format!(
-                "move the platform vertically (z) so that its weight and slider {s}'s constant force part"
-            ),
-        );
-        add(
-            format!("k_{s}"),
-            "N/m",
-            Some(i),
-            Kind::CableStiffness,
-            10.0,
-            format!("move slider {s} over a range of positions"),
-        );
-        for &n in &orders {
-            let span = format!(
-                "move slider {s} over at least one period of the harmonic ({:.1} mm)",
-                pitch / f64::from(n) * 1e3
-            );
-            add(
-                format!("cog{n}_sin{s}"),
-                "N",
-                Some(i),
-                Kind::CoggingSin(n),
-                0.1,
-                span.clone(),
-            );
-            add(
-                format!("cog{n}_cos{s}"),
-                "N",
-                Some(i),
-                Kind::CoggingCos(n),
-                0.1,
-                span,
-            );
-        }
+        add_slider_parameters(&mut list, known, i, &orders);
     }
+    add_platform_parameters(&mut list);
+    add_leg_parameters(&mut list);
+    for p in &mut list {
+        p.structural = structural_dependency(p.kind);
+    }
+    list
+}
+
+/// Appends to `list` a parameter that enters no fixed combination (its `structural` is `None`).
+fn add(
+    list: &mut Vec<Parameter>,
+    name: String,
+    unit: &'static str,
+    slider: Option<usize>,
+    kind: Kind,
+    reference: f64,
+    hint: String,
+) {
+    list.push(Parameter {
+        name,
+        unit,
+        slider,
+        kind,
+        reference,
+        structural: None,
+        hint,
+    });
+}
+
+/// Appends to `list` the parameters of slider `i` (0-based): its mass, friction, cable and a sine
+/// and a cosine coefficient per cogging harmonic order in `orders`.
+fn add_slider_parameters(
+    list: &mut Vec<Parameter>,
+    known: &MachineAsBuilt,
+    i: usize,
+    orders: &[u32],
+) {
+    let s = i + 1;
+    let pitch = known.sliders[i].cogging.pitch_m;
     add(
+        list,
+        format!("m_s{s}"),
+        "kg",
+        Some(i),
+        Kind::SliderMass,
+        1.0,
+        format!("accelerate slider {s}"),
+    );
+    add(
+        list,
+        format!("F_c{s}"),
+        "N",
+        Some(i),
+        Kind::Coulomb,
+        1.0,
+        format!("reverse slider {s} (its velocity must change sign, at speed)"),
+    );
+    add(
+        list,
+        format!("b_{s}"),
+        "N s/m",
+        Some(i),
+        Kind::Viscous,
+        10.0,
+        format!("move slider {s} at several speeds"),
+    );
+    add(
+        list,
+        format!("f0_{s}"),
+        "N",
+        Some(i),
+        Kind::CableForce,
+        1.0,
+        format!(
+            "move the platform vertically (z) so that its weight and slider {s}'s constant force part"
+        ),
+    );
+    add(
+        list,
+        format!("k_{s}"),
+        "N/m",
+        Some(i),
+        Kind::CableStiffness,
+        10.0,
+        format!("move slider {s} over a range of positions"),
+    );
+    for &n in orders {
+        let span = format!(
+            "move slider {s} over at least one period of the harmonic ({:.1} mm)",
+            pitch / f64::from(n) * 1e3
+        );
+        add(
+            list,
+            format!("cog{n}_sin{s}"),
+            "N",
+            Some(i),
+            Kind::CoggingSin(n),
+            0.1,
+            span.clone(),
+        );
+        add(
+            list,
+            format!("cog{n}_cos{s}"),
+            "N",
+            Some(i),
+            Kind::CoggingCos(n),
+            0.1,
+            span,
+        );
+    }
+}
+
+/// Appends to `list` the platform's parameters: its mass, first moments and inertia entries.
+fn add_platform_parameters(list: &mut Vec<Parameter>) {
+    add(
+        list,
         "platform m".into(),
         "kg",
         None,
@@ -177,6 +216,7 @@ pub fn parameter_list(known: &MachineAsBuilt) -> Vec<Parameter> {
     ];
     for (k, axis) in AXES.iter().enumerate() {
         add(
+            list,
             format!("platform m c_{axis}"),
             "kg m",
             None,
@@ -195,6 +235,7 @@ pub fn parameter_list(known: &MachineAsBuilt) -> Vec<Parameter> {
             format!("add {} and {} motions together", rot[r], rot[c])
         };
         add(
+            list,
             format!("platform I_{}{}", AXES[r], AXES[c]),
             "kg m^2",
             None,
@@ -203,7 +244,12 @@ pub fn parameter_list(known: &MachineAsBuilt) -> Vec<Parameter> {
             hint,
         );
     }
+}
+
+/// Appends to `list` the legs' parameters: m_L, m_L d, m_L d^2 and I_t.
+fn add_leg_parameters(list: &mut Vec<Parameter>) {
     add(
+        list,
         "leg m_L".into(),
         "kg",
         None,
@@ -212,6 +258,7 @@ pub fn parameter_list(known: &MachineAsBuilt) -> Vec<Parameter> {
         "no motion: it enters as each slider's mass".into(),
     );
     add(
+        list,
         "leg m_L d".into(),
         "kg m",
         None,
@@ -220,6 +267,7 @@ pub fn parameter_list(known: &MachineAsBuilt) -> Vec<Parameter> {
         "accelerate the sliders and the platform together, with the legs swinging".into(),
     );
     add(
+        list,
         "leg m_L d^2".into(),
         "kg m^2",
         None,
@@ -228,6 +276,7 @@ pub fn parameter_list(known: &MachineAsBuilt) -> Vec<Parameter> {
         "no motion: it acts as masses at the legs' ends".into(),
     );
     add(
+        list,
         "leg I_t".into(),
         "kg m^2",
         None,
@@ -235,21 +284,23 @@ pub fn parameter_list(known: &MachineAsBuilt) -> Vec<Parameter> {
         0.01,
         "no motion: it enters only with m_L d^2".into(),
     );
-    for p in &mut list {
-        p.structural = match p.kind {
-            Kind::LegMass => Some(
-                "m_L enters the inverse dynamics exactly as every slider's moving mass does (with d = 0 a leg's weight and inertia act on its slider alone): only m_s,i + m_L is identifiable",
-            ),
-            Kind::LegSecondMoment => Some(
-                "J_L = m_L d^2 + I_t, the leg's transverse inertia about its lower joint, acts as a mass J_L / L^2 at each platform joint, -J_L / L^2 on each slider and -J_L / L of m_L d (the leg's energy is (m_L - 2 m_L d / L + J_L / L^2) q_dot^2 / 2 + (m_L d / L - J_L / L^2) q_dot e . u_dot + J_L |u_dot|^2 / 2 L^2 with the weight m_L d g . u / L, and the rails are level): of the legs only m_L d - J_L / L is identifiable, the legs' departure from two point masses at their joints",
-            ),
-            Kind::LegTransverseInertia => Some(
-                "I_t enters exactly as m_L d^2 does (its extra I_t n (n . n_ddot) term is a force along the leg at its upper joint with its reaction on the slider, which J^-T maps to exactly the slider's own share): only J_L = m_L d^2 + I_t enters",
-            ),
-            _ => None,
-        };
+}
+
+/// Why no motion can identify a parameter of `kind` alone, for the kinds that enter only in a
+/// fixed combination (`None` for the others).
+fn structural_dependency(kind: Kind) -> Option<&'static str> {
+    match kind {
+        Kind::LegMass => Some(
+            "m_L enters the inverse dynamics exactly as every slider's moving mass does (with d = 0 a leg's weight and inertia act on its slider alone): only m_s,i + m_L is identifiable",
+        ),
+        Kind::LegSecondMoment => Some(
+            "J_L = m_L d^2 + I_t, the leg's transverse inertia about its lower joint, acts as a mass J_L / L^2 at each platform joint, -J_L / L^2 on each slider and -J_L / L of m_L d (the leg's energy is (m_L - 2 m_L d / L + J_L / L^2) q_dot^2 / 2 + (m_L d / L - J_L / L^2) q_dot e . u_dot + J_L |u_dot|^2 / 2 L^2 with the weight m_L d g . u / L, and the rails are level): of the legs only m_L d - J_L / L is identifiable, the legs' departure from two point masses at their joints",
+        ),
+        Kind::LegTransverseInertia => Some(
+            "I_t enters exactly as m_L d^2 does (its extra I_t n (n . n_ddot) term is a force along the leg at its upper joint with its reaction on the slider, which J^-T maps to exactly the slider's own share): only J_L = m_L d^2 + I_t enters",
+        ),
+        _ => None,
     }
-    list
 }
 
 /// The values of the parameters on `machine` built to `drawing` (the truth of a simulated machine,

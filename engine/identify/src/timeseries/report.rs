@@ -30,8 +30,19 @@ impl TimeSeriesFit {
     /// The report: tables of the estimates with u, the combinations, the condition number and the
     /// residuals, and the route's method in a few lines.
     pub fn report_markdown(&self) -> String {
-        let o = &self.options;
         let mut s = String::new();
+        self.report_method(&mut s);
+        self.report_estimates(&mut s);
+        self.report_not_identifiable(&mut s);
+        self.report_residuals(&mut s);
+        s
+    }
+
+    /// The report's title and its table of what was used: the record, the filters, the rows, the
+    /// loads' timing, the parameters, the condition number, the uncertainties' method and the force
+    /// constants.
+    fn report_method(&self, s: &mut String) {
+        let o = &self.options;
         s.push_str(&format!(
             "# Identification from the time series {}\n\n",
             self.source
@@ -82,6 +93,11 @@ impl TimeSeriesFit {
             "| force constants | {:?} N/A, from the known rig (not identifiable with the masses) |\n\n",
             self.force_constants_n_per_a
         ));
+    }
+
+    /// The report's tables of the estimates (with u, the known value and the status) and of the
+    /// identifiable combinations.
+    fn report_estimates(&self, s: &mut String) {
         s.push_str("## Estimates\n\n| parameter | unit | estimate | u | known | status |\n|---|---|---|---|---|---|\n");
         for e in &self.estimates {
             s.push_str(&format!(
@@ -103,6 +119,10 @@ impl TimeSeriesFit {
                 number(b.u)
             ));
         }
+    }
+
+    /// The report's list of what the record cannot identify, and why.
+    fn report_not_identifiable(&self, s: &mut String) {
         s.push_str("\n## Not identifiable\n\n");
         for e in self
             .estimates
@@ -118,6 +138,11 @@ impl TimeSeriesFit {
         for l in self.not_identifiable() {
             s.push_str(&format!("- {l}.\n"));
         }
+    }
+
+    /// The report's table of each slider's residual and force RMS (N), and what this route does
+    /// not see.
+    fn report_residuals(&self, s: &mut String) {
         s.push_str(
             "\n## Residuals\n\n| slider | residual RMS (N) | force RMS (N) |\n|---|---|---|\n",
         );
@@ -130,7 +155,6 @@ impl TimeSeriesFit {
             ));
         }
         s.push_str("\nNot seen by this route: the command chain's gain and offset (the measured current is downstream of them; an offset of the current measurement is one column with the cable force f0); the cable drag apart from the Coulomb level (one column); the Stribeck hump (the known rig's is kept).\n");
-        s
     }
 
     /// Median ratio of the correlation-corrected uncertainty to the plain one.

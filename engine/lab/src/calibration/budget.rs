@@ -163,13 +163,157 @@ pub struct Noise {
 
 /// The inputs of a point, in the model's order.
 pub fn inputs(s: &MeasurementSources, obs: &Observation, noise: &Noise) -> Vec<Input> {
-    let q = |name, group, unit, x: sim_plant::as_built::Quantity| Input {
+    let mut list = motion_inputs(s, obs);
+    list.extend(channel_inputs(s));
+    list.extend(noise_inputs(obs, noise));
+    list
+}
+
+/// An input whose estimate and standard uncertainty are the quantity `x`'s.
+fn quantity(
+    name: &'static str,
+    group: Group,
+    unit: &'static str,
+    x: sim_plant::as_built::Quantity,
+) -> Input {
+    Input {
         name,
         group,
         estimate: x.value,
         u: x.u,
         unit,
+    }
+}
+
+/// The inputs that act on the observed motion and the specific force, `TILT` to the periodic
+/// error's (`P0` + 3): the tilt model, the transverse sensitivities, the beam's misalignments, the
+/// wavelength, the air and the periodic error.
+fn motion_inputs(s: &MeasurementSources, obs: &Observation) -> Vec<Input> {
+    let tilt = if obs.main == 2 {
+        // Gravity couples into the vertical axis only at second order in the tilt.
+        sim_plant::as_built::Quantity::exact(0.0)
+    } else {
+        s.tilt_model_rad_per_m
     };
+    vec![
+        quantity("tilt model", Group::Tilt, "rad/m", tilt),
+        quantity(
+            "transverse sensitivity, first axis",
+            Group::Transverse,
+            "",
+            s.transverse_sensitivity,
+        ),
+        quantity(
+            "transverse sensitivity, second axis",
+            Group::Transverse,
+            "",
+            s.transverse_sensitivity,
+        ),
+        quantity(
+            "beam misalignment, first plane",
+            Group::BeamAlignment,
+            "rad",
+            s.beam_misalignment_rad,
+        ),
+        quantity(
+            "beam misalignment, second plane",
+            Group::BeamAlignment,
+            "rad",
+            s.beam_misalignment_rad,
+        ),
+        quantity("wavelength", Group::Wavelength, "", s.wavelength_relative),
+        quantity(
+            "air temperature",
+            Group::Air,
+            "degrees C",
+            s.air_temperature_c,
+        ),
+        quantity("air pressure", Group::Air, "Pa", s.air_pressure_pa),
+        quantity("air humidity", Group::Air, "%", s.air_humidity_percent),
+        quantity(
+            "periodic error, cos phase",
+            Group::Nonlinearity,
+            "m",
+            s.periodic_nonlinearity_m,
+        ),
+        quantity(
+            "periodic error, sin phase",
+            Group::Nonlinearity,
+            "m",
+            s.periodic_nonlinearity_m,
+        ),
+        quantity(
+            "periodic error, cos 2 phase",
+            Group::Nonlinearity,
+            "m",
+            s.periodic_nonlinearity_m,
+        ),
+        quantity(
+            "periodic error, sin 2 phase",
+            Group::Nonlinearity,
+            "m",
+            s.periodic_nonlinearity_m,
+        ),
+    ]
+}
+
+/// The inputs of the acquisition, the sensor and the frame, `GAIN` to `FZ`: channel gain, time
+/// skew, time base, the temperature coefficient and the sensor's temperature, the mounting and the
+/// frame's mass, stiffness and damping ratio (exact zeros when no frame is stated).
+fn channel_inputs(s: &MeasurementSources) -> Vec<Input> {
+    let frame = s.frame.unwrap_or(sim_plant::as_built::Frame {
+        mass_kg: sim_plant::as_built::Quantity::exact(0.0),
+        stiffness_n_per_m: sim_plant::as_built::Quantity::exact(0.0),
+        damping_ratio: sim_plant::as_built::Quantity::exact(0.0),
+    });
+    vec![
+        quantity(
+            "channel gain",
+            Group::ChannelGain,
+            "",
+            s.channel_gain_relative,
+        ),
+        quantity("time skew", Group::TimeSkew, "s", s.time_skew_s),
+        quantity("time base", Group::TimeBase, "", s.time_base_relative),
+        quantity(
+            "temperature coefficient",
+            Group::Temperature,
+            "1/K",
+            s.temperature_coefficient_per_k,
+        ),
+        quantity(
+            "sensor temperature",
+            Group::Temperature,
+            "degrees C",
+            s.sensor_temperature_c,
+        ),
+        quantity(
+            "mounting, first axis",
+            Group::Mounting,
+            "rad",
+            s.mounting_misalignment_rad,
+        ),
+        quantity(
+            "mounting, second axis",
+            Group::Mounting,
+            "rad",
+            s.mounting_misalignment_rad,
+        ),
+        quantity("frame mass", Group::Frame, "kg", frame.mass_kg),
+        quantity(
+            "frame stiffness",
+            Group::Frame,
+            "N/m",
+            frame.stiffness_n_per_m,
+        ),
+        quantity("frame damping ratio", Group::Frame, "", frame.damping_ratio),
+    ]
+}
+
+/// The noise inputs, `NU` to `NG` + 1, each with a zero estimate: the accelerometer channel's
+/// noise near f (V), the interferometer's (m) and the floor's acceleration (m/s^2), each in phase
+/// and in quadrature.
+fn noise_inputs(obs: &Observation, noise: &Noise) -> Vec<Input> {
     let white = 2f64.sqrt() / (obs.samples.max(1) as f64).sqrt();
     // The main channel's noise at f: observed at the neighbouring frequencies (type A), never
     // below what the sensor's own white noise gives (type B) when too few neighbours were seen.
@@ -188,116 +332,7 @@ pub fn inputs(s: &MeasurementSources, obs: &Observation, noise: &Noise) -> Vec<I
         u,
         unit,
     };
-    let frame = s.frame.unwrap_or(sim_plant::as_built::Frame {
-        mass_kg: sim_plant::as_built::Quantity::exact(0.0),
-        stiffness_n_per_m: sim_plant::as_built::Quantity::exact(0.0),
-        damping_ratio: sim_plant::as_built::Quantity::exact(0.0),
-    });
-    let tilt = if obs.main == 2 {
-        // Gravity couples into the vertical axis only at second order in the tilt.
-        sim_plant::as_built::Quantity::exact(0.0)
-    } else {
-        s.tilt_model_rad_per_m
-    };
     vec![
-        q("tilt model", Group::Tilt, "rad/m", tilt),
-        q(
-            "transverse sensitivity, first axis",
-            Group::Transverse,
-            "",
-            s.transverse_sensitivity,
-        ),
-        q(
-            "transverse sensitivity, second axis",
-            Group::Transverse,
-            "",
-            s.transverse_sensitivity,
-        ),
-        q(
-            "beam misalignment, first plane",
-            Group::BeamAlignment,
-            "rad",
-            s.beam_misalignment_rad,
-        ),
-        q(
-            "beam misalignment, second plane",
-            Group::BeamAlignment,
-            "rad",
-            s.beam_misalignment_rad,
-        ),
-        q("wavelength", Group::Wavelength, "", s.wavelength_relative),
-        q(
-            "air temperature",
-            Group::Air,
-            "degrees C",
-            s.air_temperature_c,
-        ),
-        q("air pressure", Group::Air, "Pa", s.air_pressure_pa),
-        q("air humidity", Group::Air, "%", s.air_humidity_percent),
-        q(
-            "periodic error, cos phase",
-            Group::Nonlinearity,
-            "m",
-            s.periodic_nonlinearity_m,
-        ),
-        q(
-            "periodic error, sin phase",
-            Group::Nonlinearity,
-            "m",
-            s.periodic_nonlinearity_m,
-        ),
-        q(
-            "periodic error, cos 2 phase",
-            Group::Nonlinearity,
-            "m",
-            s.periodic_nonlinearity_m,
-        ),
-        q(
-            "periodic error, sin 2 phase",
-            Group::Nonlinearity,
-            "m",
-            s.periodic_nonlinearity_m,
-        ),
-        q(
-            "channel gain",
-            Group::ChannelGain,
-            "",
-            s.channel_gain_relative,
-        ),
-        q("time skew", Group::TimeSkew, "s", s.time_skew_s),
-        q("time base", Group::TimeBase, "", s.time_base_relative),
-        q(
-            "temperature coefficient",
-            Group::Temperature,
-            "1/K",
-            s.temperature_coefficient_per_k,
-        ),
-        q(
-            "sensor temperature",
-            Group::Temperature,
-            "degrees C",
-            s.sensor_temperature_c,
-        ),
-        q(
-            "mounting, first axis",
-            Group::Mounting,
-            "rad",
-            s.mounting_misalignment_rad,
-        ),
-        q(
-            "mounting, second axis",
-            Group::Mounting,
-            "rad",
-            s.mounting_misalignment_rad,
-        ),
-        q("frame mass", Group::Frame, "kg", frame.mass_kg),
-        q(
-            "frame stiffness",
-            Group::Frame,
-            "N/m",
-            frame.stiffness_n_per_m,
-        ),
-        q("frame damping ratio", Group::Frame, "", frame.damping_ratio),
         zero(
             "noise near f, in phase",
             Group::AccelerometerNoise,

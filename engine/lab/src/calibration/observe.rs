@@ -6,6 +6,7 @@ use nalgebra::{Complex, Matrix3, Vector3};
 use sim_model::Platform;
 use sim_model::kinematics::{forward_kinematics, rotation};
 use std::f64::consts::PI;
+use std::ops::Range;
 
 use super::world::{Setup, Signals};
 use crate::metrics::{MetricsError, sine_fit, whole_periods};
@@ -108,19 +109,7 @@ pub fn observe(
     let g = drawing.gravity_m_per_s2();
     let along_main =
         |r: &Matrix3<f64>| -> f64 { -((r * sensor_in_platform).transpose() * g)[main] };
-    let dec: Vec<usize> = idx.clone().step_by(TILT_DECIMATION).collect();
-    let td: Vec<f64> = dec.iter().map(|&k| sig.t_s[k] - t0).collect();
-    let mut start = sig.pose.get(idx.start).copied().unwrap_or(drawing.home());
-    let mut estimate = Vec::with_capacity(dec.len());
-    let mut truth = Vec::with_capacity(dec.len());
-    for &k in &dec {
-        let pose = forward_kinematics(drawing, &sig.q_m[k], &start).unwrap_or(start);
-        start = pose;
-        estimate.push(along_main(&rotation(&pose.fixed_rows::<3>(3).into_owned())));
-        truth.push(along_main(&rotation(
-            &sig.pose[k].fixed_rows::<3>(3).into_owned(),
-        )));
-    }
+    let (td, estimate, truth) = tilt_samples(sig, &idx, t0, drawing, &along_main);
     let reaction: Vec<Vec<f64>> = (0..3)
         .map(|c| {
             sig.reaction_n[idx.clone()]
@@ -143,29 +132,8 @@ pub fn observe(
     };
     // The unexplained part of the main channel at neighbouring frequencies (orthogonal to f and
     // its harmonics over the window's whole periods).
-    let cycles = (f * t.len() as f64 * (t.get(1).copied().unwrap_or(0.0))).round() as i64;
-    let span = t.len() as f64 * t.get(1).copied().unwrap_or(0.0);
-    let raw_s = u[main] / (dp * -(2.0 * PI * f).powi(2));
-    let nyquist = 0.5 / t.get(1).copied().unwrap_or(1.0);
-    let (mut sum, mut bins) = (0.0, 0usize);
-    for j in (-12i64..=12).filter(|j| *j != 0 && cycles > 0 && j % cycles != 0) {
-        let fj = f + j as f64 / span;
-        if fj <= 0.0 || fj >= nyquist {
-            continue;
-        }
-        let (uj, dj) = (
-            phasor(&t, &sig.voltage_v[main][idx.clone()], fj)?,
-            phasor(&t, d, fj)?,
-        );
-        let e = uj - raw_s * dj * -(2.0 * PI * fj).powi(2);
-        sum += e.norm_sqr();
-        bins += 1;
-    }
-    let noise_v = if bins > 0 {
-        (sum / (2.0 * bins as f64)).sqrt()
-    } else {
-        0.0
-    };
+    let (noise_v, bins) =
+        neighbour_noise(&t, d, &sig.voltage_v[main][idx.clone()], f, u[main], dp)?;
     Ok(Observation {
         noise_v,
         noise_bins: bins,
@@ -191,4 +159,66 @@ pub fn observe(
         ],
         gravity_m_s2: g.norm(),
     })
+}
+
+/// Gravity along the sensor's main axis (m/s^2, `along_main` of the platform's rotation) on every
+/// `TILT_DECIMATION`-th sample of `idx`: the samples' times from `t0` (s), the estimate from the
+/// encoders through the drawing's forward kinematics, and the truth from the true pose.
+fn tilt_samples(
+    sig: &Signals,
+    idx: &Range<usize>,
+    t0: f64,
+    drawing: &Platform,
+    along_main: &dyn Fn(&Matrix3<f64>) -> f64,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let dec: Vec<usize> = idx.clone().step_by(TILT_DECIMATION).collect();
+    let td: Vec<f64> = dec.iter().map(|&k| sig.t_s[k] - t0).collect();
+    let mut start = sig.pose.get(idx.start).copied().unwrap_or(drawing.home());
+    let mut estimate = Vec::with_capacity(dec.len());
+    let mut truth = Vec::with_capacity(dec.len());
+    for &k in &dec {
+        let pose = forward_kinematics(drawing, &sig.q_m[k], &start).unwrap_or(start);
+        start = pose;
+        estimate.push(along_main(&rotation(&pose.fixed_rows::<3>(3).into_owned())));
+        truth.push(along_main(&rotation(
+            &sig.pose[k].fixed_rows::<3>(3).into_owned(),
+        )));
+    }
+    (td, estimate, truth)
+}
+
+/// Type A noise of the main channel near the excitation frequency `f` (V, per part of the phasor),
+/// and how many neighbouring frequencies it is the RMS of: what the channel's samples `v_main`
+/// carry at f + j / T (|j| <= 12, not harmonics, below Nyquist) beyond the interferometer's motion
+/// `d` (m) there, with method 3's raw sensitivity from the phasors `u_main` (V) and `dp` (m) at f.
+/// `t` holds the window's sample times (s).
+fn neighbour_noise(
+    t: &[f64],
+    d: &[f64],
+    v_main: &[f64],
+    f: f64,
+    u_main: Complex<f64>,
+    dp: Complex<f64>,
+) -> Result<(f64, usize), MetricsError> {
+    let cycles = (f * t.len() as f64 * (t.get(1).copied().unwrap_or(0.0))).round() as i64;
+    let span = t.len() as f64 * t.get(1).copied().unwrap_or(0.0);
+    let raw_s = u_main / (dp * -(2.0 * PI * f).powi(2));
+    let nyquist = 0.5 / t.get(1).copied().unwrap_or(1.0);
+    let (mut sum, mut bins) = (0.0, 0usize);
+    for j in (-12i64..=12).filter(|j| *j != 0 && cycles > 0 && j % cycles != 0) {
+        let fj = f + j as f64 / span;
+        if fj <= 0.0 || fj >= nyquist {
+            continue;
+        }
+        let (uj, dj) = (phasor(t, v_main, fj)?, phasor(t, d, fj)?);
+        let e = uj - raw_s * dj * -(2.0 * PI * fj).powi(2);
+        sum += e.norm_sqr();
+        bins += 1;
+    }
+    let noise_v = if bins > 0 {
+        (sum / (2.0 * bins as f64)).sqrt()
+    } else {
+        0.0
+    };
+    Ok((noise_v, bins))
 }

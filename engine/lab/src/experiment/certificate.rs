@@ -376,48 +376,17 @@ fn table3_comparison(rows: &[CalibrationRow]) -> Vec<Block> {
             format!("{inside} of {compared}"),
         ]);
         for r in [ours[0], ours[ours.len() - 1]] {
-            let mut c = r.contributions.clone();
-            c.sort_by(|a, b| b.1.total_cmp(&a.1));
-            let top: Vec<String> = c
-                .iter()
-                .take(3)
-                .filter(|x| x.1 > 0.0)
-                .map(|(g, v, _)| format!("{} {:.1} ppm", g.label(), v * 1e6))
-                .collect();
             notes.push(format!(
                 "{axis}, dominant at {} Hz: {}",
                 r.freq_hz,
-                top.join("; ")
+                dominant_sources(r)
             ));
         }
         // A source that changes with frequency scatters the results; for each, the factor by
         // which its uncertainty (hence its effect) would have to grow, alone, for the scatter it
         // gives over the band (its RMS contribution) to equal the paper's.
         let target = std / mean;
-        let mut needs = Vec::new();
-        for g in [
-            Group::AccelerometerNoise,
-            Group::Tilt,
-            Group::Frame,
-            Group::Ground,
-        ] {
-            let rms = (ours
-                .iter()
-                .map(|r| {
-                    r.contributions
-                        .iter()
-                        .find(|c| c.0 == g)
-                        .map_or(0.0, |c| c.1 * c.1)
-                })
-                .sum::<f64>()
-                / ours.len() as f64)
-                .sqrt();
-            if rms > 0.0 {
-                needs.push(format!("{} x {:.0}", g.label(), target / rms));
-            } else {
-                needs.push(format!("{}: none on this axis or rig", g.label()));
-            }
-        }
+        let needs = scatter_factors(&ours, target);
         notes.push(format!(
             "{axis}, to scatter by the paper's {:.3} %, alone: {}",
             100.0 * target,
@@ -427,6 +396,51 @@ fn table3_comparison(rows: &[CalibrationRow]) -> Vec<Block> {
     blocks.push(Block::Table(t));
     blocks.push(Block::List(notes));
     blocks
+}
+
+/// The three largest contributions to the relative uncertainty of |S| at a point (k = 1, the
+/// non-zero ones), each as its source and its size in ppm, joined by "; ".
+fn dominant_sources(r: &CalibrationRow) -> String {
+    let mut c = r.contributions.clone();
+    c.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let top: Vec<String> = c
+        .iter()
+        .take(3)
+        .filter(|x| x.1 > 0.0)
+        .map(|(g, v, _)| format!("{} {:.1} ppm", g.label(), v * 1e6))
+        .collect();
+    top.join("; ")
+}
+
+/// For each source that changes with frequency (noise, tilt, frame, floor), the factor by which it
+/// would have to grow, alone, for its RMS contribution over `ours` to be the relative scatter
+/// `target`; or that the axis or rig has none of it.
+fn scatter_factors(ours: &[&CalibrationRow], target: f64) -> Vec<String> {
+    let mut needs = Vec::new();
+    for g in [
+        Group::AccelerometerNoise,
+        Group::Tilt,
+        Group::Frame,
+        Group::Ground,
+    ] {
+        let rms = (ours
+            .iter()
+            .map(|r| {
+                r.contributions
+                    .iter()
+                    .find(|c| c.0 == g)
+                    .map_or(0.0, |c| c.1 * c.1)
+            })
+            .sum::<f64>()
+            / ours.len() as f64)
+            .sqrt();
+        if rms > 0.0 {
+            needs.push(format!("{} x {:.0}", g.label(), target / rms));
+        } else {
+            needs.push(format!("{}: none on this axis or rig", g.label()));
+        }
+    }
+    needs
 }
 
 /// A certificate of the calibration (ISO/IEC 17025, 7.8, as a calibration laboratory lays it
@@ -444,9 +458,6 @@ pub fn calibration_certificate(
     let m = &spec.rig.machine;
     let s = &m.measurement;
     let acc = &spec.rig.instruments.accelerometer;
-    let q = |x: sim_plant::as_built::Quantity, unit: &str| {
-        format!("{} {unit} (u = {} {unit})", x.value, x.u)
-    };
     // Writing into a String cannot fail: `.ok()` drops the result that is always Ok.
     let mut out = String::new();
     writeln!(
@@ -475,6 +486,38 @@ pub fn calibration_certificate(
         "ISO 16063-11, method 3 (sine approximation): sine motion along x, y and z of the 6-PSS platform, the displacement by a homodyne laser interferometer, both signals fitted over whole periods; S = u^ / (w^2 s^), phase phi_u - phi_s - pi. Corrected for the tilt estimated from the encoders, the frame's motion, and the stated values of every source below. Monte Carlo by GUM Supplement 1 with {} trials per point.\n",
         report.trials.unwrap_or(crate::calibration::DEFAULT_TRIALS)
     ).ok();
+    write_conditions(&mut out, spec, report);
+    writeln!(out, "## 4. Traceability\n").ok();
+    writeln!(
+        out,
+        "Length: the laser's vacuum wavelength {} nm (relative u = {:e}), in air by Edlen's equation as updated by Birch and Downs (1993/94) from the temperature, pressure and humidity above. Time: the acquisition's time base (relative u = {:e}).\n",
+        spec.rig.instruments.interferometer.wavelength_m * 1e9,
+        s.wavelength_relative.u,
+        s.time_base_relative.u
+    ).ok();
+    write_results(&mut out, &rows, report);
+    let budget: Vec<Block> = budget_tables(&rows).into_iter().map(Block::Table).collect();
+    writeln!(
+        out,
+        "## 6. Uncertainty budget\n\n{}\n",
+        super::table::markdown(&budget)
+    )
+    .ok();
+    if !figures.is_empty() {
+        writeln!(out, "## 7. Figures\n\n{figures}").ok();
+    }
+    out
+}
+
+/// Section 3 of the certificate, the conditions: the machine, the air, the temperatures, the
+/// frame, the floor, and the limits each point is checked against.
+fn write_conditions(out: &mut String, spec: &RunSpec, report: &ReportSpec) {
+    let m = &spec.rig.machine;
+    let s = &m.measurement;
+    let q = |x: sim_plant::as_built::Quantity, unit: &str| {
+        format!("{} {unit} (u = {} {unit})", x.value, x.u)
+    };
+    // Writing into a String cannot fail: `.ok()` drops the result that is always Ok.
     writeln!(out, "## 3. Conditions\n").ok();
     writeln!(
         out,
@@ -500,14 +543,12 @@ pub fn calibration_certificate(
         100.0 * report.conditions.max_transverse,
         100.0 * report.conditions.max_noise
     ).ok();
-    writeln!(out, "## 4. Traceability\n").ok();
-    writeln!(
-        out,
-        "Length: the laser's vacuum wavelength {} nm (relative u = {:e}), in air by Edlen's equation as updated by Birch and Downs (1993/94) from the temperature, pressure and humidity above. Time: the acquisition's time base (relative u = {:e}).\n",
-        spec.rig.instruments.interferometer.wavelength_m * 1e9,
-        s.wavelength_relative.u,
-        s.time_base_relative.u
-    ).ok();
+}
+
+/// Section 5 of the certificate, the results: a table row per point (axis by axis) with U
+/// (k = 2), and the points outside the conditions, whose values are not certified.
+fn write_results(out: &mut String, rows: &[CalibrationRow], report: &ReportSpec) {
+    // Writing into a String cannot fail: `.ok()` drops the result that is always Ok.
     writeln!(out, "## 5. Results\n").ok();
     writeln!(
         out,
@@ -557,15 +598,4 @@ pub fn calibration_certificate(
             )
         }
     ).ok();
-    let budget: Vec<Block> = budget_tables(&rows).into_iter().map(Block::Table).collect();
-    writeln!(
-        out,
-        "## 6. Uncertainty budget\n\n{}\n",
-        super::table::markdown(&budget)
-    )
-    .ok();
-    if !figures.is_empty() {
-        writeln!(out, "## 7. Figures\n\n{figures}").ok();
-    }
-    out
 }

@@ -350,20 +350,7 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord, trials: usize) -> BTree
     // diagonal, as a plain reading of eq. (29) off the three outputs would.
     let u: Option<Vec<Complex<f64>>> = (0..3).map(|c| phasor(t, &channel(c), f).ok()).collect();
     if let Some(u) = u {
-        let s_nom = nalgebra::Matrix3::from_fn(|r, c| Complex::new(sens[r][c] * 1e-3, 0.0));
-        let u_vec = nalgebra::Vector3::new(u[0], u[1], u[2]);
-        let (i1, i2) = ((main + 1) % 3, (main + 2) % 3);
-        if let Some(a) = s_nom.try_inverse().map(|inv| inv * u_vec) {
-            m.insert(
-                "transverse_ratio".into(),
-                transverse_ratio(a[main].norm(), a[i1].norm(), a[i2].norm()),
-            );
-        }
-        let raw = |c: usize| u[c].norm() / (sens[c][c] * 1e-3);
-        m.insert(
-            "raw_transverse_ratio".into(),
-            transverse_ratio(raw(main), raw(i1), raw(i2)),
-        );
+        transverse_metrics(&mut m, &u, &sens, main);
     }
     if let Ok(r) = iso16063_method3(t, &d, &channel(main), f) {
         m.insert("sensitivity_v_per_m_s2".into(), r.magnitude_v_per_m_s2);
@@ -427,6 +414,32 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord, trials: usize) -> BTree
     }
     budget_metrics(&mut m, &cal);
     m
+}
+
+/// The transverse ratios of a translation from the accelerometer's channel phasors `u` (V):
+/// `transverse_ratio` of the platform's motion (the phasors decoupled through the nominal
+/// sensitivity matrix `sens`, mV/(m/s^2)) and `raw_transverse_ratio` (each channel over its own
+/// diagonal); `main` is the excited axis.
+fn transverse_metrics(
+    m: &mut BTreeMap<String, f64>,
+    u: &[Complex<f64>],
+    sens: &[[f64; 3]; 3],
+    main: usize,
+) {
+    let s_nom = nalgebra::Matrix3::from_fn(|r, c| Complex::new(sens[r][c] * 1e-3, 0.0));
+    let u_vec = nalgebra::Vector3::new(u[0], u[1], u[2]);
+    let (i1, i2) = ((main + 1) % 3, (main + 2) % 3);
+    if let Some(a) = s_nom.try_inverse().map(|inv| inv * u_vec) {
+        m.insert(
+            "transverse_ratio".into(),
+            transverse_ratio(a[main].norm(), a[i1].norm(), a[i2].norm()),
+        );
+    }
+    let raw = |c: usize| u[c].norm() / (sens[c][c] * 1e-3);
+    m.insert(
+        "raw_transverse_ratio".into(),
+        transverse_ratio(raw(main), raw(i1), raw(i2)),
+    );
 }
 
 /// The budget's metrics of a point: the corrected sensitivity, GUM's expanded uncertainties
@@ -589,42 +602,7 @@ pub fn paper_table2_comparison(results: &Results, spec: &ReportSpec) -> (Vec<Blo
         ]);
     }
     blocks.push(Block::Table(peak));
-    let mut rms = Table::new(
-        "RMS following error of slider 1 (um, eq. 28): the paper (Fig. 7) beside the simulation",
-        &[
-            "A (mm)",
-            "paper PID",
-            "ours",
-            "ratio",
-            "paper FF",
-            "ours",
-            "ratio",
-            "cut paper %",
-            "cut ours %",
-        ],
-    );
-    rms.breaks = vec![1, 4, 7];
-    for r in data_rows(PAPER_RMS_CSV).filter(|r| r.len() == 4) {
-        let at = |label: &str| point_at(results, label, r[0]).and_then(|p| p.sliders.first());
-        let (Some(b), Some(f)) = (at(&spec.baseline), at(&ff)) else {
-            continue;
-        };
-        let (pb, pf) = (r[1] * 1e3, r[2] * 1e3);
-        let (ob, of) = (b.rms_error_m * 1e6, f.rms_error_m * 1e6);
-        let (rb, rf) = (agreement.add(ob, pb), agreement.add(of, pf));
-        rms.row(vec![
-            r[0].to_string(),
-            f1(pb),
-            f1(ob),
-            f2(rb),
-            f1(pf),
-            f1(of),
-            f2(rf),
-            f1(r[3]),
-            f1(reduction_percent(ob, of)),
-        ]);
-    }
-    blocks.push(Block::Table(rms));
+    blocks.push(Block::Table(rms_table(results, spec, &ff, &mut agreement)));
     if agreement.cells > 0 {
         blocks.push(Block::Text(format!(
             "{} of {} cells within 30 % of the paper; the largest deviation {:.1} %; the feedforward's cut at most {:.1} points from the paper's",
@@ -648,6 +626,49 @@ pub fn paper_table2_comparison(results: &Results, spec: &ReportSpec) -> (Vec<Blo
         blocks.push(Block::Table(cuts_table(results, &baseline, &compare)));
     }
     (blocks, agreement)
+}
+
+/// The paper's Fig. 7 (slider 1's RMS following error, um) beside `spec.baseline` and `ff`, each
+/// cell with its ratio ours / paper (added to `agreement`), and the feedforward's cuts.
+fn rms_table(results: &Results, spec: &ReportSpec, ff: &str, agreement: &mut Agreement) -> Table {
+    let f1 = |v: f64| format!("{v:.1}");
+    let f2 = |v: f64| format!("{v:.2}");
+    let mut rms = Table::new(
+        "RMS following error of slider 1 (um, eq. 28): the paper (Fig. 7) beside the simulation",
+        &[
+            "A (mm)",
+            "paper PID",
+            "ours",
+            "ratio",
+            "paper FF",
+            "ours",
+            "ratio",
+            "cut paper %",
+            "cut ours %",
+        ],
+    );
+    rms.breaks = vec![1, 4, 7];
+    for r in data_rows(PAPER_RMS_CSV).filter(|r| r.len() == 4) {
+        let at = |label: &str| point_at(results, label, r[0]).and_then(|p| p.sliders.first());
+        let (Some(b), Some(f)) = (at(&spec.baseline), at(ff)) else {
+            continue;
+        };
+        let (pb, pf) = (r[1] * 1e3, r[2] * 1e3);
+        let (ob, of) = (b.rms_error_m * 1e6, f.rms_error_m * 1e6);
+        let (rb, rf) = (agreement.add(ob, pb), agreement.add(of, pf));
+        rms.row(vec![
+            r[0].to_string(),
+            f1(pb),
+            f1(ob),
+            f2(rb),
+            f1(pf),
+            f1(of),
+            f2(rf),
+            f1(r[3]),
+            f1(reduction_percent(ob, of)),
+        ]);
+    }
+    rms
 }
 
 /// Peak and RMS error of the worst slider per amplitude for `baseline` and each of `compare`, with

@@ -167,6 +167,66 @@ fn check_shared_params(
     Ok(())
 }
 
+/// Checks a declaration's report: the Monte Carlo trials in range, the conditions' limits
+/// positive, and every controller label a paper_table2 report names among `controllers`.
+fn check_report(
+    r: &super::spec::ReportSpec,
+    controllers: &[super::spec::ControllerSpec],
+    source: &str,
+) -> Result<(), ExperimentError> {
+    let field = |path: &str, problem: String| ExperimentError::Field {
+        context: source.to_string(),
+        path: path.to_string(),
+        problem,
+    };
+    if let Some(n) = r.trials
+        && !(1..=MAX_TRIALS).contains(&n)
+    {
+        return Err(field(
+            "report.trials",
+            format!("expected 1 to {MAX_TRIALS} Monte Carlo trials per point, found {n}"),
+        ));
+    }
+    let c = &r.conditions;
+    for (name, v) in [
+        ("max_distortion", c.max_distortion),
+        ("max_transverse", c.max_transverse),
+        ("max_noise", c.max_noise),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(field(
+                &format!("report.conditions.{name}"),
+                format!("expected a positive fraction, found {v}"),
+            ));
+        }
+    }
+    let labels: Vec<&str> = controllers.iter().map(|c| c.label.as_str()).collect();
+    let named: Vec<&String> = if r.kind == super::spec::ReportKind::PaperTable2 {
+        let contrast = r
+            .contrast
+            .iter()
+            .flat_map(|c| std::iter::once(&c.baseline).chain(&c.compare));
+        std::iter::once(&r.baseline)
+            .chain(&r.compare)
+            .chain(contrast)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    for l in named {
+        if !labels.contains(&l.as_str()) {
+            return Err(field(
+                "report",
+                format!(
+                    "no controller labelled `{l}`; the labels are: {}",
+                    labels.join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn point_error(p: &Point, problem: impl std::fmt::Display) -> ExperimentError {
     ExperimentError::Point {
         context: format!("point {} ({})", p.index, describe(&p.values)),
@@ -295,56 +355,7 @@ impl Experiment {
             }
         }
         if let Some(r) = &base.report {
-            let field = |path: &str, problem: String| ExperimentError::Field {
-                context: source.to_string(),
-                path: path.to_string(),
-                problem,
-            };
-            if let Some(n) = r.trials
-                && !(1..=MAX_TRIALS).contains(&n)
-            {
-                return Err(field(
-                    "report.trials",
-                    format!("expected 1 to {MAX_TRIALS} Monte Carlo trials per point, found {n}"),
-                ));
-            }
-            let c = &r.conditions;
-            for (name, v) in [
-                ("max_distortion", c.max_distortion),
-                ("max_transverse", c.max_transverse),
-                ("max_noise", c.max_noise),
-            ] {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(field(
-                        &format!("report.conditions.{name}"),
-                        format!("expected a positive fraction, found {v}"),
-                    ));
-                }
-            }
-            let labels: Vec<&str> = base.controllers.iter().map(|c| c.label.as_str()).collect();
-            let named: Vec<&String> = if r.kind == super::spec::ReportKind::PaperTable2 {
-                let contrast = r
-                    .contrast
-                    .iter()
-                    .flat_map(|c| std::iter::once(&c.baseline).chain(&c.compare));
-                std::iter::once(&r.baseline)
-                    .chain(&r.compare)
-                    .chain(contrast)
-                    .collect()
-            } else {
-                Vec::new()
-            };
-            for l in named {
-                if !labels.contains(&l.as_str()) {
-                    return Err(field(
-                        "report",
-                        format!(
-                            "no controller labelled `{l}`; the labels are: {}",
-                            labels.join(", ")
-                        ),
-                    ));
-                }
-            }
+            check_report(r, &base.controllers, source)?;
         }
         let points = expand(&declaration)?;
         check_figures(&base.figures, &points, source)?;
@@ -384,20 +395,7 @@ impl Experiment {
                 .map_err(|e| err(&e))?;
         let m = &d.motion;
         let axis = m.axis;
-        let amplitude = match (axis.is_rotation(), m.amplitude_mm, m.amplitude_deg) {
-            (false, Some(mm), None) => mm * 1e-3,
-            (true, None, Some(deg)) => deg.to_radians(),
-            (false, _, _) => {
-                return Err(err(
-                    &"motion: a translation takes amplitude_mm (and no amplitude_deg)",
-                ));
-            }
-            (true, _, _) => {
-                return Err(err(
-                    &"motion: a rotation takes amplitude_deg (and no amplitude_mm)",
-                ));
-            }
-        };
+        let amplitude = main_amplitude(m).map_err(|e| err(&e))?;
         // A duration given in cycles needs a frequency: this is the declaration's rule, not the
         // motion's (which `check_motion` applies to every run, 0 Hz included).
         if !(m.frequency_hz > 0.0 && m.cycles > 0.0 && m.discard_cycles >= 0.0) {
@@ -463,20 +461,7 @@ impl Experiment {
             discard_s: m.discard_cycles / m.frequency_hz,
             controller: choice,
             overrides,
-            trajectory: match d.trajectory {
-                TrajectoryKind::Exact => Trajectory::Exact,
-                TrajectoryKind::Spline1 if d.segment_ms > 0.0 && d.segment_ms.is_finite() => {
-                    Trajectory::Spline1 {
-                        segment_s: d.segment_ms * 1e-3,
-                    }
-                }
-                TrajectoryKind::Spline1 => {
-                    return Err(err(&format!(
-                        "segment_ms: expected a positive time, found {}",
-                        d.segment_ms
-                    )));
-                }
-            },
+            trajectory: point_trajectory(d),
             rig,
             backend,
             max_ticks: max_ticks(d.max_ticks).map_err(|e| err(&format!("max_ticks: {e}")))?,
@@ -689,6 +674,85 @@ impl Experiment {
     }
 }
 
+/// A declared figure's fields against the points: the keys the points have, and the path an
+/// error names (`figures[i].<field>` of the declaration in `source`).
+struct FigureFields<'a> {
+    source: &'a str,
+    /// The figure's position in the declaration's `figures`.
+    index: usize,
+    /// The keys the points have values for.
+    keys: &'a std::collections::BTreeSet<&'a str>,
+    /// The same keys as a comma-separated list, for the error messages.
+    known: &'a str,
+}
+
+impl FigureFields<'_> {
+    /// The error of the figure's field `name`.
+    fn field(&self, name: &str, problem: String) -> ExperimentError {
+        ExperimentError::Field {
+            context: self.source.to_string(),
+            path: format!("figures[{}].{name}", self.index),
+            problem,
+        }
+    }
+
+    /// Refuses a field `name` whose key `k` no point has a value for.
+    fn key(&self, name: &str, k: &str) -> Result<(), ExperimentError> {
+        let known = self.known;
+        if self.keys.contains(k) {
+            Ok(())
+        } else {
+            Err(self.field(
+                name,
+                format!("no point has a value `{k}`; the swept keys are: {known}"),
+            ))
+        }
+    }
+
+    /// Refuses a field `name` whose `m` is not a metric a figure can plot, naming the new name of
+    /// a renamed one.
+    fn metric(&self, name: &str, m: &str) -> Result<(), ExperimentError> {
+        let known = self.known;
+        // `<c>` stands for each channel: one series per channel that has the quantity.
+        let each: Vec<String> = if m.contains("<c>") {
+            ["x", "y", "z"]
+                .iter()
+                .map(|c| m.replace("<c>", c))
+                .collect()
+        } else {
+            vec![m.to_string()]
+        };
+        if each
+            .iter()
+            .any(|q| report::cross_axis_quantity(q).is_some())
+            && !self.keys.contains("motion.axis")
+        {
+            return Err(self.field(
+                name,
+                format!(
+                    "`{m}` is a cross-axis term relative to the excited axis, so the points must sweep `motion.axis`; the swept keys are: {known}"
+                ),
+            ));
+        }
+        if each.iter().all(|q| report::is_figure_quantity(q)) {
+            Ok(())
+        } else if let Some((_, now)) = report::RENAMED_METRICS.iter().find(|(old, _)| *old == m) {
+            Err(self.field(
+                name,
+                format!("the metric `{m}` is called `{now}` since results schema 2"),
+            ))
+        } else {
+            Err(self.field(
+                name,
+                format!(
+                    "expected a metric name ({}), a slider's peak_error_<i>_m or rms_error_<i>_m, or a cross-axis term cross_axis_<c>_ratio, found `{m}`",
+                    METRIC_NAMES.join(", ")
+                ),
+            ))
+        }
+    }
+}
+
 /// Checks the declared figures against the points: known kinds and metrics, keys that the points
 /// have. A figure whose `where` selects no point is not an error (a `--set` may have narrowed the
 /// sweep): `sim exp` skips it and says so.
@@ -703,85 +767,36 @@ fn check_figures(
         .collect();
     let known = keys.iter().copied().collect::<Vec<_>>().join(", ");
     for (i, f) in figures.iter().enumerate() {
-        let field = |name: &str, problem: String| ExperimentError::Field {
-            context: source.to_string(),
-            path: format!("figures[{i}].{name}"),
-            problem,
-        };
-        let key = |name: &str, k: &str| {
-            if keys.contains(k) {
-                Ok(())
-            } else {
-                Err(field(
-                    name,
-                    format!("no point has a value `{k}`; the swept keys are: {known}"),
-                ))
-            }
-        };
-        let metric = |name: &str, m: &str| {
-            // `<c>` stands for each channel: one series per channel that has the quantity.
-            let each: Vec<String> = if m.contains("<c>") {
-                ["x", "y", "z"]
-                    .iter()
-                    .map(|c| m.replace("<c>", c))
-                    .collect()
-            } else {
-                vec![m.to_string()]
-            };
-            if each
-                .iter()
-                .any(|q| report::cross_axis_quantity(q).is_some())
-                && !keys.contains("motion.axis")
-            {
-                return Err(field(
-                    name,
-                    format!(
-                        "`{m}` is a cross-axis term relative to the excited axis, so the points must sweep `motion.axis`; the swept keys are: {known}"
-                    ),
-                ));
-            }
-            if each.iter().all(|q| report::is_figure_quantity(q)) {
-                Ok(())
-            } else if let Some((_, now)) = report::RENAMED_METRICS.iter().find(|(old, _)| *old == m)
-            {
-                Err(field(
-                    name,
-                    format!("the metric `{m}` is called `{now}` since results schema 2"),
-                ))
-            } else {
-                Err(field(
-                    name,
-                    format!(
-                        "expected a metric name ({}), a slider's peak_error_<i>_m or rms_error_<i>_m, or a cross-axis term cross_axis_<c>_ratio, found `{m}`",
-                        METRIC_NAMES.join(", ")
-                    ),
-                ))
-            }
+        let check = FigureFields {
+            source,
+            index: i,
+            keys: &keys,
+            known: &known,
         };
         use super::spec::FigureKind;
         match f.kind {
             FigureKind::Bars => {
-                key("x", &f.x)?;
+                check.key("x", &f.x)?;
                 if f.y.contains("<c>") {
-                    return Err(field(
+                    return Err(check.field(
                         "y",
                         "only a \"metric\" figure draws a series per channel (`<c>`)".into(),
                     ));
                 }
-                metric("y", &f.y)?;
+                check.metric("y", &f.y)?;
             }
             FigureKind::Metric => {
-                key("x", &f.x)?;
-                metric("y", &f.y)?;
+                check.key("x", &f.x)?;
+                check.metric("y", &f.y)?;
                 for (name, m) in [("error", &f.error), ("reference", &f.reference)] {
                     if let Some(m) = m {
-                        metric(name, m)?;
+                        check.metric(name, m)?;
                     }
                 }
                 if let Some(paper) = f.paper {
                     let (y, x, panel) = paper.axes();
                     if (f.y.as_str(), f.x.as_str(), f.panel.as_deref()) != (y, x, panel) {
-                        return Err(field(
+                        return Err(check.field(
                             "paper",
                             format!(
                                 "the paper's {paper:?} is {y} against {x}{}; this figure plots {} against {}{}",
@@ -806,7 +821,7 @@ fn check_figures(
                     "spectrum",
                 ];
                 if !SERIES.contains(&f.y.as_str()) {
-                    return Err(field(
+                    return Err(check.field(
                         "y",
                         format!("expected one of {}, found \"{}\"", SERIES.join(", "), f.y),
                     ));
@@ -814,7 +829,7 @@ fn check_figures(
             }
         }
         if f.paper.is_some() && f.kind != FigureKind::Metric {
-            return Err(field(
+            return Err(check.field(
                 "paper",
                 format!(
                     "only a \"metric\" figure draws the paper's numbers, not \"{}\"",
@@ -823,13 +838,13 @@ fn check_figures(
             ));
         }
         for k in &f.series {
-            key("series", k)?;
+            check.key("series", k)?;
         }
         if let Some(k) = &f.panel {
-            key("panel", k)?;
+            check.key("panel", k)?;
         }
         for k in f.filter.keys() {
-            key("where", k)?;
+            check.key("where", k)?;
         }
     }
     Ok(())
@@ -859,6 +874,33 @@ fn extra_sine(x: &super::spec::SineSpec) -> Result<sim_model::motion::Sine, Stri
         freq_hz: x.frequency_hz,
         phase_rad: x.phase_deg.to_radians(),
     })
+}
+
+/// The amplitude of a motion's main sine in SI (m for a translation, rad for a rotation), or why
+/// the declaration's amplitude fields do not fit its axis.
+fn main_amplitude(m: &super::spec::MotionSpec) -> Result<f64, &'static str> {
+    let amplitude = match (m.axis.is_rotation(), m.amplitude_mm, m.amplitude_deg) {
+        (false, Some(mm), None) => mm * 1e-3,
+        (true, None, Some(deg)) => deg.to_radians(),
+        (false, _, _) => {
+            return Err("motion: a translation takes amplitude_mm (and no amplitude_deg)");
+        }
+        (true, _, _) => {
+            return Err("motion: a rotation takes amplitude_deg (and no amplitude_mm)");
+        }
+    };
+    Ok(amplitude)
+}
+
+/// The servo's reference from a point's declaration: the motion itself, or splines over segments
+/// of `segment_ms`, whose time is checked with the rest of the run ([`crate::run::Prepared::new`]).
+fn point_trajectory(d: &PointDecl) -> Trajectory {
+    match d.trajectory {
+        TrajectoryKind::Exact => Trajectory::Exact,
+        TrajectoryKind::Spline1 => Trajectory::Spline1 {
+            segment_s: d.segment_ms * 1e-3,
+        },
+    }
 }
 
 fn amplitude_label(m: &super::spec::MotionSpec) -> String {

@@ -534,76 +534,8 @@ pub fn expand(decl_json: &Value) -> Result<Vec<Point>, ExperimentError> {
             problem: "expected at least one controller".into(),
         });
     }
-    // Counted before anything is built: the grid, its points entries, the controllers, repeats.
-    let sizes: Vec<String> = base
-        .sweep
-        .iter()
-        .map(|(k, v)| format!("{} of {k}", v.len()))
-        .collect();
-    let count = base.sweep.values().map(|v| v.len() as f64).product::<f64>()
-        * base.points.len().max(1) as f64
-        * base.controllers.len() as f64
-        * base.repeats.max(1) as f64;
-    if !(base.max_points.is_finite() && base.max_points >= 1.0) {
-        return Err(ExperimentError::Field {
-            context: "experiment".into(),
-            path: "max_points".into(),
-            problem: format!(
-                "expected a positive number of points, found {}",
-                base.max_points
-            ),
-        });
-    }
-    if count > base.max_points {
-        return Err(ExperimentError::Field {
-            context: "experiment".into(),
-            path: "sweep".into(),
-            problem: format!(
-                "{count:.0} points ({}, {} points entries, {} controllers, {} repeats) against the limit of {} (`max_points`): sweep fewer values, or raise max_points if you mean it",
-                if sizes.is_empty() {
-                    "no sweep".to_string()
-                } else {
-                    sizes.join(" x ")
-                },
-                base.points.len().max(1),
-                base.controllers.len(),
-                base.repeats.max(1),
-                base.max_points
-            ),
-        });
-    }
-    let mut grid: Vec<BTreeMap<String, Value>> = vec![BTreeMap::new()];
-    for (key, values) in &base.sweep {
-        if values.is_empty() {
-            return Err(ExperimentError::Field {
-                context: "experiment".into(),
-                path: format!("sweep.{key}"),
-                problem: "expected a non-empty list".into(),
-            });
-        }
-        grid = grid
-            .into_iter()
-            .flat_map(|g| {
-                values.iter().map(move |v| {
-                    let mut g = g.clone();
-                    g.insert(key.clone(), v.clone());
-                    g
-                })
-            })
-            .collect();
-    }
-    if !base.points.is_empty() {
-        grid = grid
-            .into_iter()
-            .flat_map(|g| {
-                base.points.iter().map(move |p| {
-                    let mut g = g.clone();
-                    g.extend(p.clone());
-                    g
-                })
-            })
-            .collect();
-    }
+    check_point_count(&base)?;
+    let grid = sweep_grid(&base)?;
     let mut points = Vec::new();
     for g in &grid {
         let mut json = decl_json.clone();
@@ -646,6 +578,88 @@ pub fn expand(decl_json: &Value) -> Result<Vec<Point>, ExperimentError> {
         }
     }
     Ok(points)
+}
+
+/// Refuses a declaration whose points (the grid, its points entries, the controllers and the
+/// repeats multiplied) are more than its `max_points`, or whose `max_points` is not positive.
+fn check_point_count(base: &PointDecl) -> Result<(), ExperimentError> {
+    // Counted before anything is built: the grid, its points entries, the controllers, repeats.
+    let sizes: Vec<String> = base
+        .sweep
+        .iter()
+        .map(|(k, v)| format!("{} of {k}", v.len()))
+        .collect();
+    let count = base.sweep.values().map(|v| v.len() as f64).product::<f64>()
+        * base.points.len().max(1) as f64
+        * base.controllers.len() as f64
+        * base.repeats.max(1) as f64;
+    if !(base.max_points.is_finite() && base.max_points >= 1.0) {
+        return Err(ExperimentError::Field {
+            context: "experiment".into(),
+            path: "max_points".into(),
+            problem: format!(
+                "expected a positive number of points, found {}",
+                base.max_points
+            ),
+        });
+    }
+    if count > base.max_points {
+        return Err(ExperimentError::Field {
+            context: "experiment".into(),
+            path: "sweep".into(),
+            problem: format!(
+                "{count:.0} points ({}, {} points entries, {} controllers, {} repeats) against the limit of {} (`max_points`): sweep fewer values, or raise max_points if you mean it",
+                if sizes.is_empty() {
+                    "no sweep".to_string()
+                } else {
+                    sizes.join(" x ")
+                },
+                base.points.len().max(1),
+                base.controllers.len(),
+                base.repeats.max(1),
+                base.max_points
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The swept values of every point before the controllers: the sweep's grid (keys in name order,
+/// the last key varying fastest), each combined with every explicit points entry.
+fn sweep_grid(base: &PointDecl) -> Result<Vec<BTreeMap<String, Value>>, ExperimentError> {
+    let mut grid: Vec<BTreeMap<String, Value>> = vec![BTreeMap::new()];
+    for (key, values) in &base.sweep {
+        if values.is_empty() {
+            return Err(ExperimentError::Field {
+                context: "experiment".into(),
+                path: format!("sweep.{key}"),
+                problem: "expected a non-empty list".into(),
+            });
+        }
+        grid = grid
+            .into_iter()
+            .flat_map(|g| {
+                values.iter().map(move |v| {
+                    let mut g = g.clone();
+                    g.insert(key.clone(), v.clone());
+                    g
+                })
+            })
+            .collect();
+    }
+    if !base.points.is_empty() {
+        grid = grid
+            .into_iter()
+            .flat_map(|g| {
+                base.points.iter().map(move |p| {
+                    let mut g = g.clone();
+                    g.extend(p.clone());
+                    g
+                })
+            })
+            .collect();
+    }
+    Ok(grid)
 }
 
 /// `key=value, key=value` of a point's swept values.

@@ -8,6 +8,13 @@ use super::{doc, getter};
 use crate::types::Vec6;
 
 pub(super) fn register(engine: &mut Engine) {
+    observation(engine);
+    reference(engine);
+    command(engine);
+}
+
+/// Registers `Observation`, what a step reads at a tick, and its properties.
+fn observation(engine: &mut Engine) {
     engine.register_type_with_name::<Observation>("Observation");
     getter!(
         engine,
@@ -81,7 +88,10 @@ pub(super) fn register(engine: &mut Engine) {
         "The command returned at the previous tick.",
         |o| o.previous
     );
+}
 
+/// Registers `Reference`, the planned motion at a time, and its properties.
+fn reference(engine: &mut Engine) {
     engine.register_type_with_name::<Reference>("Reference");
     getter!(
         engine,
@@ -164,7 +174,10 @@ pub(super) fn register(engine: &mut Engine) {
         "Planned slider accelerations (m/s^2), eq. (12).",
         |r| Vec6(r.q_ddot_m_per_s2)
     );
+}
 
+/// Registers `Command`, the slider forces a step returns: its constructor and properties.
+fn command(engine: &mut Engine) {
     engine.register_type_with_name::<Command>("Command");
     doc!(
         engine,

@@ -46,6 +46,17 @@ impl ServoPeriod {
 
 /// The functions that know the run: the controller's model, the planned motion and the servo period.
 pub fn register_run(engine: &mut Engine, plan: Arc<Plan>, period: ServoPeriod) {
+    models(engine, &plan);
+    dynamics(engine);
+    kinematics(engine);
+    drive_limits(engine);
+    motion(engine, plan);
+    servo_period(engine, period);
+}
+
+/// Registers `Model` and `model()`: the run's platform as the controller knows it, exactly or with
+/// relative mass errors.
+fn models(engine: &mut Engine, plan: &Plan) {
     engine.register_type_with_name::<Model>("Model");
     let truth = plan.platform.clone();
     let t = truth.clone();
@@ -83,6 +94,11 @@ pub fn register_run(engine: &mut Engine, plan: Arc<Plan>, period: ServoPeriod) {
             e.apply(&t).map(|p| Model(Arc::new(p))).map_err(model_err)
         }
     );
+}
+
+/// Registers the inverse dynamics on a model: the slider forces (N) of a motion, in pose or
+/// joint space, and those that hold a pose still.
+fn dynamics(engine: &mut Engine) {
     doc!(
         engine,
         "inverse_dynamics",
@@ -117,6 +133,10 @@ pub fn register_run(engine: &mut Engine, plan: Arc<Plan>, period: ServoPeriod) {
             static_forces(&m.0, &p.0).map(Vec6).map_err(model_err)
         }
     );
+}
+
+/// Registers the kinematics on a model: inverse and forward kinematics and the Jacobian.
+fn kinematics(engine: &mut Engine) {
     doc!(
         engine,
         "inverse_kinematics",
@@ -150,6 +170,10 @@ pub fn register_run(engine: &mut Engine, plan: Arc<Plan>, period: ServoPeriod) {
                 .map_err(model_err)
         }
     );
+}
+
+/// Registers a model's drive limits: the largest force (N) and one DAC count as a force (N).
+fn drive_limits(engine: &mut Engine) {
     doc!(
         engine,
         "force_limit_n",
@@ -166,6 +190,10 @@ pub fn register_run(engine: &mut Engine, plan: Arc<Plan>, period: ServoPeriod) {
          is the chain's own step: the same count on the analogue chain, one per mille on EtherCAT).",
         |m: &mut Model| m.0.actuation().dac_count_n()
     );
+}
+
+/// Registers the planned motion at any run time (s): the programmed pose and the reference.
+fn motion(engine: &mut Engine, plan: Arc<Plan>) {
     let programmed = plan.clone();
     doc!(
         engine,
@@ -185,6 +213,10 @@ pub fn register_run(engine: &mut Engine, plan: Arc<Plan>, period: ServoPeriod) {
                 .map_err(|e| format!("reference_at({t}): {e}").into())
         }
     );
+}
+
+/// Registers `servo_period_s()`: the servo period (s) shared with the host through `period`.
+fn servo_period(engine: &mut Engine, period: ServoPeriod) {
     doc!(
         engine,
         "servo_period_s",

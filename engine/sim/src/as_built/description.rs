@@ -431,11 +431,54 @@ fn build(raw: RawRig, file: &str, folder: Option<&Path>) -> Result<MachineAsBuil
         Some(m) => c.positive("sliders.moving_mass_kg", m)?.map(Some),
         None => [None; 6],
     };
+    let sliders = sliders_as_built(&c, s, &raw.chain)?;
+    let deviations = chain_deviations(&c, &raw.geometry, masses)?;
+    raw.measurement
+        .check()
+        .map_err(|(field, problem)| c.fail(&field, None, problem))?;
+    Ok(MachineAsBuilt {
+        source: file.to_string(),
+        title: raw.title,
+        platform,
+        sliders,
+        deviations,
+        measurement: raw.measurement,
+    })
+}
+
+/// The six sliders as built: force constant, friction, cogging, cable and command chain, each
+/// field checked in that order, then each slider's friction checked as a whole.
+fn sliders_as_built(
+    c: &Checker<'_>,
+    s: &RawSliders,
+    ch: &RawChain,
+) -> Result<[SliderAsBuilt; 6], RigFileError> {
     let kf = match &s.force_constant_n_per_a {
         Some(k) => c.positive("sliders.force_constant_n_per_a", k)?.map(Some),
         None => [None; 6],
     };
-    let f = &s.friction;
+    let friction = frictions(c, &s.friction)?;
+    let cogging = coggings(c, &s.cogging)?;
+    let cable = cables(c, &s.cable)?;
+    let chain = command_chains(c, ch)?;
+    let sliders = std::array::from_fn(|i| SliderAsBuilt {
+        force_constant_n_per_a: kf[i],
+        friction: friction[i],
+        cogging: cogging[i].clone(),
+        cable: cable[i],
+        chain: chain[i],
+    });
+    for (i, s) in sliders.iter().enumerate() {
+        s.friction.validate().map_err(|(field, problem)| {
+            c.fail(&format!("sliders.friction.{field}"), Some(i), problem)
+        })?;
+    }
+    Ok(sliders)
+}
+
+/// Each slider's friction parameters (N, m/s) from `[sliders.friction]`; the breakaway force is
+/// the Coulomb force where the file gives none.
+fn frictions(c: &Checker<'_>, f: &RawFriction) -> Result<[Friction; 6], RigFileError> {
     let coulomb = c.non_negative("sliders.friction.coulomb_n", &f.coulomb_n)?;
     let breakaway = match &f.breakaway_n {
         Some(b) => c.non_negative("sliders.friction.breakaway_n", b)?,
@@ -454,12 +497,26 @@ fn build(raw: RawRig, file: &str, folder: Option<&Path>) -> Result<MachineAsBuil
         "sliders.friction.lugre_damping_n_s_per_m",
         &f.lugre_damping_n_s_per_m,
     )?;
-    let pitch = match &s.cogging.pitch_m {
+    Ok(std::array::from_fn(|i| Friction {
+        model: f.model,
+        coulomb_n: coulomb[i],
+        breakaway_n: breakaway[i],
+        breakaway_velocity_m_per_s: v_brk[i],
+        viscous_n_s_per_m: viscous[i],
+        lugre_stiffness_n_per_m: sigma0[i],
+        lugre_damping_n_s_per_m: sigma1[i],
+    }))
+}
+
+/// Each slider's cogging force from `[sliders.cogging]`: the pole pitch (m) and the harmonics,
+/// which need a pitch and an order of 1 or more.
+fn coggings(c: &Checker<'_>, cg: &RawCogging) -> Result<[Cogging; 6], RigFileError> {
+    let pitch = match &cg.pitch_m {
         Some(p) => Some(c.positive("sliders.cogging.pitch_m", p)?),
         None => None,
     };
     let mut harmonics = [(); 6].map(|_| Vec::new());
-    for (k, h) in s.cogging.harmonic.iter().enumerate() {
+    for (k, h) in cg.harmonic.iter().enumerate() {
         let field = |f: &str| format!("sliders.cogging.harmonic[{}].{f}", k + 1);
         if pitch.is_none() {
             return Err(c.fail(
@@ -486,13 +543,27 @@ fn build(raw: RawRig, file: &str, folder: Option<&Path>) -> Result<MachineAsBuil
             });
         }
     }
-    let cable_force = c.finite("sliders.cable.force_n", &s.cable.force_n)?;
-    let cable_k = c.finite(
-        "sliders.cable.stiffness_n_per_m",
-        &s.cable.stiffness_n_per_m,
-    )?;
-    let cable_drag = c.non_negative("sliders.cable.drag_n", &s.cable.drag_n)?;
-    let ch = &raw.chain;
+    Ok(std::array::from_fn(|i| Cogging {
+        pitch_m: pitch.map_or(Cogging::none().pitch_m, |p| p[i]),
+        harmonics: std::mem::take(&mut harmonics[i]),
+    }))
+}
+
+/// Each slider's cable chain from `[sliders.cable]`: force (N), stiffness (N/m) and drag (N).
+fn cables(c: &Checker<'_>, cable: &RawCable) -> Result<[Cable; 6], RigFileError> {
+    let cable_force = c.finite("sliders.cable.force_n", &cable.force_n)?;
+    let cable_k = c.finite("sliders.cable.stiffness_n_per_m", &cable.stiffness_n_per_m)?;
+    let cable_drag = c.non_negative("sliders.cable.drag_n", &cable.drag_n)?;
+    Ok(std::array::from_fn(|i| Cable {
+        force_n: cable_force[i],
+        stiffness_n_per_m: cable_k[i],
+        drag_n: cable_drag[i],
+    }))
+}
+
+/// Each slider's command chain from `[chain]`: gain, offset (V), feedforward gain and offset (N),
+/// and encoder resolution (m).
+fn command_chains(c: &Checker<'_>, ch: &RawChain) -> Result<[CommandChain; 6], RigFileError> {
     let gain = c.each("chain.command_gain", &ch.command_gain, |g| g > 0.0, "a positive scale (1 = as specified; 0 or below would leave the slider uncontrolled or turn the loop's sign)")?;
     let offset = c.each(
         "chain.command_offset_v",
@@ -513,41 +584,23 @@ fn build(raw: RawRig, file: &str, folder: Option<&Path>) -> Result<MachineAsBuil
             .map(Some),
         None => [None; 6],
     };
-    let sliders = std::array::from_fn(|i| SliderAsBuilt {
-        force_constant_n_per_a: kf[i],
-        friction: Friction {
-            model: f.model,
-            coulomb_n: coulomb[i],
-            breakaway_n: breakaway[i],
-            breakaway_velocity_m_per_s: v_brk[i],
-            viscous_n_s_per_m: viscous[i],
-            lugre_stiffness_n_per_m: sigma0[i],
-            lugre_damping_n_s_per_m: sigma1[i],
-        },
-        cogging: Cogging {
-            pitch_m: pitch.map_or(Cogging::none().pitch_m, |p| p[i]),
-            harmonics: harmonics[i].clone(),
-        },
-        cable: Cable {
-            force_n: cable_force[i],
-            stiffness_n_per_m: cable_k[i],
-            drag_n: cable_drag[i],
-        },
-        chain: CommandChain {
-            gain: gain[i],
-            offset_v: offset[i],
-            feedforward_gain: ff_gain[i],
-            feedforward_offset_n: ff_offset[i],
-            encoder_resolution_m: resolution[i],
-        },
-    });
-    for (i, s) in sliders.iter().enumerate() {
-        s.friction.validate().map_err(|(field, problem)| {
-            c.fail(&format!("sliders.friction.{field}"), Some(i), problem)
-        })?;
-    }
-    let g = &raw.geometry;
-    let deviations = ChainDeviations {
+    Ok(std::array::from_fn(|i| CommandChain {
+        gain: gain[i],
+        offset_v: offset[i],
+        feedforward_gain: ff_gain[i],
+        feedforward_offset_n: ff_offset[i],
+        encoder_resolution_m: resolution[i],
+    }))
+}
+
+/// How each chain differs from the drawing, from `[geometry]` (um and urad in the file, SI
+/// here), with each slider's moving mass (kg) as checked from `[sliders]`.
+fn chain_deviations(
+    c: &Checker<'_>,
+    g: &RawGeometry,
+    masses: [Option<f64>; 6],
+) -> Result<ChainDeviations, RigFileError> {
+    Ok(ChainDeviations {
         rail_origin_m: c.vectors(
             "geometry.rail_origin_um",
             &g.rail_origin_um,
@@ -575,16 +628,5 @@ fn build(raw: RawRig, file: &str, folder: Option<&Path>) -> Result<MachineAsBuil
             )?
             .map(|x| x * 1e-6),
         slider_mass_kg: masses,
-    };
-    raw.measurement
-        .check()
-        .map_err(|(field, problem)| c.fail(&field, None, problem))?;
-    Ok(MachineAsBuilt {
-        source: file.to_string(),
-        title: raw.title,
-        platform,
-        sliders,
-        deviations,
-        measurement: raw.measurement,
     })
 }

@@ -162,38 +162,27 @@ impl MeasurementSources {
     /// Checks every field: finite values and uncertainties, uncertainties not negative, and each
     /// value in its physical range. The error is (field, problem).
     pub fn check(&self) -> Result<(), (String, String)> {
-        // The value and every draw within 3 u of it must lie in the field's physical range, so
-        // that the Monte Carlo never evaluates a meaningless world.
-        let within = |name: &str, q: Quantity, lo: f64, hi: f64, unit: &str, spread: f64| {
-            if !(q.value.is_finite() && q.value >= lo && q.value <= hi) {
-                return Err((
-                    format!("measurement.{name}.value"),
-                    format!("expected {lo} to {hi} {unit}, found {:?}", q.value),
-                ));
-            }
-            if !(q.u.is_finite() && q.u >= 0.0) {
-                return Err((
-                    format!("measurement.{name}.u"),
-                    format!(
-                        "expected a standard uncertainty of zero or more, found {:?}",
-                        q.u
-                    ),
-                ));
-            }
-            if q.value - spread * q.u < lo || q.value + spread * q.u > hi {
-                return Err((
-                    format!("measurement.{name}.u"),
-                    format!(
-                        "expected a standard uncertainty that keeps value +- 3 u within {lo} to {hi} {unit}, found {:?}",
-                        q.u
-                    ),
-                ));
-            }
-            Ok(())
-        };
-        let range = |name: &str, q: Quantity, lo: f64, hi: f64, unit: &str| {
-            within(name, q, lo, hi, unit, 3.0)
-        };
+        self.check_motion_and_interferometer()?;
+        self.check_acquisition_and_sensor()?;
+        if let Some(f) = &self.frame {
+            check_frame(f)?;
+        }
+        if let Some(level) = self.ground_noise_level
+            && !(level.is_finite() && (0.0..=1.0).contains(&level))
+        {
+            return Err((
+                "measurement.ground_noise_level".into(),
+                format!(
+                    "expected 0 (Peterson's low-noise model) to 1 (his high-noise model), found {level}"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks the motion's sources (tilt, transverse sensitivity) and the interferometer's (beam,
+    /// wavelength, air, periodic nonlinearity), in the order of the struct.
+    fn check_motion_and_interferometer(&self) -> Result<(), (String, String)> {
         range(
             "tilt_model_rad_per_m",
             self.tilt_model_rad_per_m,
@@ -249,7 +238,12 @@ impl MeasurementSources {
             -1e-6,
             1e-6,
             "m",
-        )?;
+        )
+    }
+
+    /// Checks the acquisition's sources (channel gain, time skew, time base) and the sensor's
+    /// (temperature coefficient, temperatures, mounting), in the order of the struct.
+    fn check_acquisition_and_sensor(&self) -> Result<(), (String, String)> {
         range(
             "channel_gain_relative",
             self.channel_gain_relative,
@@ -293,46 +287,82 @@ impl MeasurementSources {
             -0.1,
             0.1,
             "rad",
-        )?;
-        if let Some(f) = &self.frame {
-            range("frame.mass_kg", f.mass_kg, 1.0, 1e7, "kg")?;
-            range(
-                "frame.stiffness_n_per_m",
-                f.stiffness_n_per_m,
-                1e3,
-                1e13,
-                "N/m",
-            )?;
-            // Draws of the damping ratio below zero are taken as zero.
-            within("frame.damping_ratio", f.damping_ratio, 0.0, 10.0, "", 0.0)?;
-            // A draw at 3 u must stay a physical frame.
-            for (name, q) in [
-                ("frame.mass_kg", f.mass_kg),
-                ("frame.stiffness_n_per_m", f.stiffness_n_per_m),
-            ] {
-                if q.u * 3.0 >= q.value {
-                    return Err((
-                        format!("measurement.{name}.u"),
-                        format!(
-                            "expected a standard uncertainty below a third of the value ({}), found {}",
-                            q.value, q.u
-                        ),
-                    ));
-                }
-            }
-        }
-        if let Some(level) = self.ground_noise_level
-            && !(level.is_finite() && (0.0..=1.0).contains(&level))
-        {
+        )
+    }
+}
+
+/// Checks the frame's mass, stiffness and damping ratio, and that a draw at 3 u of its mass and
+/// stiffness stays a physical frame.
+fn check_frame(f: &Frame) -> Result<(), (String, String)> {
+    range("frame.mass_kg", f.mass_kg, 1.0, 1e7, "kg")?;
+    range(
+        "frame.stiffness_n_per_m",
+        f.stiffness_n_per_m,
+        1e3,
+        1e13,
+        "N/m",
+    )?;
+    // Draws of the damping ratio below zero are taken as zero.
+    within("frame.damping_ratio", f.damping_ratio, 0.0, 10.0, "", 0.0)?;
+    // A draw at 3 u must stay a physical frame.
+    for (name, q) in [
+        ("frame.mass_kg", f.mass_kg),
+        ("frame.stiffness_n_per_m", f.stiffness_n_per_m),
+    ] {
+        if q.u * 3.0 >= q.value {
             return Err((
-                "measurement.ground_noise_level".into(),
+                format!("measurement.{name}.u"),
                 format!(
-                    "expected 0 (Peterson's low-noise model) to 1 (his high-noise model), found {level}"
+                    "expected a standard uncertainty below a third of the value ({}), found {}",
+                    q.value, q.u
                 ),
             ));
         }
-        Ok(())
     }
+    Ok(())
+}
+
+/// Checks the field `name`: its value in `lo` to `hi` (in `unit`), its uncertainty finite and not
+/// negative, and the value +- `spread` u within the same range.
+fn within(
+    name: &str,
+    q: Quantity,
+    lo: f64,
+    hi: f64,
+    unit: &str,
+    spread: f64,
+) -> Result<(), (String, String)> {
+    if !(q.value.is_finite() && q.value >= lo && q.value <= hi) {
+        return Err((
+            format!("measurement.{name}.value"),
+            format!("expected {lo} to {hi} {unit}, found {:?}", q.value),
+        ));
+    }
+    if !(q.u.is_finite() && q.u >= 0.0) {
+        return Err((
+            format!("measurement.{name}.u"),
+            format!(
+                "expected a standard uncertainty of zero or more, found {:?}",
+                q.u
+            ),
+        ));
+    }
+    if q.value - spread * q.u < lo || q.value + spread * q.u > hi {
+        return Err((
+            format!("measurement.{name}.u"),
+            format!(
+                "expected a standard uncertainty that keeps value +- 3 u within {lo} to {hi} {unit}, found {:?}",
+                q.u
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// [`within`] at a spread of 3 u: the value and every draw within 3 u of it must lie in the
+/// field's physical range, so that the Monte Carlo never evaluates a meaningless world.
+fn range(name: &str, q: Quantity, lo: f64, hi: f64, unit: &str) -> Result<(), (String, String)> {
+    within(name, q, lo, hi, unit, 3.0)
 }
 
 /// Saturation vapour pressure of water over a flat surface (Pa) at `temperature_c`, by the
