@@ -14,9 +14,13 @@ use crate::command::Command;
 /// until a deliberate reset.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Lifecycle {
+    /// Not configured yet: the state a back end starts in.
     Unconfigured,
+    /// Configured, drives disabled: reading is allowed, writing is not.
     Inactive,
+    /// Drives enabled: one `read` and one `write` per servo period.
     Active,
+    /// Tripped by the safety supervisor: drives disabled until a deliberate reset.
     Error,
 }
 
@@ -50,16 +54,25 @@ pub struct ChainLimits {
 /// A back end refused an operation or failed.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum BackendError {
+    /// An operation was asked for in a lifecycle state that does not allow it (a `write` before
+    /// `activate`, a second `configure`).
     #[error("{backend}: cannot {operation} while {state:?}")]
     Lifecycle {
+        /// The back end's name, as [`Backend::name`] gives it.
         backend: String,
+        /// The refused operation (`configure`, `activate`, `deactivate`, `read`, `write`).
         operation: &'static str,
+        /// The state the back end was in.
         state: Lifecycle,
     },
+    /// The back end could not do what was asked: a drive fault, a transport error, a safety trip.
     #[error("{backend}: {message} at t = {time_s:.4} s")]
     Failed {
+        /// The back end's name, as [`Backend::name`] gives it.
         backend: String,
+        /// What went wrong, in words.
         message: String,
+        /// The run's time when it failed (s).
         time_s: f64,
     },
 }
@@ -72,6 +85,7 @@ pub trait Backend {
     fn period_s(&self) -> f64;
     /// The force limit and resolution of the drive chain behind this back end.
     fn chain_limits(&self) -> ChainLimits;
+    /// The lifecycle state now.
     fn lifecycle(&self) -> Lifecycle;
     /// Checks and applies the configuration; unconfigured -> inactive.
     fn configure(&mut self) -> Result<(), BackendError>;
@@ -98,6 +112,7 @@ pub struct LifecycleMachine {
 }
 
 impl LifecycleMachine {
+    /// A machine in [`Lifecycle::Unconfigured`]; `backend` is the name its errors carry.
     pub fn new(backend: &str) -> LifecycleMachine {
         LifecycleMachine {
             backend: backend.to_string(),
@@ -105,6 +120,7 @@ impl LifecycleMachine {
         }
     }
 
+    /// The current state.
     pub fn state(&self) -> Lifecycle {
         self.state
     }

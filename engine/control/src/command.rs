@@ -64,7 +64,9 @@ pub enum ControlError {
     /// A script failed to compile or raised an error; `location` is `file:line:column`.
     #[error("{location}: {message}{}", at_time(*time_s))]
     Script {
+        /// Where: `file:line:column`, or as much of it as is known (the script's name alone).
         location: String,
+        /// What went wrong, in words.
         message: String,
         /// Simulated time of the tick (None when compiling or initialising).
         time_s: Option<f64>,
@@ -74,9 +76,13 @@ pub enum ControlError {
         "{controller}: the {part} command has {found} forces, expected 6 (one per slider) at t = {time_s:.4} s"
     )]
     WrongLength {
+        /// The controller's name, as [`Controller::name`] gives it.
         controller: String,
+        /// Which part of the command: `feedback` or `feedforward`.
         part: String,
+        /// The number of forces returned.
         found: usize,
+        /// Simulated time of the tick (s).
         time_s: f64,
     },
     /// A force is NaN or infinite.
@@ -84,23 +90,33 @@ pub enum ControlError {
         "{controller}: the {part} force of slider {slider} is not finite ({value}) at t = {time_s:.4} s"
     )]
     NonFinite {
+        /// The controller's name, as [`Controller::name`] gives it.
         controller: String,
+        /// Which part of the command: `feedback` or `feedforward`.
         part: String,
+        /// The first slider with a non-finite force, 1 to 6.
         slider: usize,
+        /// The force found (NaN or infinite).
         value: f64,
+        /// Simulated time of the tick (s).
         time_s: f64,
     },
     /// The controller's model failed (an unreachable pose, a singular Jacobian).
     #[error("{controller}: model: {reason} at t = {time_s:.4} s")]
     Model {
+        /// The controller's name, as [`Controller::name`] gives it.
         controller: String,
+        /// The model's error.
         reason: KinematicsError,
+        /// Simulated time of the tick (s); 0 when the model failed while the controller was built.
         time_s: f64,
     },
     /// A parameter the controller needs is missing or has the wrong type.
     #[error("{controller}: {reason}")]
     Param {
+        /// The controller's name, as [`Controller::name`] gives it.
         controller: String,
+        /// Which parameter, and what was wrong with it.
         reason: crate::params::ParamError,
     },
 }

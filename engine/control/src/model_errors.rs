@@ -6,13 +6,18 @@ use sim_model::{MassScales, Platform};
 /// The kinds of body a model's mass error applies to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Body {
+    /// The moving platform's plate, without payload.
     Plate,
+    /// The payload mounted on the plate.
     Payload,
+    /// The six legs, one error for all.
     Leg,
+    /// The six sliders on their rails, one error for all.
     Slider,
 }
 
 impl Body {
+    /// The body's name in messages: `plate`, `payload`, `leg` or `slider`.
     pub fn name(self) -> &'static str {
         match self {
             Body::Plate => "plate",
@@ -31,7 +36,12 @@ pub enum ModelErrorsError {
         "{} mass error: expected a relative error above -1 (e.g. -0.2 for 20 % light), found {found}",
         body.name()
     )]
-    Factor { body: Body, found: f64 },
+    Factor {
+        /// The body whose error is out of range.
+        body: Body,
+        /// The relative error given.
+        found: f64,
+    },
     /// The model the errors give fails the platform's own checks (the platform's
     /// [`Platform::with_mass_scales`]), e.g. drives that could not hold the body it believes in.
     #[error("the model with these mass errors is refused: {0}")]
@@ -69,7 +79,7 @@ impl ModelErrors {
         error.is_finite() && error > -1.0
     }
 
-    /// `true` model with these errors applied. A factor 1 + error must stay positive; the error
+    /// The model `truth` with these errors applied. A factor 1 + error must stay positive; the error
     /// names the first body whose error does not.
     pub fn apply(&self, truth: &Platform) -> Result<Platform, ModelErrorsError> {
         for (body, e) in [

@@ -7,8 +7,11 @@ use std::fmt;
 /// One parameter value. An override must keep the default's kind (a number stays a number).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Param {
+    /// A number; an override must be finite.
     Number(f64),
+    /// `true` or `false`.
     Bool(bool),
+    /// A text, such as a mode's name.
     Text(String),
 }
 
@@ -36,25 +39,48 @@ impl Param {
 /// A parameter that is unknown, of the wrong kind, or cannot be parsed.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum ParamError {
+    /// An override names a parameter the controller does not declare.
     #[error("unknown parameter `{name}`; the parameters are: {known}")]
-    Unknown { name: String, known: String },
+    Unknown {
+        /// The name given.
+        name: String,
+        /// The declared names, comma-separated, in name order.
+        known: String,
+    },
+    /// A value is not of the declared kind, or a written number does not parse or is not finite.
     #[error("parameter `{name}`: expected {expected}, found `{found}`")]
     WrongKind {
+        /// The parameter's name.
         name: String,
+        /// The declared kind, as [`Param::kind`] says it.
         expected: &'static str,
+        /// The value found, as written or displayed.
         found: String,
     },
     /// A text parameter declared with its allowed values, given another.
     #[error("parameter `{name}`: expected one of {allowed}; found \"{found}\"")]
     NotAllowed {
+        /// The parameter's name.
         name: String,
+        /// The allowed values, quoted and comma-separated.
         allowed: String,
+        /// The text given.
         found: String,
     },
+    /// An override without `=`.
     #[error("parameter override `{text}`: expected name=value")]
-    Syntax { text: String },
+    Syntax {
+        /// The override as written.
+        text: String,
+    },
+    /// A controller reads a parameter its parameters do not have.
     #[error("parameter `{name}` is missing")]
-    Missing { name: String },
+    Missing {
+        /// The parameter's name.
+        name: String,
+    },
+    /// New parameters were given while running to a controller that reads them only at start
+    /// ([`crate::Controller::set_params`]).
     #[error("this controller takes its parameters at start only")]
     AtStartOnly,
     /// The controller's model that the parameters give fails the platform's checks.
@@ -66,7 +92,9 @@ pub enum ParamError {
 /// kind), or already typed (an experiment's JSON, the viewer's form), which keeps its kind.
 #[derive(Clone, Debug, PartialEq)]
 pub enum OverrideValue {
+    /// The text after `=`, parsed as the default's kind when applied.
     Written(String),
+    /// A typed value, applied only if it is of the default's kind.
     Typed(Param),
 }
 
@@ -74,7 +102,9 @@ pub enum OverrideValue {
 /// it is applied ([`Params::apply_overrides`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Override {
+    /// The parameter's name.
     pub name: String,
+    /// The new value.
     pub value: OverrideValue,
 }
 

@@ -41,7 +41,10 @@ pub enum Trajectory {
     /// (x, y, z and the Euler angles), as a PMAC coordinate system with kinematics does, with the
     /// inverse kinematics at every servo tick. At a knot it passes (P_(k-1) + 4 P_k + P_(k+1)) / 6,
     /// the paper's eq. (26); at 0.5 Hz and 50 ms it scales the amplitude by (2 + cos wT) / 3.
-    Spline1 { segment_s: f64 },
+    Spline1 {
+        /// The time T between programmed poses (s); the spline's knots are at k T.
+        segment_s: f64,
+    },
 }
 
 /// A motion to follow on a platform, preceded by a hold: for `hold_s` seconds the reference stays at
@@ -51,8 +54,11 @@ pub enum Trajectory {
 pub struct Plan {
     /// Shared, not copied: the plant's truth, the controller's model and the record read one.
     pub platform: Arc<Platform>,
+    /// The programmed platform motion, in its own time (which starts after the hold).
     pub motion: Motion,
+    /// How long the reference holds the motion's starting pose at rest before the motion starts (s).
     pub hold_s: f64,
+    /// How the servo's reference is made from the motion: exactly, or as a PMAC SPLINE1 move.
     pub trajectory: Trajectory,
 }
 
@@ -79,6 +85,8 @@ fn bspline_weights(u: f64) -> [[f64; 4]; 3] {
 }
 
 impl Plan {
+    /// A plan that follows `motion` exactly ([`Trajectory::Exact`]) on `platform`, after a hold of
+    /// `hold_s` seconds.
     pub fn new(platform: impl Into<Arc<Platform>>, motion: Motion, hold_s: f64) -> Plan {
         Plan {
             platform: platform.into(),

@@ -34,19 +34,27 @@ pub fn ramp_command(from: &Command, k: usize, steps: usize) -> Command {
 /// Why a closed loop stopped early.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum RunError {
+    /// The controller failed or returned a command that does not pass the check.
     #[error(transparent)]
     Control(#[from] ControlError),
+    /// The back end refused an operation or failed.
     #[error(transparent)]
     Backend(#[from] BackendError),
+    /// The plan's reference could not be computed at a reading's time (its pose out of reach of
+    /// the inverse kinematics).
     #[error("the reference motion is unreachable at t = {time_s:.4} s: {reason}")]
     Reference {
+        /// The reading's time (s).
         time_s: f64,
+        /// The model's error.
         reason: KinematicsError,
     },
     /// The run failed, and the ramp-down after it failed too: both are said.
     #[error("{cause}; the ramp-down after it failed too: {ramp}")]
     RampDown {
+        /// The failure that stopped the run.
         cause: Box<RunError>,
+        /// The first failure during the ramp-down that followed.
         ramp: Box<RunError>,
     },
 }
@@ -54,16 +62,20 @@ pub enum RunError {
 /// Whether a tick ran the controller or ramped down after a failure.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Phase {
+    /// The controller ran and its command was written.
     Control,
+    /// The loop wrote a step of the ramp to zero after a failure.
     RampDown,
 }
 
 /// One servo tick as it happened: what the controller saw, what it commanded.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tick {
+    /// Whether the controller ran or the loop was ramping down.
     pub phase: Phase,
     /// The drives' reading at this tick (currents over the period before it).
     pub state: BackendState,
+    /// What the controller saw (on a ramp tick, what it would have seen).
     pub observation: Observation,
     /// The command written at this tick.
     pub command: Command,
@@ -78,6 +90,7 @@ pub struct ClosedLoop<'a> {
 }
 
 impl<'a> ClosedLoop<'a> {
+    /// A loop at the start of `plan`, its previous command zero.
     pub fn new(plan: &'a Plan) -> ClosedLoop<'a> {
         ClosedLoop {
             plan,

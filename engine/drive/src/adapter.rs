@@ -18,6 +18,7 @@ pub const STATE_CHANGE_CYCLES: usize = 50;
 /// The adapter's configuration, logged at start.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AdapterConfig {
+    /// The force, current and position scaling all six drives share.
     pub scaling: Scaling,
     /// Servo period (s): the distributed-clock cycle, a multiple of 62.5 us and at least 250 us.
     pub period_s: f64,
@@ -42,6 +43,8 @@ pub struct DriveBackend<P: ProcessImage> {
 }
 
 impl<P: ProcessImage> DriveBackend<P> {
+    /// An unconfigured adapter over `process` with `cfg`; `name` is the back end's name in
+    /// messages. Nothing is exchanged until `configure`.
     pub fn new(process: P, cfg: AdapterConfig, name: &str) -> Self {
         DriveBackend {
             name: name.to_string(),
@@ -56,10 +59,12 @@ impl<P: ProcessImage> DriveBackend<P> {
         }
     }
 
+    /// The process image, to change (a test injects faults into the emulated segment through it).
     pub fn process(&mut self) -> &mut P {
         &mut self.process
     }
 
+    /// The process image, to look at (the emulated segment's plant, its watchdog).
     pub fn process_ref(&self) -> &P {
         &self.process
     }

@@ -4,36 +4,54 @@
 
 /// Object dictionary entries the adapter uses (index, sub-index 0).
 pub mod object {
+    /// Controlword: the commands of the state machine ([`super::controlword`]).
     pub const CONTROLWORD: u16 = 0x6040;
+    /// Statusword: the drive state ([`super::DriveState::from_statusword`]).
     pub const STATUSWORD: u16 = 0x6041;
+    /// Modes of operation: the mode the master asks for ([`super::TorqueMode::code`]).
     pub const MODES_OF_OPERATION: u16 = 0x6060;
+    /// Modes of operation display: the mode the drive runs.
     pub const MODES_OF_OPERATION_DISPLAY: u16 = 0x6061;
+    /// Position actual value (encoder counts).
     pub const POSITION_ACTUAL: u16 = 0x6064;
+    /// Velocity actual value, in the drive's velocity unit ([`crate::Scaling::m_per_s_per_unit`]).
     pub const VELOCITY_ACTUAL: u16 = 0x606C;
     /// Target torque, per mille of the rated torque (here: of the rated current, linear motor).
     pub const TARGET_TORQUE: u16 = 0x6071;
     /// Motor rated current (mA).
     pub const MOTOR_RATED_CURRENT: u16 = 0x6075;
+    /// Torque actual value, per mille of the rated torque (here: of the rated current).
     pub const TORQUE_ACTUAL: u16 = 0x6077;
     /// Torque offset: the feedforward, per mille, added to the target torque.
     pub const TORQUE_OFFSET: u16 = 0x60B2;
+    /// Error code: the code of the drive's fault, which the adapter names with it.
     pub const ERROR_CODE: u16 = 0x603F;
+    /// Supported drive modes: one bit per mode ([`super::TorqueMode::choose`]).
     pub const SUPPORTED_DRIVE_MODES: u16 = 0x6502;
     /// RxPDO and TxPDO assignment of the sync managers.
     pub const SM2_PDO_ASSIGN: u16 = 0x1C12;
+    /// TxPDO assignment of sync manager 3 (the drive's inputs to the master).
     pub const SM3_PDO_ASSIGN: u16 = 0x1C13;
 }
 
 /// The drive states of the CiA 402 state machine, decoded from the statusword.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DriveState {
+    /// "Not ready to switch on": the drive is initialising.
     NotReadyToSwitchOn,
+    /// "Switch on disabled": the state after initialisation or a fault reset; no torque.
     SwitchOnDisabled,
+    /// "Ready to switch on": after shutdown; no torque.
     ReadyToSwitchOn,
+    /// "Switched on": the power stage ready; no torque.
     SwitchedOn,
+    /// "Operation enabled": the drive follows its torque command.
     OperationEnabled,
+    /// "Quick stop active": the drive is stopping by its quick-stop function.
     QuickStopActive,
+    /// "Fault reaction active": a fault was detected and the drive is reacting to it.
     FaultReactionActive,
+    /// "Fault": the drive stopped on a fault (its code in 0x603F) until a fault reset.
     Fault,
     /// A bit pattern the profile does not define.
     Unknown(u16),
@@ -73,19 +91,29 @@ impl DriveState {
 
 /// Controlword commands (CiA 402 table 28). Fault reset acts on the rising edge of bit 7.
 pub mod controlword {
+    /// Disable voltage: to "switch on disabled", the power stage off.
     pub const DISABLE_VOLTAGE: u16 = 0x0000;
+    /// Quick stop: from "operation enabled" to "quick stop active"; from the states before it, to
+    /// "switch on disabled".
     pub const QUICK_STOP: u16 = 0x0002;
+    /// Shutdown: to "ready to switch on".
     pub const SHUTDOWN: u16 = 0x0006;
+    /// Switch on: from "ready to switch on" to "switched on".
     pub const SWITCH_ON: u16 = 0x0007;
+    /// Enable operation: from "switched on" to "operation enabled", and kept there.
     pub const ENABLE_OPERATION: u16 = 0x000F;
+    /// Fault reset (bit 7): from "fault" to "switch on disabled", on its rising edge.
     pub const FAULT_RESET: u16 = 0x0080;
 }
 
 /// Where the adapter wants a drive to be.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Goal {
+    /// "Operation enabled", following the torque command.
     Enabled,
+    /// Voltage off ("switch on disabled").
     Disabled,
+    /// "Quick stop active" from "operation enabled"; voltage off from any other state.
     QuickStop,
 }
 
@@ -118,6 +146,8 @@ pub enum TorqueMode {
 }
 
 impl TorqueMode {
+    /// The mode's number in 0x6060 and 0x6061: 10 for cyclic synchronous torque, 4 for profile
+    /// torque.
     pub fn code(self) -> i8 {
         match self {
             TorqueMode::CyclicSyncTorque => 10,

@@ -13,6 +13,7 @@ pub const MIN_CYCLE_NS: u64 = 250_000;
     "servo period {period_us} us: expected a multiple of 62.5 us of at least 250 us (e.g. 0.375 ms, 0.5 ms)"
 )]
 pub struct CycleError {
+    /// The servo period refused (us).
     pub period_us: f64,
 }
 

@@ -18,7 +18,10 @@ pub mod error_code {
 /// One emulated drive's state machine.
 #[derive(Clone, Debug)]
 pub struct EmulatedDrive {
+    /// The drive's state in the CiA 402 state machine; "switch on disabled" at start.
     pub state: DriveState,
+    /// What 0x603F reports: the last fault's code ([`error_code`]), 0 at start and after a fault
+    /// reset.
     pub error_code: u16,
     mode: i8,
     last_controlword: u16,
@@ -91,15 +94,20 @@ impl EmulatedDrive {
         };
     }
 
+    /// The statusword the drive reports (0x6041): its state's bits with bit 9 (remote) set, or the
+    /// stuck word while [`EmulatedDrive::stuck_statusword`] is set.
     pub fn statusword(&self) -> u16 {
         self.stuck_statusword
             .unwrap_or(self.state.statusword() | 0x0200)
     }
 
+    /// The mode the drive reports (0x6061): the mode of operation of the last controlword's cycle,
+    /// whichever it is.
     pub fn mode_display(&self) -> i8 {
         self.mode
     }
 
+    /// Whether the drive is in "operation enabled", so that its torque command acts.
     pub fn torque_enabled(&self) -> bool {
         self.state == DriveState::OperationEnabled
     }
@@ -112,6 +120,7 @@ impl EmulatedDrive {
 pub struct PlantError(std::sync::Arc<dyn std::error::Error + Send + Sync>);
 
 impl PlantError {
+    /// The plant's error `e`, kept whole.
     pub fn new(e: impl std::error::Error + Send + Sync + 'static) -> PlantError {
         PlantError(std::sync::Arc::new(e))
     }
@@ -170,8 +179,11 @@ pub fn plant_period<P: EmulatedPlant + ?Sized>(
 
 /// Six emulated drives and the plant they move, as a process image.
 pub struct EmulatedSegment<P: EmulatedPlant> {
+    /// The six drives, index 0 to 5 for drives 1 to 6; tests inject faults through them.
     pub drives: [EmulatedDrive; 6],
+    /// The plant the drives move.
     pub plant: P,
+    /// The drives' scaling: per mille to force, metres to counts, velocity units.
     pub scaling: Scaling,
     /// Cycles without process data after which every drive faults; 0 turns the watchdog off (the
     /// adapter then refuses to configure).
@@ -197,6 +209,9 @@ pub struct EmulatedSegment<P: EmulatedPlant> {
 }
 
 impl<P: EmulatedPlant> EmulatedSegment<P> {
+    /// Six drives in "switch on disabled" on `plant` with `scaling`: a watchdog of 10 cycles, an
+    /// input latency of one cycle, no frames dropped or short, the plant parked until a drive is
+    /// enabled.
     pub fn new(plant: P, scaling: Scaling) -> Self {
         EmulatedSegment {
             drives: Default::default(),

@@ -8,7 +8,9 @@
 /// Outputs to one drive, one cycle.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct RxPdo {
+    /// 0x6040, the controlword ([`crate::cia402::controlword`]).
     pub controlword: u16,
+    /// 0x6060, modes of operation ([`crate::cia402::TorqueMode::code`]; 0 before one is chosen).
     pub mode: i8,
     /// 0x6071, per mille of rated current: the feedback part of the command.
     pub target_torque_pm: i16,
@@ -19,29 +21,46 @@ pub struct RxPdo {
 /// Inputs from one drive, one cycle.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct TxPdo {
+    /// 0x6041, the statusword ([`crate::cia402::DriveState::from_statusword`]).
     pub statusword: u16,
+    /// 0x6061, modes of operation display: the mode the drive runs.
     pub mode_display: i8,
+    /// 0x6064, position actual value (encoder counts, [`crate::Scaling::m_per_count`]).
     pub position_counts: i32,
+    /// 0x606C, velocity actual value in the drive's unit ([`crate::Scaling::m_per_s_per_unit`]).
     pub velocity_units: i32,
+    /// 0x6077, torque actual value, per mille of rated current.
     pub torque_actual_pm: i16,
+    /// 0x603F, the error code of the drive's fault (0 when none).
     pub error_code: u16,
 }
 
 /// A cyclic exchange that did not complete.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum TransportError {
-    /// The frame did not come back, or came back with a wrong working counter.
+    /// The frame did not come back (a working counter of 0).
     #[error("no process data for {missed} cycles (working counter 0)")]
-    NoFrame { missed: u32 },
+    NoFrame {
+        /// Cycles in a row without process data, this one included.
+        missed: u32,
+    },
     /// The frame came back, but not every drive read and wrote its part: the data are not fresh.
     #[error("no process data for {missed} cycles (working counter {found}, expected {expected})")]
     WorkingCounter {
+        /// The working counter every drive reading and writing gives (3 per drive).
         expected: u16,
+        /// The working counter that came back.
         found: u16,
+        /// Cycles in a row without fresh process data, this one included.
         missed: u32,
     },
+    /// The segment failed otherwise: shut down, a bus error, a drive out of OP, outputs or inputs
+    /// that do not pack or decode.
     #[error("segment: {message}")]
-    Segment { message: String },
+    Segment {
+        /// What failed, in words.
+        message: String,
+    },
     /// The plant behind emulated drives failed (its error is the source).
     #[error("segment: {0}")]
     Plant(crate::emulated::PlantError),

@@ -28,6 +28,7 @@ pub struct Limits {
     pub stroke_m: [[f64; 2]; 6],
     /// Deceleration the drives can surely brake a slider with (m/s^2), for the stopping distance.
     pub braking_m_per_s2: f64,
+    /// Largest slider speed |q_dot| a reading may show, on the servo's velocity estimates.
     pub speed_m_per_s: f64,
     /// Largest force a command may ask of a drive (N).
     pub force_n: f64,
@@ -80,43 +81,69 @@ impl Limits {
 pub enum TripReason {
     /// The slider could not stop inside its soft limit: predicted stop position (m).
     Stroke {
+        /// The slider, 1 to 6.
         slider: usize,
+        /// Where it would stop at the braking deceleration, q + v |v| / (2 a), along its rail.
         stop_at_m: f64,
     },
+    /// A reading's velocity estimate was past the speed limit.
     Speed {
+        /// The slider, 1 to 6.
         slider: usize,
+        /// Its velocity estimate, signed.
         speed_m_per_s: f64,
     },
+    /// A command's total force (feedback plus feedforward) was past the force limit; it was not
+    /// sent.
     Force {
+        /// The slider, 1 to 6.
         slider: usize,
+        /// The total force asked, signed.
         force_n: f64,
     },
+    /// A command's force was NaN or infinite; it was not sent.
     NonFinite {
+        /// The slider of the first non-finite force, 1 to 6.
         slider: usize,
     },
+    /// At a command, the last reading was further from the plan's slider position than the
+    /// following-error limit (checked only with a plan).
     FollowingError {
+        /// The slider, 1 to 6.
         slider: usize,
+        /// The following error q_ref - q, signed.
         error_m: f64,
     },
+    /// A command's total force differed from the inverse dynamics of the plan's reference by more
+    /// than the limit (checked only with a plan); it was not sent.
     ModelDeviation {
+        /// The slider, 1 to 6.
         slider: usize,
+        /// The command's force less the model's, signed.
         deviation_n: f64,
     },
+    /// A command came later after its reading than the deadline.
     Deadline {
+        /// The time from the reading to the command, by the supervisor's [`Clock`].
         elapsed_s: f64,
     },
     /// The loop's readings came further apart than the heartbeat bound (wall clock).
     Heartbeat {
+        /// The time between the two readings, by the supervisor's [`Clock`].
         gap_s: f64,
+        /// The bound, [`Limits::heartbeat_s`].
         limit_s: f64,
     },
     /// A reading after a write did not advance the back end's time: no fresh process data.
     Stale {
+        /// The back end's time of the reading after the write (s).
         time_s: f64,
+        /// The back end's time of the reading before it (s).
         previous_s: f64,
     },
     /// The back end failed (a drive fault, lost process data, a plant failure).
     Backend {
+        /// The back end's error, as its message.
         message: String,
     },
 }
@@ -179,7 +206,10 @@ impl std::fmt::Display for TripReason {
 /// One trip: when, why, and what the ramp-down did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trip {
+    /// The back end's time of the latest reading at the trip (s), the tripping one if a reading
+    /// tripped; 0 before any reading.
     pub time_s: f64,
+    /// Why it tripped.
     pub reason: TripReason,
     /// The commands written during the ramp-down, with the time of each.
     pub ramp: Vec<(f64, Command)>,
@@ -187,6 +217,7 @@ pub struct Trip {
 
 /// A clock for the deadline; replaced by a fake in tests.
 pub trait Clock: Send {
+    /// The time now (s), from the clock's own origin; only differences are used.
     fn now_s(&self) -> f64;
 }
 
@@ -266,15 +297,20 @@ impl<B: Backend> Supervisor<B> {
         }
     }
 
+    /// The same supervisor timing its deadline and heartbeat by `clock` (a fake in tests, the
+    /// emulated ring's time in lockstep) instead of the wall clock.
     pub fn with_clock(mut self, clock: Box<dyn Clock>) -> Self {
         self.clock = clock;
         self
     }
 
+    /// The supervised back end, to change (tests inject faults through it); what is done through
+    /// it is not checked.
     pub fn inner(&mut self) -> &mut B {
         &mut self.inner
     }
 
+    /// The supervised back end, to look at.
     pub fn inner_ref(&self) -> &B {
         &self.inner
     }

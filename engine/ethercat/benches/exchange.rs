@@ -2,7 +2,7 @@
 //! the six emulated drives (and one period of the test plant), unpack the inputs. Without the wait
 //! for the cycle's slot (`EthercatSegment::exchange_now`).
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_main};
 use sim_drive::{EmulatedPlant, RxPdo, Scaling};
 use sim_ethercat::{EmulatedRing, EthercatSegment, SegmentConfig};
 
@@ -73,5 +73,11 @@ fn cpu_s() -> Option<f64> {
     Some((utime + stime) / 100.0)
 }
 
-criterion_group!(benches, exchange);
+/// This file's benchmarks, under the command line's options (what `criterion_group!` writes,
+/// written out so that it has a doc).
+fn benches() {
+    let mut c = Criterion::default().configure_from_args();
+    exchange(&mut c);
+}
+
 criterion_main!(benches);

@@ -59,6 +59,7 @@ pub const WATCHDOG_DIVIDER: u16 = 2498;
 pub const WATCHDOG_TICK_S: f64 = 100e-6;
 /// Register addresses of the watchdog divider and of the process-data (sync manager) watchdog time.
 pub const REG_WATCHDOG_DIVIDER: u16 = 0x0400;
+/// Register 0x0420, the process-data watchdog time, in watchdog ticks ([`watchdog_ticks`]).
 pub const REG_WATCHDOG_TIME_PD: u16 = 0x0420;
 
 /// The process-data watchdog time (register 0x0420) for `timeout_s`, in 100 us ticks, rounded up:

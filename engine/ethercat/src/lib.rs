@@ -28,70 +28,144 @@ pub use master::{DriveInfo, EthercatSegment, SegmentConfig};
 /// What went wrong bringing the segment up; each names the step, the drive or the object.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum EthercatError {
+    /// The servo period is not a SYNC0 cycle the drives accept ([`cycle::sync0_cycle`]).
     #[error("servo period {period_us} us: expected a multiple of 62.5 us of at least 250 us")]
-    Cycle { period_us: f64 },
+    Cycle {
+        /// The servo period asked for.
+        period_us: f64,
+    },
+    /// The cycle has no exact encoding in the interpolation time 0x60C2, a u8 mantissa times
+    /// 10^-6 to 10^-3 s ([`cycle::interpolation_time`]).
     #[error(
         "the drives' interpolation time 0x60C2 cannot encode {period_us} us exactly (a u8 times a power of ten); use 250 us, 500 us or another such cycle"
     )]
-    InterpolationTime { period_us: f64 },
+    InterpolationTime {
+        /// The SYNC0 cycle that has no such encoding.
+        period_us: f64,
+    },
+    /// The process-data watchdog is shorter than one servo period or longer than 65535 ticks of
+    /// 100 us ([`cycle::watchdog_ticks`]).
     #[error(
         "drive watchdog {timeout_s} s: expected at least one servo period ({period_s} s) and at most 6.5535 s"
     )]
-    Watchdog { timeout_s: f64, period_s: f64 },
+    Watchdog {
+        /// The watchdog time asked for ([`SegmentConfig::watchdog_s`]).
+        timeout_s: f64,
+        /// The servo period ([`SegmentConfig::period_s`]).
+        period_s: f64,
+    },
+    /// The interface is not one of those the calling thread's network namespace lists
+    /// ([`check_interface`]).
     #[error("no network interface {interface} (found: {found}); pass one of them with --interface")]
-    NoInterface { interface: String, found: String },
+    NoInterface {
+        /// The interface name asked for.
+        interface: String,
+        /// The interfaces there, sorted and comma-separated, or a note that none are listed.
+        found: String,
+    },
+    /// The raw socket on the interface would not open ([`socket_error`]).
     #[error("cannot open a raw socket on {interface}: {reason}; {hint}")]
     Socket {
+        /// The interface the socket was opened on.
         interface: String,
+        /// The operating system's error.
         reason: String,
+        /// What to do about it: grant CAP_NET_RAW, pick an existing interface, or bring it up.
         hint: String,
     },
+    /// A step of the bring-up or of the frame machinery failed with no drive to name: no device
+    /// answered, an ethercrab timeout or error, the frame storage or the frame thread, lockstep
+    /// asked of a real segment.
     #[error("EtherCAT {step}: {message}")]
-    Bus { step: &'static str, message: String },
+    Bus {
+        /// The step, e.g. `INIT to PRE-OP`, `SYNC0 configuration`, `lockstep`.
+        step: &'static str,
+        /// What went wrong: ethercrab's error, or what was found instead.
+        message: String,
+    },
+    /// INIT to PRE-OP found another number of devices than the six drives.
     #[error("expected {expected} drives on the segment, found {found}: {names}")]
     DriveCount {
+        /// The drives the adapter drives (6).
         expected: usize,
+        /// The devices that answered.
         found: usize,
+        /// The names in their EEPROMs, comma-separated, or `none answered`.
         names: String,
     },
+    /// A drive's process data are not the size of the PDO mapping: the sync managers' sizes it
+    /// reports at PRE-OP ([`pdo::check_layout`]), or its part of the process data image
+    /// ([`pdo::pack_rx`], [`pdo::unpack_tx`]).
     #[error("drive {drive} {direction}: expected {expected} bytes of process data, found {found}")]
     Layout {
+        /// The drive, 1 to 6 in ring order.
         drive: usize,
+        /// `inputs` (the TxPDO, from the drive) or `outputs` (the RxPDO, to it).
         direction: &'static str,
+        /// Bytes the mapping gives ([`pdo::TX_BYTES`] or [`pdo::RX_BYTES`]).
         expected: usize,
+        /// Bytes the drive reported, or the length of the slice of the image.
         found: usize,
     },
+    /// Drives refused a requested AL state, each with the error flag set in its AL status; the
+    /// first of them is named.
     #[error(
         "drive {drive} refused {requested}: it is in {state} with AL status code {reason}{}",
         if *others > 0 { format!(" ({others} more drives refused too)") } else { String::new() }
     )]
     AlRefused {
+        /// The first drive that refused, 1 to 6 in ring order.
         drive: usize,
+        /// The AL state requested: `PRE-OP`, `SAFE-OP` or `OP`.
         requested: &'static str,
+        /// The AL state the drive stayed in, e.g. `PRE-OP` (register 0x0130).
         state: String,
+        /// Its AL status code (register 0x0134).
         code: u16,
+        /// The AL status code in ethercrab's words, or in hex when ethercrab does not know it.
         reason: String,
+        /// How many other drives refused too.
         others: usize,
     },
+    /// A drive's sync manager 2 (its outputs) does not trigger the process-data watchdog: bit 6
+    /// of its control byte (register 0x0814) is clear, as the drive's EEPROM configured it.
     #[error(
         "drive {drive}: sync manager 2 (its outputs) does not trigger the process-data watchdog (control 0x{control:02X}, bit 6 clear, as its EEPROM sets it): the drive would keep its last torque if the host stopped sending; refused (docs/hardware.md)"
     )]
-    WatchdogTrigger { drive: usize, control: u8 },
+    WatchdogTrigger {
+        /// The drive, 1 to 6 in ring order.
+        drive: usize,
+        /// Sync manager 2's control byte as read from register 0x0814.
+        control: u8,
+    },
+    /// The distributed clocks did not align: after `settle_s` a drive was still further off the
+    /// reference clock than the limit (register 0x092C).
     #[error(
         "distributed clocks: drive {drive} is {difference_ns} ns off the reference clock after {settle_s} s (expected under {limit_ns} ns)"
     )]
     DcDrift {
+        /// The drive furthest off the reference clock, 1 to 6 in ring order.
         drive: usize,
+        /// Its last system time difference from the reference (register 0x092C), signed.
         difference_ns: i64,
+        /// The alignment asked for ([`SegmentConfig::dc_settled_ns`]).
         limit_ns: i64,
+        /// The time the clocks had to align ([`SegmentConfig::settle_s`]).
         settle_s: f64,
     },
+    /// A CoE SDO access at PRE-OP failed: the upload of 0x6502 or 0x6075, or a download of the PDO
+    /// mapping or of the interpolation time 0x60C2.
     #[error("drive {drive}: SDO {what} of 0x{index:04X}:{sub:02X} failed: {message}")]
     Sdo {
+        /// The drive, 1 to 6 in ring order.
         drive: usize,
+        /// `upload` (a read) or `download` (a write).
         what: &'static str,
+        /// The object's index.
         index: u16,
+        /// The object's sub-index.
         sub: u8,
+        /// ethercrab's error, with the drive's abort when it aborted the transfer.
         message: String,
     },
 }

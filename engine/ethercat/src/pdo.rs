@@ -16,8 +16,11 @@ pub const TX_PDO: u16 = 0x1A00;
 /// One mapped object: index, sub-index, length in bits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Entry {
+    /// The object's index in the drive's dictionary, e.g. 0x6071 (target torque).
     pub index: u16,
+    /// The object's sub-index.
     pub sub: u8,
+    /// The object's length in bits (8, 16 or 32 for the objects mapped here).
     pub bits: u8,
 }
 
@@ -72,16 +75,23 @@ const fn bytes(entries: &[Entry]) -> usize {
 /// A value an SDO download writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SdoValue {
+    /// One byte (in [`mapping_writes`], a PDO's entry count or a sync manager's PDO count).
     U8(u8),
+    /// Two bytes (in [`mapping_writes`], the index of the PDO a sync manager is assigned).
     U16(u16),
+    /// Four bytes (in [`mapping_writes`], a mapping entry: [`Entry::mapping_word`]).
     U32(u32),
 }
 
 /// One expedited SDO download: object, sub-index, value.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SdoWrite {
+    /// The object's index (in [`mapping_writes`], a PDO, 0x1600 or 0x1A00, or a sync manager's
+    /// assignment, 0x1C12 or 0x1C13).
     pub index: u16,
+    /// The sub-index (in [`mapping_writes`], 0 for a count, 1 and on for the entries).
     pub sub: u8,
+    /// The value written, in the object's width.
     pub value: SdoValue,
 }
 

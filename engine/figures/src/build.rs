@@ -555,6 +555,8 @@ pub enum SeriesKind {
 }
 
 impl SeriesKind {
+    /// The kind an experiment's `figures` entry names in its `y`: `following_error`, `command`,
+    /// `spectrum`, `position` or `current`; `None` for any other name.
     pub fn parse(s: &str) -> Option<SeriesKind> {
         match s {
             "following_error" => Some(SeriesKind::FollowingError),

@@ -10,9 +10,11 @@ use egui_plot::{
 /// One figure: a title over a grid of panels.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Figure {
+    /// The heading drawn over the figure.
     pub title: String,
     /// A second line under the title (what was run, the units' conventions).
     pub subtitle: String,
+    /// The panels, row by row, [`Figure::columns`] to a row.
     pub panels: Vec<Panel>,
     /// Panels per row.
     pub columns: usize,
@@ -21,8 +23,12 @@ pub struct Figure {
 /// One plot: axes with labels (units spelled out) and its series.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Panel {
+    /// The line drawn above the plot.
     pub title: String,
+    /// The x axis's label, with its unit.
     pub x_label: String,
+    /// The y axis's label, with its unit; panels with the same y label (and axis kind) share one
+    /// y range.
     pub y_label: String,
     /// x on a logarithmic axis (the data stay in their unit; the axis shows decades).
     pub log_x: bool,
@@ -30,12 +36,14 @@ pub struct Panel {
     pub log_y: bool,
     /// Names of the x positions 0, 1, 2, ... when x is a category (bars), else empty.
     pub x_categories: Vec<String>,
+    /// The series drawn in the panel, in drawing order.
     pub series: Vec<Series>,
 }
 
 /// How a series is drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Style {
+    /// A solid line through the points.
     Line,
     /// Markers joined by a line: measured points.
     LineMarkers,
@@ -53,10 +61,14 @@ pub enum Style {
 /// A named series of (x, y) points, optionally with error bars (half-widths in y's unit).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Series {
+    /// The name in the legend; an empty name leaves the series out of it.
     pub name: String,
+    /// The (x, y) points in the axes' units; x is the category's index when the panel has
+    /// categories.
     pub points: Vec<[f64; 2]>,
     /// Empty, or one half-width per point.
     pub error: Vec<f64>,
+    /// How the series is drawn.
     pub style: Style,
     /// Index into the palette; series of the same thing share a colour across panels.
     pub color: usize,
@@ -268,8 +280,11 @@ fn axis_in_powers(lo: f64, hi: f64, log: bool) -> bool {
 /// One entry of a figure's legend: a series' name with how it is drawn.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LegendEntry {
+    /// The series' name.
     pub name: String,
+    /// The series' palette index ([`color`]).
     pub color: usize,
+    /// How the series is drawn, which its swatch shows.
     pub style: Style,
 }
 

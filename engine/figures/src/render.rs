@@ -15,18 +15,32 @@ pub enum RenderError {
         "no graphics adapter ({reason}); figures need a GPU or Mesa's software rasterisers \
          (apt-get install mesa-vulkan-drivers libegl-mesa0), and WGPU_BACKEND=vulkan or gl to pick one"
     )]
-    NoAdapter { reason: String },
+    NoAdapter {
+        /// Each backend tried with wgpu's reason for finding no adapter on it.
+        reason: String,
+    },
+    /// The device would not open, or reading the rendered image back failed; the text is wgpu's
+    /// error.
     #[error("the graphics device failed: {0}")]
     Device(String),
+    /// The PNG file could not be created or written.
     #[error("{file}: {problem}")]
-    Write { file: String, problem: String },
+    Write {
+        /// The file's path.
+        file: String,
+        /// The error of the file system or of the PNG encoder.
+        problem: String,
+    },
 }
 
 /// An RGBA8 image, rows top to bottom, sRGB.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
+    /// The pixels, four bytes (R, G, B, A) each, `width` x `height` of them without padding.
     pub rgba: Vec<u8>,
 }
 

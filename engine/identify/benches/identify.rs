@@ -2,7 +2,7 @@
 //! run on the reduced plant (ideal rig, native PID, 2500 Hz), its `timeseries.csv` read and
 //! identified as `sim identify --from` does it.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_main};
 use sim_identify::timeseries::{LoadTiming, Options, TimeSeries, identify};
 use sim_lab::experiment::Experiment;
 use sim_lab::{ControllerChoice, run_motion};
@@ -46,5 +46,11 @@ fn route(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, route);
+/// This file's benchmarks, under the command line's options (what `criterion_group!` writes,
+/// written out so that it has a doc).
+fn benches() {
+    let mut c = Criterion::default().configure_from_args();
+    route(&mut c);
+}
+
 criterion_main!(benches);

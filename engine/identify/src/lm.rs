@@ -32,10 +32,15 @@ impl Default for LmOptions {
 /// A solve's outcome: the parameters, the residuals there, the Jacobian there and what happened.
 #[derive(Clone, Debug)]
 pub struct LmResult {
+    /// The parameters reached, inside the bounds.
     pub x: DVector<f64>,
+    /// The residuals `f(x)` there.
     pub residuals: DVector<f64>,
+    /// d residuals / d x at `x` by forward differences (rows residuals, columns parameters).
     pub jacobian: DMatrix<f64>,
+    /// Iterations run, the last one counted even when no step lowered the cost.
     pub iterations: usize,
+    /// Calls of `f`, the finite differences included.
     pub evaluations: usize,
     /// Half the sum of squared residuals at each accepted iterate, the start first.
     pub costs: Vec<f64>,

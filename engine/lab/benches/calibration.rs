@@ -4,7 +4,7 @@
 //! observation with its forward kinematics, GUM and Monte Carlo) on the prototype's laboratory,
 //! and the Monte Carlo alone.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_main};
 use sim_lab::calibration::{self, budget};
 use sim_lab::experiment::Experiment;
 use std::hint::black_box;
@@ -40,5 +40,11 @@ fn calibration_point(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, calibration_point);
+/// This file's benchmarks, under the command line's options (what `criterion_group!` writes,
+/// written out so that it has a doc).
+fn benches() {
+    let mut c = Criterion::default().configure_from_args();
+    calibration_point(&mut c);
+}
+
 criterion_main!(benches);

@@ -2,7 +2,7 @@
 //! per second with the Rhai feedforward controller, 4x real time), and each controller's own cost
 //! per tick, Rhai against its native twin.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_main};
 use nalgebra::Vector6;
 use sim_control::run::ClosedLoop;
 use sim_control::{Command, Observation, Plan};
@@ -152,5 +152,13 @@ fn as_built(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, closed_loop, controller_cost, as_built);
+/// This file's benchmarks, under the command line's options (what `criterion_group!` writes,
+/// written out so that it has a doc).
+fn benches() {
+    let mut c = Criterion::default().configure_from_args();
+    closed_loop(&mut c);
+    controller_cost(&mut c);
+    as_built(&mut c);
+}
+
 criterion_main!(benches);

@@ -15,6 +15,8 @@ pub struct SimBackend {
 }
 
 impl SimBackend {
+    /// Wraps `rig`, named `sim (PLANT)` in messages after `plant_name` (`rapier`, `reduced`); the
+    /// lifecycle starts unconfigured.
     pub fn new(rig: Rig, plant_name: &str) -> SimBackend {
         let name = format!("sim ({plant_name})");
         SimBackend {

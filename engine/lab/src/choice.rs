@@ -10,7 +10,10 @@ use std::sync::Arc;
 /// A controller, chosen and compiled but not started.
 #[derive(Clone, Debug)]
 pub enum ControllerChoice {
+    /// A native twin from `sim_control::native`, by its name without the `native:` prefix
+    /// (`pid`, `pmac`, ...).
     Native(String),
+    /// A compiled Rhai script: a shipped one or a file.
     Script(Script),
 }
 

@@ -28,18 +28,43 @@ pub const GATE_SCHEMA_VERSION: u32 = 3;
 /// A gate that does not open, or a record that cannot be written.
 #[derive(Debug, thiserror::Error)]
 pub enum GateError {
+    /// No record exists for the run's hash: the run has not been simulated (or not with these
+    /// inputs).
     #[error("no gate record {path} for hash {hash}: this run has not passed in simulation")]
-    Missing { hash: String, path: String },
+    Missing {
+        /// The run's content hash ([`gate_hash`]).
+        hash: String,
+        /// The record looked for, `DIR/<hash>.json`.
+        path: String,
+    },
+    /// The record is valid and matches the run, but its verdict is failed.
     #[error("gate record {path} for hash {hash} says the simulated run failed: {reason}")]
     Failed {
+        /// The run's content hash ([`gate_hash`]).
         hash: String,
+        /// The record, `DIR/<hash>.json`.
         path: String,
+        /// The record's reason, or a placeholder if it holds none.
         reason: String,
     },
+    /// The record cannot be read or written, is not of this schema or hash, was edited after it
+    /// was written (its seal does not match), or covers another run.
     #[error("gate record {path}: {problem}")]
-    Unreadable { path: String, problem: String },
+    Unreadable {
+        /// The record, `DIR/<hash>.json`.
+        path: String,
+        /// What is wrong with it, or the I/O or JSON error.
+        problem: String,
+    },
+    /// The controller's parameters cannot be had: its defaults fail, or an override does not
+    /// apply.
     #[error("controller {controller}: {problem}")]
-    Controller { controller: String, problem: String },
+    Controller {
+        /// The controller as given (`pid`, `native:pid`, a file).
+        controller: String,
+        /// The controller's error message.
+        problem: String,
+    },
 }
 
 /// Everything that makes two runs the same run, as far as the gate is concerned.
@@ -51,11 +76,17 @@ pub struct GateInputs<'a> {
     pub controller_source: &'a str,
     /// Its parameters after overrides.
     pub parameters: &'a sim_control::Params,
+    /// The motion followed after the hold.
     pub motion: &'a Motion,
+    /// Time the start pose is held before the motion (s).
     pub hold_s: f64,
+    /// Duration of the motion after the hold (s).
     pub duration_s: f64,
+    /// The platform description, hashed by content (its source path is left out).
     pub platform: &'a Platform,
+    /// The supervisor's limits the rig runs under ([`rig_limits`]).
     pub limits: &'a Limits,
+    /// The servo period (s).
     pub servo_period_s: f64,
 }
 
@@ -129,10 +160,16 @@ pub fn gate_hash(g: &GateInputs) -> String {
 /// parameters after overrides, the rig limits and the servo period.
 #[derive(Clone, Debug)]
 pub struct SpecGate {
+    /// The controller as given (`pid`, a file, `native:pid`).
     pub controller: String,
+    /// The text compiled for the run ([`crate::ControllerChoice::source`]): the script's source,
+    /// or `native:NAME`.
     pub source: String,
+    /// The controller's defaults with the spec's overrides applied.
     pub parameters: sim_control::Params,
+    /// [`rig_limits`] of the spec's platform at its servo period.
     pub limits: Limits,
+    /// The rig's servo period (s).
     pub servo_period_s: f64,
 }
 
@@ -181,15 +218,21 @@ impl SpecGate {
 /// What a record covers, readable.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Covered {
+    /// The controller as given (`pid`, `native:pid`, a file).
     pub controller: String,
     /// FNV-1a of the controller's source text.
     pub controller_source_hash: String,
+    /// The parameters after overrides, each as `name=value`, in name order.
     pub parameters: Vec<String>,
     /// The motion, as hashed.
     pub motion: serde_json::Value,
+    /// Time the start pose is held before the motion (s).
     pub hold_s: f64,
+    /// Duration of the motion after the hold (s).
     pub duration_s: f64,
+    /// Where the platform description came from; [`check_gate`] does not compare it.
     pub platform: String,
+    /// The servo period (s).
     pub servo_period_s: f64,
     /// The supervisor limits, as the rig enforces them and as hashed.
     pub limits: serde_json::Value,
@@ -207,6 +250,7 @@ pub struct Margin {
     /// The peak reached (SI unit of the limit); NaN (null in the file) if the run went non-finite.
     #[serde(deserialize_with = "null_as_nan")]
     pub peak: f64,
+    /// The supervisor's limit, in the same unit.
     pub limit: f64,
     /// peak / limit: below 1 keeps clear of the trip.
     #[serde(deserialize_with = "null_as_nan")]
@@ -244,22 +288,31 @@ pub struct Margins {
     pub model_deviation_n: Margin,
 }
 
+/// A gate record's verdict: written `"passed"` or `"failed"`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Verdict {
+    /// The run completed and kept inside every limit (positive stroke clearance, every ratio
+    /// below 1): the gate opens for this hash.
     Passed,
+    /// The run stopped early or came to a limit: the gate stays shut.
     Failed,
 }
 
 /// A simulated run's record for the gate: written as `DIR/<hash>.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GateRecord {
+    /// The layout's version, [`GATE_SCHEMA_VERSION`] when written.
     pub schema_version: u32,
+    /// The run's content hash ([`gate_hash`]), also the file's name.
     pub hash: String,
+    /// What the hash covers, readable, to name the field in which another run differs.
     pub covers: Covered,
     /// The back end the simulation ran on.
     pub simulated_on: String,
+    /// How close the simulated run came to each supervisor limit.
     pub margins: Margins,
+    /// Whether the gate opens for this hash.
     pub verdict: Verdict,
     /// Why it failed: the run's error, or the limits it came to.
     pub reason: Option<String>,

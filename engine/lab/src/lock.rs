@@ -26,10 +26,20 @@ pub enum LockError {
     #[error(
         "{dir} is being written by another run ({holder}): wait for it to finish, or write elsewhere (--out)"
     )]
-    Held { dir: String, holder: String },
+    /// Another run holds the lock on the folder.
+    Held {
+        /// The output folder.
+        dir: String,
+        /// Who holds it, as its lock file says (pid, start time, command), lines joined by
+        /// commas; a placeholder if the file is still empty.
+        holder: String,
+    },
+    /// The folder or its lock file cannot be created, opened, locked or written.
     #[error("{path}: cannot lock the output folder")]
     Io {
+        /// The lock file, `DIR/.sim-lock`.
         path: String,
+        /// The operating system's error.
         #[source]
         source: std::io::Error,
     },

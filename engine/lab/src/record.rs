@@ -15,7 +15,9 @@ pub const SUMMARY_SCHEMA_VERSION: u32 = 2;
 /// One servo tick of a run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sample {
+    /// Time of the drives' reading (s), from the start of the hold.
     pub time_s: f64,
+    /// Whether the tick ran the controller or ramped the command down after a failure or a trip.
     pub phase: Phase,
     /// Planned slider positions (m).
     pub q_ref_m: Vector6<f64>,
@@ -25,10 +27,14 @@ pub struct Sample {
     pub q_dot_m_per_s: Vector6<f64>,
     /// Following error q_ref - q (m), as the servo sees it.
     pub error_m: Vector6<f64>,
+    /// The servo law's force command written at this tick (N).
     pub feedback_n: Vector6<f64>,
+    /// The model's force feedforward written at this tick, added at the current loop (N).
     pub feedforward_n: Vector6<f64>,
     /// Motor currents over the period before this tick (A).
     pub current_a: Vector6<f64>,
+    /// Which drives limited their current (DAC, peak or continuous rating) over the period
+    /// before this tick; index 0 to 5 for sliders 1 to 6.
     pub current_limited: [bool; 6],
     /// The interferometer's displacement along its beam (m), read with the encoders. During a
     /// ramp-down it is the reading of the tick before (the instruments are read once per tick).
@@ -89,9 +95,11 @@ impl Sample {
 pub struct SliderSummary {
     /// Slider number, 1-6.
     pub slider: usize,
+    /// Largest absolute following error q_ref - q over the window (m).
     pub peak_error_m: f64,
     /// RMS following error, eq. (28): sqrt(sum e^2 / N).
     pub rms_error_m: f64,
+    /// Largest absolute motor current over the window (A).
     pub peak_current_a: f64,
     /// Ticks on which the drive limited its current (DAC, peak or continuous rating).
     pub current_limit_ticks: usize,
@@ -116,7 +124,9 @@ pub struct SineSummary {
     pub amplitude: f64,
     /// `m` for x, y, z; `rad` for alpha, beta, gamma.
     pub unit: &'static str,
+    /// The sine's frequency f (Hz).
     pub frequency_hz: f64,
+    /// The sine's phase at t = 0 of the motion (rad).
     pub phase_rad: f64,
 }
 
@@ -127,10 +137,12 @@ pub struct MotionSummary {
     pub label: String,
     /// x, y, z (m), alpha, beta, gamma (rad).
     pub centre: [f64; 6],
+    /// The sines added to the centre pose, in the motion's order.
     pub sines: Vec<SineSummary>,
 }
 
 impl MotionSummary {
+    /// The summary of `motion`, labelled `label`.
     pub fn of(motion: &sim_model::Motion, label: &str) -> MotionSummary {
         MotionSummary {
             label: label.to_string(),
@@ -153,27 +165,40 @@ impl MotionSummary {
 /// The summary of one run, as written to `summary.json`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Summary {
+    /// The layout's version, [`SUMMARY_SCHEMA_VERSION`].
     pub schema_version: u32,
+    /// The controller's name: `native:NAME`, or the script's file as given
+    /// (`scripts/pid.rhai (built in)` for a built-in one).
     pub controller: String,
+    /// What the run ran on.
     pub backend: BackendSummary,
     /// `rapier` or `reduced`; none on a back end outside the lab.
     pub plant: Option<&'static str>,
+    /// Where the platform description came from (its file, or the built-in copy).
     pub platform: String,
     /// The machine as built: the rig file's name (`assets/rigs/ideal.toml (built in)`).
     pub rig: String,
     /// The instruments' file.
     pub instruments: String,
+    /// The motion the run followed.
     pub motion: MotionSummary,
+    /// The controller's parameters as run (its defaults with the run's overrides), by name.
     pub parameters: serde_json::Map<String, serde_json::Value>,
+    /// The back end's servo period (s).
     pub servo_period_s: f64,
+    /// Time the start pose was held before the motion (s).
     pub hold_s: f64,
+    /// Duration of the motion after the hold (s).
     pub duration_s: f64,
     /// Ticks run under control (not counting a ramp-down).
     pub ticks: usize,
+    /// Whether the motion ran to its end.
     pub status: RunStatus,
+    /// Why the run failed, the error's message; none when it completed.
     pub error: Option<String>,
     /// The window the figures cover: the motion, after the hold (s).
     pub window_s: [f64; 2],
+    /// Sliders 1 to 6 over the window; empty when the run stopped before the window began.
     pub sliders: Vec<SliderSummary>,
     /// The drives' current limits as the run modelled them.
     pub current_limits_a: CurrentLimits,
@@ -191,10 +216,12 @@ pub enum RunStatus {
 }
 
 impl RunStatus {
+    /// The motion ran to its end.
     pub fn is_completed(self) -> bool {
         self == RunStatus::Completed
     }
 
+    /// The run stopped early.
     pub fn is_failed(self) -> bool {
         self == RunStatus::Failed
     }
@@ -232,7 +259,9 @@ pub struct CurrentLimits {
 /// A run's time series and summary.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunRecord {
+    /// Every tick in order: the hold, the motion, and a ramp-down if there was one.
     pub samples: Vec<Sample>,
+    /// What the run was and how it went, as `summary.json` holds it.
     pub summary: Summary,
 }
 

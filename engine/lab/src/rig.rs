@@ -56,7 +56,10 @@ pub enum WireFault {
 /// A fault and when it strikes: at a time of the run (s), or at bring-up.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TimedFault {
+    /// What goes wrong on the wire.
     pub fault: WireFault,
+    /// When, in the run's time from the drives' enabling (s); None for a fault at bring-up
+    /// (`sdo-abort`).
     pub at_s: Option<f64>,
 }
 
@@ -64,7 +67,9 @@ pub struct TimedFault {
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 #[error("emulated fault `{spec}`: {problem}")]
 pub struct FaultSpecError {
+    /// The specification as given (`--emulated-fault`).
     pub spec: String,
+    /// What is wrong with it, and the notation expected.
     pub problem: String,
 }
 
@@ -144,10 +149,13 @@ impl TimedFault {
 /// A rig run that could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum RigRunError {
+    /// The run itself is refused (its motion, controller, parameters or period), as in simulation.
     #[error(transparent)]
     Lab(#[from] LabError),
+    /// The segment did not come up, or refused a drive (bring-up, cycle, watchdog trigger).
     #[error(transparent)]
     Ethercat(#[from] EthercatError),
+    /// The simulated rig behind the emulated segment could not be built.
     #[error(transparent)]
     Rig(#[from] sim_plant::RigError),
     /// A drive's rated current (0x6075) is not the one the platform's per-mille scaling uses.
@@ -155,9 +163,14 @@ pub enum RigRunError {
         "drive {drive} ({name}): motor rated current 0x6075 is {found_a} A, the platform's scaling expects {expected_a} A; set the drive's motor data or the platform's currents"
     )]
     RatedCurrent {
+        /// The drive's position on the segment, 1 to 6.
         drive: usize,
+        /// The name the drive gives itself (its EEPROM's).
         name: String,
+        /// Its rated current as read from 0x6075 (A).
         found_a: f64,
+        /// The rated current the platform's per-mille scaling uses (A): the lower of the
+        /// drive's and the motor's continuous currents.
         expected_a: f64,
     },
 }

@@ -24,6 +24,7 @@ use crate::record::{
 pub struct RunSpec {
     /// The platform the run moves; shared with the plan and the controller's model.
     pub platform: Arc<Platform>,
+    /// The motion to follow after the hold (base frame, SI).
     pub motion: Motion,
     /// How the motion is named in records, e.g. `z 10 mm 0.5 Hz`.
     pub motion_label: String,
@@ -33,12 +34,15 @@ pub struct RunSpec {
     pub hold_s: f64,
     /// Time at the start of the motion left out of the figures (s): whole cycles to discard.
     pub discard_s: f64,
+    /// The control law: a Rhai script or a native twin, compiled once.
     pub controller: ControllerChoice,
     /// Parameter overrides, typed where they were given typed (an experiment's JSON, the viewer)
     /// and as written where they were written (`--set`).
     pub overrides: Vec<sim_control::Override>,
     /// How the servo's reference is made from the motion: exactly, or as a PMAC SPLINE1 move.
     pub trajectory: Trajectory,
+    /// The simulated rig: the plant, the machine as built, its drives and instruments, the servo
+    /// period and the seed of its noise.
     pub rig: RigConfig,
     /// What the controller drives: the simulated rig directly, or the drive adapter over six
     /// emulated CiA 402 drives moving the same rig (behind the safety supervisor).
@@ -82,6 +86,15 @@ impl RunSpec {
     pub fn plan(&self) -> Plan {
         Plan::new(self.platform.clone(), self.motion.clone(), self.hold_s)
             .with_trajectory(self.trajectory)
+    }
+
+    /// The simulated rig at the start of `plan` as the controller's back end, the plant named:
+    /// `--backend sim` and the viewer's run.
+    pub fn sim_backend(&self, plan: &Plan) -> Result<SimBackend, RigError> {
+        Ok(SimBackend::new(
+            self.rig_at_start(plan)?,
+            self.rig.plant.name(),
+        ))
     }
 
     /// The simulated rig at the start of `plan`, at rest: what every simulated run (and the
@@ -156,6 +169,7 @@ pub enum BackendChoice {
 }
 
 impl BackendChoice {
+    /// `sim` or `emulated`, as a command line or an experiment names it; None for anything else.
     pub fn parse(s: &str) -> Option<BackendChoice> {
         match s {
             "sim" => Some(BackendChoice::Sim),
@@ -175,15 +189,19 @@ impl From<MotionError> for LabError {
 /// (A failure while running is not an error: it is recorded in the run's summary.)
 #[derive(Debug, thiserror::Error)]
 pub enum LabError {
+    /// The controller does not compile or initialise, or a parameter is unknown or wrong.
     #[error(transparent)]
     Control(#[from] ControlError),
     /// The refusal is in the message, not a `source`: a report chain prints it once.
     #[error("the motion cannot run: {0}")]
     Motion(MotionError),
+    /// The simulated rig cannot be built at the start pose.
     #[error(transparent)]
     Rig(#[from] RigError),
+    /// A rig file (the machine as built) does not read.
     #[error(transparent)]
     RigFile(#[from] sim_plant::as_built::RigFileError),
+    /// The platform description does not read, or a transform of it (a payload) is refused.
     #[error(transparent)]
     Platform(#[from] sim_model::DescriptionError),
     /// A servo period outside [`SERVO_PERIOD_RANGE_S`].
@@ -192,14 +210,26 @@ pub enum LabError {
         .range_s[0] * 1e6,
         .range_s[1] * 1e3
     )]
-    ServoPeriod { found_s: f64, range_s: [f64; 2] },
+    ServoPeriod {
+        /// The period asked for (s).
+        found_s: f64,
+        /// The shortest and the longest period taken (s).
+        range_s: [f64; 2],
+    },
     /// A run that would take more ticks than its limit.
     #[error("the run is too long: {message}")]
-    TooLong { message: String },
+    TooLong {
+        /// The ticks, the record's memory, the limit and how to raise it.
+        message: String,
+    },
+    /// A value of the run that is out of its range (a time, a segment, a drives' cycle).
     #[error("{what}: expected {expected}, found {found}")]
     Invalid {
+        /// Which value, as a user names it.
         what: &'static str,
+        /// What it must be.
         expected: &'static str,
+        /// What it is, with its unit.
         found: String,
     },
 }
@@ -226,16 +256,15 @@ pub fn run_motion(spec: &RunSpec) -> Result<RunRecord, LabError> {
         steps,
         ..
     } = Prepared::new(spec, dt)?;
-    let rig = spec.rig_at_start(&plan)?;
     let (samples, outcome, backend_name) = match spec.backend {
         BackendChoice::Sim => {
-            let mut b = SimBackend::new(rig, spec.rig.plant.name());
+            let mut b = spec.sim_backend(&plan)?;
             let (s, o) = drive_loop(&mut b, controller.as_mut(), &plan, steps, |b| seen(b.rig()));
             (s, o, backend_summary("sim", &b))
         }
         BackendChoice::EmulatedDrives => {
             let drives = emulated_drives(
-                rig,
+                spec.rig_at_start(&plan)?,
                 &spec.platform,
                 spec.rig.instruments.encoder.resolution_m,
             );

@@ -10,10 +10,14 @@
 /// One column of a table, or six of them when `per_slider` (`{i}` in the name is 1 to 6).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Column {
+    /// The header name; for a per-slider column a pattern with `{i}` for the slider number, and
+    /// `<...>` for a placeholder standing for columns the experiment decides.
     pub name: &'static str,
     /// The unit, as in the name; empty for a count, a flag or a label.
     pub unit: &'static str,
+    /// What the column holds, one line of plain text (Markdown allowed) for `docs/outputs.md`.
     pub meaning: &'static str,
+    /// The column stands for six, one per slider (1 to 6), written next to each other.
     pub per_slider: bool,
 }
 

@@ -1,7 +1,7 @@
 //! Speed of the model's hot paths (issue targets: inverse dynamics <= 2 us, IK of six legs <= 0.2 us).
 //! Run with `cargo bench -p sim-model`; medians are in target/criterion/*/new/estimates.json.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_main};
 use sim_model::dynamics::{inverse_dynamics, task_space_terms};
 use sim_model::kinematics::{forward_kinematics, inverse_kinematics};
 use sim_model::{Axis, Motion, Platform};
@@ -39,5 +39,11 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// This file's benchmarks, under the command line's options (what `criterion_group!` writes,
+/// written out so that it has a doc).
+fn benches() {
+    let mut c = Criterion::default().configure_from_args();
+    bench(&mut c);
+}
+
 criterion_main!(benches);

@@ -130,9 +130,12 @@ mod raw {
 /// of mass with axes of the body frame (kg m^2).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct MassProperties {
+    /// Mass of the body.
     pub mass_kg: f64,
+    /// Centre of mass in the body frame (for the plate and payload, the platform frame).
     #[serde(serialize_with = "crate::canonical::vector")]
     pub com_in_body_m: Vector3<f64>,
+    /// Inertia tensor about the centre of mass, axes of the body frame.
     #[serde(serialize_with = "crate::canonical::matrix3")]
     pub inertia_about_com_kg_m2: Matrix3<f64>,
 }
@@ -201,6 +204,7 @@ pub struct Joint {
 /// its chain's, [`Joint::leg_length_m`]).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Leg {
+    /// Mass of one leg.
     pub mass_kg: f64,
     /// Distance of the centre of mass from the lower (slider) joint along the leg (m).
     pub com_from_lower_joint_m: f64,
@@ -213,12 +217,19 @@ pub struct Leg {
 /// Linear motor and drive figures that bound the force a slider can get.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Actuation {
+    /// Motor force per ampere rms (`motor.force_constant_n_per_a`).
     pub force_constant_n_per_a: f64,
+    /// Motor continuous current rating (`motor.current_continuous_a`); no limit here uses it.
     pub motor_current_continuous_a: f64,
+    /// Motor peak current rating (`motor.current_peak_a`), at least the continuous one.
     pub motor_current_peak_a: f64,
+    /// Drive continuous current rating (`drive.current_continuous_a`); no limit here uses it.
     pub drive_current_continuous_a: f64,
+    /// Drive peak current rating (`drive.current_peak_a`).
     pub drive_current_peak_a: f64,
+    /// Current commanded per volt of the drive's analogue input (`drive.analog_a_per_v`).
     pub analog_a_per_v: f64,
+    /// Full scale of the analogue command, +- this many volts (`drive.analog_full_scale_v`).
     pub analog_full_scale_v: f64,
 }
 
@@ -276,15 +287,25 @@ pub struct InertialBasis {
 /// Limits every planned motion is checked against.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Limits {
+    /// Largest translation from home on x, y, z, either way (m).
     #[serde(serialize_with = "crate::canonical::vector")]
     pub translation_range_m: Vector3<f64>,
+    /// Largest rotation from home on alpha, beta, gamma, either way (rad).
     #[serde(serialize_with = "crate::canonical::vector")]
     pub rotation_range_rad: Vector3<f64>,
+    /// Largest speed of the platform origin, base frame.
     pub platform_speed_m_per_s: f64,
+    /// Largest acceleration of the platform origin, base frame.
     pub platform_acceleration_m_per_s2: f64,
+    /// Largest |q_dot| of each slider along its rail.
     pub slider_speed_m_per_s: f64,
+    /// Largest |q_ddot| of each slider along its rail.
     pub slider_acceleration_m_per_s2: f64,
+    /// Smallest |n.e| allowed on any leg, below 1: near 0 the slider force per platform force
+    /// grows without bound.
     pub min_leg_rail_cos: f64,
+    /// Largest condition number of J with its rotation columns divided by the characteristic
+    /// length.
     pub max_condition_number: f64,
 }
 

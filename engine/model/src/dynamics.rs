@@ -165,6 +165,7 @@ pub fn inverse_dynamics_joint(
 /// The closed form of eqs. (22)-(25), at one pose and twist.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TaskSpaceTerms {
+    /// The mechanism at the pose, from inverse kinematics.
     pub configuration: Configuration,
     /// J, q_dot = J X_dot.
     pub jacobian: Matrix6<f64>,

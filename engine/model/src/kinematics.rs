@@ -127,8 +127,11 @@ pub struct LegConfiguration {
 /// The mechanism at one pose: rotation and the six legs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Configuration {
+    /// The pose it was computed at (x, y, z in m; alpha, beta, gamma in rad).
     pub pose: Vector6<f64>,
+    /// R, platform frame to base frame. Eq. (1).
     pub rotation: Matrix3<f64>,
+    /// The legs, indexed 0 to 5 (legs 1 to 6).
     pub legs: [LegConfiguration; 6],
 }
 
@@ -301,7 +304,9 @@ pub fn forward_kinematics(
 /// Margins of one pose against the single-pose limits.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PoseMargins {
+    /// The smallest |n.e| of the six legs.
     pub min_leg_rail_cos: f64,
+    /// The scaled condition number of J ([`condition_number`]).
     pub condition_number: f64,
 }
 

@@ -14,15 +14,22 @@ use crate::kinematics::{
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Axis {
+    /// Platform-origin x in the base frame (m); pose index 0.
     X,
+    /// Platform-origin y in the base frame (m); pose index 1.
     Y,
+    /// Platform-origin z in the base frame (m); pose index 2.
     Z,
+    /// Rotation alpha about x in R = Rz(gamma) Ry(beta) Rx(alpha) (rad); pose index 3.
     Alpha,
+    /// Rotation beta about y (rad); pose index 4.
     Beta,
+    /// Rotation gamma about z (rad); pose index 5.
     Gamma,
 }
 
 impl Axis {
+    /// The six axes in pose order.
     pub const ALL: [Axis; 6] = [
         Axis::X,
         Axis::Y,
@@ -40,6 +47,7 @@ impl Axis {
     pub fn is_rotation(self) -> bool {
         self.index() >= 3
     }
+    /// The lowercase name used in files, messages and on the command line (`x`, ..., `gamma`).
     pub fn name(self) -> &'static str {
         ["x", "y", "z", "alpha", "beta", "gamma"][self.index()]
     }
@@ -52,26 +60,34 @@ impl Axis {
 /// One sinusoidal component: `amplitude * cos(2 pi f t + phase)` on one pose coordinate.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Sine {
+    /// The pose coordinate it moves.
     pub axis: Axis,
     /// m for x, y, z; rad for alpha, beta, gamma.
     pub amplitude: f64,
+    /// Frequency f (Hz); zero or more, as the motion check requires.
     pub freq_hz: f64,
+    /// Phase at t = 0 (rad).
     pub phase_rad: f64,
 }
 
 /// A motion about a centre pose: the sum of its sines, in the paper's form `home + A cos(2 pi f t)`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Motion {
+    /// The pose the sines are added to (m, rad), usually the platform's home.
     #[serde(serialize_with = "crate::canonical::vector")]
     pub centre: Vector6<f64>,
+    /// The components, summed; several may share an axis.
     pub sines: Vec<Sine>,
 }
 
 /// Pose, pose rates and the twist and its derivative at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MotionSample {
+    /// Pose (x, y, z in m; alpha, beta, gamma in rad).
     pub pose: Vector6<f64>,
+    /// Time derivative of the pose coordinates (m/s, rad/s); the Euler-angle rates, not omega.
     pub pose_rate: Vector6<f64>,
+    /// Second time derivative of the pose coordinates (m/s^2, rad/s^2).
     pub pose_acc: Vector6<f64>,
     /// [v; omega], base frame.
     pub twist: Vector6<f64>,
@@ -137,15 +153,25 @@ impl Motion {
 /// The extremes a motion reaches, reported with the limits so a user sees the margins.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MotionReport {
+    /// Samples checked over `[0, duration_s]`, both ends included.
     pub samples: usize,
+    /// Each slider's lowest position (m), indexed by slider 0 to 5.
     pub q_min_m: Vector6<f64>,
+    /// Each slider's highest position (m), indexed by slider 0 to 5.
     pub q_max_m: Vector6<f64>,
+    /// The largest |q_dot| of any slider.
     pub max_slider_speed_m_per_s: f64,
+    /// The largest |q_ddot| of any slider.
     pub max_slider_acceleration_m_per_s2: f64,
+    /// The largest |tau| of any slider in the inverse dynamics.
     pub max_force_n: f64,
+    /// The smallest |n.e| of any leg.
     pub min_leg_rail_cos: f64,
+    /// The largest scaled condition number of the Jacobian.
     pub max_condition_number: f64,
+    /// The largest speed of the platform origin, base frame.
     pub max_platform_speed_m_per_s: f64,
+    /// The largest acceleration of the platform origin, base frame.
     pub max_platform_acceleration_m_per_s2: f64,
 }
 

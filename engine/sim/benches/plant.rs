@@ -3,7 +3,7 @@
 //! with the model's forces and the weak PD loop, so the unstable mechanism stays on its path; the
 //! per-step time is the reported time / 500. `sim bench` prints the same as steps per second.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_main};
 use sim_model::Platform;
 use sim_plant::validate::{WeakPd, paper_motion, track};
 use sim_plant::{PlantKind, PlantSettings};
@@ -22,5 +22,11 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// This file's benchmarks, under the command line's options (what `criterion_group!` writes,
+/// written out so that it has a doc).
+fn benches() {
+    let mut c = Criterion::default().configure_from_args();
+    bench(&mut c);
+}
+
 criterion_main!(benches);

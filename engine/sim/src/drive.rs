@@ -31,10 +31,22 @@ use std::f64::consts::PI;
 /// Errors of the drive model: a configuration or servo period that cannot be used.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum DriveError {
+    /// A field of the [`DriveConfig`], or the true force constant given to [`Drive::as_built`],
+    /// cannot be used.
     #[error("drive configuration: field `{field}`: {problem}")]
-    Invalid { field: String, problem: String },
+    Invalid {
+        /// The field's name in [`DriveConfig`] (`force_constant_n_per_a` also for the true force
+        /// constant).
+        field: String,
+        /// What was expected and what was found.
+        problem: String,
+    },
+    /// The servo period given to [`Drive::new`] or [`Drive::as_built`] is not positive and finite.
     #[error("drive: the servo period must be positive and finite, found {dt_s} s")]
-    InvalidPeriod { dt_s: f64 },
+    InvalidPeriod {
+        /// The period given (s).
+        dt_s: f64,
+    },
 }
 
 /// Which limit bounded the current in one servo period.

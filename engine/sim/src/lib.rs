@@ -25,7 +25,9 @@ use sim_model::Platform;
 /// Settings for either plant.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct PlantSettings {
+    /// Settings of the rapier plant ([`PlantKind::Rapier`]).
     pub rapier: RapierSettings,
+    /// Settings of the reduced plant ([`PlantKind::Reduced`]).
     pub reduced: ReducedSettings,
 }
 

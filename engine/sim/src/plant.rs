@@ -17,6 +17,7 @@ pub enum PlantKind {
 }
 
 impl PlantKind {
+    /// The kind named `rapier` or `reduced`, as the command line spells it; None for any other name.
     pub fn parse(s: &str) -> Option<PlantKind> {
         match s {
             "rapier" => Some(PlantKind::Rapier),
@@ -24,6 +25,8 @@ impl PlantKind {
             _ => None,
         }
     }
+
+    /// The kind's name, `rapier` or `reduced`: the one [`PlantKind::parse`] reads.
     pub fn name(self) -> &'static str {
         match self {
             PlantKind::Rapier => "rapier",
@@ -36,9 +39,11 @@ impl PlantKind {
 /// instruments). Base frame, SI units.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlantState {
+    /// Simulated time since the plant was built (s).
     pub time_s: f64,
     /// Slider positions along their rails (m).
     pub q_m: Vector6<f64>,
+    /// Slider velocities along their rails (m/s).
     pub q_dot_m_per_s: Vector6<f64>,
     /// Platform pose [x, y, z, alpha, beta, gamma].
     pub pose: Vector6<f64>,
@@ -58,19 +63,33 @@ impl PlantState {
 /// Errors while stepping a plant.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum PlantError {
+    /// A force given to [`Plant::set_forces`] is NaN or infinite; the plant keeps its previous forces.
     #[error("slider force command on slider {slider} is not finite ({value}) at t = {time_s:.4} s")]
     NonFiniteForce {
+        /// The slider, numbered 1 to 6.
         slider: usize,
+        /// The force found (N).
         value: f64,
+        /// The plant's time when the forces were set (s).
         time_s: f64,
     },
     #[error("the plant's state became non-finite at t = {time_s:.4} s (the simulation diverged)")]
-    Diverged { time_s: f64 },
+    /// The pose or twist became NaN or infinite in a step, or the reduced plant met a singular mass
+    /// matrix or Euler-rate map.
+    Diverged {
+        /// The plant's time at the failure (s).
+        time_s: f64,
+    },
+    /// Rapier refused a leg's joint chain while the plant was built; the text names the leg.
     #[error("could not build the plant: {0}")]
     Build(String),
+    /// The kinematics failed at a pose: the start pose of a plant being built, a state of the
+    /// reduced plant during a step, or a planned pose in [`crate::validate`].
     #[error("the reduced plant left its valid range at t = {time_s:.4} s: {reason}")]
     Kinematics {
+        /// The time of that pose (s); 0 at the start.
         time_s: f64,
+        /// What failed (leg out of reach, singular Jacobian, ...).
         reason: sim_model::KinematicsError,
     },
 }
@@ -88,6 +107,7 @@ pub trait Plant: Send {
     /// Largest distance between a leg's upper joint and its platform joint (m); zero for a plant that
     /// closes the loops exactly.
     fn closure_gap_m(&self) -> f64;
+    /// Which kind of plant it is.
     fn kind(&self) -> PlantKind;
 }
 

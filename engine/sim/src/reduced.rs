@@ -44,6 +44,8 @@ pub struct ReducedPlant {
 }
 
 impl ReducedPlant {
+    /// Builds the plant of `p` at `pose` moving with `twist` ([v; omega] of the platform origin,
+    /// base frame); fails if the task-space dynamics cannot be evaluated there.
     pub fn new(
         p: &Platform,
         settings: ReducedSettings,

@@ -22,9 +22,14 @@ use crate::{PlantSettings, build_plant};
 /// Everything that configures a simulated rig besides the platform itself.
 #[derive(Clone, Debug)]
 pub struct RigConfig {
+    /// Which plant the rig runs (rapier by default).
     pub plant: PlantKind,
+    /// Settings of both plants; the one `plant` picks sets the servo period.
     pub settings: PlantSettings,
+    /// The six drives' nominal configuration; the machine as built gives each its own chain and, if
+    /// it states one, its true force constant.
     pub drive: DriveConfig,
+    /// Parameters of the encoders, the interferometer and the accelerometer.
     pub instruments: InstrumentsConfig,
     /// Where the instruments were read from: a path, or `assets/instruments.toml (built in)`.
     pub instruments_source: String,
@@ -67,26 +72,46 @@ impl RigConfig {
 /// Errors of the simulated rig.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum RigError {
+    /// The plant could not be built or stepped.
     #[error(transparent)]
     Plant(#[from] PlantError),
+    /// A drive's configuration, true force constant or servo period cannot be used.
     #[error(transparent)]
     Drive(#[from] DriveError),
+    /// The instruments' configuration or servo period, or a slider's encoder resolution as built,
+    /// cannot be used.
     #[error(transparent)]
     Instruments(#[from] InstrumentsError),
+    /// A force command given to [`Rig::write`] or [`Rig::write_command`] is NaN or infinite; the
+    /// previous commands stay.
     #[error("force command on slider {slider} is not finite ({value}) at t = {time_s:.4} s")]
     NonFiniteCommand {
+        /// The slider, numbered 1 to 6.
         slider: usize,
+        /// The command found (N).
         value: f64,
+        /// The time of the latest reading (s).
         time_s: f64,
     },
+    /// The machine as built cannot be simulated: its platform does not validate, it does not
+    /// assemble at the start, or a slider's friction and cable drag make the servo-period step
+    /// unstable.
     #[error("the rig {rig}: {problem}")]
-    AsBuilt { rig: String, problem: String },
+    AsBuilt {
+        /// Where the machine as built came from ([`MachineAsBuilt::source`]).
+        rig: String,
+        /// What is wrong.
+        problem: String,
+    },
 }
 
 /// What the rig's sensors and drives report after a step.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RigReading {
+    /// The plant's time at the end of the step (s); 0 before the first step.
     pub time_s: f64,
+    /// The instruments' samples at the end of the step; the interferometer and the accelerometer
+    /// read NaN after a step without calibration instruments.
     pub instruments: InstrumentsReading,
     /// Each drive's output over the step just taken (force, current, limits hit).
     pub drives: [DriveOutput; 6],
@@ -263,7 +288,7 @@ impl Rig {
         self.plant.dt_s()
     }
 
-    /// The rig with every drive taking its command through `input`: [`CommandInput::Fieldbus`]
+    /// The rig with every drive taking its command through `input`: [`crate::drive::CommandInput::Fieldbus`]
     /// behind EtherCAT drives.
     pub fn with_command_input(mut self, input: crate::drive::CommandInput) -> Rig {
         for d in &mut self.drives {
@@ -350,6 +375,8 @@ impl Rig {
         self.plant.state()
     }
 
+    /// The plant the rig steps (for its kind, servo period and closure gap; a controller must not
+    /// use it).
     pub fn plant(&self) -> &dyn Plant {
         self.plant.as_ref()
     }

@@ -17,8 +17,11 @@ use crate::{PlantSettings, build_plant};
 
 /// The planned slider motion and the inverse-dynamics forces at time t.
 pub struct Planned {
+    /// Slider positions along their rails (m), by inverse kinematics of the motion's pose.
     pub q_m: Vector6<f64>,
+    /// Slider velocities (m/s): the Jacobian times the motion's twist.
     pub q_dot: Vector6<f64>,
+    /// Slider forces of the virtual-work inverse dynamics (N, along each rail).
     pub force_n: Vector6<f64>,
 }
 
@@ -41,7 +44,9 @@ pub fn planned(p: &Platform, motion: &Motion, t_s: f64) -> Result<Planned, Plant
 /// A weak slider PD loop: about 30 rad/s on a few kilograms, five times the fastest unstable mode.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WeakPd {
+    /// Position gain on each slider's error (N/m); 4000 by default.
     pub kp_n_per_m: f64,
+    /// Velocity gain on each slider's speed error (N s/m); 250 by default.
     pub kd_n_s_per_m: f64,
 }
 
@@ -71,7 +76,9 @@ pub struct TrackingFigures {
     pub max_closure_gap_m: f64,
     /// Largest |PD force| over the largest |inverse-dynamics force| (0 without PD).
     pub pd_share: f64,
+    /// Largest |inverse-dynamics force| over sliders and time (N).
     pub peak_model_force_n: f64,
+    /// Plant steps taken: the duration over the step length, rounded.
     pub steps: usize,
 }
 
@@ -153,8 +160,8 @@ pub fn compare_plants(
     Ok(worst)
 }
 
-/// Largest acceleration of any body after one step held at the static forces of `pose` (m/s^2; the
-/// angular part of the platform is weighted by the characteristic length).
+/// Largest acceleration of any body after one step held at the static forces of the home pose
+/// (m/s^2; the angular part of the platform is weighted by the characteristic length).
 pub fn static_acceleration(
     p: &Platform,
     kind: PlantKind,
@@ -204,19 +211,24 @@ pub fn six_axis_motion(p: &Platform) -> Motion {
 /// One line of the validation report.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Check {
+    /// What was checked: the plant, the motion, the duration and the figure.
     pub name: String,
+    /// The figure measured, in `unit`.
     pub value: f64,
+    /// The largest value that passes, in `unit` (a constant of [`bounds`]).
     pub bound: f64,
+    /// The unit of `value` and `bound` (`m`, `m/s^2`); empty for a ratio.
     pub unit: &'static str,
 }
 
 impl Check {
+    /// Whether the figure is within its bound (value <= bound).
     pub fn passed(&self) -> bool {
         self.value <= self.bound
     }
 }
 
-/// Bounds of issue 3, each with where it comes from.
+/// The accuracy bounds the plants are held to, each with where it comes from.
 pub mod bounds {
     /// Loop closure during the paper's and six-axis motions: 1 um.
     pub const CLOSURE_GAP_M: f64 = 1e-6;
@@ -234,7 +246,9 @@ pub mod bounds {
     /// stabilised. The reduced plant sits within 0.01 um of the model, so on the six-axis motion the
     /// comparison measures rapier's own first-order error and takes the six-axis model bound (20 um).
     pub const PLANTS_OPEN_LOOP_M: f64 = 3e-6;
+    /// Rapier against reduced, six-axis motion, 0.5 s open loop: the six-axis model bound (20 um).
     pub const PLANTS_OPEN_LOOP_SIX_AXIS_M: f64 = OPEN_LOOP_SIX_AXIS_M;
+    /// Rapier against reduced, six-axis motion with the weak PD loop, 4 s: 10 um.
     pub const PLANTS_STABILISED_M: f64 = 10e-6;
     /// The reduced plant against the model, open loop 0.5 s: well under 0.1 um.
     pub const REDUCED_OPEN_LOOP_M: f64 = 0.1e-6;

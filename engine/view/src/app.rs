@@ -32,24 +32,34 @@ pub const CONTROLLERS: &[&str] = &[
 /// Which page the central area shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Page {
+    /// The live run: its status line, the wire view, the following errors and the accelerometer.
     Live,
+    /// The results browser: an experiment's `results.json`, its points and their metrics.
     Results,
 }
 
 /// The viewer's whole state.
 pub struct Viewer {
+    /// What the next start runs: platform, rig, controller, motion and payload.
     pub setup: Setup,
+    /// The run going on or stopped; `None` until a start succeeds.
     pub live: Option<Live>,
+    /// The live run is held: frames do not advance it.
     pub paused: bool,
     /// Simulated seconds per wall-clock second.
     pub speed: f64,
+    /// The wire view's camera and exaggeration of the motion.
     pub camera: Camera,
+    /// The page the central area shows.
     pub page: Page,
     /// The last problem to show (a motion out of reach, a bad parameter, a file that won't load).
     pub message: Option<String>,
     /// The results file path as typed.
     pub results_path: String,
+    /// The results last opened from `results_path`; `None` before one opens.
     pub results: Option<Results>,
+    /// The point (its `index` in the results) whose metrics are shown; `None` when none is
+    /// picked.
     pub selected_point: Option<usize>,
     /// The platform file path as typed (empty: the built-in platform).
     pub platform_path: String,

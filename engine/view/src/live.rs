@@ -23,9 +23,11 @@ pub struct Setup {
     pub platform: Platform,
     /// A shipped script (pid, feedforward, fuzzy_smc, computed_torque), a .rhai file or native:NAME.
     pub controller: String,
+    /// The axis the sinusoid moves along.
     pub axis: Axis,
     /// Amplitude in mm for a translation, degrees for a rotation (the viewer's edge units).
     pub amplitude: f64,
+    /// Frequency of the sinusoid (Hz; 0 holds the start pose).
     pub frequency_hz: f64,
     /// Payload mass (kg): the rated block scaled, as `--payload-mass`.
     pub payload_kg: f64,
@@ -39,6 +41,7 @@ pub struct Setup {
 /// One kept tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LiveSample {
+    /// Run time from the start of the hold (s).
     pub time_s: f64,
     /// q_ref - q per slider (m).
     pub error_m: Vector6<f64>,
@@ -51,6 +54,7 @@ pub struct LiveSample {
 /// The run's state.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {
+    /// Ticking.
     Running,
     /// Stopped by a failure (controller, plant, limits); the commands were ramped down.
     Stopped(String),
@@ -59,25 +63,34 @@ pub enum Status {
 /// A live run that cannot start, or a parameter it refuses; each keeps its source.
 #[derive(Debug, thiserror::Error)]
 pub enum LiveError {
+    /// The payload asked for cannot be mounted.
     #[error("payload {kg} kg: {source}")]
     Payload {
+        /// The payload's mass (kg).
         kg: f64,
+        /// Why the platform refuses it.
         source: sim_model::DescriptionError,
     },
+    /// The run's checks refuse it (motion, controller, parameters), as for `sim run`.
     #[error(transparent)]
     Run(#[from] sim_lab::LabError),
+    /// The rig (the machine as built) cannot be built or read.
     #[error(transparent)]
     Rig(#[from] sim_plant::RigError),
+    /// The controller cannot be built, or refuses a parameter change.
     #[error(transparent)]
     Control(#[from] ControlError),
+    /// The closed loop does not start (the back end's lifecycle).
     #[error(transparent)]
     Start(#[from] sim_control::run::RunError),
 }
 
 /// A live run.
 pub struct Live {
+    /// What the run was started with.
     pub setup: Setup,
-    pub platform: Platform,
+    /// The platform it moves (the setup's with its payload), shared with the run's plan.
+    pub platform: Arc<Platform>,
     plan: Arc<Plan>,
     backend: SimBackend,
     choice: ControllerChoice,
@@ -85,6 +98,7 @@ pub struct Live {
     /// The parameters in force.
     pub params: Params,
     previous: Command,
+    /// Running, or stopped and why.
     pub status: Status,
     /// Kept ticks, oldest first, over the last [`Live::KEEP_S`].
     pub history: VecDeque<LiveSample>,
@@ -105,13 +119,15 @@ impl Live {
     /// Starts a run: the platform with the payload, the motion checked for reach, limits and
     /// forces, the controller with its default parameters (or `params`, if given).
     pub fn start(setup: &Setup, params: Option<&Params>) -> Result<Live, LiveError> {
-        let platform = setup
-            .platform
-            .with_payload(setup.platform.rated_payload_scaled(setup.payload_kg))
-            .map_err(|source| LiveError::Payload {
-                kg: setup.payload_kg,
-                source,
-            })?;
+        let platform = Arc::new(
+            setup
+                .platform
+                .with_payload(setup.platform.rated_payload_scaled(setup.payload_kg))
+                .map_err(|source| LiveError::Payload {
+                    kg: setup.payload_kg,
+                    source,
+                })?,
+        );
         let amplitude = if setup.axis.is_rotation() {
             setup.amplitude.to_radians()
         } else {
@@ -136,7 +152,7 @@ impl Live {
         let choice = ControllerChoice::parse(&setup.controller)?;
         // The run is open-ended; its spec covers the span the start checks (a sinusoid repeats).
         let spec = RunSpec {
-            platform: Arc::new(platform.clone()),
+            platform: platform.clone(),
             motion,
             motion_label: String::new(),
             duration_s: span,
@@ -156,8 +172,7 @@ impl Live {
         // The checks every run makes (times, motion, parameters) and the controller, as for
         // `sim run`.
         let (params, plan, controller) = Prepared::new(&spec, dt)?.into_parts();
-        let rig = spec.rig_at_start(&plan)?;
-        let mut backend = SimBackend::new(rig, "rapier");
+        let mut backend = spec.sim_backend(&plan)?;
         ClosedLoop::new(&plan).start(&mut backend)?;
         Ok(Live {
             setup: setup.clone(),

@@ -9,7 +9,10 @@ use sim_model::kinematics::inverse_kinematics;
 /// The camera: azimuth and elevation about the platform's home, orthographic.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
+    /// Turn of the view about the base z axis; dragging sideways changes it.
     pub azimuth_rad: f32,
+    /// Tilt of the view above the base x-y plane; dragging up and down changes it, within
+    /// -1.5 to 1.5 rad.
     pub elevation_rad: f32,
     /// Exaggeration of the platform's motion about home (a 1 mm motion is invisible at 1x).
     pub exaggeration: f64,
@@ -74,12 +77,19 @@ pub fn segments(p: &Platform, pose: &Vector6<f64>) -> Vec<(Vector3<f64>, Vector3
 /// What a segment is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Part {
+    /// A rail over its stroke, from the lower stroke limit to the upper.
     Rail,
+    /// A slider: a 40 mm bar through its ball joint, horizontal and across its leg.
     Slider,
+    /// A leg, from its slider's ball joint to its platform joint.
     Leg,
+    /// An edge of the platform, between two neighbouring platform joints.
     Platform,
+    /// The platform frame's x axis, 50 mm long from the platform origin, drawn red.
     AxisX,
+    /// The platform frame's y axis, 50 mm long from the platform origin, drawn green.
     AxisY,
+    /// The platform frame's z axis, 50 mm long from the platform origin, drawn blue.
     AxisZ,
 }
 

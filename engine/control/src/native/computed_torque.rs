@@ -40,6 +40,9 @@ fn param_error(reason: ParamError) -> ControlError {
 }
 
 impl ComputedTorque {
+    /// The controller with `params` (`kp_per_s2`, `kd_per_s`, `model_mass_error`), its model the
+    /// plan's platform with that mass error, its pose estimate starting at the reference's at t = 0.
+    /// Fails on a missing or invalid parameter, or a start pose out of reach.
     pub fn new(params: &Params, plan: &Plan) -> Result<ComputedTorque, ControlError> {
         let n = |k: &str| params.number(k).map_err(param_error);
         let model = super::model_with_mass_error(NAME, n("model_mass_error")?, plan)?;

@@ -26,7 +26,10 @@ use crate::plan::Plan;
 /// How the feedforward is computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FeedforwardMode {
+    /// `paper`: inverse dynamics at the spline waypoints every `segment_s`, interpolated linearly
+    /// and delayed by `delay_samples` servo periods, as the paper's host did it.
     Paper,
+    /// `full_rate`: inverse dynamics of the reference at every servo tick, no delay.
     FullRate,
 }
 
@@ -171,6 +174,9 @@ pub struct Feedforward {
 const NAME: &str = "native:feedforward";
 
 impl Feedforward {
+    /// The controller with `params` (the PID's, `mode`, `segment_s`, `delay_samples`,
+    /// `model_mass_error`, `model_payload_error`) along `plan` at servo period `dt_s` (s). Fails on a
+    /// missing or invalid parameter.
     pub fn new(params: &Params, plan: &Plan, dt_s: f64) -> Result<Feedforward, ControlError> {
         let text = params.text("mode").map_err(|reason| ControlError::Param {
             controller: NAME.into(),
@@ -178,7 +184,7 @@ impl Feedforward {
         })?;
         let mode = feedforward_mode(NAME, text)?;
         Ok(Feedforward {
-            pid: Pid::new(params)?,
+            pid: Pid::of(NAME, params)?,
             feedforward: ModelFeedforward::new(NAME, mode, params, plan, dt_s)?,
         })
     }

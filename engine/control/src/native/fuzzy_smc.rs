@@ -58,6 +58,9 @@ fn param_error(reason: ParamError) -> ControlError {
 }
 
 impl FuzzySmc {
+    /// The controller with `params` (those of [`fuzzy_smc_defaults`], `switching` `fuzzy` or
+    /// `sign`), its model the plan's platform with `model_mass_error`. Fails on a missing or invalid
+    /// parameter.
     pub fn new(params: &Params, plan: &Plan) -> Result<FuzzySmc, ControlError> {
         let n = |k: &str| params.number(k).map_err(param_error);
         let sign = match params.text("switching").map_err(param_error)? {

@@ -143,4 +143,30 @@ mod tests {
             );
         }
     }
+
+    /// A PID gain of the wrong kind is refused under the name of the controller it was given to:
+    /// feedforward's PID is its own, not `native:pid`.
+    #[test]
+    fn a_bad_pid_gain_is_named_by_the_controller_it_was_given_to() {
+        let p = Platform::default_platform().expect("platform");
+        let plan = Plan::new(
+            p.clone(),
+            Motion::sine(p.home(), Axis::Z, 0.01, 0.5, 0.0),
+            0.0,
+        );
+        for controller in ["pid", "feedforward"] {
+            let mut params = defaults(controller).expect("a native controller");
+            params
+                .0
+                .insert("kp_n_per_m".into(), crate::Param::Text("stiff".into()));
+            let e = match build(controller, &params, &plan, 0.5e-3) {
+                Ok(_) => panic!("{controller}: accepted"),
+                Err(e) => e.to_string(),
+            };
+            assert!(
+                e.starts_with(&format!("native:{controller}: parameter `kp_n_per_m`")),
+                "{controller}: {e}"
+            );
+        }
+    }
 }

@@ -22,12 +22,19 @@ use crate::params::Params;
 /// The PID's gains, from its parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PidGains {
+    /// Proportional gain on the position error e = q_ref - q.
     pub kp_n_per_m: f64,
+    /// Integral gain on the integral of e (N/(m s)); zero or below turns the integral off.
     pub ki_n_per_m_s: f64,
+    /// Derivative gain on the measured, optionally filtered, velocity (N s/m), subtracted.
     pub kd_n_s_per_m: f64,
+    /// Velocity feedforward gain on the reference slider speed (N s/m).
     pub kvff_n_s_per_m: f64,
+    /// Acceleration feedforward gain on the reference slider acceleration (N s^2/m).
     pub kaff_n_s2_per_m: f64,
+    /// The bound on the integral term's force |ki I| per slider.
     pub integral_limit_n: f64,
+    /// Corner frequency of the first-order low-pass on the velocity estimate; 0 turns it off.
     pub velocity_filter_hz: f64,
 }
 
@@ -55,6 +62,8 @@ pub fn pid_defaults() -> Params {
 }
 
 impl PidGains {
+    /// The gains from the parameters of the same names; the error names a missing one or one that
+    /// is not a number.
     pub fn from_params(p: &Params) -> Result<PidGains, crate::params::ParamError> {
         Ok(PidGains {
             kp_n_per_m: p.number("kp_n_per_m")?,
@@ -71,15 +80,24 @@ impl PidGains {
 /// The PID's state: the integral of the error (m s) and the filtered velocity (m/s).
 #[derive(Clone, Debug)]
 pub struct Pid {
+    /// The gains, read from the parameters when built.
     pub gains: PidGains,
     integral_m_s: Vector6<f64>,
     velocity_m_per_s: Vector6<f64>,
 }
 
 impl Pid {
+    /// A PID with the gains of `params`, its integral and filtered velocity zero. Fails, as
+    /// `native:pid`, on a gain that is missing or not a number.
     pub fn new(params: &Params) -> Result<Pid, ControlError> {
+        Pid::of("native:pid", params)
+    }
+
+    /// As [`Pid::new`], for the controller `controller` that the PID is part of: its name is
+    /// the one a refused gain is reported under.
+    pub fn of(controller: &str, params: &Params) -> Result<Pid, ControlError> {
         let gains = PidGains::from_params(params).map_err(|reason| ControlError::Param {
-            controller: "native:pid".into(),
+            controller: controller.into(),
             reason,
         })?;
         Ok(Pid {

@@ -41,18 +41,32 @@ const MOVING_COUNTS_PER_CYCLE: f64 = f64::EPSILON;
 /// The PMAC servo's I-variables of one motor (all six motors share them) and its encoder count.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PmacGains {
+    /// Ix08, position scale factor: multiplies the following error, feedforward and integral terms.
     pub ix08: f64,
+    /// Ix09, velocity-loop scale factor: multiplies the actual velocity in the derivative term.
     pub ix09: f64,
+    /// Ix30, proportional gain: scales the whole output but the friction feedforward.
     pub ix30: f64,
+    /// Ix31, derivative gain, on the actual velocity.
     pub ix31: f64,
+    /// Ix32, velocity feedforward gain, on the commanded velocity.
     pub ix32: f64,
+    /// Ix33, integral gain, on the sum of the following errors; 0 means no integral action.
     pub ix33: f64,
+    /// Ix34, integration mode: 1 integrates only while no move is commanded, 0 always.
     pub ix34: f64,
+    /// Ix35, acceleration feedforward gain, on the commanded acceleration.
     pub ix35: f64,
+    /// Ix63, integration limit: the bound on the integrator's contribution (DAC bits), at least 0.
     pub ix63: f64,
+    /// Ix64, deadband gain factor: the extra gain inside the deadband is Ix64 / 16.
     pub ix64: f64,
+    /// Ix65, deadband size (1/16 counts), at least 0.
     pub ix65: f64,
+    /// Ix68, friction feedforward (DAC bits), added with the sign of the commanded velocity.
     pub ix68: f64,
+    /// Ix69, output command limit (DAC bits), at least 0; the integrator stops while the output
+    /// reaches it.
     pub ix69: f64,
     /// One encoder count (m): the PMAC's position unit.
     pub count_m: f64,
@@ -86,6 +100,9 @@ pub fn pmac_defaults() -> Params {
 }
 
 impl PmacGains {
+    /// The I-variables and `count_m` from the parameters of the same names. Refused: a missing or
+    /// non-number one, a `count_m` that is not positive, an Ix34 other than 0 or 1, a negative
+    /// Ix63, Ix65 or Ix69.
     pub fn from_params(p: &Params) -> Result<PmacGains, ParamError> {
         let g = PmacGains {
             ix08: p.number("ix08")?,
@@ -148,6 +165,7 @@ impl PmacGains {
 
 /// The PMAC servo with its state: integrated errors, last counts, saturation.
 pub struct Pmac {
+    /// The I-variables and encoder count, read from the parameters when built.
     pub gains: PmacGains,
     integrated: Vector6<f64>,
     last_counts: Option<Vector6<f64>>,
@@ -158,6 +176,10 @@ pub struct Pmac {
 }
 
 impl Pmac {
+    /// The servo with the I-variables of `params` along `plan` at servo period `dt_s` (s), its
+    /// state zero. Parameter `feedforward` is `off`, or a [`FeedforwardMode`] (`paper`,
+    /// `full_rate`) that adds the model's inverse dynamics with `segment_s`, `delay_samples` and
+    /// the mass errors. Fails on a missing or invalid parameter.
     pub fn new(params: &Params, plan: &Plan, dt_s: f64) -> Result<Pmac, ControlError> {
         let param_error = |reason| ControlError::Param {
             controller: NAME.into(),

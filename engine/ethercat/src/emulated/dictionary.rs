@@ -38,7 +38,9 @@ pub mod abort {
 /// Who may write an object.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Access {
+    /// Read only: an SDO download is refused with [`abort::READ_ONLY`].
     ReadOnly,
+    /// Writable in any AL state.
     ReadWrite,
     /// Writable in PRE-OP only (the PDO mapping and assignment).
     ReadWritePreOp,
@@ -47,6 +49,7 @@ pub enum Access {
 /// Which PDO an object may be mapped into.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mappable {
+    /// Into no PDO: a mapping entry naming it is refused with [`abort::NOT_MAPPABLE`].
     No,
     /// Into an RxPDO (outputs of the MainDevice).
     Rx,
@@ -57,18 +60,24 @@ pub enum Mappable {
 /// One object (an index and sub-index) of at most 4 bytes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Object {
+    /// The value, little endian, in the first `len` bytes; the rest are zero.
     pub value: [u8; 4],
     /// Bytes: 1, 2 or 4.
     pub len: u8,
+    /// Who may write it by SDO.
     pub access: Access,
+    /// Which PDO it may be mapped into.
     pub mappable: Mappable,
 }
 
 /// A mapped object: index, sub-index and bits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Mapped {
+    /// The mapped object's index.
     pub index: u16,
+    /// The mapped object's sub-index.
     pub sub: u8,
+    /// The mapped object's length in bits, as the mapping entry gives it.
     pub bits: u8,
 }
 

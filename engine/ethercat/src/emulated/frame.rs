@@ -16,20 +16,38 @@ pub const WKC_LEN: usize = 2;
 /// The datagram commands (ETG.1000.4 table 12).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Command {
+    /// No operation (code 0): the SubDevices ignore it.
     Nop,
+    /// Auto-increment physical read (code 1): the SubDevice that receives it with ADP 0 (each one
+    /// counts the ADP up).
     Aprd,
+    /// Auto-increment physical write (code 2).
     Apwr,
+    /// Auto-increment physical read-write (code 3).
     Aprw,
+    /// Configured-address physical read (code 4): the SubDevice whose station address is the ADP.
     Fprd,
+    /// Configured-address physical write (code 5).
     Fpwr,
+    /// Configured-address physical read-write (code 6).
     Fprw,
+    /// Broadcast read (code 7): every SubDevice ORs its bytes into the data.
     Brd,
+    /// Broadcast write (code 8).
     Bwr,
+    /// Broadcast read-write (code 9).
     Brw,
+    /// Logical read (code 10): through the FMMUs, at a 32-bit logical address.
     Lrd,
+    /// Logical write (code 11).
     Lwr,
+    /// Logical read-write (code 12): the cyclic process-data exchange.
     Lrw,
+    /// Auto-increment physical read, multiple write (code 13): the addressed SubDevice reads, every
+    /// other one writes what the datagram carries.
     Armw,
+    /// Configured-address physical read, multiple write (code 14): [`Command::Armw`] addressed by
+    /// station address; ethercrab spreads the reference clock's system time with it.
     Frmw,
 }
 
@@ -83,18 +101,41 @@ impl Command {
 /// A frame the SubDevices refuse, with the reason; nothing of it is processed.
 #[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
 pub enum FrameError {
+    /// The frame is shorter than the Ethernet and EtherCAT headers.
     #[error("frame of {len} bytes: shorter than the Ethernet and EtherCAT headers (16 bytes)")]
-    Short { len: usize },
+    Short {
+        /// The frame's length in bytes.
+        len: usize,
+    },
+    /// The frame's ethertype is not EtherCAT's ([`ETHERTYPE`]).
     #[error("ethertype 0x{ethertype:04X}: expected EtherCAT (0x88A4)")]
-    Ethertype { ethertype: u16 },
+    Ethertype {
+        /// The ethertype found.
+        ethertype: u16,
+    },
+    /// The EtherCAT header's type is not 1 (datagrams).
     #[error("EtherCAT header type {kind}: expected 1 (datagrams)")]
-    HeaderType { kind: u8 },
+    HeaderType {
+        /// The type found (the header's top 4 bits).
+        kind: u8,
+    },
+    /// The EtherCAT header declares more bytes of datagrams than follow it in the frame.
     #[error("EtherCAT header says {declared} bytes of datagrams, the frame holds {available}")]
-    HeaderLength { declared: usize, available: usize },
+    HeaderLength {
+        /// The length the header declares (its low 11 bits).
+        declared: usize,
+        /// The bytes after the EtherCAT header.
+        available: usize,
+    },
+    /// A datagram is malformed: its header or its data and working counter run past the declared
+    /// length, or its command code is unknown.
     #[error("datagram {number} at byte {offset}: {reason}")]
     Datagram {
+        /// The datagram's position in the frame, from 1.
         number: usize,
+        /// Offset of its header from the frame's start.
         offset: usize,
+        /// What is wrong with it.
         reason: String,
     },
 }
@@ -102,6 +143,7 @@ pub enum FrameError {
 /// Where one datagram lies in the frame (byte offsets from the frame's start).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Datagram {
+    /// The datagram's command.
     pub command: Command,
     /// Offset of the datagram header.
     pub header: usize,

@@ -14,7 +14,9 @@ pub const LINKTYPE_ETHERNET: u16 = 1;
 /// One captured frame: when (ns since the Unix epoch) and its bytes.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Packet {
+    /// When the frame crossed the wire, in ns since the Unix epoch.
     pub time_ns: u64,
+    /// The Ethernet frame, from the destination address on.
     pub data: Vec<u8>,
 }
 
@@ -63,8 +65,17 @@ pub fn write(out: &mut impl Write, packets: &[Packet]) -> std::io::Result<()> {
 /// A capture that does not read back.
 #[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
 pub enum PcapError {
+    /// A block is truncated or malformed: its length, a section header that is not little endian, a
+    /// packet block too short or whose captured length runs past it.
     #[error("pcapng block at byte {offset}: {reason}")]
-    Block { offset: usize, reason: String },
+    Block {
+        /// The block's offset from the file's start.
+        offset: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// An interface description's link type is not Ethernet ([`LINKTYPE_ETHERNET`]); the value is the
+    /// link type found.
     #[error("interface link type {0}: expected 1 (Ethernet)")]
     LinkType(u16),
 }

@@ -17,10 +17,15 @@ pub const MEMORY: usize = 0x2000;
 
 /// AL states (register 0x0130, low nibble).
 pub mod state {
+    /// INIT: the state at power-on, where the MainDevice sets up the mailbox sync managers.
     pub const INIT: u8 = 0x01;
+    /// PRE-OP: the mailbox (CoE SDO) in use, no process data; the PDO mapping is written here.
     pub const PRE_OP: u8 = 0x02;
+    /// BOOT (firmware update): the emulated drive refuses it.
     pub const BOOT: u8 = 0x03;
+    /// SAFE-OP: the inputs are valid, the outputs not taken.
     pub const SAFE_OP: u8 = 0x04;
+    /// OP: the outputs are taken too.
     pub const OP: u8 = 0x08;
 
     /// The state's name.
@@ -38,15 +43,31 @@ pub mod state {
 
 /// AL status codes (ETG.1000.6 table 11) the emulated drive refuses with.
 pub mod al_code {
+    /// Invalid requested state change: BOOT, or a step up that skips a state.
     pub const INVALID_STATE_CHANGE: u16 = 0x0011;
+    /// Unknown requested state: a state number that is none of the five.
     pub const UNKNOWN_STATE: u16 = 0x0012;
+    /// Invalid mailbox configuration: INIT to PRE-OP with sync managers 0 and 1 not set up as the
+    /// EEPROM's mailbox.
     pub const INVALID_MAILBOX_CONFIG: u16 = 0x0016;
+    /// Sync manager watchdog: in OP, no outputs for longer than the process-data watchdog time.
     pub const SM_WATCHDOG: u16 = 0x001B;
+    /// Invalid output configuration: PRE-OP to SAFE-OP with sync manager 2 not matching the
+    /// assigned RxPDO.
     pub const INVALID_OUTPUT_CONFIG: u16 = 0x001D;
+    /// Invalid input configuration: PRE-OP to SAFE-OP with sync manager 3 not matching the
+    /// assigned TxPDO.
     pub const INVALID_INPUT_CONFIG: u16 = 0x001E;
+    /// Synchronization error: in OP with SYNC0, the clock further than [`super::SYNC_TOLERANCE_NS`]
+    /// off the reference.
     pub const SYNCHRONIZATION: u16 = 0x001A;
+    /// Invalid DC SYNC configuration: SAFE-OP or OP requested with SYNC0 not active (register
+    /// 0x0981).
     pub const INVALID_DC_SYNC: u16 = 0x0030;
+    /// Invalid sync cycle time: the interpolation time 0x60C2 differs from the SYNC0 cycle.
     pub const INVALID_SYNC_CYCLE: u16 = 0x0035;
+    /// Invalid SYNC0 cycle time: the cycle in register 0x09A0 is not one the drives run
+    /// (`sim_drive::cycle`).
     pub const INVALID_SYNC0_CYCLE: u16 = 0x0036;
 }
 
@@ -55,7 +76,9 @@ pub mod al_code {
 pub struct SdoRecord {
     /// A download (write) or an upload (read).
     pub download: bool,
+    /// The object's index.
     pub index: u16,
+    /// The object's sub-index.
     pub sub: u8,
     /// The bytes written (download) or returned (upload).
     pub data: Vec<u8>,

@@ -13,7 +13,9 @@ use super::TableError;
 /// Which figure of a run a cell is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Figure {
+    /// The largest absolute following error over the run.
     Peak,
+    /// The RMS following error over the run.
     Rms,
 }
 
@@ -29,10 +31,14 @@ pub enum Arm {
 /// One measured number: a slider's peak or RMS following error at one amplitude.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cell {
+    /// Peak or RMS.
     pub figure: Figure,
+    /// Without or with the feedforward.
     pub arm: Arm,
     /// 1-6.
     pub slider: usize,
+    /// The motion's amplitude as the table gives it (mm), matched to the simulated points'
+    /// `motion.amplitude_mm`.
     pub amplitude_mm: f64,
     /// The measured error (m).
     pub value_m: f64,
@@ -60,6 +66,7 @@ impl Cell {
 /// Every cell of the tables given.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Tables {
+    /// The cells in the order read: per row, the baseline's cell then the feedforward's.
     pub cells: Vec<Cell>,
     /// The files read, for the report.
     pub sources: Vec<String>,

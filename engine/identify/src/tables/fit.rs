@@ -21,6 +21,7 @@ use crate::lm::{LmOptions, LmResult, solve};
 /// Settings of a table fit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FitOptions {
+    /// Settings of the Levenberg-Marquardt refinement on the simulation.
     pub lm: LmOptions,
     /// The relative scatter a table's cell is taken to have before the fit (it weighs the cells
     /// against the priors): 2 %, about the last printed digit of a millimetre error and the
@@ -54,16 +55,26 @@ impl Default for FitOptions {
 
 /// What the fit tells its caller as it goes.
 pub enum Progress<'a> {
+    /// A stage begins or has ended, in words for a progress line.
     Stage(&'a str),
-    Iteration { k: usize, cost: f64 },
+    /// Levenberg-Marquardt accepted a step.
+    Iteration {
+        /// The iteration, from 1.
+        k: usize,
+        /// Half the sum of the squared scaled residuals after the step.
+        cost: f64,
+    },
 }
 
 /// One cell after the fit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CellFit {
+    /// The measured cell.
     pub cell: Cell,
     /// The simulation at the start and at the optimum (m).
     pub start_m: f64,
+    /// The simulated value at the optimum (m); from [`predict_cells`], the prediction, as
+    /// `start_m` is.
     pub fitted_m: f64,
 }
 
@@ -77,20 +88,31 @@ impl CellFit {
 /// The outcome of a table fit.
 #[derive(Clone, Debug)]
 pub struct TableFit {
+    /// The parameters fitted; `start`, `estimate`, `uncertainty` and the correlation's rows and
+    /// columns are in this order.
     pub params: Vec<ParamSpec>,
+    /// Each parameter's value in the rig the fit started from, clamped to its bounds (its unit).
     pub start: Vec<f64>,
+    /// Each parameter's value at the optimum (its unit).
     pub estimate: Vec<f64>,
     /// Standard uncertainty of each estimate (its unit).
     pub uncertainty: Vec<f64>,
+    /// Correlation coefficients of the estimates, symmetric with ones on the diagonal.
     pub correlation: DMatrix<f64>,
+    /// Each cell of the tables, in their order, with its simulated values.
     pub cells: Vec<CellFit>,
     /// s^2: the residuals' sum of squares over the degrees of freedom.
     pub scale: f64,
+    /// Half the sum of the squared scaled residuals at each accepted Levenberg-Marquardt
+    /// iterate, its start first.
     pub costs: Vec<f64>,
+    /// Levenberg-Marquardt iterations run.
     pub iterations: usize,
     /// Simulations of the whole table (each 2 x amplitudes runs).
     pub evaluations: usize,
+    /// Wall-clock time of the fit (s).
     pub elapsed_s: f64,
+    /// The rig the fit started from, by name or file as the experiment takes it.
     pub rig: String,
     /// Each slider's static load G at the drawing's home (N): the feedforward's static miss is
     /// D = G (1 - g) - o, and a table sees only |D|.

@@ -41,6 +41,7 @@ impl Kind {
         Kind::FeedforwardOffset,
     ];
 
+    /// Every kind, in the order [`default_params`] lists them.
     pub const ALL: [Kind; 5] = [
         Kind::MovingMass,
         Kind::ForceConstant,
@@ -76,11 +77,18 @@ impl Kind {
 /// deviation, from the physical range of such parts) and hard bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ParamSpec {
+    /// What the parameter is.
     pub kind: Kind,
+    /// The slider, 0 to 5.
     pub slider: usize,
+    /// The prior's centre (the kind's unit).
     pub prior: f64,
+    /// The prior's standard deviation (the kind's unit); the fit's scaled coordinates are
+    /// (x - prior) / prior_sigma.
     pub prior_sigma: f64,
+    /// Hard lower bound (the kind's unit).
     pub lower: f64,
+    /// Hard upper bound (the kind's unit).
     pub upper: f64,
 }
 
@@ -142,7 +150,9 @@ pub struct Simulation {
     /// The declaration: the two controllers only (native twins), the tables' amplitudes, the
     /// reduced plant, no calibration instruments, no figures or report.
     declaration: Value,
+    /// The baseline controller's label: the experiment report's `baseline`.
     pub baseline: String,
+    /// The feedforward controller's label: the first of the report's `compare`.
     pub feedforward: String,
     /// The rig every candidate starts from (the experiment's or the one given).
     pub base_rig: MachineAsBuilt,

@@ -4,31 +4,51 @@
 /// Errors of the time-series route.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum IdentifyError {
+    /// The record cannot be read (missing, unreadable, not UTF-8, larger than
+    /// `sim_model::files::MAX_RECORD_BYTES`) or is empty.
     #[error("{file}: {message}")]
-    Io { file: String, message: String },
+    Io {
+        /// The record's path or name.
+        file: String,
+        /// The I/O error's text, or what an empty file lacks.
+        message: String,
+    },
 
     /// A column the route needs is not in the header; `hint` says what was found instead.
     #[error("{file}: no column `{column}` in the header{hint}")]
     MissingColumn {
+        /// The record's path or name.
         file: String,
+        /// The column's name, e.g. `q_3_m`.
         column: String,
+        /// Text appended to the message, starting with `;` or ` (`: a column of the same
+        /// quantity in another unit, a near name, or the header's first columns.
         hint: String,
     },
 
+    /// A value the route needs is not a finite number.
     #[error("{file}:{line}: column `{column}`: expected a number, found `{value}`")]
     NotNumeric {
+        /// The record's path or name.
         file: String,
+        /// The file's line, from 1 (the header is line 1).
         line: usize,
+        /// The column's name.
         column: String,
+        /// The text found, trimmed (empty when the row has no such field).
         value: String,
     },
 
     /// A value that cannot be what the column's name says (its unit, its range).
     #[error("{file}:{line}: column `{column}`: {problem}")]
     BadValue {
+        /// The record's path or name.
         file: String,
+        /// The file's line, from 1 (the header is line 1).
         line: usize,
+        /// The column's name (`time_s`, `q_3_m`, `current_3_a`, `phase`).
         column: String,
+        /// What was expected and what was found, with the likely unit mistake.
         problem: String,
     },
 
@@ -37,37 +57,57 @@ pub enum IdentifyError {
         "{file}:{line}: column `time_s`: the sample interval is {found_s:.6} s where the record's is {expected_s:.6} s: the route needs evenly spaced samples (one record, no gaps)"
     )]
     Interval {
+        /// The record's path or name.
         file: String,
+        /// The line of the sample that ends the odd interval, from 1.
         line: usize,
+        /// That interval (s).
         found_s: f64,
+        /// The record's mean interval (s).
         expected_s: f64,
     },
 
+    /// The record leaves too few rows for the parameters: checked on the record before any work
+    /// (`usable` and `needed` then count the record's samples), and again on the stacked problem
+    /// (they then count its rows, one per instant and slider).
     #[error(
         "{file}: {usable} usable samples ({usable_s:.2} s) are too few for {parameters} parameters: at least {needed} ({needed_s:.2} s at {rate_hz:.0} Hz after the {cutoff_hz} Hz filter) are needed; record a longer run"
     )]
     TooShort {
+        /// The record's path or name.
         file: String,
+        /// How many there are: the record's samples, or the problem's rows.
         usable: usize,
+        /// What they last (s).
         usable_s: f64,
+        /// Parameters to identify.
         parameters: usize,
+        /// How many are needed, from [`super::ROWS_PER_PARAMETER`] rows per parameter.
         needed: usize,
+        /// What they would last (s).
         needed_s: f64,
+        /// The record's sample rate, or the problem's decimated rate (Hz).
         rate_hz: f64,
+        /// The narrow filter's cutoff, `Options::cutoff_hz` (Hz).
         cutoff_hz: f64,
     },
 
     /// The slider positions of a row are not a pose of the machine.
     #[error("{file}:{line}: the slider positions are not a pose of the machine as built: {reason}")]
     Kinematics {
+        /// The record's path or name.
         file: String,
+        /// The file's line of the sample, from 1; 0 for samples from no file.
         line: usize,
+        /// The kinematics error's text (forward kinematics diverged, a leg cannot reach, a
+        /// singular pose).
         reason: String,
     },
 
     /// The trajectory does not excite some parameters: each with what would excite it.
     #[error("{file}: the regressor is rank-deficient: this record cannot identify {list}")]
     Unidentifiable {
+        /// The record's path or name.
         file: String,
         /// Parameter names, in the order of the parameter set.
         parameters: Vec<String>,
@@ -77,8 +117,20 @@ pub enum IdentifyError {
 
     /// The known rig or the drawing cannot be used (it does not assemble, it has no force constant).
     #[error("the known rig {rig}: {problem}")]
-    Rig { rig: String, problem: String },
+    Rig {
+        /// Where the known rig came from (its path, or its built-in name).
+        rig: String,
+        /// The underlying error's text.
+        problem: String,
+    },
 
+    /// An option of [`super::Options`] is out of its range (a cutoff that is not positive, the
+    /// narrow cutoff not below the derivative one, a rank tolerance outside (0, 1)).
     #[error("identification option `{option}`: {problem}")]
-    Options { option: String, problem: String },
+    Options {
+        /// The option's field name, e.g. `cutoff_hz`.
+        option: String,
+        /// What was expected and what was found.
+        problem: String,
+    },
 }

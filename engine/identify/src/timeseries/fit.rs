@@ -33,6 +33,7 @@ pub enum Status {
 /// One parameter's result.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Estimate {
+    /// The parameter estimated.
     pub parameter: Parameter,
     /// What the known rig and the drawing say.
     pub known: f64,
@@ -42,6 +43,7 @@ pub struct Estimate {
     pub u: f64,
     /// The uncertainty without the correction for correlated residuals, for comparison.
     pub u_uncorrelated: f64,
+    /// What became of it.
     pub status: Status,
 }
 
@@ -54,6 +56,7 @@ pub struct BaseCombination {
     pub terms: Vec<(usize, f64)>,
     /// `m_s1 + m_L`.
     pub text: String,
+    /// beta, in the lead parameter's unit, with the others at their held values.
     pub value: f64,
     /// Standard uncertainty (the held parameters' values taken as exact).
     pub u: f64,
@@ -62,8 +65,11 @@ pub struct BaseCombination {
 /// What a motion's regressor would identify.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExcitationReport {
+    /// Parameters in the list.
     pub parameters: usize,
+    /// Identifiable combinations (the base set's size).
     pub base_parameters: usize,
+    /// Condition number of the weighted base regressor with unit-norm columns.
     pub condition_number: f64,
     /// Condition number of the regressor of every non-structural parameter (unit-norm columns).
     pub condition_number_all: f64,
@@ -76,9 +82,13 @@ pub struct ExcitationReport {
 /// The identified machine.
 #[derive(Clone, Debug)]
 pub struct TimeSeriesFit {
+    /// The record's path or name.
     pub source: String,
+    /// Where the known rig came from (its path, or its built-in name).
     pub known_rig: String,
+    /// One per parameter, in the parameter list's order.
     pub estimates: Vec<Estimate>,
+    /// One per base parameter, in the list's order.
     pub base: Vec<BaseCombination>,
     /// Covariance of the base estimates, in `base` order.
     pub covariance: DMatrix<f64>,
@@ -89,19 +99,32 @@ pub struct TimeSeriesFit {
     /// Condition number of the regressor of every non-structural parameter (unit-norm columns):
     /// infinite when the record gives one of them no force at all.
     pub condition_number_all: f64,
+    /// RMS of each slider's force residuals after the fit (N), indexed 0 to 5.
     pub residual_rms_n: [f64; 6],
+    /// RMS of each slider's measured forces less the known Stribeck term (N), indexed 0 to 5:
+    /// the scale for `residual_rms_n`.
     pub force_rms_n: [f64; 6],
+    /// Lags of the Newey-West covariance, in decimated instants.
     pub hac_lags: usize,
     /// Rows (instant x slider) of the least-squares problem, and those left out at rest.
     pub rows: usize,
+    /// Rows left out because their slider was at rest.
     pub rows_at_rest: usize,
+    /// Rate of the decimated instants (Hz).
     pub rate_hz: f64,
+    /// Samples behind each decimated instant (the decimation factor).
     pub decimation: usize,
+    /// The samples' rate, 1 / dt (Hz).
     pub record_rate_hz: f64,
+    /// The samples' count times their interval (s); for a record, after the derivative filter's
+    /// edges are trimmed.
     pub duration_s: f64,
     /// Whether the record's filters were applied (false: exact samples).
     pub filtered: bool,
+    /// The options the route ran with.
     pub options: Options,
+    /// Each motor's force constant K_f turning currents into forces: the known rig's, else the
+    /// drawing's.
     pub force_constants_n_per_a: [f64; 6],
     pub(crate) known: MachineAsBuilt,
     /// The drawing's leg mass and slider viscous coefficient (their share of the rig's fields).

@@ -49,8 +49,11 @@ use regressor::Regressor;
 /// period late is -b dt / 2 of apparent mass.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum LoadTiming {
+    /// The loads act continuously, as on the real rig (the default).
     #[default]
     Continuous,
+    /// The loads are evaluated at the start of each servo period and held over it, as the
+    /// simulator does.
     HeldOverPeriod,
 }
 
@@ -65,10 +68,13 @@ pub struct Options {
     /// A parameter whose force, outside the span of the ones before it, is below this fraction of
     /// the largest parameter's force is not identifiable (see `solve`).
     pub rank_tolerance: f64,
+    /// How a record's forces see the sliders' loads; exact samples ([`identify_samples`]) see
+    /// them at their instants.
     pub load_timing: LoadTiming,
     /// A slider slower than this (m/s) for `rest_duration_s` is at rest: its rows are left out (its
     /// friction at rest is not a function of its velocity).
     pub rest_speed_m_per_s: f64,
+    /// How long a slider must stay below `rest_speed_m_per_s` to count as at rest (s).
     pub rest_duration_s: f64,
     /// Passes of weighted least squares after the ordinary one.
     pub reweightings: usize,

@@ -24,24 +24,33 @@ use sim_plant::as_built::FrictionModel;
 /// What a parameter is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
+    /// The slider's moving mass m_s,i (kg).
     SliderMass,
     /// Coulomb level of the bearing and the cable drag together.
     Coulomb,
+    /// The viscous coefficient b_i, the drawing's and the rig's together (N s/m).
     Viscous,
+    /// The cable chain's force f0_i on the slider at home, along +e (N).
     CableForce,
+    /// The change k_i of the cable chain's force per metre from home (N/m).
     CableStiffness,
     /// Cogging harmonic of this order: the sine coefficient.
     CoggingSin(u32),
     /// Cogging harmonic of this order: the cosine coefficient.
     CoggingCos(u32),
+    /// The mass m of the platform with its payload (kg).
     PlatformMass,
     /// m c along platform axis 0, 1, 2.
     PlatformMoment(usize),
     /// Inertia tensor entry (row, column) about the platform origin, platform frame.
     PlatformInertia(usize, usize),
+    /// One leg's mass m_L (kg); the six are alike.
     LegMass,
+    /// m_L d, d the leg's centre of mass from its lower joint (kg m).
     LegMoment,
+    /// m_L d^2 (kg m^2).
     LegSecondMoment,
+    /// I_t, the leg's transverse inertia about its centre of mass (kg m^2).
     LegTransverseInertia,
 }
 
@@ -50,9 +59,11 @@ pub enum Kind {
 pub struct Parameter {
     /// A short name for tables: `m_s3`, `F_c3`, `platform I_zz`.
     pub name: String,
+    /// Its unit, for tables (`kg`, `N`, `N s/m`, `kg m^2`).
     pub unit: &'static str,
     /// The slider (0-based) a per-slider parameter belongs to.
     pub slider: Option<usize>,
+    /// What it is.
     pub kind: Kind,
     /// A magnitude typical of it, to judge whether its effect on the forces is there at all.
     pub reference: f64,

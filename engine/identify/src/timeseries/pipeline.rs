@@ -31,10 +31,17 @@ use sim_model::KinematicsError;
 /// Joint-space samples at evenly spaced instants with the motor forces that belong to them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Samples {
+    /// The record's path or name (`planned motion` for [`Samples::along`]), for messages.
     pub source: String,
+    /// Interval between samples (s).
     pub dt_s: f64,
+    /// Slider positions q along their rails (m): through the derivative filter for a record,
+    /// exact for a planned motion.
     pub q_m: Vec<Vector6<f64>>,
+    /// Slider speeds q_dot: central differences for a record, exact for a planned motion.
     pub q_dot_m_per_s: Vec<Vector6<f64>>,
+    /// Slider accelerations q_ddot: central differences for a record, exact for a planned
+    /// motion.
     pub q_ddot_m_per_s2: Vec<Vector6<f64>>,
     /// The motor's force on each slider along +e (N).
     pub force_n: Vec<Vector6<f64>>,
@@ -43,9 +50,11 @@ pub struct Samples {
 }
 
 impl Samples {
+    /// The number of samples.
     pub fn len(&self) -> usize {
         self.q_m.len()
     }
+    /// Whether there is no sample.
     pub fn is_empty(&self) -> bool {
         self.q_m.is_empty()
     }
@@ -201,11 +210,17 @@ pub fn signals(
 /// The stacked problem: one row per kept (instant, slider).
 #[derive(Clone, Debug)]
 pub struct Problem {
+    /// The regressor: one row per kept (instant, slider), one column per parameter (N per unit
+    /// of the parameter); filtered when `filtered` is.
     pub x: DMatrix<f64>,
+    /// The motor forces less the known Stribeck term, one per row (N); filtered when `filtered`
+    /// is.
     pub y: DVector<f64>,
+    /// The slider of each row, 0 to 5.
     pub slider: Vec<usize>,
     /// The decimated instant of each row.
     pub instant: Vec<usize>,
+    /// Decimated instants kept after the filter's edges are trimmed, rows at rest included.
     pub instants: usize,
     /// Rate of the decimated instants (Hz).
     pub rate_hz: f64,

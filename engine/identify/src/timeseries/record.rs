@@ -27,6 +27,7 @@ pub struct TimeSeries {
     pub source: String,
     /// Sample interval (s): the record's mean spacing.
     pub dt_s: f64,
+    /// Time of each sample as the record gives it (s).
     pub time_s: Vec<f64>,
     /// Encoder positions q_i along each rail (m).
     pub q_m: Vec<Vector6<f64>>,

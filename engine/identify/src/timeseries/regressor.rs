@@ -56,7 +56,9 @@ pub struct SliderConstants {
     pub coulomb_velocity_m_per_s: f64,
     /// The Stribeck hump's v_St = v_brk sqrt 2 (m/s).
     pub stribeck_velocity_m_per_s: f64,
+    /// The slider's position at the drawing's home pose (m), where the cable force is f0.
     pub home_q_m: f64,
+    /// The magnet pole pitch of the cogging force (m), from the known rig.
     pub pitch_m: f64,
 }
 
@@ -66,15 +68,20 @@ pub struct Regressor {
     pub platform: Platform,
     /// The evaluation platforms, in the order of [`MechanicalColumns`]' construction.
     variants: Vec<Platform>,
+    /// Each slider's load-column constants, indexed 0 to 5.
     pub sliders: Vec<SliderConstants>,
+    /// The cogging harmonic orders the known rig declares, ascending.
     pub orders: Vec<u32>,
 }
 
 /// The kinematics of one instant: joint space in, task space out.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Instant {
+    /// The mechanism at the pose from forward kinematics.
     pub cfg: Configuration,
+    /// The twist [v; omega], base frame, from q_dot = J X_dot.
     pub twist: Vector6<f64>,
+    /// Its derivative [a; omega_dot], base frame, from q_ddot = J X_ddot + J_dot X_dot.
     pub accel: Vector6<f64>,
 }
 

@@ -61,8 +61,11 @@ pub struct Solution {
     /// unit-norm columns: what this record would give if it had to identify them all (infinite
     /// when one has no force at all).
     pub condition_number_all: f64,
+    /// RMS of each slider's residuals over its rows after the last pass, unweighted (N).
     pub residual_rms_n: [f64; 6],
+    /// RMS of each slider's forces over its rows, the `y` of the problem (N).
     pub force_rms_n: [f64; 6],
+    /// Lags L of the Newey-West covariance, in decimated instants.
     pub hac_lags: usize,
 }
 

@@ -35,24 +35,46 @@ use super::observe::Observation;
 /// Groups of inputs, one row of the budget each.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Group {
+    /// The tilt the laboratory's estimate from the encoders misses, coupling gravity into a
+    /// horizontal main axis (an exact zero when the main axis is z).
     Tilt,
+    /// The sensor's transverse sensitivity towards the two transverse axes, times the platform's
+    /// transverse motion.
     Transverse,
+    /// The interferometer beam's misalignment to the excitation axis in two planes (its cosine
+    /// error).
     BeamAlignment,
+    /// The laser's vacuum wavelength against its nominal value.
     Wavelength,
+    /// The air's temperature, pressure and humidity, through the refractive index (Edlen).
     Air,
+    /// The interferometer's residual periodic nonlinearity at the first and second harmonic of
+    /// the fringe phase, each in phase and in quadrature.
     Nonlinearity,
+    /// The accelerometer acquisition channel's gain.
     ChannelGain,
+    /// The delay of the accelerometer's samples against the interferometer's.
     TimeSkew,
+    /// The acquisition's time base, through the excitation frequency.
     TimeBase,
+    /// The frame under the rails (mass, stiffness, damping ratio), moved by the mechanism's
+    /// reaction force; exact zeros when no frame is stated.
     Frame,
+    /// The floor's acceleration near f (Peterson's models), in phase and in quadrature.
     Ground,
+    /// The sensor's temperature coefficient and its temperature against the reference.
     Temperature,
+    /// The sensor's mounting misalignment about the two transverse axes.
     Mounting,
+    /// The main channel's noise and vibration near f that the interferometer does not see (type A,
+    /// from neighbouring frequencies; the sensor's white noise when too few were seen).
     AccelerometerNoise,
+    /// The interferometer's displacement noise, in phase and in quadrature.
     InterferometerNoise,
 }
 
 impl Group {
+    /// Every group, in the budget's row order.
     pub const ALL: [Group; 15] = [
         Group::Tilt,
         Group::Transverse,
@@ -144,10 +166,15 @@ pub const INPUTS: usize = 29;
 /// One input quantity of the model: its name, its group, estimate and standard uncertainty.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Input {
+    /// What the input is, as the budget's lines name it (`tilt model`, `air pressure`, ...).
     pub name: &'static str,
+    /// The budget row it counts in.
     pub group: Group,
+    /// Its estimate, in `unit`; zero for a noise phasor's part.
     pub estimate: f64,
+    /// Its standard uncertainty, in `unit`; zero when known exactly.
     pub u: f64,
+    /// Its unit as tables print it (`rad/m`, `degrees C`, `m/s^2`, ...); empty for a ratio.
     pub unit: &'static str,
 }
 
@@ -156,8 +183,13 @@ pub struct Input {
 /// between Peterson's models (None: a still floor).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Noise {
+    /// Standard deviation of the accelerometer channel per sample (V), its ADC's quantisation
+    /// included.
     pub voltage_v: f64,
+    /// Standard deviation of the interferometer's displacement per sample (m).
     pub displacement_m: f64,
+    /// The floor's noise level between Peterson's low-noise (0) and high-noise (1) models; None:
+    /// a still floor.
     pub ground_level: Option<f64>,
 }
 
@@ -375,10 +407,13 @@ fn noise_inputs(obs: &Observation, noise: &Noise) -> Vec<Input> {
 /// The measurement model of one point.
 #[derive(Clone, Debug)]
 pub struct Model<'a> {
+    /// The point's observed phasors.
     pub obs: &'a Observation,
     /// The refractive index the laboratory assumed (from its estimates of the air).
     pub n_lab: f64,
+    /// The laser's nominal vacuum wavelength (m), for the refractive index of the drawn air.
     pub wavelength_m: f64,
+    /// The temperature the sensitivity refers to (degrees Celsius), as the sources state it.
     pub reference_temperature_c: f64,
     /// Whether a frame is modelled (else the base is rigid and follows the floor).
     pub frame: bool,
@@ -445,26 +480,37 @@ impl<'a> Model<'a> {
 /// One input's line in the budget: sensitivity coefficients and its contributions.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Line {
+    /// The input quantity.
     pub input: Input,
-    /// d|S|/|S| per unit of the input, and d(phase)/d(input) (rad per unit), at the estimate.
+    /// d|S|/|S| per unit of the input at the estimate (central difference at +-u; zero for an
+    /// exact input).
     pub coefficient_relative: f64,
+    /// d(phase)/d(input) at the estimate (rad per unit of the input), likewise.
     pub coefficient_phase: f64,
-    /// The input's contribution to u(|S|)/|S| and to u(phase) (rad), second-order term included.
+    /// The input's contribution to u(|S|)/|S|, second-order term included.
     pub u_relative: f64,
+    /// The input's contribution to u(phase) (rad), second-order term included.
     pub u_phase_rad: f64,
 }
 
 /// The Monte Carlo evaluation (GUM Supplement 1) of a point.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MonteCarlo {
+    /// Number of draws of all inputs.
     pub trials: usize,
-    /// Mean and standard deviation of |S| (V/(m/s^2)) and of the phase (rad).
+    /// Mean of |S| over the draws (V/(m/s^2)).
     pub mean_v_per_m_s2: f64,
+    /// Standard deviation of |S| over the draws (V/(m/s^2)): its standard uncertainty.
     pub u_v_per_m_s2: f64,
+    /// Mean of the phase over the draws (rad), each taken about the estimate's so that none
+    /// wraps.
     pub mean_phase_rad: f64,
+    /// Standard deviation of the phase over the draws (rad).
     pub u_phase_rad: f64,
-    /// The probabilistically symmetric 95 % coverage intervals.
+    /// The probabilistically symmetric 95 % coverage interval of |S| (V/(m/s^2)): the 2.5 % and
+    /// 97.5 % quantiles of the draws.
     pub interval_v_per_m_s2: [f64; 2],
+    /// The same interval of the phase (rad).
     pub interval_phase_rad: [f64; 2],
 }
 
@@ -475,10 +521,14 @@ pub struct Budget {
     pub value: Complex<f64>,
     /// Method 3's uncorrected value.
     pub raw: Complex<f64>,
+    /// One line per input, in the model's order ([`inputs`]).
     pub lines: Vec<Line>,
-    /// GUM combined standard uncertainty of |S| relative to it, and of the phase (rad).
+    /// GUM combined standard uncertainty of |S| relative to |S|: the root-sum-square of the
+    /// lines' contributions.
     pub u_relative: f64,
+    /// GUM combined standard uncertainty of the phase (rad), likewise.
     pub u_phase_rad: f64,
+    /// The same budget by Monte Carlo (GUM Supplement 1).
     pub monte_carlo: MonteCarlo,
 }
 

@@ -30,7 +30,10 @@ pub struct PointCalibration {
     pub signals: Signals,
     /// Where the window starts in `signals`.
     pub window_from: usize,
+    /// The phasors at the excitation frequency over whole periods of the window
+    /// ([`observe::observe`]).
     pub observation: Observation,
+    /// The point's uncertainty budget, by GUM and by Monte Carlo.
     pub budget: Budget,
 }
 

@@ -22,7 +22,9 @@ pub struct Observation {
     pub freq_hz: f64,
     /// Samples and duration (s) of the whole periods fitted.
     pub samples: usize,
+    /// Duration of the whole periods fitted (s): `samples` sample intervals.
     pub window_s: f64,
+    /// The excitation axis, and the channel it is read on (0, 1, 2 = x, y, z).
     pub main: usize,
     /// Interferometer displacement (m).
     pub displacement_m: Complex<f64>,

@@ -89,25 +89,38 @@ impl Setup {
 /// Every source at one value: the world a laboratory measures in.
 #[derive(Clone, Debug, PartialEq)]
 pub struct World {
+    /// Tilt the laboratory's estimate misses, per metre of displacement (rad/m): adds g times it
+    /// times the displacement to the specific force along a horizontal main axis (none along z).
     pub tilt_rad_per_m: f64,
     /// Transverse sensitivity ratio towards the two transverse axes.
     pub transverse: [f64; 2],
     /// Beam misalignment in the two planes (rad).
     pub beam_rad: [f64; 2],
+    /// The laser's vacuum wavelength against its nominal, relative: divides the interferometer's
+    /// reading by 1 + it.
     pub wavelength_relative: f64,
     /// Air temperature (degrees Celsius), pressure (Pa), relative humidity (%).
     pub air: [f64; 3],
     /// Periodic nonlinearity (m): cos and sin of the fringe phase, cos and sin of twice it.
     pub periodic_m: [f64; 4],
+    /// The accelerometer acquisition's gain against its nominal, relative: scales all three
+    /// channels by 1 + it.
     pub gain_relative: f64,
+    /// Delay of the accelerometer's samples against the interferometer's (s).
     pub skew_s: f64,
+    /// The acquisition's time base against true time, relative: the sample times are multiplied
+    /// and the excitation frequency divided by 1 + it.
     pub time_base_relative: f64,
     /// Frame mass (kg), stiffness (N/m), damping ratio; None: rigid.
     pub frame: Option<[f64; 3]>,
     /// The floor's noise level between Peterson's models and the seed of its phases.
     pub ground: Option<(f64, u64)>,
+    /// The sensor's sensitivity change per kelvin away from the reference temperature (1/K).
     pub temperature_coefficient_per_k: f64,
+    /// The sensor's temperature during the calibration (degrees Celsius).
     pub sensor_temperature_c: f64,
+    /// The temperature the calibrated sensitivity refers to (degrees Celsius); stated, never
+    /// drawn.
     pub reference_temperature_c: f64,
     /// Mounting misalignment about the two transverse axes (rad).
     pub mounting_rad: [f64; 2],

@@ -21,29 +21,44 @@ pub const PAPER_TABLE3_CSV: &str =
 /// uncertainty, the configured sensor's true value, and what the conditions saw.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CalibrationRow {
+    /// The excitation axis, `x`, `y` or `z`: the point's swept `motion.axis`.
     pub axis: String,
+    /// The excitation frequency (Hz): the point's swept `motion.frequency_hz`.
     pub freq_hz: f64,
+    /// The displacement amplitude (mm): the point's swept `motion.amplitude_mm`; NaN when the
+    /// amplitude is not among the point's values.
     pub amplitude_mm: f64,
-    /// The corrected sensitivity (V/(m/s^2)) and its GUM expanded uncertainty (k = 2).
+    /// The corrected sensitivity |S| (V/(m/s^2)).
     pub sensitivity_v_per_m_s2: f64,
+    /// Its GUM expanded uncertainty (V/(m/s^2), k = 2).
     pub expanded_uncertainty_v_per_m_s2: f64,
     /// Method 3's uncorrected value (V/(m/s^2)).
     pub raw_sensitivity_v_per_m_s2: f64,
     /// The Monte Carlo's 95 % interval (V/(m/s^2)).
     pub interval_v_per_m_s2: [f64; 2],
+    /// The configured sensor's sensitivity through its own frequency response at the true
+    /// frequency (V/(m/s^2)): the value the calibration should find.
     pub true_sensitivity_v_per_m_s2: f64,
+    /// The corrected phase of the sensitivity, phi_u - phi_a (rad).
     pub phase_rad: f64,
+    /// Its GUM expanded uncertainty (rad, k = 2).
     pub phase_expanded_uncertainty_rad: f64,
+    /// The Monte Carlo's 95 % interval of the phase (rad).
     pub interval_phase_rad: [f64; 2],
+    /// The configured sensor's phase at the true frequency (rad), from its frequency response.
     pub true_phase_rad: f64,
     /// Column of the 3x3 matrix from this excitation: (measured, true, type A expanded
     /// uncertainty per component) for channels x, y, z (V/(m/s^2)).
     pub column: [(Complex<f64>, Complex<f64>, f64); 3],
     /// Each budget group's contribution: relative to |S|, and in phase (rad), k = 1.
     pub contributions: Vec<(Group, f64, f64)>,
-    /// Harmonic distortion, transverse ratio and noise ratio (fractions) for the conditions.
+    /// Harmonic distortion of the acceleration, eq. (30), from the interferometer (a fraction,
+    /// for the conditions); NaN when it could not be computed.
     pub distortion: f64,
+    /// Transverse motion ratio, eq. (29) (a fraction); NaN when it could not be computed.
     pub transverse: f64,
+    /// The main channel's RMS left by a fit of the fundamental and harmonics 2 to 5, over the
+    /// fundamental's RMS (a fraction); NaN when it could not be computed.
     pub noise: f64,
 }
 

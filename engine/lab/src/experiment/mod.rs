@@ -32,20 +32,57 @@ pub use table::{Block, Table};
 /// What is wrong with an experiment, its points, its options or its outputs.
 #[derive(Debug, thiserror::Error)]
 pub enum ExperimentError {
+    /// The experiment script or a controller it names fails to load or compile, or a
+    /// controller's default parameters cannot be had.
     #[error(transparent)]
     Script(#[from] sim_control::ControlError),
+    /// A field of the declaration is wrong: of the wrong type, unknown, out of range, or naming
+    /// something the experiment does not have.
     #[error("{context}: field `{path}`: {problem}")]
     Field {
+        /// Where: the experiment file, `experiment`, or a point (`point key=value, ...`, with its
+        /// controller).
         context: String,
+        /// The field's dotted path in the declaration (`motion.cycles`, `sweep.<key>`,
+        /// `figures[i].y`, ...).
         path: String,
+        /// What was expected and what was found.
         problem: String,
     },
+    /// A `--set key=value` that cannot be applied: no `=`, a path through something that is not a
+    /// map, a parameter no controller declares, or a key the sweep, the points or a controller's
+    /// own `set` would replace.
     #[error("--set {key}: {problem}")]
-    Set { key: String, problem: String },
+    Set {
+        /// The key set (the whole argument when it has no `=`).
+        key: String,
+        /// Why it cannot be applied, and what to set instead where there is a fix.
+        problem: String,
+    },
+    /// A point cannot be made into a run, or its run fails the checks before it starts: its rig,
+    /// platform, motion, drive, instruments, controller or parameters.
     #[error("{context}: {problem}")]
-    Point { context: String, problem: String },
+    Point {
+        /// The point: `point N (key=value, ...)`.
+        context: String,
+        /// What is wrong, as the failing step says it.
+        problem: String,
+    },
+    /// A file cannot be read or written: `results.json`, `summary.csv`, a point's time series,
+    /// or what a record sink writes.
     #[error("{file}: {problem}")]
-    Output { file: String, problem: String },
+    Output {
+        /// The file or folder, or `the outputs of point N` for a record sink's failure.
+        file: String,
+        /// The I/O, JSON or sink error, or the schema found in place of the expected one.
+        problem: String,
+    },
+    /// The run as a whole cannot go on: a bad `--shard`, a `--resume` from another declaration,
+    /// shards that are not of one experiment or disagree on a point, points that fail their
+    /// checks, a thread pool that cannot start, a worker that panicked.
     #[error("{problem}")]
-    Options { problem: String },
+    Options {
+        /// What is wrong, naming the option where one is at fault.
+        problem: String,
+    },
 }

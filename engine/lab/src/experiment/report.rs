@@ -194,8 +194,12 @@ pub fn point_value(p: &super::PointResult, name: &str) -> Option<f64> {
 /// its points (x in the figure's key's unit, y in the quantity's SI unit).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PaperSeries {
+    /// The series' name in the legend, e.g. `paper: with feedforward`.
     pub name: String,
+    /// The value of the figure's panel key the series belongs to (e.g. `z`); None for a figure of
+    /// one panel.
     pub panel: Option<String>,
+    /// The points as [x, y]: x in the figure key's unit (mm, Hz), y in the quantity's SI unit.
     pub points: Vec<[f64; 2]>,
 }
 
@@ -486,9 +490,13 @@ fn budget_metrics(m: &mut BTreeMap<String, f64>, cal: &crate::calibration::Point
 /// One row of the paper's Table 2.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PaperTable2 {
+    /// Slider number, 1 to 6.
     pub slider: usize,
+    /// Amplitude A of the motion z = A cos(pi t) (mm).
     pub amplitude_mm: f64,
+    /// Peak following error without feedforward (mm).
     pub peak_without_ff_mm: f64,
+    /// Peak following error with the inverse-dynamics feedforward (mm).
     pub peak_with_ff_mm: f64,
 }
 
@@ -528,8 +536,11 @@ fn point_at<'a>(results: &'a Results, label: &str, amp: f64) -> Option<&'a super
 /// count compared and the largest |ours / paper - 1|.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Agreement {
+    /// Cells whose ratio ours / paper lies within 30 % of 1.
     pub within_30_percent: usize,
+    /// Cells compared.
     pub cells: usize,
+    /// The largest |ours / paper - 1| over the cells (a fraction).
     pub worst_ratio_deviation: f64,
     /// The largest difference of the feedforward's cut, ours against the paper's (percentage points).
     pub worst_cut_points: f64,

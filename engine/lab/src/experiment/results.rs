@@ -16,10 +16,14 @@ pub const RESULTS_SCHEMA_VERSION: u32 = 2;
 /// One point's outcome.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PointResult {
+    /// The point's position in the experiment's order (0-based).
     pub index: usize,
     /// The swept values that made the point, by dotted key; the controller's label under "controller".
     pub values: BTreeMap<String, Value>,
+    /// Whether the point's run completed.
     pub status: crate::record::RunStatus,
+    /// Why the point failed (its run could not be built or started, or it stopped early); none
+    /// when completed.
     pub error: Option<String>,
     /// The window the figures cover (s of run time).
     pub window_s: [f64; 2],
@@ -32,8 +36,11 @@ pub struct PointResult {
 /// Everything an experiment produced; the same for a run and for its merged shards.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Results {
+    /// The layout's version, [`RESULTS_SCHEMA_VERSION`] when written.
     pub schema_version: u32,
+    /// The experiment's name (its declaration's `name`).
     pub experiment: String,
+    /// The experiment's title; empty when it declares none.
     pub title: String,
     /// The experiment file as given.
     pub source: String,
@@ -42,9 +49,12 @@ pub struct Results {
     /// Hash of the declaration after `--set` (FNV-1a of its canonical JSON): shards and resumed runs
     /// must share it.
     pub declaration_hash: String,
+    /// Points of the whole experiment, every shard's together.
     pub points_total: usize,
     /// `K/N` for a shard's results, absent for a whole (or merged) run.
     pub shard: Option<String>,
+    /// The results of the points finished so far (run now, or completed and kept by `--resume`),
+    /// sorted by index.
     pub points: Vec<PointResult>,
 }
 

@@ -24,11 +24,14 @@ use sim_control::plan::Trajectory;
 /// `K/N`: the K-th of N shards (1-based); a point belongs to shard (index mod N) + 1.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shard {
+    /// Which shard, 1 to `n`.
     pub k: usize,
+    /// How many shards the experiment is split into.
     pub n: usize,
 }
 
 impl Shard {
+    /// Reads `K/N` (`--shard`), with 1 <= K <= N.
     pub fn parse(text: &str) -> Result<Shard, ExperimentError> {
         let bad = || ExperimentError::Options {
             problem: format!("--shard: expected K/N with 1 <= K <= N, found `{text}`"),
@@ -44,6 +47,7 @@ impl Shard {
         Ok(Shard { k, n })
     }
 
+    /// Whether the point of position `index` (0-based) belongs to this shard.
     pub fn contains(&self, index: usize) -> bool {
         index % self.n == self.k - 1
     }
@@ -52,7 +56,9 @@ impl Shard {
 /// How to run.
 #[derive(Clone, Debug, Default)]
 pub struct RunOptions {
+    /// The output folder: `results.json`, `summary.csv` and, with `series`, `points/`.
     pub out: PathBuf,
+    /// Only the points of this shard; all points when None.
     pub shard: Option<Shard>,
     /// Keep the finished points of a previous run of the same declaration in `out` and skip them.
     pub resume: bool,
@@ -64,16 +70,27 @@ pub struct RunOptions {
 
 /// What the runner tells its caller as it goes.
 pub enum Progress<'a> {
+    /// Before any point runs: what this run will do.
     Planned {
+        /// Points of the whole experiment.
         total: usize,
+        /// Points this run will run: those of its shard, less those kept.
         to_run: usize,
+        /// Completed points of the shard kept from a previous run (`resume`).
         kept: usize,
     },
     /// A worker starts a point.
-    Started { point: &'a Point },
+    Started {
+        /// The point about to run.
+        point: &'a Point,
+    },
+    /// A point has finished (completed or failed) and `results.json` has been rewritten with it.
     Finished {
+        /// Points this run has finished so far, this one included.
         done: usize,
+        /// Points this run runs in all.
         to_run: usize,
+        /// The point's result, as written.
         result: &'a PointResult,
     },
 }
@@ -91,10 +108,17 @@ pub type RecordSink<'a> =
 
 /// A loaded experiment: its declaration (after `--set`), its points, its controllers compiled once.
 pub struct Experiment {
+    /// Where the declaration came from (the script's path as given to [`Experiment::load`]), for
+    /// messages and `results.json`.
     pub source: String,
+    /// The declaration (the JSON of `experiment()`) with the `--set` edits applied.
     pub declaration: Value,
+    /// The declaration checked, before the sweep: the fields every point starts from.
     pub base: PointDecl,
+    /// Every point, in the experiment's deterministic order ([`expand`]).
     pub points: Vec<Point>,
+    /// FNV-1a of the declaration's JSON text: the `declaration_hash` that `--resume` and `merge`
+    /// compare.
     pub hash: String,
     controllers: BTreeMap<String, ControllerChoice>,
 }

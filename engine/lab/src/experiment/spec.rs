@@ -123,6 +123,7 @@ impl FigureKind {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReportSpec {
+    /// Which comparison.
     pub kind: ReportKind,
     /// The label of the baseline controller (paper_table2).
     #[serde(default)]
@@ -284,7 +285,10 @@ pub fn values_match(values: &BTreeMap<String, Value>, filter: &BTreeMap<String, 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PointDecl {
+    /// The experiment's name: its output folder under `out/` (letters, digits, `-`, `_` and
+    /// `.`).
     pub name: String,
+    /// A title for the results and reports; empty when absent.
     #[serde(default)]
     pub title: String,
     /// A platform description file; the built-in one when absent.
@@ -336,7 +340,9 @@ pub struct PointDecl {
     /// multiplied); more are refused before any is built. Default [`MAX_POINTS`].
     #[serde(default = "default_max_points")]
     pub max_points: f64,
+    /// The motion, one sine on one axis about home (and any extra sines).
     pub motion: MotionSpec,
+    /// The controllers, each run at every point of the grid; at least one.
     pub controllers: Vec<ControllerSpec>,
     /// Drive settings that differ from the platform's (fields of the drive model, SI).
     #[serde(default)]
@@ -358,6 +364,7 @@ pub struct PointDecl {
     /// Repeats of every point with seeds seed, seed + 1, ... (for type-A uncertainties).
     #[serde(default = "default_repeats")]
     pub repeats: u64,
+    /// The comparison printed after the run; none when absent.
     #[serde(default)]
     pub report: Option<ReportSpec>,
     /// Figures drawn after the run (experiments/README.md); a default one when none is declared.
@@ -366,6 +373,8 @@ pub struct PointDecl {
     /// Declared for the whole experiment, ignored per point.
     #[serde(default)]
     pub sweep: BTreeMap<String, Vec<Value>>,
+    /// Explicit points, each a map of dotted keys to values, combined with every point of the
+    /// sweep's grid; like `sweep`, ignored per point.
     #[serde(default)]
     pub points: Vec<BTreeMap<String, Value>>,
 }
@@ -415,7 +424,10 @@ pub struct Point {
     /// The swept values that made this point, by dotted key (the controller's label under
     /// "controller").
     pub values: BTreeMap<String, Value>,
+    /// The point's complete declaration: the experiment's with the point's values and its
+    /// controller's own `set` applied (the seed advanced for a repeat), checked.
     pub decl: PointDecl,
+    /// The controller the point runs, with its parameter overrides.
     pub controller: ControllerSpec,
 }
 

@@ -4,8 +4,11 @@
 /// One table: a title line, a header and rows of cells (already formatted, units in the header).
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Table {
+    /// The line above the table (bold in Markdown); none is drawn when empty.
     pub title: String,
+    /// The column headers, units included.
     pub header: Vec<String>,
+    /// The rows, each a cell per header column, already formatted.
     pub rows: Vec<Vec<String>>,
     /// Column indices before which the text view draws ` | ` (groups of columns); Markdown
     /// draws every column boundary anyway.
@@ -19,6 +22,7 @@ pub enum Block {
     Text(String),
     /// Items, one line each (a bulleted list in Markdown, indented in the text view).
     List(Vec<String>),
+    /// A table.
     Table(Table),
 }
 
@@ -29,6 +33,7 @@ fn numeric(cell: &str) -> bool {
 }
 
 impl Table {
+    /// An empty table titled `title` with the columns `header`, no rows and no breaks.
     pub fn new(title: impl Into<String>, header: &[&str]) -> Table {
         Table {
             title: title.into(),

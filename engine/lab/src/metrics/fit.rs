@@ -9,9 +9,13 @@ use super::{MetricsError, signal_error};
 /// y = amplitude cos(w t + phase) + offset.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SineFit {
+    /// The frequency fitted at, given (Hz).
     pub freq_hz: f64,
+    /// A, the cosine coefficient (unit of y), with t measured from the first sample.
     pub a: f64,
+    /// B, the coefficient of -sin(w t) (unit of y).
     pub b: f64,
+    /// C, the constant term (unit of y).
     pub offset: f64,
     /// sqrt(A^2 + B^2).
     pub amplitude: f64,
@@ -29,12 +33,15 @@ pub struct SineFit {
 /// y(t) ~ C + sum_k (A_k cos(k w t) - B_k sin(k w t)), k = 1..n.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HarmonicFit {
+    /// The fundamental's frequency, given (Hz).
     pub freq_hz: f64,
+    /// C, the constant term (unit of y).
     pub offset: f64,
     /// Amplitude of harmonic k at index k - 1.
     pub amplitudes: Vec<f64>,
     /// Phase of harmonic k at index k - 1 (rad).
     pub phases_rad: Vec<f64>,
+    /// RMS of what the fit leaves (same unit as y).
     pub residual_rms: f64,
 }
 

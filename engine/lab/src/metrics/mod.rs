@@ -17,9 +17,13 @@ pub use tracking::{peak_abs, rms};
 /// A metric that cannot be computed from the signals given.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum MetricsError {
+    /// The signals do not allow the metric: lengths that differ, too few samples, a value that
+    /// is not finite, a singular fit, no component at the frequency.
     #[error("{metric}: {problem}")]
     Signal {
+        /// The metric, as messages name it (`sine fit`, `ISO 16063-11 method 3`, ...).
         metric: &'static str,
+        /// What is wrong with the signals.
         problem: String,
     },
 }

@@ -10,6 +10,7 @@ use super::{MetricsError, signal_error};
 /// An accelerometer's sensitivity at one frequency.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sensitivity {
+    /// The excitation frequency the fits were made at (Hz).
     pub freq_hz: f64,
     /// |S| = u^ / a^ (V/(m/s^2)).
     pub magnitude_v_per_m_s2: f64,

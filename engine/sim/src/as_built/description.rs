@@ -31,19 +31,31 @@ const MAX_ROTATION_RAD: f64 = 50e-3;
 /// Errors reading a rig file: the file, the field and what is wrong.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum RigFileError {
+    /// The rig file cannot be read, or its TOML does not parse or has a field no rig file has.
     #[error(transparent)]
     File(#[from] sim_model::DescriptionError),
+    /// A field's value is out of its range or inconsistent, or the file with the experiment's
+    /// `rig_overrides` merged in does not read as a rig file.
     #[error("{file}: field `{field}`: {problem}")]
     Invalid {
+        /// The rig file's name in messages: its path, or `assets/rigs/NAME.toml (built in)`.
         file: String,
+        /// The field's dotted path, with `(slider i)` after it when one slider's value is wrong
+        /// (`sliders.friction.coulomb_n (slider 2)`).
         field: String,
+        /// What was expected and what was found.
         problem: String,
     },
     #[error(
         "no rig `{name}`: not a file, and not a shipped rig ({})",
         BUILTIN_RIGS.map(|r| r.0).join(", ")
     )]
-    Unknown { name: String },
+    /// The spec is neither an existing file nor a shipped rig's name, or `builtin:NAME` names no
+    /// shipped rig.
+    Unknown {
+        /// The spec as given.
+        name: String,
+    },
 }
 
 /// A rig's text as `--rig SPEC` names it, by the shipped-file rule
@@ -52,6 +64,7 @@ pub enum RigFileError {
 /// other spec is a file.
 #[derive(Clone, Debug)]
 pub struct RigText {
+    /// The rig file's TOML text.
     pub text: String,
     /// Its name in messages and records: the path, or `assets/rigs/NAME.toml (built in)`.
     pub source: String,

@@ -29,6 +29,8 @@ pub enum FrictionModel {
 /// One slider's friction parameters (N, m/s).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Friction {
+    /// Which model the parameters feed (`sliders.friction.model`, one for all six sliders; Stribeck
+    /// by default).
     pub model: FrictionModel,
     /// Coulomb level F_C (N).
     pub coulomb_n: f64,
@@ -190,6 +192,7 @@ pub struct FrictionState {
 }
 
 impl FrictionState {
+    /// The friction `params` at rest: no bristle deflection.
     pub fn new(params: Friction) -> FrictionState {
         FrictionState {
             params,
@@ -262,10 +265,13 @@ pub enum UnstableStep {
         .mass_kg / .dt_s
     )]
     Slope {
+        /// The slope at rest dF/dv of the friction and the cable drag together (N s/m).
         slope_n_s_per_m: f64,
         /// The cable drag's part of the slope (N s/m).
         cable_n_s_per_m: f64,
+        /// The servo period (s).
         dt_s: f64,
+        /// The slider's moving mass (kg).
         mass_kg: f64,
         /// What lowers it.
         advice: &'static str,
@@ -277,8 +283,11 @@ pub enum UnstableStep {
         .mass_kg / (.dt_s * .dt_s)
     )]
     BristleStiffness {
+        /// The LuGre bristle stiffness sigma0 (N/m).
         stiffness_n_per_m: f64,
+        /// The servo period (s).
         dt_s: f64,
+        /// The slider's moving mass (kg).
         mass_kg: f64,
     },
 }

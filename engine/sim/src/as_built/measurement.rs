@@ -20,7 +20,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Quantity {
+    /// The best estimate: a run applies it and the laboratory corrects for it.
     pub value: f64,
+    /// The estimate's standard uncertainty (k = 1), in the same unit; 0 when the file omits it.
     #[serde(default)]
     pub u: f64,
 }
@@ -70,7 +72,9 @@ pub struct MeasurementSources {
     /// Air in the beam path: temperature (degrees Celsius), pressure (Pa), relative humidity (%);
     /// the laboratory computes the refractive index from them by [`air_refractive_index`].
     pub air_temperature_c: Quantity,
+    /// Air pressure in the beam path (Pa).
     pub air_pressure_pa: Quantity,
+    /// Relative humidity of the air in the beam path (%).
     pub air_humidity_percent: Quantity,
     /// Residual periodic nonlinearity after a Heydemann correction (m): the displacement error
     /// at the first and second harmonic of the fringe phase, each in phase and in quadrature.

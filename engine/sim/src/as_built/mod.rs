@@ -47,6 +47,8 @@ pub enum Imperfection {
 }
 
 impl Imperfection {
+    /// Every kind, in declaration order: the order [`Imperfection::parse`] tries them and its error
+    /// lists them.
     pub const ALL: [Imperfection; 9] = [
         Imperfection::MovingMass,
         Imperfection::ForceConstant,
@@ -89,6 +91,7 @@ impl Imperfection {
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 #[error("no imperfection `{name}`; the kinds are: {}", Imperfection::ALL.map(Imperfection::name).join(", "))]
 pub struct UnknownImperfection {
+    /// The name that was given.
     pub name: String,
 }
 
@@ -101,6 +104,7 @@ pub struct MachineAsBuilt {
     pub title: String,
     /// The drawing it was built to, if the file names one.
     pub platform: RigPlatform,
+    /// Each slider as built, index 0 to 5 for sliders 1 to 6.
     pub sliders: [SliderAsBuilt; 6],
     /// Geometry and moving masses, applied to the platform ([`Platform::as_built`]).
     pub deviations: ChainDeviations,

@@ -7,7 +7,9 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 /// (`coulomb_n = [0.4, 0.5, 0.4, 0.3, 0.4, 0.4]`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PerSlider<T> {
+    /// One value for all six sliders.
     All(T),
+    /// One value per slider, index 0 to 5 for sliders 1 to 6.
     Each([T; 6]),
 }
 

@@ -10,7 +10,9 @@ use super::friction::{Friction, FrictionState};
 pub struct Harmonic {
     /// Multiple of the fundamental, whose period is the magnet pole pitch (1, 2, ...).
     pub order: u32,
+    /// Amplitude of this harmonic's force (N, along +e).
     pub amplitude_n: f64,
+    /// Phase of this harmonic at q = 0, the rail origin (rad).
     pub phase_rad: f64,
 }
 
@@ -20,10 +22,12 @@ pub struct Harmonic {
 pub struct Cogging {
     /// Magnet pole pitch (m): the period of the fundamental.
     pub pitch_m: f64,
+    /// The harmonics summed into the force; empty: no cogging (an ironless motor).
     pub harmonics: Vec<Harmonic>,
 }
 
 impl Cogging {
+    /// No cogging: no harmonics (the pitch, 30 mm, is then unused).
     pub fn none() -> Cogging {
         Cogging {
             pitch_m: 0.03,
@@ -57,6 +61,7 @@ pub struct Cable {
 }
 
 impl Cable {
+    /// No cable chain: no force, no stiffness, no drag.
     pub fn none() -> Cable {
         Cable {
             force_n: 0.0,
@@ -86,6 +91,7 @@ pub struct CommandChain {
 }
 
 impl CommandChain {
+    /// The chain as specified: unit gains, no offsets, the instruments' encoder resolution.
     pub fn nominal() -> CommandChain {
         CommandChain {
             gain: 1.0,
@@ -115,9 +121,13 @@ impl CommandChain {
 pub struct SliderAsBuilt {
     /// The motor's true force constant (N/A); None: the platform's.
     pub force_constant_n_per_a: Option<f64>,
+    /// Friction of its bearings on the rail (`[sliders.friction]`).
     pub friction: Friction,
+    /// Cogging of its motor (`[sliders.cogging]`).
     pub cogging: Cogging,
+    /// Its cable chain (`[sliders.cable]`).
     pub cable: Cable,
+    /// Its drive chain's command path and its encoder (`[chain]`).
     pub chain: CommandChain,
 }
 
@@ -156,6 +166,8 @@ pub struct SliderLoad {
 }
 
 impl SliderLoad {
+    /// The loads of `slider` at rest; `home_q_m` (m) is the slider's home position, where the cable
+    /// chain pulls with its `force_n`.
     pub fn new(slider: &SliderAsBuilt, home_q_m: f64) -> SliderLoad {
         let inert = slider.friction.is_none()
             && slider
@@ -196,6 +208,7 @@ impl SliderLoad {
             + self.friction.force_n(v_m_per_s, dt_s)
     }
 
+    /// Back to rest: the friction's bristles undeflected (cogging and cable carry no state).
     pub fn reset(&mut self) {
         self.friction.reset();
     }

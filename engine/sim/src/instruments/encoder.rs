@@ -49,7 +49,9 @@ pub fn quantise_position(q_m: f64, resolution_m: f64) -> f64 {
 /// One encoder sample: slider position q_i along e_i (m) and velocity estimate (m/s).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EncoderReading {
+    /// The quantised position: a whole number of counts times the resolution (m).
     pub position_m: f64,
+    /// The servo's velocity estimate: the filtered backward difference of the positions (m/s).
     pub velocity_m_per_s: f64,
 }
 
@@ -105,7 +107,9 @@ impl Encoder {
 /// The six slider encoders' readings, indexed by slider (0..5 for sliders 1..6).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EncodersReading {
+    /// Each slider's quantised position along its rail (m).
     pub position_m: Vector6<f64>,
+    /// Each slider's velocity estimate (m/s).
     pub velocity_m_per_s: Vector6<f64>,
 }
 

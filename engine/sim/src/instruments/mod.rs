@@ -56,8 +56,12 @@ pub enum InstrumentsError {
     /// line:column, as the platform description's.
     #[error(transparent)]
     Description(#[from] DescriptionError),
+    /// The sample interval given to the encoders or the accelerometer is not positive and finite.
     #[error("instruments: the sample interval must be positive and finite, found {dt_s} s")]
-    InvalidPeriod { dt_s: f64 },
+    InvalidPeriod {
+        /// The interval given (s).
+        dt_s: f64,
+    },
 }
 
 /// The seed of instrument `index` derived from one experiment seed:
@@ -124,8 +128,11 @@ pub fn mount_point_in_base_m(
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct InstrumentsConfig {
+    /// The six slider encoders, all alike (`[encoder]`).
     pub encoder: EncoderConfig,
+    /// The laser interferometer (`[interferometer]`).
     pub interferometer: InterferometerConfig,
+    /// The triaxial accelerometer on the platform (`[accelerometer]`).
     pub accelerometer: AccelerometerConfig,
 }
 
@@ -172,16 +179,23 @@ impl InstrumentsConfig {
 /// All instruments of one experiment, seeded from one experiment seed.
 #[derive(Clone, Debug)]
 pub struct Instruments {
+    /// The six slider encoders (no noise, so no seed).
     pub encoders: Encoders,
+    /// The laser interferometer, seeded with [`INTERFEROMETER_SEED_INDEX`].
     pub interferometer: Interferometer,
+    /// The triaxial accelerometer, seeded with [`ACCELEROMETER_SEED_INDEX`].
     pub accelerometer: Accelerometer,
 }
 
 /// One servo period's readings of all instruments.
 #[derive(Clone, Debug, PartialEq)]
 pub struct InstrumentsReading {
+    /// The six encoders' positions and velocity estimates.
     pub encoders: EncodersReading,
+    /// The interferometer's signals and displacement; NaN from [`Instruments::sample_encoders`].
     pub interferometer: InterferometerReading,
+    /// The accelerometer's specific force and channel voltages; NaN from
+    /// [`Instruments::sample_encoders`].
     pub accelerometer: AccelerometerReading,
 }
 
