@@ -558,3 +558,27 @@ fn a_name_that_leaves_the_output_folder_and_duplicate_labels_are_refused() {
     d["name"] = json!("small-2.v1_x");
     assert!(Experiment::from_declaration("small", d, &[]).is_ok());
 }
+
+/// A point refused by the run's checks keeps the check's own error as its source, so a caller
+/// can tell what refused it; the message is the point and the check's words.
+#[test]
+fn a_refused_point_keeps_the_checks_error_as_its_source() {
+    let mut decl = small();
+    decl["hold_s"] = json!(-1.0);
+    let exp = Experiment::from_declaration("small", decl, &[]).expect("valid");
+    let checks = exp.check();
+    let e = checks[0].as_ref().expect_err("a negative hold");
+    assert!(
+        e.to_string()
+            .ends_with("hold: expected zero or a positive time in s, found -1"),
+        "{e}"
+    );
+    let source = std::error::Error::source(e).expect("a source");
+    assert!(
+        matches!(
+            source.downcast_ref::<sim_lab::LabError>(),
+            Some(sim_lab::LabError::Invalid { what: "hold", .. })
+        ),
+        "{source:?}"
+    );
+}

@@ -65,8 +65,10 @@ pub enum ExperimentError {
     Point {
         /// The point: `point N (key=value, ...)`.
         context: String,
-        /// What is wrong, as the failing step says it.
-        problem: String,
+        /// What is wrong: the failing step's error (a rig file's, the platform's, the run's
+        /// checks), kept as the source, or the runner's own words.
+        #[source]
+        problem: runner::PointFailure,
     },
     /// A file cannot be read or written: `results.json`, `summary.csv`, a point's time series,
     /// or what a record sink writes.
@@ -74,8 +76,10 @@ pub enum ExperimentError {
     Output {
         /// The file or folder, or `the outputs of point N` for a record sink's failure.
         file: String,
-        /// The I/O, JSON or sink error, or the schema found in place of the expected one.
-        problem: String,
+        /// The I/O, JSON or sink error, or the schema found in place of the expected one: the
+        /// error itself, kept as the source.
+        #[source]
+        problem: runner::PointFailure,
     },
     /// The run as a whole cannot go on: a bad `--shard`, a `--resume` from another declaration,
     /// shards that are not of one experiment or disagree on a point, points that fail their

@@ -68,10 +68,10 @@ pub fn fnv1a_hex(bytes: &[u8]) -> String {
     format!("{h:016x}")
 }
 
-fn output_error(path: &Path, problem: impl std::fmt::Display) -> ExperimentError {
+fn output_error(path: &Path, problem: impl Into<super::PointFailure>) -> ExperimentError {
     ExperimentError::Output {
         file: path.display().to_string(),
-        problem: problem.to_string(),
+        problem: problem.into(),
     }
 }
 

@@ -251,10 +251,10 @@ fn check_report(
     Ok(())
 }
 
-fn point_error(p: &Point, problem: impl std::fmt::Display) -> ExperimentError {
+fn point_error(p: &Point, problem: impl Into<PointFailure>) -> ExperimentError {
     ExperimentError::Point {
         context: format!("point {} ({})", p.index, describe(&p.values)),
-        problem: problem.to_string(),
+        problem: problem.into(),
     }
 }
 
@@ -405,26 +405,26 @@ impl Experiment {
     /// parameters, drive and instruments.
     pub fn run_spec(&self, p: &Point) -> Result<RunSpec, ExperimentError> {
         let d = &p.decl;
-        let err = |e: &dyn std::fmt::Display| point_error(p, e);
+        let err = |e: PointFailure| point_error(p, e);
         let selection = RigSelection {
             rig: d.rig.clone(),
             off: d.rig_off.clone(),
             only: d.rig_only.clone(),
             overrides: serde_json::from_value(Value::Object(d.rig_overrides.clone()))
-                .map_err(|e| err(&format!("rig_overrides: {e}")))?,
+                .map_err(|e| err(format!("rig_overrides: {e}").into()))?,
         };
-        let machine = selection.machine().map_err(|e| err(&e))?;
+        let machine = selection.machine().map_err(|e| err(e.into()))?;
         let platform =
             crate::machine::drawing(d.platform.as_deref().map(Path::new), &machine, d.payload_kg)
-                .map_err(|e| err(&e))?;
+                .map_err(|e| err(e.into()))?;
         let m = &d.motion;
         let axis = m.axis;
-        let amplitude = main_amplitude(m).map_err(|e| err(&e))?;
+        let amplitude = main_amplitude(m).map_err(|e| err(e.into()))?;
         // A duration given in cycles needs a frequency: this is the declaration's rule, not the
         // motion's (which `check_motion` applies to every run, 0 Hz included).
         if !(m.frequency_hz > 0.0 && m.cycles > 0.0 && m.discard_cycles >= 0.0) {
             return Err(err(
-                &"motion: expected frequency_hz > 0 (the duration is counted in its cycles), cycles > 0 and discard_cycles >= 0",
+                "motion: expected frequency_hz > 0 (the duration is counted in its cycles), cycles > 0 and discard_cycles >= 0".into(),
             ));
         }
         let mut motion = Motion::sine(
@@ -435,33 +435,34 @@ impl Experiment {
             m.phase_deg.to_radians(),
         );
         for (k, x) in m.extra_sines.iter().enumerate() {
-            motion
-                .sines
-                .push(extra_sine(x).map_err(|e| err(&format!("motion.extra_sines[{k}]: {e}")))?);
+            motion.sines.push(
+                extra_sine(x).map_err(|e| err(format!("motion.extra_sines[{k}]: {e}").into()))?,
+            );
         }
         let duration_s = (m.cycles + m.discard_cycles) / m.frequency_hz;
-        let mut rig = RigConfig::default_for(&platform).map_err(|e| err(&e))?;
+        let mut rig = RigConfig::default_for(&platform).map_err(|e| err(e.into()))?;
         rig.plant = d.plant;
         rig.seed = d.seed;
         rig.machine = Arc::new(machine);
         rig.calibration_instruments = d.calibration_instruments;
         rig.settings = crate::run::servo_settings(d.servo_period_s)
-            .map_err(|e| err(&format!("servo_period_s: {e}")))?;
+            .map_err(|e| err(format!("servo_period_s: {e}").into()))?;
         let backend = d.backend;
         rig.drive = merged(&DriveConfig::from_platform(&platform), &d.drive, "drive")
-            .map_err(|e| err(&e))?;
-        rig.drive.validate().map_err(|e| err(&e))?;
+            .map_err(|e| err(e.into()))?;
+        rig.drive.validate().map_err(|e| err(e.into()))?;
         if let Some(file) = &d.instruments_file {
-            rig.instruments = InstrumentsConfig::load(Path::new(file)).map_err(|e| err(&e))?;
+            rig.instruments =
+                InstrumentsConfig::load(Path::new(file)).map_err(|e| err(e.into()))?;
             rig.instruments_source = file.clone();
         }
-        rig.instruments = instruments_for(&rig.instruments, d, axis).map_err(|e| err(&e))?;
+        rig.instruments = instruments_for(&rig.instruments, d, axis).map_err(|e| err(e.into()))?;
         let choice = self
             .controllers
             .get(&p.controller.script)
             .cloned()
-            .ok_or_else(|| err(&"controller not compiled"))?;
-        let declared = choice.defaults().map_err(|e| err(&e))?;
+            .ok_or_else(|| err("controller not compiled".into()))?;
+        let declared = choice.defaults().map_err(|e| err(e.into()))?;
         let mut overrides = Vec::new();
         for (k, v) in &p.controller.params {
             match k.strip_prefix('?') {
@@ -488,7 +489,7 @@ impl Experiment {
             trajectory: point_trajectory(d),
             rig,
             backend,
-            max_ticks: max_ticks(d.max_ticks).map_err(|e| err(&format!("max_ticks: {e}")))?,
+            max_ticks: max_ticks(d.max_ticks).map_err(|e| err(format!("max_ticks: {e}").into()))?,
         };
         Ok(spec)
     }
@@ -678,12 +679,12 @@ impl Experiment {
             let dir = opts.out.join("points").join(format!("p{:04}", p.index));
             record.write(&dir).map_err(|e| ExperimentError::Output {
                 file: dir.display().to_string(),
-                problem: e.to_string(),
+                problem: e.into(),
             })?;
         }
         on_record(p, &spec, &record).map_err(|problem| ExperimentError::Output {
             file: format!("the outputs of point {}", p.index),
-            problem: problem.to_string(),
+            problem,
         })?;
         let s = &record.summary;
         Ok(PointResult {
