@@ -465,3 +465,28 @@ fn the_stated_tilt_uncertainty_covers_the_geometry() {
         );
     }
 }
+
+/// A calibration whose points do not each name their axis and frequency (in the sweep or the
+/// points) is refused at load, naming the key: its certificate would have left them out.
+#[test]
+fn a_calibration_without_an_axis_or_frequency_per_point_is_refused() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../experiments/calibration.rhai"
+    );
+    for (set, key) in [
+        ("sweep={}", "motion.axis"),
+        ("points=[]", "motion.frequency_hz"),
+    ] {
+        let e = match Experiment::load(std::path::Path::new(path), &[set.to_string()]) {
+            Ok(_) => panic!("{set}: accepted"),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            e.contains("field `sweep`")
+                && e.contains(&format!("reads each point's `{key}`"))
+                && e.contains("point 0 has none"),
+            "{set}: {e}"
+        );
+    }
+}

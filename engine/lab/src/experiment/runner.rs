@@ -193,6 +193,25 @@ fn check_shared_params(
 
 /// Checks a declaration's report: the Monte Carlo trials in range, the conditions' limits
 /// positive, and every controller label a paper_table2 report names among `controllers`.
+/// A calibration's certificate reads each point's axis and frequency from its swept values
+/// ([`super::calibration_rows`]): a point without them would be left out of the certificate
+/// silently, so such a declaration is refused, naming the key and the point.
+fn check_calibration_points(points: &[Point], source: &str) -> Result<(), ExperimentError> {
+    for key in ["motion.axis", "motion.frequency_hz"] {
+        if let Some(p) = points.iter().find(|p| !p.values.contains_key(key)) {
+            return Err(ExperimentError::Field {
+                context: source.to_string(),
+                path: "sweep".into(),
+                problem: format!(
+                    "a calibration report reads each point's `{key}` from the sweep or the points, and point {} has none: sweep it (a list of one value will do)",
+                    p.index
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 fn check_report(
     r: &super::spec::ReportSpec,
     controllers: &[super::spec::ControllerSpec],
@@ -382,6 +401,13 @@ impl Experiment {
             check_report(r, &base.controllers, source)?;
         }
         let points = expand(&declaration)?;
+        if base
+            .report
+            .as_ref()
+            .is_some_and(|r| r.kind == super::spec::ReportKind::Calibration)
+        {
+            check_calibration_points(&points, source)?;
+        }
         check_figures(&base.figures, &points, source)?;
         let mut controllers = BTreeMap::new();
         for c in &base.controllers {
