@@ -5,8 +5,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use sim_lab::experiment::{
-    Block, Experiment, Progress, ReportKind, Results, RunOptions, Shard, Table, calibration_report,
-    describe, merge, paper_table2_report, parse_value, read_results, values_match,
+    Block, Experiment, Metric, Progress, ReportKind, Results, RunOptions, Shard, Table,
+    calibration_report, describe, merge, paper_table2_report, parse_value, read_results,
+    values_match,
 };
 
 /// Runs an experiment: every point checked first, then run in parallel; results.json, summary.csv
@@ -528,18 +529,17 @@ fn report(exp: &Experiment, r: &Results) -> Vec<Block> {
         &["point", "peak (um)", "RMS (um)", "HD %", "TR %", "values"],
     );
     for p in &r.points {
-        let m = |k: &str, scale: f64| {
-            p.metrics
-                .get(k)
+        let m = |k: Metric, scale: f64| {
+            k.of(p)
                 .map(|v| format!("{:.4}", v * scale))
                 .unwrap_or_else(|| "-".into())
         };
         points.row(vec![
             p.index.to_string(),
-            m("peak_error_max_m", 1e6),
-            m("rms_error_max_m", 1e6),
-            m("harmonic_distortion_ratio", 100.0),
-            m("transverse_ratio", 100.0),
+            m(Metric::PeakErrorMax, 1e6),
+            m(Metric::RmsErrorMax, 1e6),
+            m(Metric::HarmonicDistortion, 100.0),
+            m(Metric::Transverse, 100.0),
             format!(
                 "{}{}",
                 describe(&p.values),

@@ -6,11 +6,12 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use sim_figures::{
-    Figure, Offscreen, SeriesKind, bar_figure, default_figure_spec, metric_figure, series_figure,
-    slug,
+    Figure, Offscreen, bar_figure, default_figure_spec, metric_figure, series_figure, slug,
 };
 use sim_lab::RunRecord;
-use sim_lab::experiment::{Experiment, FigureKind, FigureSpec, Point, Results, describe};
+use sim_lab::experiment::{
+    Experiment, FigureKind, FigureSpec, FigureY, Point, Results, SeriesKind, describe,
+};
 
 /// What became of the figures.
 #[derive(Debug, Default)]
@@ -84,8 +85,8 @@ pub fn experiment_figures(
     let mut notes = Vec::new();
     let figures = specs
         .iter()
-        .filter_map(|spec| match SeriesKind::parse(&spec.y) {
-            Some(kind) if spec.kind == FigureKind::Series => {
+        .filter_map(|spec| match spec.y {
+            FigureY::Series(kind) if spec.kind == FigureKind::Series => {
                 let runs: Vec<(String, &RunRecord)> = results
                     .points
                     .iter()

@@ -7,7 +7,10 @@ use std::collections::BTreeMap;
 use serde_json::Value;
 use sim_control::run::Phase;
 use sim_lab::RunRecord;
-use sim_lab::experiment::{FigureSpec, PointResult, Results};
+use sim_lab::experiment::{
+    Channel, CrossAxis, FigureSpec, FigureY, Metric, Plotted, PointResult, Quantity, Results,
+    SeriesKind, Statistic,
+};
 
 use crate::figure::{Figure, Panel, Series, Style};
 
@@ -15,58 +18,62 @@ use crate::figure::{Figure, Panel, Series, Style};
 /// so peaks survive.
 pub const MAX_SERIES_POINTS: usize = 4000;
 
-/// How a metric is shown: its axis label (with the unit) and the factor from its SI value.
-pub fn metric_axis(name: &str) -> (String, f64) {
+/// How a quantity is shown: its axis label (with the unit) and the factor from its SI value. A
+/// quantity per channel is labelled as any channel's.
+pub fn metric_axis(q: Quantity) -> (String, f64) {
     let named = |label: &str, unit: &str, scale: f64| (format!("{label} ({unit})"), scale);
-    if let Some((i, peak)) = sim_lab::experiment::slider_quantity(name) {
-        let what = if peak { "peak" } else { "RMS" };
-        return named(
-            &format!("{what} following error, slider {}", i + 1),
-            "µm",
-            1e6,
-        );
-    }
-    // A quantity per channel (`<c>`) is labelled as any channel's.
-    let name: &str = &name.replace("<c>", "x");
-    if let Some((_, which)) = sim_lab::experiment::cross_axis_quantity(name) {
-        use sim_lab::experiment::CrossAxis;
-        return match which {
-            CrossAxis::Measured | CrossAxis::True => named("cross-axis sensitivity", "%", 100.0),
-            CrossAxis::ExpandedUncertainty => named("expanded uncertainty (k = 2)", "%", 100.0),
-        };
-    }
-    match name {
-        "sensitivity_deviation_relative" => {
+    let degrees = 180.0 / std::f64::consts::PI;
+    let m = match q {
+        Quantity::Slider { index, statistic } => {
+            let what = match statistic {
+                Statistic::Peak => "peak",
+                Statistic::Rms => "RMS",
+            };
+            return named(
+                &format!("{what} following error, slider {}", index + 1),
+                "µm",
+                1e6,
+            );
+        }
+        Quantity::CrossAxis { which, .. } => {
+            return match which {
+                CrossAxis::Measured | CrossAxis::True => {
+                    named("cross-axis sensitivity", "%", 100.0)
+                }
+                CrossAxis::ExpandedUncertainty => named("expanded uncertainty (k = 2)", "%", 100.0),
+            };
+        }
+        Quantity::SensitivityDeviation => {
             return named("deviation from the configured sensor", "ppm", 1e6);
         }
-        "sensitivity_expanded_uncertainty_relative" => {
+        Quantity::RelativeExpandedUncertainty => {
             return named("expanded uncertainty (k = 2)", "ppm", 1e6);
         }
-        _ => {}
-    }
-    match name {
-        "peak_error_max_m" => named("peak following error, worst slider", "µm", 1e6),
-        "rms_error_max_m" => named("RMS following error, worst slider", "µm", 1e6),
-        "peak_error_mean_m" => named("peak following error, mean of the sliders", "µm", 1e6),
-        "rms_error_mean_m" => named("RMS following error, mean of the sliders", "µm", 1e6),
-        "harmonic_distortion_ratio" => named("harmonic distortion", "%", 100.0),
-        "transverse_ratio" => named("transverse vibration ratio", "%", 100.0),
-        "raw_transverse_ratio" => named("transverse ratio of the raw channels", "%", 100.0),
-        "sensitivity_v_per_m_s2" => named("sensitivity", "mV/(m/s²)", 1e3),
-        "sensitivity_phase_rad" => {
-            named("sensitivity phase", "degrees", 180.0 / std::f64::consts::PI)
-        }
+        Quantity::Metric(m) => m,
+    };
+    match m {
+        Metric::PeakErrorMax => named("peak following error, worst slider", "µm", 1e6),
+        Metric::RmsErrorMax => named("RMS following error, worst slider", "µm", 1e6),
+        Metric::PeakErrorMean => named("peak following error, mean of the sliders", "µm", 1e6),
+        Metric::RmsErrorMean => named("RMS following error, mean of the sliders", "µm", 1e6),
+        Metric::HarmonicDistortion => named("harmonic distortion", "%", 100.0),
+        Metric::Transverse => named("transverse vibration ratio", "%", 100.0),
+        Metric::RawTransverse => named("transverse ratio of the raw channels", "%", 100.0),
+        Metric::Sensitivity => named("sensitivity", "mV/(m/s²)", 1e3),
+        Metric::SensitivityPhase => named("sensitivity phase", "degrees", degrees),
+        // The rest by the unit their name ends in, the words before it as the label.
         _ => {
+            let name = m.key();
             let (stem, unit, scale) = if let Some(s) = name.strip_suffix("_v_per_m_s2") {
                 (s, "mV/(m/s²)", 1e3)
             } else if let Some(s) = name.strip_suffix("_m_s2") {
                 (s, "m/s²", 1.0)
             } else if let Some(s) = name.strip_suffix("_rad") {
-                (s, "degrees", 180.0 / std::f64::consts::PI)
+                (s, "degrees", degrees)
             } else if let Some(s) = name.strip_suffix("_m") {
                 (s, "µm", 1e6)
             } else {
-                (name, "", 1.0)
+                (name.as_str(), "", 1.0)
             };
             let label = stem.replace('_', " ");
             if unit.is_empty() {
@@ -182,18 +189,12 @@ impl Colors {
 /// quantity is per channel (`<c>`) and the figure has one group of points.
 struct MetricAxes<'a> {
     spec: &'a FigureSpec,
+    /// What the figure plots of each point.
+    y: &'a Plotted,
     x_scale: f64,
     y_scale: f64,
     c_mode: bool,
     one_group: bool,
-}
-
-/// `q` with `<c>` replaced by channel `c` (x, y or z), or as it is.
-fn of_channel(q: &str, c: Option<&str>) -> String {
-    match c {
-        Some(c) => q.replace("<c>", c),
-        None => q.to_string(),
-    }
 }
 
 impl MetricAxes<'_> {
@@ -206,9 +207,9 @@ impl MetricAxes<'_> {
     }
 
     /// `<c>` in the quantity: one series per channel (x, y, z) that has a value.
-    fn channels(&self) -> Vec<Option<&'static str>> {
+    fn channels(&self) -> Vec<Option<Channel>> {
         if self.c_mode {
-            ["x", "y", "z"].into_iter().map(Some).collect()
+            Channel::ALL.into_iter().map(Some).collect()
         } else {
             vec![None]
         }
@@ -240,18 +241,16 @@ impl MetricAxes<'_> {
                     .unwrap_or(std::cmp::Ordering::Equal)
             });
             for c in self.channels() {
-                let y = of_channel(&spec.y, c);
+                let y = self.y.at(c);
                 let mut points = Vec::new();
                 let mut error = Vec::new();
                 for p in &ps {
-                    if let (Some(x), Some(v)) =
-                        (self.x_of(p), sim_lab::experiment::point_value(p, &y))
-                    {
+                    if let (Some(x), Some(v)) = (self.x_of(p), y.and_then(|y| y.of(p))) {
                         points.push([x, v * self.y_scale]);
                         let e = spec
                             .error
                             .as_ref()
-                            .and_then(|e| sim_lab::experiment::point_value(p, &of_channel(e, c)))
+                            .and_then(|e| e.at(c)?.of(p))
                             .map_or(0.0, |e| e * self.y_scale);
                         error.push(e);
                     }
@@ -263,7 +262,7 @@ impl MetricAxes<'_> {
                 if spec.error.is_none() {
                     error.clear();
                 }
-                let name = match (c, label.is_empty()) {
+                let name = match (c.map(Channel::name), label.is_empty()) {
                     (Some(c), true) => format!("channel {c}"),
                     (Some(c), false) => format!("{label}, channel {c}"),
                     (None, _) => label.clone(),
@@ -282,18 +281,15 @@ impl MetricAxes<'_> {
 
     /// The reference quantity `r` of a panel's points as dashed lines: per channel in the
     /// channel's colour (of the `measured` series), else in the paper's grey.
-    fn reference(&self, points: &[&PointResult], r: &str, measured: &[Series]) -> Vec<Series> {
+    fn reference(&self, points: &[&PointResult], r: &Plotted, measured: &[Series]) -> Vec<Series> {
         let mut series = Vec::new();
         for c in self.channels() {
-            let r = of_channel(r, c);
+            let Some(r) = r.at(c) else {
+                continue;
+            };
             let mut pts: Vec<[f64; 2]> = points
                 .iter()
-                .filter_map(|p| {
-                    Some([
-                        self.x_of(p)?,
-                        sim_lab::experiment::point_value(p, &r)? * self.y_scale,
-                    ])
-                })
+                .filter_map(|p| Some([self.x_of(p)?, r.of(p)? * self.y_scale]))
                 .collect();
             if pts.is_empty() && c.is_some() {
                 continue;
@@ -304,7 +300,8 @@ impl MetricAxes<'_> {
                 // Per channel, in the channel's colour, so each dashed line is read against its
                 // own measured one.
                 Some(c) => {
-                    let name = format!("{}, channel {c}", reference_name(&r));
+                    let c = c.name();
+                    let name = format!("{}, channel {c}", reference_name(r));
                     let color = measured
                         .iter()
                         .find(|s| {
@@ -314,7 +311,7 @@ impl MetricAxes<'_> {
                         .map_or(6, |s| s.color);
                     (name, color)
                 }
-                None => (reference_name(&r), 6),
+                None => (reference_name(r), 6),
             };
             series.push(Series {
                 color,
@@ -356,7 +353,10 @@ impl MetricAxes<'_> {
 /// per combination of `spec.series`, the points sorted by x. Failed points are left out and
 /// counted in the subtitle.
 pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
-    let (y_label, y_scale) = metric_axis(&spec.y);
+    let Some(y) = point_quantity(spec) else {
+        return no_figure(spec, results);
+    };
+    let (y_label, y_scale) = metric_axis(y.first());
     let (x_label, x_scale) = key_axis(&spec.x);
     let selected: Vec<&PointResult> = results
         .points
@@ -380,7 +380,7 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
         }
     }
     let mut colors = Colors::default();
-    let c_mode = spec.y.contains("<c>");
+    let c_mode = y.is_per_channel();
     let one_group = {
         let mut labels: Vec<String> = panels
             .iter()
@@ -398,6 +398,7 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
     }
     let m = MetricAxes {
         spec,
+        y,
         x_scale,
         y_scale,
         c_mode,
@@ -427,7 +428,7 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
         .collect::<Vec<_>>();
     let mut subtitle = format!("{}: {}", results.experiment, results.title);
     if let Some(e) = &spec.error {
-        subtitle.push_str(&format!("; bars: {}", metric_axis(e).0));
+        subtitle.push_str(&format!("; bars: {}", metric_axis(e.first()).0));
     }
     if failed > 0 {
         subtitle.push_str(&format!("; {failed} failed points not shown"));
@@ -449,7 +450,10 @@ pub fn metric_figure(spec: &FigureSpec, results: &Results) -> Figure {
 /// value, in the order the points have them), one bar per series in each group, the height the
 /// metric `spec.y`. Failed points are left out and counted in the subtitle.
 pub fn bar_figure(spec: &FigureSpec, results: &Results) -> Figure {
-    let (y_label, y_scale) = metric_axis(&spec.y);
+    let Some(y_quantity) = point_quantity(spec).and_then(|y| y.at(None)) else {
+        return no_figure(spec, results);
+    };
+    let (y_label, y_scale) = metric_axis(y_quantity);
     let selected: Vec<&PointResult> = results
         .points
         .iter()
@@ -472,7 +476,7 @@ pub fn bar_figure(spec: &FigureSpec, results: &Results) -> Figure {
                 categories.len() - 1
             }
         };
-        let Some(y) = p.metrics.get(&spec.y) else {
+        let Some(y) = y_quantity.of(p) else {
             continue;
         };
         let name = series_label(&spec.series, &p.values);
@@ -510,11 +514,43 @@ pub fn bar_figure(spec: &FigureSpec, results: &Results) -> Figure {
     }
 }
 
-fn reference_name(metric: &str) -> String {
-    if metric.starts_with("true_") {
+/// What the figure `spec` plots of each point; none for a time series.
+fn point_quantity(spec: &FigureSpec) -> Option<&Plotted> {
+    match &spec.y {
+        FigureY::Point(y) => Some(y),
+        FigureY::Series(_) => None,
+    }
+}
+
+/// The figure without data of a declaration its builder cannot draw (a time series handed to a
+/// metric or bars figure, which an experiment's checks refuse before it runs).
+fn no_figure(spec: &FigureSpec, results: &Results) -> Figure {
+    Figure {
+        title: spec.title.clone(),
+        subtitle: format!("{}: {}", results.experiment, results.title),
+        panels: Vec::new(),
+        columns: 1,
+    }
+}
+
+/// A reference line's name: the configured sensor's for its true values, else the quantity's.
+fn reference_name(r: Quantity) -> String {
+    let configured = matches!(
+        r,
+        Quantity::Metric(
+            Metric::TrueSensitivity
+                | Metric::TruePhase
+                | Metric::TrueColumnRe(_)
+                | Metric::TrueColumnIm(_)
+        ) | Quantity::CrossAxis {
+            which: CrossAxis::True,
+            ..
+        }
+    );
+    if configured {
         "configured sensor".into()
     } else {
-        metric_axis(metric).0
+        metric_axis(r).0
     }
 }
 
@@ -537,36 +573,6 @@ pub fn decimate_min_max(points: &[[f64; 2]], max: usize) -> Vec<[f64; 2]> {
         }
     }
     out
-}
-
-/// What a time-series figure shows per slider.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SeriesKind {
-    /// q_ref - q (µm).
-    FollowingError,
-    /// The whole command and its feedforward part (N).
-    Command,
-    /// Amplitude spectra of the interferometer (µm) and the accelerometer's channels (mV).
-    Spectrum,
-    /// The reference and the encoder's position (mm).
-    Position,
-    /// The motor current (A), with the drive chain's limits drawn.
-    Current,
-}
-
-impl SeriesKind {
-    /// The kind an experiment's `figures` entry names in its `y`: `following_error`, `command`,
-    /// `spectrum`, `position` or `current`; `None` for any other name.
-    pub fn parse(s: &str) -> Option<SeriesKind> {
-        match s {
-            "following_error" => Some(SeriesKind::FollowingError),
-            "command" => Some(SeriesKind::Command),
-            "spectrum" => Some(SeriesKind::Spectrum),
-            "position" => Some(SeriesKind::Position),
-            "current" => Some(SeriesKind::Current),
-            _ => None,
-        }
-    }
 }
 
 /// The single-sided amplitude spectrum of `x` sampled every `dt` s, at the record's own bins
@@ -895,7 +901,7 @@ pub fn default_figure_spec(results: &Results) -> Option<FigureSpec> {
         kind: sim_lab::experiment::FigureKind::Metric,
         title: format!("RMS following error against {}", key_axis(&x).0),
         x: x.clone(),
-        y: "rms_error_max_m".into(),
+        y: FigureY::Point(Plotted::One(Quantity::Metric(Metric::RmsErrorMax))),
         series: vec!["controller".into()],
         panel: None,
         filter: BTreeMap::new(),
@@ -1048,6 +1054,40 @@ mod tests {
         assert_eq!(fig.panels[0].y_label, "cross-axis sensitivity (%)");
     }
 
+    /// A bar figure reads a point's quantity as a metric figure does: a slider's own error is
+    /// read off the point's sliders, not looked up among its metrics.
+    #[test]
+    fn a_bar_figure_of_a_slider_s_error_reads_the_slider() {
+        let with_slider = |index: usize, off: &str, rms_m: f64| {
+            let mut p = point(index, "PID", 10.0, 0.0);
+            p.values.insert("rig_off".into(), json!([off]));
+            p.sliders = (1..=6)
+                .map(|slider| sim_lab::record::SliderSummary {
+                    slider,
+                    peak_error_m: 0.0,
+                    rms_error_m: if slider == 2 { rms_m } else { 0.0 },
+                    peak_current_a: 0.0,
+                    current_limit_ticks: 0,
+                })
+                .collect();
+            p
+        };
+        let r = results(vec![
+            with_slider(0, "friction", 3e-6),
+            with_slider(1, "backlash", 5e-6),
+        ]);
+        let spec: FigureSpec = serde_json::from_value(json!({
+            "kind": "bars", "title": "slider 2", "x": "rig_off", "y": "rms_error_2_m",
+        }))
+        .expect("spec");
+        let fig = bar_figure(&spec, &r);
+        let s = &fig.panels[0].series;
+        assert_eq!(s.len(), 1);
+        assert_eq!(s[0].points, vec![[0.0, 3.0], [1.0, 5.0]]);
+        assert_eq!(fig.panels[0].x_categories, ["friction", "backlash"]);
+        assert_eq!(fig.panels[0].y_label, "RMS following error, slider 2 (µm)");
+    }
+
     #[test]
     fn failed_points_are_left_out_and_counted() {
         let mut bad = point(1, "PID", 20.0, 0.0);
@@ -1114,11 +1154,11 @@ mod tests {
             ("model mass error (%)".into(), 100.0)
         );
         assert_eq!(
-            metric_axis("transverse_ratio"),
+            metric_axis(Quantity::Metric(Metric::Transverse)),
             ("transverse vibration ratio (%)".into(), 100.0)
         );
         assert_eq!(
-            metric_axis("sensitivity_expanded_uncertainty_v_per_m_s2").0,
+            metric_axis(Quantity::Metric(Metric::SensitivityExpandedUncertainty)).0,
             "sensitivity expanded uncertainty (mV/(m/s²))"
         );
         assert_eq!(slug("Fig. 8: transverse ratio"), "fig-8-transverse-ratio");

@@ -6,7 +6,7 @@ pub mod build;
 pub mod figure;
 pub mod render;
 
-pub use build::{SeriesKind, bar_figure, default_figure_spec, metric_figure, series_figure, slug};
+pub use build::{bar_figure, default_figure_spec, metric_figure, series_figure, slug};
 pub use figure::{Figure, Panel, Series, Style};
 pub use render::{Image, Offscreen, RenderError};
 

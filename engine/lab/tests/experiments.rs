@@ -582,3 +582,76 @@ fn a_refused_point_keeps_the_checks_error_as_its_source() {
         "{source:?}"
     );
 }
+
+/// A point whose declaration the runner itself refuses keeps a typed error too: an override
+/// table that does not fit its fields keeps serde's error, with the field's path.
+#[test]
+fn a_point_s_own_declaration_errors_are_typed_with_their_source() {
+    use sim_lab::experiment::DeclError;
+    let source_of = |decl: Value| {
+        let exp = Experiment::from_declaration("small", decl, &[]).expect("valid");
+        let e = exp.check().swap_remove(0).expect_err("refused");
+        let text = e.to_string();
+        let source = std::error::Error::source(&e).expect("a source");
+        (
+            text,
+            format!("{source:?}"),
+            source.downcast_ref::<DeclError>().map(|d| d.to_string()),
+        )
+    };
+    let mut decl = small();
+    decl["drive"] = json!({ "current_peak_a": "a lot" });
+    let (text, debug, typed) = source_of(decl);
+    assert!(
+        text.contains("drive.current_peak_a: invalid type"),
+        "{text}"
+    );
+    assert!(debug.starts_with("Overrides"), "{debug}");
+    assert!(typed.is_some(), "{debug}");
+    let mut decl = small();
+    decl["max_ticks"] = json!(0.5);
+    let (text, debug, _) = source_of(decl);
+    assert!(
+        text.ends_with("max_ticks: expected a whole number of ticks from 1 to 1e15, found 0.5"),
+        "{text}"
+    );
+    assert!(debug.starts_with("MaxTicks"), "{debug}");
+    let mut decl = small();
+    decl["motion"]["cycles"] = json!(0.0);
+    let (text, _, _) = source_of(decl);
+    assert!(
+        text.contains("found frequency_hz = 1, cycles = 0"),
+        "{text}"
+    );
+}
+
+/// The metrics the shipped experiments keep are the metric type's, both ways: every name in
+/// their golden results parses as a [`sim_lab::experiment::Metric`], and every metric is kept by
+/// some shipped experiment (a metric no run writes, or a name written outside the type, fails).
+#[test]
+fn the_shipped_results_keep_exactly_the_metric_names_the_type_has() {
+    use sim_lab::experiment::Metric;
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
+    let mut kept = std::collections::BTreeSet::new();
+    for entry in std::fs::read_dir(&dir).expect("the goldens") {
+        let path = entry.expect("an entry").path();
+        let name = path.file_name().map(|n| n.to_string_lossy().to_string());
+        if !name.is_some_and(|n| n.starts_with("experiment_")) {
+            continue;
+        }
+        let r: Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).expect("read")).expect("json");
+        for p in r["points"].as_array().expect("points") {
+            for k in p["metrics"].as_object().expect("metrics").keys() {
+                let m: Metric = k
+                    .parse()
+                    .unwrap_or_else(|e| panic!("{}: {k}: {e}", path.display()));
+                assert_eq!(m.key(), *k);
+                kept.insert(k.clone());
+            }
+        }
+    }
+    let all: std::collections::BTreeSet<String> =
+        Metric::all().into_iter().map(Metric::key).collect();
+    assert_eq!(kept, all);
+}

@@ -1,6 +1,7 @@
 //! What figures plot besides the stored metrics: the paper's numbers (`paper: "table2_peak"`,
 //! ...), the same values as the shipped tables computed here from the files independently, and a
-//! figure that declares them for another quantity refused with the field; and the ratios of
+//! figure that declares them for another quantity refused with the field; a figure's names parsed
+//! and checked against its kind (a time series, a quantity, one per channel); and the ratios of
 //! metrics (a calibration's deviation and relative uncertainty).
 
 use sim_lab::experiment::{Experiment, PaperData, paper_series};
@@ -64,87 +65,149 @@ fn the_overlays_are_the_paper_s_tables_in_si() {
     }
 }
 
-#[test]
-fn a_figure_that_declares_the_paper_for_another_quantity_is_refused() {
-    let dir = std::env::temp_dir().join(format!("sim-paper-{}", std::process::id()));
+/// An experiment of two amplitudes with the one figure `figure` (a Rhai map) loaded: its
+/// refusal's message, or none when it loads.
+fn load_with_figure(figure: &str) -> Option<String> {
+    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("sim-paper-{}-{n}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("scratch");
     let file = dir.join("e.rhai");
-    let refused = |what: &str| match Experiment::load(&file, &[]) {
-        Ok(_) => panic!("{what}: accepted"),
-        Err(e) => e.to_string(),
-    };
-    let write = |figure: &str| {
-        std::fs::write(
-            &file,
-            format!(
-                r#"fn experiment() {{ #{{ name: "e",
-                    motion: #{{ axis: "z", amplitude_mm: 10.0, frequency_hz: 0.5, cycles: 1.0 }},
-                    controllers: [ #{{ label: "PID", script: "native:pid" }} ],
-                    sweep: #{{ "motion.amplitude_mm": [10.0, 20.0] }},
-                    figures: [ {figure} ] }} }}"#
-            ),
-        )
-        .expect("write");
-    };
-    write(
-        r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "peak_error_mean_m", paper: "table2_peak" }"#,
+    std::fs::write(
+        &file,
+        format!(
+            r#"fn experiment() {{ #{{ name: "e",
+                motion: #{{ axis: "z", amplitude_mm: 10.0, frequency_hz: 0.5, cycles: 1.0 }},
+                controllers: [ #{{ label: "PID", script: "native:pid" }} ],
+                sweep: #{{ "motion.amplitude_mm": [10.0, 20.0] }},
+                figures: [ {figure} ] }} }}"#
+        ),
+    )
+    .expect("write");
+    let loaded = Experiment::load(&file, &[]);
+    std::fs::remove_dir_all(&dir).expect("clean up");
+    loaded.err().map(|e| e.to_string())
+}
+
+/// The refusal of the figure `figure`; a figure that loads fails the test.
+fn refused(figure: &str) -> String {
+    load_with_figure(figure).unwrap_or_else(|| panic!("accepted: {figure}"))
+}
+
+#[test]
+fn a_figure_that_declares_the_paper_for_another_quantity_is_refused() {
+    // The quantity Table 2 is of loads.
+    assert_eq!(
+        load_with_figure(
+            r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "peak_error_mean_m", paper: "table2_peak" }"#
+        ),
+        None
     );
-    Experiment::load(&file, &[]).expect("the quantity Table 2 is of");
-    write(
+    let e = refused(
         r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "rms_error_mean_m", paper: "table2_peak" }"#,
     );
-    let e = refused("RMS is not Table 2");
     assert!(
         e.contains("figures[0].paper")
             && e.contains("peak_error_mean_m against motion.amplitude_mm"),
         "{e}"
     );
-    write(
+    let e = refused(
         r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "rms_error_1_m", paper: "table_2" }"#,
     );
-    let e = refused("no such data");
     assert!(
         e.contains("table2_peak") && e.contains("table3_sensitivity"),
         "{e}"
     );
-    write(r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "rms_error_7_m" }"#);
-    let e = refused("slider 7");
+    let e =
+        refused(r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "rms_error_7_m" }"#);
     assert!(e.contains("rms_error_<i>_m"), "{e}");
     // A cross-axis term is relative to the excited axis, which these points do not sweep.
-    write(
+    let e = refused(
         r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "cross_axis_<c>_ratio" }"#,
     );
-    let e = refused("no motion.axis");
     assert!(
         e.contains("figures[0].y") && e.contains("must sweep `motion.axis`"),
         "{e}"
     );
-    write(r#"#{ kind: "bars", title: "t", x: "motion.amplitude_mm", y: "rms_error_<c>_m" }"#);
-    let e = refused("bars per channel");
+    let e = refused(
+        r#"#{ kind: "bars", title: "t", x: "motion.amplitude_mm", y: "column_<c>_re_v_per_m_s2" }"#,
+    );
     assert!(e.contains("series per channel"), "{e}");
-    write(r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "cross_axis_w_ratio" }"#);
-    let e = refused("channel w");
+    // `<c>` must give a quantity of every channel: there is no slider x.
+    let e = refused(
+        r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "rms_error_<c>_m" }"#,
+    );
+    assert!(
+        e.contains("figures[0].y") && e.contains("(rms_error_x_m)"),
+        "{e}"
+    );
+    let e = refused(
+        r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "cross_axis_w_ratio" }"#,
+    );
     assert!(e.contains("cross_axis_<c>_ratio"), "{e}");
     // A kind is one of a list, named with its field.
-    write(r#"#{ kind: "metrc", title: "t", x: "motion.amplitude_mm", y: "rms_error_1_m" }"#);
-    let e = refused("kind");
+    let e =
+        refused(r#"#{ kind: "metrc", title: "t", x: "motion.amplitude_mm", y: "rms_error_1_m" }"#);
     assert!(
         e.contains("figures[0].kind") && e.contains("`metric`, `bars`, `series`"),
         "{e}"
     );
     // A metric of an earlier results schema is named with its new name.
-    write(r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "harmonic_distortion" }"#);
-    let e = refused("renamed");
+    let e = refused(
+        r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "harmonic_distortion" }"#,
+    );
     assert!(
         e.contains("figures[0].y") && e.contains("`harmonic_distortion_ratio`"),
         "{e}"
     );
-    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+#[test]
+fn a_figure_s_y_error_and_reference_fit_its_kind() {
+    // A figure's `y` is a time series or a quantity of each point, as its kind draws.
+    let e = refused(r#"#{ kind: "series", title: "t", y: "rms_error_1_m" }"#);
+    assert!(
+        e.contains("figures[0].y") && e.contains("following_error, command"),
+        "{e}"
+    );
+    let e = refused(r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "command" }"#);
+    assert!(
+        e.contains("figures[0].y") && e.contains("`command` is a time series"),
+        "{e}"
+    );
+    let e = refused(r#"#{ kind: "series", title: "t", y: "forces" }"#);
+    assert!(
+        e.contains("figures[0].y") && e.contains("spectrum") && e.contains("found `forces`"),
+        "{e}"
+    );
+    // Error bars and reference lines are a metric figure's, named by their field.
+    let e = refused(
+        r#"#{ kind: "bars", title: "t", x: "motion.amplitude_mm", y: "rms_error_1_m", error: "rms_error_2_m" }"#,
+    );
+    assert!(
+        e.contains("figures[0].error") && e.contains("only a \"metric\" figure"),
+        "{e}"
+    );
+    let e = refused(
+        r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "rms_error_1_m", reference: "transverse_ratio_raw" }"#,
+    );
+    assert!(
+        e.contains("figures[0].reference") && e.contains("`raw_transverse_ratio`"),
+        "{e}"
+    );
+    // A reference per channel needs a `y` per channel to be drawn against.
+    let e = refused(
+        r#"#{ kind: "metric", title: "t", x: "motion.amplitude_mm", y: "rms_error_1_m", reference: "true_column_<c>_re_v_per_m_s2" }"#,
+    );
+    assert!(
+        e.contains("figures[0].reference") && e.contains("needs a `y` per channel"),
+        "{e}"
+    );
 }
 
 #[test]
 fn a_figure_s_ratios_of_metrics_are_the_metrics_divided() {
-    use sim_lab::experiment::{PointResult, is_figure_quantity, point_value};
+    use sim_lab::experiment::{PointResult, Quantity};
     let metrics = [
         ("corrected_sensitivity_v_per_m_s2", 0.102_002_04),
         ("true_sensitivity_v_per_m_s2", 0.102),
@@ -161,15 +224,15 @@ fn a_figure_s_ratios_of_metrics_are_the_metrics_divided() {
         sliders: Vec::new(),
         metrics,
     };
-    let dev = point_value(&p, "sensitivity_deviation_relative").expect("both metrics");
+    let value = |p: &PointResult, name: &str| name.parse::<Quantity>().expect(name).of(p);
+    let dev = value(&p, "sensitivity_deviation_relative").expect("both metrics");
     assert!((dev - 2e-5).abs() < 1e-12, "{dev}");
-    let u = point_value(&p, "sensitivity_expanded_uncertainty_relative").expect("both metrics");
+    let u = value(&p, "sensitivity_expanded_uncertainty_relative").expect("both metrics");
     assert!((u - 2.04e-6 / 0.102_002_04).abs() < 1e-15, "{u}");
-    assert!(is_figure_quantity("sensitivity_deviation_relative"));
     // A point without the metrics (a tracking run) has no such value, rather than a zero.
     let none = PointResult {
         metrics: Default::default(),
         ..p
     };
-    assert_eq!(point_value(&none, "sensitivity_deviation_relative"), None);
+    assert_eq!(value(&none, "sensitivity_deviation_relative"), None);
 }

@@ -471,7 +471,12 @@ impl Viewer {
                     }
                     egui::Grid::new("metrics").striped(true).show(ui, |ui| {
                         for (k, v) in &p.metrics {
-                            let (label, scale) = sim_figures::build::metric_axis(k);
+                            // A name this version does not know (a file of another
+                            // version) is shown as it is, in SI.
+                            let (label, scale) = match k.parse() {
+                                Ok(q) => sim_figures::build::metric_axis(q),
+                                Err(_) => (k.clone(), 1.0),
+                            };
                             ui.label(label);
                             ui.label(format!("{:.6}", v * scale));
                             ui.end_row();

@@ -6,6 +6,7 @@
 use nalgebra::Complex;
 use std::fmt::Write as _;
 
+use super::quantity::{Channel, Metric};
 use super::report::data_rows;
 use super::results::Results;
 use super::spec::{ConditionsSpec, ReportSpec};
@@ -91,19 +92,12 @@ pub fn calibration_rows(results: &Results) -> Vec<CalibrationRow> {
         .iter()
         .filter(|p| p.status.is_completed())
         .filter_map(|p| {
-            let m = &p.metrics;
-            let g = |k: &str| m.get(k).copied();
-            let col = |c: &str| -> Option<(Complex<f64>, Complex<f64>, f64)> {
+            let g = |k: Metric| k.of(p);
+            let col = |c: Channel| -> Option<(Complex<f64>, Complex<f64>, f64)> {
                 Some((
-                    Complex::new(
-                        g(&format!("column_{c}_re_v_per_m_s2"))?,
-                        g(&format!("column_{c}_im_v_per_m_s2"))?,
-                    ),
-                    Complex::new(
-                        g(&format!("true_column_{c}_re_v_per_m_s2"))?,
-                        g(&format!("true_column_{c}_im_v_per_m_s2"))?,
-                    ),
-                    g(&format!("column_{c}_expanded_uncertainty_v_per_m_s2"))?,
+                    Complex::new(g(Metric::ColumnRe(c))?, g(Metric::ColumnIm(c))?),
+                    Complex::new(g(Metric::TrueColumnRe(c))?, g(Metric::TrueColumnIm(c))?),
+                    g(Metric::ColumnExpandedUncertainty(c))?,
                 ))
             };
             let contributions = Group::ALL
@@ -111,8 +105,8 @@ pub fn calibration_rows(results: &Results) -> Vec<CalibrationRow> {
                 .map(|&gr| {
                     Some((
                         gr,
-                        g(&format!("budget_{}_relative", gr.name()))?,
-                        g(&format!("budget_{}_phase_rad", gr.name()))?,
+                        g(Metric::BudgetRelative(gr))?,
+                        g(Metric::BudgetPhase(gr))?,
                     ))
                 })
                 .collect::<Option<Vec<_>>>()?;
@@ -124,23 +118,20 @@ pub fn calibration_rows(results: &Results) -> Vec<CalibrationRow> {
                     .get("motion.amplitude_mm")
                     .and_then(|v| v.as_f64())
                     .unwrap_or(f64::NAN),
-                sensitivity_v_per_m_s2: g("corrected_sensitivity_v_per_m_s2")?,
-                expanded_uncertainty_v_per_m_s2: g("sensitivity_expanded_uncertainty_v_per_m_s2")?,
-                raw_sensitivity_v_per_m_s2: g("sensitivity_v_per_m_s2")?,
-                interval_v_per_m_s2: [
-                    g("mc_sensitivity_low_v_per_m_s2")?,
-                    g("mc_sensitivity_high_v_per_m_s2")?,
-                ],
-                true_sensitivity_v_per_m_s2: g("true_sensitivity_v_per_m_s2")?,
-                phase_rad: g("corrected_phase_rad")?,
-                phase_expanded_uncertainty_rad: g("sensitivity_phase_expanded_uncertainty_rad")?,
-                interval_phase_rad: [g("mc_phase_low_rad")?, g("mc_phase_high_rad")?],
-                true_phase_rad: g("true_phase_rad")?,
-                column: [col("x")?, col("y")?, col("z")?],
+                sensitivity_v_per_m_s2: g(Metric::CorrectedSensitivity)?,
+                expanded_uncertainty_v_per_m_s2: g(Metric::SensitivityExpandedUncertainty)?,
+                raw_sensitivity_v_per_m_s2: g(Metric::Sensitivity)?,
+                interval_v_per_m_s2: [g(Metric::McSensitivityLow)?, g(Metric::McSensitivityHigh)?],
+                true_sensitivity_v_per_m_s2: g(Metric::TrueSensitivity)?,
+                phase_rad: g(Metric::CorrectedPhase)?,
+                phase_expanded_uncertainty_rad: g(Metric::SensitivityPhaseExpandedUncertainty)?,
+                interval_phase_rad: [g(Metric::McPhaseLow)?, g(Metric::McPhaseHigh)?],
+                true_phase_rad: g(Metric::TruePhase)?,
+                column: [col(Channel::X)?, col(Channel::Y)?, col(Channel::Z)?],
                 contributions,
-                distortion: g("harmonic_distortion_ratio").unwrap_or(f64::NAN),
-                transverse: g("transverse_ratio").unwrap_or(f64::NAN),
-                noise: g("noise_ratio").unwrap_or(f64::NAN),
+                distortion: g(Metric::HarmonicDistortion).unwrap_or(f64::NAN),
+                transverse: g(Metric::Transverse).unwrap_or(f64::NAN),
+                noise: g(Metric::Noise).unwrap_or(f64::NAN),
             })
         })
         .collect();

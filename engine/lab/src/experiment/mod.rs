@@ -4,6 +4,7 @@
 //! resume), splits into shards for CI job matrices and merges them back.
 
 mod certificate;
+mod quantity;
 mod report;
 mod results;
 mod runner;
@@ -14,15 +15,20 @@ pub use certificate::{
     calibration_report, calibration_rows,
 };
 pub mod table;
+pub use quantity::{
+    Channel, CrossAxis, FigureY, Metric, Plotted, Quantity, QuantityError, RENAMED_METRICS,
+    SeriesKind, Statistic,
+};
 pub use report::{
-    Agreement, CrossAxis, METRIC_NAMES, PaperSeries, PaperTable2, RENAMED_METRICS, ablation_report,
-    cross_axis_quantity, is_figure_quantity, paper_series, paper_table2_comparison,
-    paper_table2_report, point_value, slider_quantity,
+    Agreement, PaperSeries, PaperTable2, ablation_report, paper_series, paper_table2_comparison,
+    paper_table2_report,
 };
 /// The content hash the results and the dry-run gate (`crate::gate`) use.
 pub(crate) use results::fnv1a_hex;
 pub use results::{PointResult, RESULTS_SCHEMA_VERSION, Results, merge, read_results};
-pub use runner::{Experiment, PointFailure, PointRunner, Progress, RecordSink, RunOptions, Shard};
+pub use runner::{
+    DeclError, Experiment, PointFailure, PointRunner, Progress, RecordSink, RunOptions, Shard,
+};
 pub use spec::{
     ConditionsSpec, EXPERIMENT_SCHEMA_VERSION, FigureKind, FigureSpec, PaperData, Point, PointDecl,
     ReportKind, ReportSpec, describe, expand, parse_value, set_path, values_match,

@@ -5,6 +5,7 @@ use sim_plant::instruments::Butterworth2;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
+use super::quantity::{Channel, Metric};
 use super::results::Results;
 use super::spec::ReportSpec;
 use super::table::{Block, Table};
@@ -21,173 +22,6 @@ pub const PAPER_TABLE2_CSV: &str =
 /// The paper's Fig. 7 (RMS following error of slider 1, mm), shipped as data.
 pub const PAPER_RMS_CSV: &str =
     include_str!("../../../../experiments/data/paper_rms_error_slider1.csv");
-
-/// The metric names [`point_metrics`] can give (`<c>` in `column_<c>_...` is x, y or z).
-pub const METRIC_NAMES: &[&str] = &[
-    "peak_error_max_m",
-    "rms_error_max_m",
-    "peak_error_mean_m",
-    "rms_error_mean_m",
-    "harmonic_distortion_ratio",
-    "transverse_ratio",
-    "raw_transverse_ratio",
-    "sensitivity_v_per_m_s2",
-    "sensitivity_phase_rad",
-    "sensitivity_expanded_uncertainty_v_per_m_s2",
-    "sensitivity_phase_expanded_uncertainty_rad",
-    "type_a_expanded_uncertainty_v_per_m_s2",
-    "type_a_phase_expanded_uncertainty_rad",
-    "corrected_sensitivity_v_per_m_s2",
-    "corrected_phase_rad",
-    "mc_sensitivity_u_v_per_m_s2",
-    "mc_sensitivity_low_v_per_m_s2",
-    "mc_sensitivity_high_v_per_m_s2",
-    "mc_phase_u_rad",
-    "mc_phase_low_rad",
-    "mc_phase_high_rad",
-    "budget_<g>_relative",
-    "budget_<g>_phase_rad",
-    "correction_relative",
-    "tilt_model_error_rad_per_m",
-    "noise_ratio",
-    "acceleration_amplitude_m_s2",
-    "true_sensitivity_v_per_m_s2",
-    "true_phase_rad",
-    "column_<c>_re_v_per_m_s2",
-    "column_<c>_im_v_per_m_s2",
-    "column_<c>_expanded_uncertainty_v_per_m_s2",
-    "true_column_<c>_re_v_per_m_s2",
-    "true_column_<c>_im_v_per_m_s2",
-];
-
-/// Whether `name` is one of [`METRIC_NAMES`] (`<g>` a budget group's name).
-/// A slider's own figure as a figure can plot it: `peak_error_<i>_m` or `rms_error_<i>_m`
-/// (i = 1..6), read off the point's sliders; the slider's index and which.
-pub fn slider_quantity(name: &str) -> Option<(usize, bool)> {
-    let (peak, rest) = if let Some(r) = name.strip_prefix("peak_error_") {
-        (true, r)
-    } else {
-        (false, name.strip_prefix("rms_error_")?)
-    };
-    let i: usize = rest.strip_suffix("_m")?.parse().ok()?;
-    (1..=6).contains(&i).then_some((i - 1, peak))
-}
-
-/// Quantities a figure can plot that are ratios of a point's metrics, not kept in results.json
-/// (each follows from what is there): the name, the numerator, the denominator, and whether 1 is
-/// taken off the ratio.
-const RATIOS: [(&str, &str, &str, bool); 2] = [
-    // The calibration's error against the sensor the simulation configured (ppm in figures).
-    (
-        "sensitivity_deviation_relative",
-        "corrected_sensitivity_v_per_m_s2",
-        "true_sensitivity_v_per_m_s2",
-        true,
-    ),
-    // Its expanded uncertainty (k = 2) relative to the value measured.
-    (
-        "sensitivity_expanded_uncertainty_relative",
-        "sensitivity_expanded_uncertainty_v_per_m_s2",
-        "corrected_sensitivity_v_per_m_s2",
-        false,
-    ),
-];
-
-/// Which of a cross-axis term's figures ([`cross_axis_quantity`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum CrossAxis {
-    /// `cross_axis_<c>_ratio`: |S_cj| / |S_jj| as measured, j the excited axis.
-    Measured,
-    /// `true_cross_axis_<c>_ratio`: the configured sensor's.
-    True,
-    /// `cross_axis_<c>_expanded_uncertainty_ratio`: the measured term's U (k = 2) over |S_jj|.
-    ExpandedUncertainty,
-}
-
-/// The 3x3 matrix's cross-axis terms as a figure plots them: channel `c`'s sensitivity to the
-/// excited axis over the excited axis's own (the cross-axis sensitivity ratio of a datasheet),
-/// from the column each excitation gives. The channel's index and which figure; the excited axis
-/// is the point's `motion.axis`, so an experiment plotting these sweeps it.
-pub fn cross_axis_quantity(name: &str) -> Option<(usize, CrossAxis)> {
-    let (which, rest) = match name.strip_prefix("true_") {
-        Some(r) => (CrossAxis::True, r),
-        None => (CrossAxis::Measured, name),
-    };
-    let rest = rest.strip_prefix("cross_axis_")?;
-    let (c, tail) = rest.split_once('_')?;
-    let which = match (which, tail) {
-        (w, "ratio") => w,
-        (CrossAxis::Measured, "expanded_uncertainty_ratio") => CrossAxis::ExpandedUncertainty,
-        _ => return None,
-    };
-    Some((["x", "y", "z"].iter().position(|a| *a == c)?, which))
-}
-
-/// The cross-axis figure `which` of channel `c` at point `p`; none for the excited axis's own
-/// channel or without the columns.
-fn cross_axis_value(p: &super::PointResult, c: usize, which: CrossAxis) -> Option<f64> {
-    const AXES: [&str; 3] = ["x", "y", "z"];
-    let main = p.values.get("motion.axis")?.as_str()?;
-    let main = AXES.iter().position(|a| *a == main)?;
-    if main == c {
-        return None;
-    }
-    let prefix = if which == CrossAxis::True {
-        "true_"
-    } else {
-        ""
-    };
-    let term = |axis: &str| {
-        let re = p
-            .metrics
-            .get(&format!("{prefix}column_{axis}_re_v_per_m_s2"))?;
-        let im = p
-            .metrics
-            .get(&format!("{prefix}column_{axis}_im_v_per_m_s2"))?;
-        Some(re.hypot(*im))
-    };
-    let diagonal = term(AXES[main])?;
-    match which {
-        CrossAxis::Measured | CrossAxis::True => Some(term(AXES[c])? / diagonal),
-        CrossAxis::ExpandedUncertainty => p
-            .metrics
-            .get(&format!(
-                "column_{}_expanded_uncertainty_v_per_m_s2",
-                AXES[c]
-            ))
-            .map(|u| u / diagonal),
-    }
-}
-
-/// What a figure may plot of a point: a metric, a slider's own figure ([`slider_quantity`]), a
-/// ratio of metrics (`sensitivity_deviation_relative`,
-/// `sensitivity_expanded_uncertainty_relative`) or a cross-axis term ([`cross_axis_quantity`]).
-pub fn is_figure_quantity(name: &str) -> bool {
-    is_metric_name(name)
-        || slider_quantity(name).is_some()
-        || RATIOS.iter().any(|(n, ..)| *n == name)
-        || cross_axis_quantity(name).is_some()
-}
-
-/// The value `name` ([`is_figure_quantity`]) of point `p`, if it has one.
-pub fn point_value(p: &super::PointResult, name: &str) -> Option<f64> {
-    if let Some((c, which)) = cross_axis_quantity(name) {
-        return cross_axis_value(p, c, which);
-    }
-    match slider_quantity(name) {
-        Some((i, peak)) => p
-            .sliders
-            .get(i)
-            .map(|s| if peak { s.peak_error_m } else { s.rms_error_m }),
-        None => match RATIOS.iter().find(|(n, ..)| *n == name) {
-            Some((_, num, den, less_one)) => {
-                let r = p.metrics.get(*num)? / p.metrics.get(*den)?;
-                Some(if *less_one { r - 1.0 } else { r })
-            }
-            None => p.metrics.get(name).copied(),
-        },
-    }
-}
 
 /// One series of the paper's numbers for a figure, in SI: its name, the panel it belongs to
 /// (the value of the figure's panel key, e.g. the axis `z`; none for a figure of one panel) and
@@ -269,28 +103,6 @@ pub fn paper_series(which: super::spec::PaperData) -> Vec<PaperSeries> {
     }
 }
 
-/// The metric names of earlier results schemas and the names they have now.
-pub const RENAMED_METRICS: [(&str, &str); 2] = [
-    ("harmonic_distortion", "harmonic_distortion_ratio"),
-    ("transverse_ratio_raw", "raw_transverse_ratio"),
-];
-
-pub fn is_metric_name(name: &str) -> bool {
-    METRIC_NAMES.iter().any(|m| {
-        if let Some((head, tail)) = m.split_once("<c>") {
-            ["x", "y", "z"]
-                .iter()
-                .any(|c| name == format!("{head}{c}{tail}"))
-        } else if let Some((head, tail)) = m.split_once("<g>") {
-            crate::calibration::Group::ALL
-                .iter()
-                .any(|g| name == format!("{head}{}{tail}", g.name()))
-        } else {
-            *m == name
-        }
-    })
-}
-
 /// Scalar metrics of one run (names carry units; ratios are fractions):
 /// - `peak_error_max_m`, `rms_error_max_m`: the worst slider's; `peak_error_mean_m`,
 ///   `rms_error_mean_m`: the mean over the six sliders;
@@ -312,13 +124,13 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord, trials: usize) -> BTree
     }
     let worst =
         |f: fn(&crate::record::SliderSummary) -> f64| s.sliders.iter().map(f).fold(0.0, f64::max);
-    m.insert("peak_error_max_m".into(), worst(|x| x.peak_error_m));
-    m.insert("rms_error_max_m".into(), worst(|x| x.rms_error_m));
+    m.insert(Metric::PeakErrorMax.key(), worst(|x| x.peak_error_m));
+    m.insert(Metric::RmsErrorMax.key(), worst(|x| x.rms_error_m));
     let mean = |f: fn(&crate::record::SliderSummary) -> f64| {
         s.sliders.iter().map(f).sum::<f64>() / s.sliders.len().max(1) as f64
     };
-    m.insert("peak_error_mean_m".into(), mean(|x| x.peak_error_m));
-    m.insert("rms_error_mean_m".into(), mean(|x| x.rms_error_m));
+    m.insert(Metric::PeakErrorMean.key(), mean(|x| x.peak_error_m));
+    m.insert(Metric::RmsErrorMean.key(), mean(|x| x.rms_error_m));
     let sine = &spec.motion.sines[0];
     // Distortion and transverse motion are defined for one sine on one translation.
     if sine.axis.is_rotation() || spec.motion.sines.len() > 1 || !s.status.is_completed() {
@@ -346,7 +158,7 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord, trials: usize) -> BTree
     let sens = spec.rig.instruments.accelerometer.sensitivity_mv_per_m_s2;
     let channel = |c: usize| -> Vec<f64> { sig.voltage_v[c][range.clone()].to_vec() };
     if let Ok(hd) = harmonic_distortion_of_acceleration(t, &d, f) {
-        m.insert("harmonic_distortion_ratio".into(), hd);
+        m.insert(Metric::HarmonicDistortion.key(), hd);
     }
     // Transverse ratio of the platform's motion: the channels' phasors decoupled through the
     // sensor's nominal sensitivity matrix (a = S^-1 u), so the sensor's own cross-axis sensitivity
@@ -357,19 +169,19 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord, trials: usize) -> BTree
         transverse_metrics(&mut m, &u, &sens, main);
     }
     if let Ok(r) = iso16063_method3(t, &d, &channel(main), f) {
-        m.insert("sensitivity_v_per_m_s2".into(), r.magnitude_v_per_m_s2);
-        m.insert("sensitivity_phase_rad".into(), r.phase_rad);
+        m.insert(Metric::Sensitivity.key(), r.magnitude_v_per_m_s2);
+        m.insert(Metric::SensitivityPhase.key(), r.phase_rad);
         // Type A expanded uncertainties (k = 2) from the fits' residuals alone.
         m.insert(
-            "type_a_expanded_uncertainty_v_per_m_s2".into(),
+            Metric::TypeAExpandedUncertainty.key(),
             2.0 * r.magnitude_std_v_per_m_s2,
         );
         m.insert(
-            "type_a_phase_expanded_uncertainty_rad".into(),
+            Metric::TypeAPhaseExpandedUncertainty.key(),
             2.0 * r.phase_std_rad,
         );
         m.insert(
-            "acceleration_amplitude_m_s2".into(),
+            Metric::AccelerationAmplitude.key(),
             r.acceleration_amplitude_m_s2,
         );
     }
@@ -381,22 +193,20 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord, trials: usize) -> BTree
     if let Ok(sf) = sine_fit(t, &d, f) {
         let a = Complex::new(sf.a, sf.b) * -(2.0 * PI * f).powi(2);
         let a_rel = sf.amplitude_std / sf.amplitude;
-        for (c, name) in ["x", "y", "z"].iter().enumerate() {
+        for ch in Channel::ALL {
+            let c = ch.index();
             if let Ok(uf) = sine_fit(t, &channel(c), f) {
                 let u = Complex::new(uf.a, uf.b);
                 let col: Complex<f64> = u / a;
                 // Per component (re, im): the channel's amplitude uncertainty over |a|, and the
                 // column's share of the acceleration's relative uncertainty; k = 2.
                 let std = (uf.amplitude_std / a.norm()).hypot(col.norm() * a_rel);
-                m.insert(
-                    format!("column_{name}_expanded_uncertainty_v_per_m_s2"),
-                    2.0 * std,
-                );
+                m.insert(Metric::ColumnExpandedUncertainty(ch).key(), 2.0 * std);
                 let truth = h * (sens[c][main] * 1e-3);
-                m.insert(format!("column_{name}_re_v_per_m_s2"), col.re);
-                m.insert(format!("column_{name}_im_v_per_m_s2"), col.im);
-                m.insert(format!("true_column_{name}_re_v_per_m_s2"), truth.re);
-                m.insert(format!("true_column_{name}_im_v_per_m_s2"), truth.im);
+                m.insert(Metric::ColumnRe(ch).key(), col.re);
+                m.insert(Metric::ColumnIm(ch).key(), col.im);
+                m.insert(Metric::TrueColumnRe(ch).key(), truth.re);
+                m.insert(Metric::TrueColumnIm(ch).key(), truth.im);
             }
         }
     }
@@ -404,15 +214,15 @@ pub fn point_metrics(spec: &RunSpec, record: &RunRecord, trials: usize) -> BTree
     let h_true = Butterworth2::new(acc.cutoff_hz, spec.rig.settings.rapier.dt_s)
         .discrete_response(sine.freq_hz);
     m.insert(
-        "true_sensitivity_v_per_m_s2".into(),
+        Metric::TrueSensitivity.key(),
         sens[main][main] * 1e-3 * h_true.norm(),
     );
-    m.insert("true_phase_rad".into(), h_true.arg());
+    m.insert(Metric::TruePhase.key(), h_true.arg());
     if let Ok(hf) = harmonic_fit(t, &channel(main), f, 5)
         && hf.amplitudes[0] > 0.0
     {
         m.insert(
-            "noise_ratio".into(),
+            Metric::Noise.key(),
             hf.residual_rms / (hf.amplitudes[0] / std::f64::consts::SQRT_2),
         );
     }
@@ -435,13 +245,13 @@ fn transverse_metrics(
     let (i1, i2) = ((main + 1) % 3, (main + 2) % 3);
     if let Some(a) = s_nom.try_inverse().map(|inv| inv * u_vec) {
         m.insert(
-            "transverse_ratio".into(),
+            Metric::Transverse.key(),
             transverse_ratio(a[main].norm(), a[i1].norm(), a[i2].norm()),
         );
     }
     let raw = |c: usize| u[c].norm() / (sens[c][c] * 1e-3);
     m.insert(
-        "raw_transverse_ratio".into(),
+        Metric::RawTransverse.key(),
         transverse_ratio(raw(main), raw(i1), raw(i2)),
     );
 }
@@ -452,36 +262,36 @@ fn transverse_metrics(
 fn budget_metrics(m: &mut BTreeMap<String, f64>, cal: &crate::calibration::PointCalibration) {
     let b = &cal.budget;
     let mag = b.value.norm();
-    let mut put = |k: &str, v: f64| {
-        m.insert(k.to_string(), v);
+    let mut put = |k: Metric, v: f64| {
+        m.insert(k.key(), v);
     };
-    put("corrected_sensitivity_v_per_m_s2", mag);
-    put("corrected_phase_rad", b.value.arg());
+    put(Metric::CorrectedSensitivity, mag);
+    put(Metric::CorrectedPhase, b.value.arg());
     put(
-        "sensitivity_expanded_uncertainty_v_per_m_s2",
+        Metric::SensitivityExpandedUncertainty,
         2.0 * b.u_relative * mag,
     );
     put(
-        "sensitivity_phase_expanded_uncertainty_rad",
+        Metric::SensitivityPhaseExpandedUncertainty,
         2.0 * b.u_phase_rad,
     );
     let mc = &b.monte_carlo;
-    put("mc_sensitivity_u_v_per_m_s2", mc.u_v_per_m_s2);
-    put("mc_sensitivity_low_v_per_m_s2", mc.interval_v_per_m_s2[0]);
-    put("mc_sensitivity_high_v_per_m_s2", mc.interval_v_per_m_s2[1]);
-    put("mc_phase_u_rad", mc.u_phase_rad);
-    put("mc_phase_low_rad", mc.interval_phase_rad[0]);
-    put("mc_phase_high_rad", mc.interval_phase_rad[1]);
+    put(Metric::McSensitivityU, mc.u_v_per_m_s2);
+    put(Metric::McSensitivityLow, mc.interval_v_per_m_s2[0]);
+    put(Metric::McSensitivityHigh, mc.interval_v_per_m_s2[1]);
+    put(Metric::McPhaseU, mc.u_phase_rad);
+    put(Metric::McPhaseLow, mc.interval_phase_rad[0]);
+    put(Metric::McPhaseHigh, mc.interval_phase_rad[1]);
     for (g, rel, phase) in b.contributions() {
-        put(&format!("budget_{}_relative", g.name()), rel);
-        put(&format!("budget_{}_phase_rad", g.name()), phase);
+        put(Metric::BudgetRelative(g), rel);
+        put(Metric::BudgetPhase(g), phase);
     }
-    put("correction_relative", mag / b.raw.norm() - 1.0);
+    put(Metric::Correction, mag / b.raw.norm() - 1.0);
     let o = &cal.observation;
     let d = o.displacement_m.norm() * o.gravity_m_s2;
     if d > 0.0 {
         put(
-            "tilt_model_error_rad_per_m",
+            Metric::TiltModelError,
             (o.tilt_true_m_s2 - o.tilt_estimate_m_s2).norm() / d,
         );
     }
@@ -770,7 +580,7 @@ pub fn ablation_report(results: &Results) -> Vec<Block> {
         let Some(c) = p.values.get("controller").and_then(|v| v.as_str()) else {
             continue;
         };
-        let Some(e) = p.metrics.get("rms_error_mean_m") else {
+        let Some(e) = Metric::RmsErrorMean.of(p) else {
             continue;
         };
         let v = variant_label(&p.values);
@@ -780,7 +590,7 @@ pub fn ablation_report(results: &Results) -> Vec<Block> {
         if !variants.contains(&v) {
             variants.push(v.clone());
         }
-        table.insert((c.to_string(), v), *e);
+        table.insert((c.to_string(), v), e);
     }
     let get = |c: &str, v: &str| table.get(&(c.to_string(), v.to_string())).copied();
     let mut summary = Vec::new();

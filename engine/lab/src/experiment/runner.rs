@@ -11,10 +11,11 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use super::results::{PointResult, RESULTS_SCHEMA_VERSION, Results, fnv1a_hex, read_results};
+use super::spec::FigureKind;
 use super::spec::{
     Point, PointDecl, TrajectoryKind, check_decl, describe, expand, parse_value, set_path,
 };
-use super::{ExperimentError, METRIC_NAMES, report};
+use super::{ExperimentError, FigureY, Plotted, SeriesKind, report};
 use crate::choice::ControllerChoice;
 use crate::machine::RigSelection;
 use crate::record::RunRecord;
@@ -99,6 +100,62 @@ pub enum Progress<'a> {
 /// result and the experiment's error then say it in words).
 pub type PointFailure = Box<dyn std::error::Error + Send + Sync>;
 
+/// What is wrong with a point's declaration where no other part's error says it: the point's
+/// failure ([`ExperimentError::Point`]) keeps it as its source.
+#[derive(Debug, thiserror::Error)]
+pub enum DeclError {
+    /// A sine whose amplitude fields do not fit its axis (a translation's are in mm, a rotation's
+    /// in degrees).
+    #[error(
+        "{path}: a {} (and no {})",
+        if *rotation { "rotation takes amplitude_deg" } else { "translation takes amplitude_mm" },
+        if *rotation { "amplitude_mm" } else { "amplitude_deg" }
+    )]
+    Amplitude {
+        /// The sine's path: `motion` or `motion.extra_sines[k]`.
+        path: String,
+        /// Whether its axis is a rotation.
+        rotation: bool,
+    },
+    /// A motion whose duration cannot be counted in its cycles.
+    #[error(
+        "motion: expected frequency_hz > 0 (the duration is counted in its cycles), cycles > 0 and discard_cycles >= 0, found frequency_hz = {frequency_hz}, cycles = {cycles}, discard_cycles = {discard_cycles}"
+    )]
+    Duration {
+        /// The declared frequency (Hz).
+        frequency_hz: f64,
+        /// The declared cycles measured.
+        cycles: f64,
+        /// The declared cycles run first and left out.
+        discard_cycles: f64,
+    },
+    /// A tick limit that is not a whole number from 1 to 1e15.
+    #[error("max_ticks: expected a whole number of ticks from 1 to 1e15, found {0}")]
+    MaxTicks(f64),
+    /// A table of overrides (`drive`, `instruments`, `rig_overrides`) that does not fit the
+    /// fields it overrides.
+    #[error("{path}: {source}")]
+    Overrides {
+        /// The field's dotted path, e.g. `drive.peak_current_a`.
+        path: String,
+        /// The JSON error, as serde gives it.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A setting whose own check refused it (`servo_period_s`).
+    #[error("{path}: {source}")]
+    Setting {
+        /// The declaration's field.
+        path: &'static str,
+        /// The check's error.
+        #[source]
+        source: crate::LabError,
+    },
+    /// A point naming a controller the experiment did not compile (a bug: every point's is).
+    #[error("controller `{0}` was not compiled with the experiment")]
+    NotCompiled(String),
+}
+
 /// What makes a point's run from its spec in [`Experiment::run_on`].
 pub type PointRunner<'a> = dyn Fn(&RunSpec) -> Result<RunRecord, PointFailure> + Sync + 'a;
 
@@ -139,13 +196,11 @@ impl Experiment {
 const MAX_TRIALS: usize = 1_000_000;
 
 /// A declaration's tick limit as a count: a positive whole number.
-fn max_ticks(v: f64) -> Result<usize, String> {
+fn max_ticks(v: f64) -> Result<usize, DeclError> {
     if v.is_finite() && v >= 1.0 && v.fract() == 0.0 && v <= 1e15 {
         Ok(v as usize)
     } else {
-        Err(format!(
-            "expected a whole number of ticks from 1 to 1e15, found {v}"
-        ))
+        Err(DeclError::MaxTicks(v))
     }
 }
 
@@ -316,14 +371,21 @@ fn merge_json(base: &mut Value, overrides: &Map<String, Value>) {
     }
 }
 
+/// `base` (a configuration) with the declaration's table `overrides` of field `what` merged in.
 fn merged<T: serde::Serialize + serde::de::DeserializeOwned>(
     base: &T,
     overrides: &Map<String, Value>,
     what: &str,
-) -> Result<T, String> {
-    let mut v = serde_json::to_value(base).map_err(|e| e.to_string())?;
+) -> Result<T, DeclError> {
+    let mut v = serde_json::to_value(base).map_err(|source| DeclError::Overrides {
+        path: what.to_string(),
+        source,
+    })?;
     merge_json(&mut v, overrides);
-    serde_path_to_error::deserialize(v).map_err(|e| format!("{what}.{}: {}", e.path(), e.inner()))
+    serde_path_to_error::deserialize(v).map_err(|e| DeclError::Overrides {
+        path: format!("{what}.{}", e.path()),
+        source: e.into_inner(),
+    })
 }
 
 impl Experiment {
@@ -436,8 +498,15 @@ impl Experiment {
             rig: d.rig.clone(),
             off: d.rig_off.clone(),
             only: d.rig_only.clone(),
-            overrides: serde_json::from_value(Value::Object(d.rig_overrides.clone()))
-                .map_err(|e| err(format!("rig_overrides: {e}").into()))?,
+            overrides: serde_json::from_value(Value::Object(d.rig_overrides.clone())).map_err(
+                |source| {
+                    err(DeclError::Overrides {
+                        path: "rig_overrides".into(),
+                        source,
+                    }
+                    .into())
+                },
+            )?,
         };
         let machine = selection.machine().map_err(|e| err(e.into()))?;
         let platform =
@@ -449,9 +518,12 @@ impl Experiment {
         // A duration given in cycles needs a frequency: this is the declaration's rule, not the
         // motion's (which `check_motion` applies to every run, 0 Hz included).
         if !(m.frequency_hz > 0.0 && m.cycles > 0.0 && m.discard_cycles >= 0.0) {
-            return Err(err(
-                "motion: expected frequency_hz > 0 (the duration is counted in its cycles), cycles > 0 and discard_cycles >= 0".into(),
-            ));
+            return Err(err(DeclError::Duration {
+                frequency_hz: m.frequency_hz,
+                cycles: m.cycles,
+                discard_cycles: m.discard_cycles,
+            }
+            .into()));
         }
         let mut motion = Motion::sine(
             platform.home(),
@@ -461,9 +533,9 @@ impl Experiment {
             m.phase_deg.to_radians(),
         );
         for (k, x) in m.extra_sines.iter().enumerate() {
-            motion.sines.push(
-                extra_sine(x).map_err(|e| err(format!("motion.extra_sines[{k}]: {e}").into()))?,
-            );
+            motion
+                .sines
+                .push(extra_sine(x, k).map_err(|e| err(e.into()))?);
         }
         let duration_s = (m.cycles + m.discard_cycles) / m.frequency_hz;
         let mut rig = RigConfig::default_for(&platform).map_err(|e| err(e.into()))?;
@@ -471,8 +543,13 @@ impl Experiment {
         rig.seed = d.seed;
         rig.machine = Arc::new(machine);
         rig.calibration_instruments = d.calibration_instruments;
-        rig.settings = crate::run::servo_settings(d.servo_period_s)
-            .map_err(|e| err(format!("servo_period_s: {e}").into()))?;
+        rig.settings = crate::run::servo_settings(d.servo_period_s).map_err(|source| {
+            err(DeclError::Setting {
+                path: "servo_period_s",
+                source,
+            }
+            .into())
+        })?;
         let backend = d.backend;
         rig.drive = merged(&DriveConfig::from_platform(&platform), &d.drive, "drive")
             .map_err(|e| err(e.into()))?;
@@ -482,12 +559,12 @@ impl Experiment {
                 InstrumentsConfig::load(Path::new(file)).map_err(|e| err(e.into()))?;
             rig.instruments_source = file.clone();
         }
-        rig.instruments = instruments_for(&rig.instruments, d, axis).map_err(|e| err(e.into()))?;
+        rig.instruments = instruments_for(&rig.instruments, d, axis).map_err(err)?;
         let choice = self
             .controllers
             .get(&p.controller.script)
             .cloned()
-            .ok_or_else(|| err("controller not compiled".into()))?;
+            .ok_or_else(|| err(DeclError::NotCompiled(p.controller.script.clone()).into()))?;
         let declared = choice.defaults().map_err(|e| err(e.into()))?;
         let mut overrides = Vec::new();
         for (k, v) in &p.controller.params {
@@ -515,7 +592,7 @@ impl Experiment {
             trajectory: point_trajectory(d),
             rig,
             backend,
-            max_ticks: max_ticks(d.max_ticks).map_err(|e| err(format!("max_ticks: {e}").into()))?,
+            max_ticks: max_ticks(d.max_ticks).map_err(|e| err(e.into()))?,
         };
         Ok(spec)
     }
@@ -760,47 +837,92 @@ impl FigureFields<'_> {
         }
     }
 
-    /// Refuses a field `name` whose `m` is not a metric a figure can plot, naming the new name of
-    /// a renamed one.
-    fn metric(&self, name: &str, m: &str) -> Result<(), ExperimentError> {
-        let known = self.known;
-        // `<c>` stands for each channel: one series per channel that has the quantity.
-        let each: Vec<String> = if m.contains("<c>") {
-            ["x", "y", "z"]
-                .iter()
-                .map(|c| m.replace("<c>", c))
-                .collect()
-        } else {
-            vec![m.to_string()]
-        };
-        if each
-            .iter()
-            .any(|q| report::cross_axis_quantity(q).is_some())
-            && !self.keys.contains("motion.axis")
-        {
+    /// Refuses a field `name` plotting a cross-axis term when the points do not sweep the excited
+    /// axis `motion.axis`, which the term is relative to.
+    fn plotted(&self, name: &str, q: &Plotted) -> Result<(), ExperimentError> {
+        if q.is_cross_axis() && !self.keys.contains("motion.axis") {
+            let known = self.known;
             return Err(self.field(
                 name,
                 format!(
-                    "`{m}` is a cross-axis term relative to the excited axis, so the points must sweep `motion.axis`; the swept keys are: {known}"
+                    "`{q}` is a cross-axis term relative to the excited axis, so the points must sweep `motion.axis`; the swept keys are: {known}"
                 ),
             ));
         }
-        if each.iter().all(|q| report::is_figure_quantity(q)) {
-            Ok(())
-        } else if let Some((_, now)) = report::RENAMED_METRICS.iter().find(|(old, _)| *old == m) {
-            Err(self.field(
-                name,
-                format!("the metric `{m}` is called `{now}` since results schema 2"),
-            ))
-        } else {
-            Err(self.field(
+        Ok(())
+    }
+
+    /// The quantity of each point a metric or bars figure `f` plots; a time series is refused.
+    fn point_y<'f>(&self, f: &'f super::spec::FigureSpec) -> Result<&'f Plotted, ExperimentError> {
+        match &f.y {
+            FigureY::Point(q) => Ok(q),
+            FigureY::Series(k) => Err(self.field(
+                "y",
+                format!(
+                    "a \"{}\" figure plots a quantity of each point; `{}` is a time series, which a figure of kind \"series\" draws",
+                    f.kind.name(),
+                    k.name()
+                ),
+            )),
+        }
+    }
+
+    /// Refuses what only a metric figure draws (`error`, `reference`, `paper`) in a figure of
+    /// another kind.
+    fn metric_only(&self, f: &super::spec::FigureSpec) -> Result<(), ExperimentError> {
+        let set = [
+            ("error", f.error.is_some()),
+            ("reference", f.reference.is_some()),
+            ("paper", f.paper.is_some()),
+        ];
+        match set.iter().find(|(_, on)| *on) {
+            Some((name, _)) if f.kind != FigureKind::Metric => Err(self.field(
                 name,
                 format!(
-                    "expected a metric name ({}), a slider's peak_error_<i>_m or rms_error_<i>_m, or a cross-axis term cross_axis_<c>_ratio, found `{m}`",
-                    METRIC_NAMES.join(", ")
+                    "only a \"metric\" figure draws `{name}`, not \"{}\"",
+                    f.kind.name()
                 ),
-            ))
+            )),
+            _ => Ok(()),
         }
+    }
+
+    /// A metric figure's `y`, `error`, `reference` and `paper` against each other: a quantity
+    /// per channel beside a `y` per channel only, the paper's data of the quantity and keys they
+    /// are of.
+    fn metric_figure(&self, f: &super::spec::FigureSpec) -> Result<(), ExperimentError> {
+        let y = self.point_y(f)?;
+        self.plotted("y", y)?;
+        for (name, m) in [("error", &f.error), ("reference", &f.reference)] {
+            if let Some(m) = m {
+                if m.is_per_channel() && !y.is_per_channel() {
+                    return Err(self.field(
+                        name,
+                        format!(
+                            "`{m}` is a quantity per channel (`<c>`), which needs a `y` per channel; `y` is `{y}`"
+                        ),
+                    ));
+                }
+                self.plotted(name, m)?;
+            }
+        }
+        let Some(paper) = f.paper else {
+            return Ok(());
+        };
+        let (q, x, panel) = paper.axes();
+        if (y, f.x.as_str(), f.panel.as_deref()) == (&Plotted::One(q), x, panel) {
+            return Ok(());
+        }
+        let per = |p: Option<&str>| p.map(|p| format!(" per {p}")).unwrap_or_default();
+        Err(self.field(
+            "paper",
+            format!(
+                "the paper's {paper:?} is {q} against {x}{}; this figure plots {y} against {}{}",
+                per(panel),
+                f.x,
+                per(f.panel.as_deref())
+            ),
+        ))
     }
 }
 
@@ -824,70 +946,35 @@ fn check_figures(
             keys: &keys,
             known: &known,
         };
-        use super::spec::FigureKind;
         match f.kind {
             FigureKind::Bars => {
                 check.key("x", &f.x)?;
-                if f.y.contains("<c>") {
+                let y = check.point_y(f)?;
+                if y.is_per_channel() {
                     return Err(check.field(
                         "y",
                         "only a \"metric\" figure draws a series per channel (`<c>`)".into(),
                     ));
                 }
-                check.metric("y", &f.y)?;
+                check.plotted("y", y)?;
             }
             FigureKind::Metric => {
                 check.key("x", &f.x)?;
-                check.metric("y", &f.y)?;
-                for (name, m) in [("error", &f.error), ("reference", &f.reference)] {
-                    if let Some(m) = m {
-                        check.metric(name, m)?;
-                    }
-                }
-                if let Some(paper) = f.paper {
-                    let (y, x, panel) = paper.axes();
-                    if (f.y.as_str(), f.x.as_str(), f.panel.as_deref()) != (y, x, panel) {
-                        return Err(check.field(
-                            "paper",
-                            format!(
-                                "the paper's {paper:?} is {y} against {x}{}; this figure plots {} against {}{}",
-                                panel.map(|p| format!(" per {p}")).unwrap_or_default(),
-                                f.y,
-                                f.x,
-                                f.panel
-                                    .as_ref()
-                                    .map(|p| format!(" per {p}"))
-                                    .unwrap_or_default()
-                            ),
-                        ));
-                    }
-                }
+                check.metric_figure(f)?;
             }
             FigureKind::Series => {
-                const SERIES: [&str; 5] = [
-                    "following_error",
-                    "command",
-                    "position",
-                    "current",
-                    "spectrum",
-                ];
-                if !SERIES.contains(&f.y.as_str()) {
+                if let FigureY::Point(q) = &f.y {
                     return Err(check.field(
                         "y",
-                        format!("expected one of {}, found \"{}\"", SERIES.join(", "), f.y),
+                        format!(
+                            "a \"series\" figure draws a time series of each slider ({}); `{q}` is a quantity of each point, which a figure of kind \"metric\" or \"bars\" plots",
+                            SeriesKind::names().join(", ")
+                        ),
                     ));
                 }
             }
         }
-        if f.paper.is_some() && f.kind != FigureKind::Metric {
-            return Err(check.field(
-                "paper",
-                format!(
-                    "only a \"metric\" figure draws the paper's numbers, not \"{}\"",
-                    f.kind.name()
-                ),
-            ));
-        }
+        check.metric_only(f)?;
         for k in &f.series {
             check.key("series", k)?;
         }
@@ -907,17 +994,30 @@ fn poisoned() -> ExperimentError {
     }
 }
 
-/// One extra sine of a motion, its amplitude in SI.
-fn extra_sine(x: &super::spec::SineSpec) -> Result<sim_model::motion::Sine, String> {
+/// The amplitude in SI of a sine on `axis` from its declared fields, or why they do not fit its
+/// axis (`path` names the sine).
+fn amplitude_si(
+    axis: Axis,
+    mm: Option<f64>,
+    deg: Option<f64>,
+    path: impl FnOnce() -> String,
+) -> Result<f64, DeclError> {
+    match (axis.is_rotation(), mm, deg) {
+        (false, Some(mm), None) => Ok(mm * 1e-3),
+        (true, None, Some(deg)) => Ok(deg.to_radians()),
+        (rotation, _, _) => Err(DeclError::Amplitude {
+            path: path(),
+            rotation,
+        }),
+    }
+}
+
+/// Extra sine `k` of a motion, its amplitude in SI.
+fn extra_sine(x: &super::spec::SineSpec, k: usize) -> Result<sim_model::motion::Sine, DeclError> {
     let axis = x.axis;
-    let amplitude = match (axis.is_rotation(), x.amplitude_mm, x.amplitude_deg) {
-        (false, Some(mm), None) => mm * 1e-3,
-        (true, None, Some(deg)) => deg.to_radians(),
-        (false, _, _) => {
-            return Err("a translation takes amplitude_mm (and no amplitude_deg)".into());
-        }
-        (true, _, _) => return Err("a rotation takes amplitude_deg (and no amplitude_mm)".into()),
-    };
+    let amplitude = amplitude_si(axis, x.amplitude_mm, x.amplitude_deg, || {
+        format!("motion.extra_sines[{k}]")
+    })?;
     // Its values are checked with the whole motion's (`check_motion`), as any motion's are.
     Ok(sim_model::motion::Sine {
         axis,
@@ -929,18 +1029,8 @@ fn extra_sine(x: &super::spec::SineSpec) -> Result<sim_model::motion::Sine, Stri
 
 /// The amplitude of a motion's main sine in SI (m for a translation, rad for a rotation), or why
 /// the declaration's amplitude fields do not fit its axis.
-fn main_amplitude(m: &super::spec::MotionSpec) -> Result<f64, &'static str> {
-    let amplitude = match (m.axis.is_rotation(), m.amplitude_mm, m.amplitude_deg) {
-        (false, Some(mm), None) => mm * 1e-3,
-        (true, None, Some(deg)) => deg.to_radians(),
-        (false, _, _) => {
-            return Err("motion: a translation takes amplitude_mm (and no amplitude_deg)");
-        }
-        (true, _, _) => {
-            return Err("motion: a rotation takes amplitude_deg (and no amplitude_mm)");
-        }
-    };
-    Ok(amplitude)
+fn main_amplitude(m: &super::spec::MotionSpec) -> Result<f64, DeclError> {
+    amplitude_si(m.axis, m.amplitude_mm, m.amplitude_deg, || "motion".into())
 }
 
 /// The servo's reference from a point's declaration: the motion itself, or splines over segments
@@ -972,7 +1062,7 @@ fn instruments_for(
     base: &InstrumentsConfig,
     d: &PointDecl,
     axis: Axis,
-) -> Result<InstrumentsConfig, String> {
+) -> Result<InstrumentsConfig, PointFailure> {
     let mut cfg = base.clone();
     if !axis.is_rotation() {
         let mut beam = [0.0; 3];
@@ -984,8 +1074,7 @@ fn instruments_for(
         cfg.accelerometer.noise_std_v = 0.0;
         cfg.interferometer.quadrature_noise_std = 0.0;
     }
-    cfg.validate("experiment instruments")
-        .map_err(|e| e.to_string())?;
+    cfg.validate("experiment instruments")?;
     Ok(cfg)
 }
 

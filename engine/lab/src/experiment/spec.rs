@@ -195,10 +195,10 @@ pub struct FigureSpec {
     /// metric: the swept key on the x axis, e.g. "motion.amplitude_mm".
     #[serde(default)]
     pub x: String,
-    /// metric: a figure quantity ([`super::is_figure_quantity`], e.g. "transverse_ratio"; `<c>` for
-    /// one series per channel, e.g. "cross_axis_<c>_ratio"); series: "following_error"
-    /// or "command".
-    pub y: String,
+    /// metric and bars: a quantity of each point ([`super::Quantity`], e.g. "transverse_ratio";
+    /// in a metric figure `<c>` for one series per channel, e.g. "cross_axis_<c>_ratio"); series:
+    /// a time series ([`super::SeriesKind`], e.g. "following_error" or "command").
+    pub y: super::FigureY,
     /// Keys whose values split the points into series; the controller's label by default.
     #[serde(default = "default_figure_series")]
     pub series: Vec<String>,
@@ -217,11 +217,11 @@ pub struct FigureSpec {
     /// metric: the metric giving each point's error bar (its half-width, e.g. an expanded
     /// uncertainty in the y metric's unit).
     #[serde(default)]
-    pub error: Option<String>,
+    pub error: Option<super::Plotted>,
     /// metric: a metric drawn as a dashed line beside the measured points (e.g. the configured
     /// sensor's true value).
     #[serde(default)]
-    pub reference: Option<String>,
+    pub reference: Option<super::Plotted>,
     /// metric: the paper's published numbers of the same quantity drawn beside the simulated
     /// ones, as markers.
     #[serde(default)]
@@ -246,13 +246,25 @@ pub enum PaperData {
 }
 
 impl PaperData {
-    /// The metric, x key and panel key the data are of.
-    pub fn axes(self) -> (&'static str, &'static str, Option<&'static str>) {
+    /// The quantity, x key and panel key the data are of.
+    pub fn axes(self) -> (super::Quantity, &'static str, Option<&'static str>) {
+        use super::{Metric, Quantity, Statistic};
         match self {
-            PaperData::Table2Peak => ("peak_error_mean_m", "motion.amplitude_mm", None),
-            PaperData::Fig7RmsSlider1 => ("rms_error_1_m", "motion.amplitude_mm", None),
+            PaperData::Table2Peak => (
+                Quantity::Metric(Metric::PeakErrorMean),
+                "motion.amplitude_mm",
+                None,
+            ),
+            PaperData::Fig7RmsSlider1 => (
+                Quantity::Slider {
+                    index: 0,
+                    statistic: Statistic::Rms,
+                },
+                "motion.amplitude_mm",
+                None,
+            ),
             PaperData::Table3Sensitivity => (
-                "corrected_sensitivity_v_per_m_s2",
+                Quantity::Metric(Metric::CorrectedSensitivity),
                 "motion.frequency_hz",
                 Some("motion.axis"),
             ),
