@@ -47,23 +47,71 @@ pub enum GateError {
         /// The record's reason, or a placeholder if it holds none.
         reason: String,
     },
-    /// The record cannot be read or written, is not of this schema or hash, was edited after it
-    /// was written (its seal does not match), or covers another run.
-    #[error("gate record {path}: {problem}")]
-    Unreadable {
+    /// The record (or its folder) cannot be read or written.
+    #[error("gate record {path}: {source}")]
+    Io {
+        /// The record, `DIR/<hash>.json`, or its folder.
+        path: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The record is not a gate record of this schema (its JSON does not parse onto one), or
+    /// cannot be written as JSON.
+    #[error("gate record {path}: not a gate record of schema {GATE_SCHEMA_VERSION}: {source}")]
+    NotARecord {
         /// The record, `DIR/<hash>.json`.
         path: String,
-        /// What is wrong with it, or the I/O or JSON error.
-        problem: String,
+        /// The JSON error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// The record is of another schema or carries another hash than its file's name.
+    #[error(
+        "gate record {path}: expected schema {GATE_SCHEMA_VERSION} and hash {hash}, found schema {found_schema} and hash {found_hash}"
+    )]
+    OtherRecord {
+        /// The record, `DIR/<hash>.json`.
+        path: String,
+        /// The run's content hash ([`gate_hash`]).
+        hash: String,
+        /// The record's schema version.
+        found_schema: u32,
+        /// The record's hash field.
+        found_hash: String,
+    },
+    /// The record was edited after it was written: its seal does not match its contents.
+    #[error(
+        "gate record {path}: the record was edited after it was written (its seal is {seal}, its contents give {contents}); run the simulation again"
+    )]
+    Edited {
+        /// The record, `DIR/<hash>.json`.
+        path: String,
+        /// The seal the record carries.
+        seal: String,
+        /// The seal its contents give ([`seal`]).
+        contents: String,
+    },
+    /// The record is sealed and of this hash but covers another run than this one.
+    #[error(
+        "gate record {path}: the record covers another run than this one ({difference}); run the simulation again"
+    )]
+    OtherRun {
+        /// The record, `DIR/<hash>.json`.
+        path: String,
+        /// The first field that differs, as `field: record vs run`.
+        difference: String,
     },
     /// The controller's parameters cannot be had: its defaults fail, or an override does not
     /// apply.
-    #[error("controller {controller}: {problem}")]
+    #[error("controller {controller}: {source}")]
     Controller {
         /// The controller as given (`pid`, `native:pid`, a file).
         controller: String,
-        /// The controller's error message.
-        problem: String,
+        /// The controller's error ([`sim_control::ControlError`] or
+        /// [`sim_control::ParamError`]).
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
 }
 
@@ -176,17 +224,14 @@ pub struct SpecGate {
 impl SpecGate {
     /// The gate of `spec`, whose controller was given as `controller` (`pid`, a file, `native:pid`).
     pub fn of(spec: &RunSpec, controller: &str) -> Result<SpecGate, GateError> {
-        let refuse = |problem: String| GateError::Controller {
+        let refuse = |source: Box<dyn std::error::Error + Send + Sync>| GateError::Controller {
             controller: controller.to_string(),
-            problem,
+            source,
         };
-        let mut parameters = spec
-            .controller
-            .defaults()
-            .map_err(|e| refuse(e.to_string()))?;
+        let mut parameters = spec.controller.defaults().map_err(|e| refuse(e.into()))?;
         parameters
             .apply_overrides(&spec.overrides)
-            .map_err(|e| refuse(e.to_string()))?;
+            .map_err(|e| refuse(e.into()))?;
         let servo_period_s = spec.rig.servo_period_s();
         Ok(SpecGate {
             controller: controller.to_string(),
@@ -455,13 +500,19 @@ pub fn gate_path(dir: &Path, hash: &str) -> PathBuf {
 /// Writes `record` to `dir/<hash>.json` (atomically), creating `dir`.
 pub fn write_gate(dir: &Path, record: &GateRecord) -> Result<PathBuf, GateError> {
     let path = gate_path(dir, &record.hash);
-    let unwritable = |problem: String| GateError::Unreadable {
-        path: path.display().to_string(),
-        problem,
-    };
-    std::fs::create_dir_all(dir).map_err(|e| unwritable(e.to_string()))?;
-    let json = serde_json::to_string_pretty(record).map_err(|e| unwritable(e.to_string()))?;
-    write_atomic(&path, json.as_bytes()).map_err(|e| unwritable(e.to_string()))?;
+    let shown = || path.display().to_string();
+    std::fs::create_dir_all(dir).map_err(|source| GateError::Io {
+        path: dir.display().to_string(),
+        source,
+    })?;
+    let json = serde_json::to_string_pretty(record).map_err(|source| GateError::NotARecord {
+        path: shown(),
+        source,
+    })?;
+    write_atomic(&path, json.as_bytes()).map_err(|source| GateError::Io {
+        path: shown(),
+        source,
+    })?;
     Ok(path)
 }
 
@@ -473,34 +524,38 @@ pub fn check_gate(dir: &Path, inputs: &GateInputs) -> Result<GateRecord, GateErr
     let hash = gate_hash(inputs);
     let path = gate_path(dir, &hash);
     let shown = path.display().to_string();
-    let unreadable = |problem: String| GateError::Unreadable {
-        path: shown.clone(),
-        problem,
-    };
     let text = match sim_model::files::read_bounded(&path, sim_model::files::MAX_ASSET_BYTES) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             return Err(GateError::Missing { hash, path: shown });
         }
-        Err(e) => return Err(unreadable(e.to_string())),
+        Err(source) => {
+            return Err(GateError::Io {
+                path: shown,
+                source,
+            });
+        }
     };
-    let record: GateRecord = serde_json::from_str(&text).map_err(|e| {
-        unreadable(format!(
-            "not a gate record of schema {GATE_SCHEMA_VERSION}: {e}"
-        ))
-    })?;
+    let record: GateRecord =
+        serde_json::from_str(&text).map_err(|source| GateError::NotARecord {
+            path: shown.clone(),
+            source,
+        })?;
     if record.schema_version != GATE_SCHEMA_VERSION || record.hash != hash {
-        return Err(unreadable(format!(
-            "expected schema {GATE_SCHEMA_VERSION} and hash {hash}, found schema {} and hash {}",
-            record.schema_version, record.hash
-        )));
+        return Err(GateError::OtherRecord {
+            path: shown,
+            hash,
+            found_schema: record.schema_version,
+            found_hash: record.hash,
+        });
     }
     let contents = seal(&record);
     if record.seal != contents {
-        return Err(unreadable(format!(
-            "the record was edited after it was written (its seal is {}, its contents give {contents}); run the simulation again",
-            record.seal
-        )));
+        return Err(GateError::Edited {
+            path: shown,
+            seal: record.seal,
+            contents,
+        });
     }
     let blank_platform = |c: &Covered| Covered {
         platform: String::new(),
@@ -508,10 +563,10 @@ pub fn check_gate(dir: &Path, inputs: &GateInputs) -> Result<GateRecord, GateErr
     };
     let want = covered(inputs);
     if blank_platform(&record.covers) != blank_platform(&want) {
-        return Err(unreadable(format!(
-            "the record covers another run than this one ({}); run the simulation again",
-            first_difference(&record.covers, &want)
-        )));
+        return Err(GateError::OtherRun {
+            path: shown,
+            difference: first_difference(&record.covers, &want),
+        });
     }
     if record.verdict != Verdict::Passed {
         return Err(GateError::Failed {

@@ -295,10 +295,11 @@ fn a_passed_simulation_opens_the_gate_and_nothing_else_does() {
     }
 
     std::fs::write(dir.join(format!("{}.json", passed.hash)), "{ not json").expect("corrupt");
-    assert!(matches!(
-        check_gate(&dir, &inputs),
-        Err(GateError::Unreadable { .. })
-    ));
+    let corrupt = check_gate(&dir, &inputs);
+    assert!(
+        matches!(&corrupt, Err(GateError::NotARecord { .. })),
+        "{corrupt:?}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -498,7 +499,9 @@ fn a_gate_record_edited_by_hand_is_refused() {
     let refused = |edited: &str, why: &str| {
         std::fs::write(&path, edited).expect("edit");
         match check_gate(&dir, &inputs) {
-            Err(e @ GateError::Unreadable { .. }) => assert!(e.to_string().contains(why), "{e}"),
+            Err(e @ (GateError::Edited { .. } | GateError::OtherRun { .. })) => {
+                assert!(e.to_string().contains(why), "{e}");
+            }
             r => panic!("expected a refusal naming `{why}`, found {r:?}"),
         }
     };
