@@ -19,17 +19,23 @@ pub enum RenderError {
         /// Each backend tried with wgpu's reason for finding no adapter on it.
         reason: String,
     },
-    /// The device would not open, or reading the rendered image back failed; the text is wgpu's
-    /// error.
+    /// The device would not open, or reading the rendered image back failed.
     #[error("the graphics device failed: {0}")]
-    Device(String),
+    Device(
+        /// wgpu's error (requesting the device, polling it, mapping the readback buffer), or the
+        /// channel's if the mapping callback never answered.
+        #[source]
+        Box<dyn std::error::Error + Send + Sync>,
+    ),
     /// The PNG file could not be created or written.
-    #[error("{file}: {problem}")]
+    #[error("{file}: {source}")]
     Write {
         /// The file's path.
         file: String,
-        /// The error of the file system or of the PNG encoder.
-        problem: String,
+        /// The error of the file system (`std::io::Error`) or of the PNG encoder
+        /// (`png::EncodingError`).
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
 }
 
@@ -58,19 +64,18 @@ impl Image {
 
     /// Writes the image as a PNG file.
     pub fn save_png(&self, path: &Path) -> Result<(), RenderError> {
-        let err = |problem: String| RenderError::Write {
+        let err = |source: Box<dyn std::error::Error + Send + Sync>| RenderError::Write {
             file: path.display().to_string(),
-            problem,
+            source,
         };
-        let file = std::fs::File::create(path).map_err(|e| err(e.to_string()))?;
+        let file = std::fs::File::create(path).map_err(|e| err(e.into()))?;
         let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
         enc.set_color(png::ColorType::Rgba);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-        let mut w = enc.write_header().map_err(|e| err(e.to_string()))?;
-        w.write_image_data(&self.rgba)
-            .map_err(|e| err(e.to_string()))?;
-        w.finish().map_err(|e| err(e.to_string()))
+        let mut w = enc.write_header().map_err(|e| err(e.into()))?;
+        w.write_image_data(&self.rgba).map_err(|e| err(e.into()))?;
+        w.finish().map_err(|e| err(e.into()))
     }
 }
 
@@ -121,7 +126,7 @@ impl Offscreen {
                 wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
             ..Default::default()
         }))
-        .map_err(|e| RenderError::Device(e.to_string()))?;
+        .map_err(|e| RenderError::Device(e.into()))?;
         let renderer = egui_wgpu::Renderer::new(
             &device,
             FORMAT,
@@ -349,13 +354,13 @@ impl Readback {
         });
         device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError::Device(e.to_string()))?;
+            .map_err(|e| RenderError::Device(e.into()))?;
         rx.recv()
-            .map_err(|e| RenderError::Device(e.to_string()))?
-            .map_err(|e| RenderError::Device(e.to_string()))?;
+            .map_err(|e| RenderError::Device(e.into()))?
+            .map_err(|e| RenderError::Device(e.into()))?;
         let data = slice
             .get_mapped_range()
-            .map_err(|e| RenderError::Device(e.to_string()))?;
+            .map_err(|e| RenderError::Device(e.into()))?;
         let mut rgba = Vec::with_capacity((row * height) as usize);
         for r in 0..height as usize {
             let start = r * padded as usize;
@@ -364,5 +369,38 @@ impl Readback {
         drop(data);
         self.buffer.unmap();
         Ok(rgba)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::error::Error as _;
+
+    /// A PNG written into a directory that does not exist fails with the file system's
+    /// `io::Error` as its source, and the message is still "path: io error".
+    #[test]
+    fn a_write_error_keeps_the_io_error_as_its_source() {
+        let image = Image {
+            width: 1,
+            height: 1,
+            rgba: vec![255, 0, 0, 255],
+        };
+        let dir =
+            std::env::temp_dir().join(format!("sim-figures-no-such-dir-{}", std::process::id()));
+        assert!(!dir.exists(), "{} should not exist", dir.display());
+        let path = dir.join("figure.png");
+        let Err(err) = image.save_png(&path) else {
+            panic!("writing into the missing {} succeeded", dir.display());
+        };
+        assert!(matches!(err, RenderError::Write { .. }), "{err:?}");
+        let Some(io) = err
+            .source()
+            .and_then(|s| s.downcast_ref::<std::io::Error>())
+        else {
+            panic!("the source of {err:?} is not an io::Error");
+        };
+        assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+        assert_eq!(err.to_string(), format!("{}: {io}", path.display()));
     }
 }
