@@ -135,3 +135,31 @@ fn a_table_made_from_a_known_rig_is_fitted_back_within_its_uncertainties() {
         fit.evaluations
     );
 }
+
+/// A bad `rig_overrides` keeps its underlying error as the source, with the message as before: a
+/// value TOML has not (a null) the JSON error, a value the rig refuses the rig file's error.
+#[test]
+fn a_bad_rig_override_keeps_its_error_as_the_source() {
+    use std::error::Error as _;
+    let with = |set: &str| {
+        let mut s = sets();
+        s.push(set.into());
+        Simulation::new(experiment(), &s, Some("zhai2024"), &[1.0]).expect_err("refused")
+    };
+    let e = with("rig_overrides.sliders=null");
+    let m = e.to_string();
+    let json = e
+        .source()
+        .and_then(|s| s.downcast_ref::<serde_json::Error>())
+        .expect("a serde_json::Error source");
+    assert_eq!(m, format!("the rig: rig_overrides: {json}"));
+
+    let e = with("rig_overrides.sliders.moving_mass_kg=-1");
+    let m = e.to_string();
+    let rig = e
+        .source()
+        .and_then(|s| s.downcast_ref::<sim_plant::as_built::RigFileError>())
+        .expect("a RigFileError source");
+    assert_eq!(m, format!("the rig: {rig}"));
+    assert!(m.contains("moving_mass_kg"), "{m}");
+}

@@ -91,9 +91,9 @@ impl Tables {
         for p in paths {
             let file = p.display().to_string();
             let text = sim_model::files::read_bounded(p, sim_model::files::MAX_ASSET_BYTES)
-                .map_err(|e| TableError::File {
+                .map_err(|e| TableError::Read {
                     file: file.clone(),
-                    problem: e.to_string(),
+                    source: e,
                 })?;
             t.add(&text, &file)?;
         }

@@ -205,7 +205,7 @@ fn surrogates(
         &drawing.home(),
         &nalgebra::Vector6::zeros(),
     )
-    .map_err(|e| TableError::Fit(e.to_string()))?;
+    .map_err(TableError::Drawing)?;
     let j_inv = terms
         .jacobian
         .try_inverse()
@@ -321,7 +321,7 @@ fn global_start(
                 .collect();
             let solver = NelderMead::new(simplex)
                 .with_sd_tolerance(1e-9)
-                .map_err(|e| TableError::Fit(e.to_string()))?;
+                .map_err(|e| TableError::Optimizer(e.into()))?;
             let problem = SliderProblem {
                 cells: problem.cells.clone(),
                 ..problem
@@ -329,7 +329,7 @@ fn global_start(
             let res = Executor::new(problem, solver)
                 .configure(|s| s.max_iters(4000))
                 .run()
-                .map_err(|e| TableError::Fit(e.to_string()))?;
+                .map_err(|e| TableError::Optimizer(e.into()))?;
             let cost = res.state().get_best_cost();
             if let Some(u) = res.state().get_best_param()
                 && best.as_ref().is_none_or(|(c, _)| cost < *c)
@@ -694,7 +694,7 @@ pub fn fit_tables(
         sim.predict(&sim.overrides(params, x, kf0, kg0))
     };
     let statics = sim_model::dynamics::static_forces(drawing, &drawing.home())
-        .map_err(|e| TableError::Fit(e.to_string()))?;
+        .map_err(TableError::Drawing)?;
     let statics_n: [f64; 6] = std::array::from_fn(|i| statics[i].abs());
     progress(Progress::Stage("simulating the start"));
     let at_start = run(&start)?;

@@ -26,9 +26,9 @@ pub use simulate::{Kind, ParamSpec, Simulation, default_params};
 /// Why a table fit cannot start or could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
-    /// A table file cannot be read or is not a table of peak or RMS errors (columns of neither
-    /// kind, a value that is not a number or is negative, a slider outside 1 to 6, errors in
-    /// micrometres, no rows), or no file gave a cell.
+    /// A table file is not a table of peak or RMS errors (columns of neither kind, a value that
+    /// is not a number or is negative, a slider outside 1 to 6, errors in micrometres, no rows),
+    /// or no file gave a cell.
     #[error("{file}: {problem}")]
     File {
         /// The file's path, with `:line` (from 1) for a bad row; `the tables` when no file gave
@@ -37,17 +37,45 @@ pub enum TableError {
         /// What was expected and what was found.
         problem: String,
     },
-    /// The experiment cannot be loaded, edited by `--set`, prepared for the fit (its report
-    /// names no baseline or compared controller) or checked, or one of its runs cannot be set
-    /// up or run; the text is the underlying error's.
+    /// A table file cannot be read (missing, unreadable, not UTF-8, larger than
+    /// `sim_model::files::MAX_ASSET_BYTES`).
+    #[error("{file}: {source}")]
+    Read {
+        /// The file's path.
+        file: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The experiment cannot be loaded (its script fails: [`ExperimentError::Script`]), edited by
+    /// `--set` or checked, or one of its runs cannot be set up.
+    ///
+    /// [`ExperimentError::Script`]: sim_lab::experiment::ExperimentError::Script
     #[error("the experiment: {0}")]
-    Experiment(String),
-    /// The rig the fit starts from, or the experiment's `rig_overrides`, cannot be loaded.
+    Experiment(#[source] sim_lab::experiment::ExperimentError),
+    /// The experiment cannot be prepared for the fit: a `--set` without `=`, a report that names
+    /// no baseline or compared controller, a controller it names that is missing, a declaration
+    /// that is not a map.
+    #[error("the experiment: {0}")]
+    Declaration(String),
+    /// One of the experiment's runs cannot start (its controller, motion or rig is refused).
+    #[error("the experiment: {0}")]
+    Run(#[source] sim_lab::LabError),
+    /// The experiment's `rig_overrides` are not a TOML table (a null, a value TOML has not).
+    #[error("the rig: rig_overrides: {0}")]
+    RigOverrides(#[source] serde_json::Error),
+    /// The rig the fit starts from, with the experiment's `rig_overrides`, cannot be loaded.
     #[error("the rig: {0}")]
-    Rig(String),
-    /// The fit itself failed: the drawing's kinematics or dynamics at home, the Nelder-Mead
-    /// global start (or a parameter it needs missing), a singular Jacobian of the fit at its
-    /// optimum, or a candidate whose run reports an error.
+    Rig(#[source] sim_plant::as_built::RigFileError),
+    /// The drawing's kinematics or dynamics at home fail.
+    #[error("{0}")]
+    Drawing(#[source] sim_model::KinematicsError),
+    /// The Nelder-Mead global start cannot be set up or failed (argmin's error).
+    #[error("{0}")]
+    Optimizer(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// The fit itself failed: the Jacobian at home singular, a parameter the global start needs
+    /// missing, a singular Jacobian of the fit at its optimum, or a candidate whose run reports
+    /// an error.
     #[error("{0}")]
     Fit(String),
 }

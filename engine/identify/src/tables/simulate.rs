@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 use serde_json::{Map, Value, json};
-use sim_lab::experiment::Experiment;
+use sim_lab::experiment::{Experiment, ExperimentError};
 use sim_lab::{SliderSummary, run_motion};
 use sim_plant::MachineAsBuilt;
 use std::collections::BTreeMap;
@@ -197,18 +197,18 @@ impl Simulation {
         rig: Option<&str>,
         amplitudes_mm: &[f64],
     ) -> Result<Simulation, TableError> {
-        let bad = |e: &dyn std::fmt::Display| TableError::Experiment(e.to_string());
-        let mut decl = sim_script::load_experiment(path).map_err(|e| bad(&e))?;
+        let mut decl = sim_script::load_experiment(path)
+            .map_err(|e| TableError::Experiment(ExperimentError::Script(e)))?;
         for s in sets {
             let (k, v) = s
                 .split_once('=')
-                .ok_or_else(|| bad(&format!("--set {s}: expected key=value")))?;
+                .ok_or_else(|| TableError::Declaration(format!("--set {s}: expected key=value")))?;
             sim_lab::experiment::set_path(
                 &mut decl,
                 k.trim(),
                 sim_lab::experiment::parse_value(v.trim()),
             )
-            .map_err(|e| bad(&e))?;
+            .map_err(TableError::Experiment)?;
         }
         // The labels the tables compare: the experiment's paper_table2 report names them.
         let report = decl.get("report").cloned().unwrap_or(Value::Null);
@@ -216,7 +216,7 @@ impl Simulation {
             .get("baseline")
             .and_then(Value::as_str)
             .map(str::to_string)
-            .ok_or_else(|| bad(&format!("{}: its report names no baseline controller (a paper_table2 report: baseline and compare)", path.display())))?;
+            .ok_or_else(|| TableError::Declaration(format!("{}: its report names no baseline controller (a paper_table2 report: baseline and compare)", path.display())))?;
         let feedforward = report
             .get("compare")
             .and_then(Value::as_array)
@@ -224,7 +224,7 @@ impl Simulation {
             .and_then(Value::as_str)
             .map(str::to_string)
             .ok_or_else(|| {
-                bad(&format!(
+                TableError::Declaration(format!(
                     "{}: its report compares no controller with the baseline",
                     path.display()
                 ))
@@ -241,7 +241,9 @@ impl Simulation {
                 .iter()
                 .find(|c| c.get("label").and_then(Value::as_str) == Some(label.as_str()))
                 .cloned()
-                .ok_or_else(|| bad(&format!("no controller labelled `{label}`")))?;
+                .ok_or_else(|| {
+                    TableError::Declaration(format!("no controller labelled `{label}`"))
+                })?;
             // The native twin of a shipped script: the same numbers, without the interpreter.
             if let Some(script) = c.get("script").and_then(Value::as_str)
                 && sim_control::native::NATIVE_CONTROLLERS.contains(&script)
@@ -258,7 +260,7 @@ impl Simulation {
         }
         let obj = decl
             .as_object_mut()
-            .ok_or_else(|| bad(&"the declaration is not a map"))?;
+            .ok_or_else(|| TableError::Declaration("the declaration is not a map".into()))?;
         let rig = match rig {
             Some(r) => r.to_string(),
             None => rig_of_points
@@ -282,9 +284,8 @@ impl Simulation {
             json!({ "motion.amplitude_mm": amplitudes_mm }),
         );
         let overrides: toml::Table = serde_json::from_value(Value::Object(base_overrides.clone()))
-            .map_err(|e| TableError::Rig(format!("rig_overrides: {e}")))?;
-        let base_rig = MachineAsBuilt::load_with(&rig, &overrides)
-            .map_err(|e| TableError::Rig(e.to_string()))?;
+            .map_err(TableError::RigOverrides)?;
+        let base_rig = MachineAsBuilt::load_with(&rig, &overrides).map_err(TableError::Rig)?;
         let sim = Simulation {
             declaration: decl,
             baseline,
@@ -298,7 +299,7 @@ impl Simulation {
             .check()
             .into_iter()
             .find_map(Result::err)
-            .map_or(Ok(()), |e| Err(bad(&e)))?;
+            .map_or(Ok(()), |e| Err(TableError::Experiment(e)))?;
         Ok(sim)
     }
 
@@ -349,8 +350,7 @@ impl Simulation {
         if let Some(obj) = decl.as_object_mut() {
             obj.insert("rig_overrides".into(), Value::Object(overrides.clone()));
         }
-        Experiment::from_declaration("table fit", decl, &[])
-            .map_err(|e| TableError::Experiment(e.to_string()))
+        Experiment::from_declaration("table fit", decl, &[]).map_err(TableError::Experiment)
     }
 
     /// Runs a candidate (its rig overrides) and returns each point's slider summaries. A run that
@@ -367,11 +367,8 @@ impl Simulation {
                     Arm::Feedforward
                 };
                 let amp = p.decl.motion.amplitude_mm.unwrap_or(f64::NAN);
-                let spec = exp
-                    .run_spec(p)
-                    .map_err(|e| TableError::Experiment(e.to_string()))?;
-                let record =
-                    run_motion(&spec).map_err(|e| TableError::Experiment(e.to_string()))?;
+                let spec = exp.run_spec(p).map_err(TableError::Experiment)?;
+                let record = run_motion(&spec).map_err(TableError::Run)?;
                 if let Some(e) = &record.summary.error {
                     return Err(TableError::Fit(format!(
                         "{} at {amp} mm failed: {e}",

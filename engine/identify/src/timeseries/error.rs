@@ -2,16 +2,24 @@
 //! file, and the column and line, or the parameters, and what would put it right.
 
 /// Errors of the time-series route.
-#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[derive(Debug, thiserror::Error)]
 pub enum IdentifyError {
     /// The record cannot be read (missing, unreadable, not UTF-8, larger than
-    /// `sim_model::files::MAX_RECORD_BYTES`) or is empty.
-    #[error("{file}: {message}")]
+    /// `sim_model::files::MAX_RECORD_BYTES`).
+    #[error("{file}: {source}")]
     Io {
         /// The record's path or name.
         file: String,
-        /// The I/O error's text, or what an empty file lacks.
-        message: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// The record is empty (nothing but white space).
+    #[error("{file}: empty: expected a header line (time_s, q_i_m, current_i_a, ...) and rows")]
+    Empty {
+        /// The record's path or name.
+        file: String,
     },
 
     /// A column the route needs is not in the header; `hint` says what was found instead.
@@ -93,15 +101,16 @@ pub enum IdentifyError {
     },
 
     /// The slider positions of a row are not a pose of the machine.
-    #[error("{file}:{line}: the slider positions are not a pose of the machine as built: {reason}")]
+    #[error("{file}:{line}: the slider positions are not a pose of the machine as built: {source}")]
     Kinematics {
         /// The record's path or name.
         file: String,
         /// The file's line of the sample, from 1; 0 for samples from no file.
         line: usize,
-        /// The kinematics error's text (forward kinematics diverged, a leg cannot reach, a
-        /// singular pose).
-        reason: String,
+        /// The kinematics error (forward kinematics diverged, a leg cannot reach, a singular
+        /// pose).
+        #[source]
+        source: sim_model::KinematicsError,
     },
 
     /// The trajectory does not excite some parameters: each with what would excite it.
@@ -116,12 +125,13 @@ pub enum IdentifyError {
     },
 
     /// The known rig or the drawing cannot be used (it does not assemble, it has no force constant).
-    #[error("the known rig {rig}: {problem}")]
+    #[error("the known rig {rig}: {source}")]
     Rig {
         /// Where the known rig came from (its path, or its built-in name).
         rig: String,
-        /// The underlying error's text.
-        problem: String,
+        /// The underlying error.
+        #[source]
+        source: KnownRigError,
     },
 
     /// An option of [`super::Options`] is out of its range (a cutoff that is not positive, the
@@ -133,4 +143,16 @@ pub enum IdentifyError {
         /// What was expected and what was found.
         problem: String,
     },
+}
+
+/// Why the known rig, or the drawing with it, cannot be used: the source of
+/// [`IdentifyError::Rig`].
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum KnownRigError {
+    /// The machine as built does not assemble from the drawing and the known rig.
+    #[error(transparent)]
+    Description(#[from] sim_model::DescriptionError),
+    /// A pose of a planned motion is out of the built machine's reach.
+    #[error(transparent)]
+    Kinematics(#[from] sim_model::KinematicsError),
 }

@@ -30,7 +30,7 @@ mod report;
 mod rig_file;
 pub mod solve;
 
-pub use error::IdentifyError;
+pub use error::{IdentifyError, KnownRigError};
 pub use fit::{BaseCombination, Estimate, ExcitationReport, Status, TimeSeriesFit};
 pub use params::{Kind, Parameter, parameter_list, parameter_values};
 pub use pipeline::Samples;
@@ -140,10 +140,10 @@ impl Options {
     }
 }
 
-fn rig_error(known: &MachineAsBuilt, e: impl std::fmt::Display) -> IdentifyError {
+fn rig_error(known: &MachineAsBuilt, e: impl Into<KnownRigError>) -> IdentifyError {
     IdentifyError::Rig {
         rig: known.source.clone(),
-        problem: e.to_string(),
+        source: e.into(),
     }
 }
 
@@ -204,7 +204,7 @@ fn fit_samples(
         IdentifyError::Kinematics {
             file: samples.source.clone(),
             line: samples.line.get(k).copied().unwrap_or(0),
-            reason: e.to_string(),
+            source: e,
         }
     })?;
     let pb = problem(params, samples, &sig, opts, filter);

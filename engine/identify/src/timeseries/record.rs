@@ -113,7 +113,7 @@ impl TimeSeries {
         let text = sim_model::files::read_bounded(path, sim_model::files::MAX_RECORD_BYTES)
             .map_err(|e| IdentifyError::Io {
                 file: file.clone(),
-                message: e.to_string(),
+                source: e,
             })?;
         TimeSeries::parse(&text, &file)
     }
@@ -122,10 +122,8 @@ impl TimeSeries {
     /// name, every value needed as a finite number, and an even sample interval.
     pub fn parse(text: &str, source: &str) -> Result<TimeSeries, IdentifyError> {
         if text.trim().is_empty() {
-            return Err(IdentifyError::Io {
+            return Err(IdentifyError::Empty {
                 file: source.into(),
-                message: "empty: expected a header line (time_s, q_i_m, current_i_a, ...) and rows"
-                    .into(),
             });
         }
         let mut lines = text.lines();
@@ -298,5 +296,18 @@ mod tests {
             "{m}"
         );
         assert_eq!(distance("current_1_a", "curent_1_a"), 1);
+    }
+
+    #[test]
+    fn a_record_that_cannot_be_read_keeps_the_io_error_as_the_source() {
+        use std::error::Error as _;
+        let path = Path::new("/nonexistent/timeseries.csv");
+        let e = TimeSeries::read(path).expect_err("missing");
+        let io = e
+            .source()
+            .and_then(|s| s.downcast_ref::<std::io::Error>())
+            .expect("an io::Error source");
+        assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+        assert_eq!(e.to_string(), format!("{}: {io}", path.display()));
     }
 }
