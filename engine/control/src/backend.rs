@@ -70,11 +70,43 @@ pub enum BackendError {
     Failed {
         /// The back end's name, as [`Backend::name`] gives it.
         backend: String,
-        /// What went wrong, in words.
+        /// What went wrong, in words (with the source's own words when there is one).
         message: String,
         /// The run's time when it failed (s).
         time_s: f64,
+        /// The error beneath, kept whole when there is one (the transport's, say): what
+        /// [`std::error::Error::source`] gives.
+        #[source]
+        source: Option<BackendSource>,
     },
+}
+
+/// The error beneath a [`BackendError::Failed`], kept whole. It points at that error as a `Box`
+/// would (so [`std::error::Error::source`] gives the error itself, which downcasts to its type),
+/// and is shared so that a `BackendError` stays `Clone`.
+#[derive(Clone, Debug)]
+pub struct BackendSource(std::sync::Arc<dyn std::error::Error + Send + Sync>);
+
+impl BackendSource {
+    /// The error `e`, kept whole.
+    pub fn new(e: impl std::error::Error + Send + Sync + 'static) -> BackendSource {
+        BackendSource(std::sync::Arc::new(e))
+    }
+}
+
+impl std::ops::Deref for BackendSource {
+    type Target = dyn std::error::Error + Send + Sync;
+
+    fn deref(&self) -> &Self::Target {
+        &*self.0
+    }
+}
+
+/// Two sources are equal when they are the same error or say the same (back-end errors compare).
+impl PartialEq for BackendSource {
+    fn eq(&self, other: &BackendSource) -> bool {
+        std::sync::Arc::ptr_eq(&self.0, &other.0) || self.0.to_string() == other.0.to_string()
+    }
 }
 
 /// A set of six slider drives with their encoders, simulated or real.

@@ -4,7 +4,7 @@
 //! both in per mille of the rated current.
 
 use nalgebra::Vector6;
-use sim_control::backend::LifecycleMachine;
+use sim_control::backend::{BackendSource, LifecycleMachine};
 use sim_control::{Backend, BackendError, BackendState, Command, Lifecycle};
 
 use crate::cia402::{DriveState, Goal, TorqueMode, next_controlword};
@@ -76,10 +76,24 @@ impl<P: ProcessImage> DriveBackend<P> {
     }
 
     fn failed(&self, message: String) -> BackendError {
+        self.failed_from(message, None)
+    }
+
+    /// A failure said in `message` whose cause is the error `source`, kept whole.
+    fn failed_by(
+        &self,
+        message: String,
+        source: impl std::error::Error + Send + Sync + 'static,
+    ) -> BackendError {
+        self.failed_from(message, Some(BackendSource::new(source)))
+    }
+
+    fn failed_from(&self, message: String, source: Option<BackendSource>) -> BackendError {
         BackendError::Failed {
             backend: self.name.clone(),
             message,
             time_s: self.time_s(),
+            source,
         }
     }
 
@@ -104,7 +118,7 @@ impl<P: ProcessImage> DriveBackend<P> {
         let tx = self
             .process
             .exchange(rx)
-            .map_err(|e| self.failed(e.to_string()))?;
+            .map_err(|e| self.failed_by(e.to_string(), e))?;
         self.cycles += 1;
         self.inputs = tx;
         Ok(())
@@ -180,7 +194,7 @@ impl<P: ProcessImage> Backend for DriveBackend<P> {
             )));
         }
         if let Err(e) = crate::cycle::cycle_ns(self.cfg.period_s) {
-            return Err(self.failed(e.to_string()));
+            return Err(self.failed_by(e.to_string(), e));
         }
         // A hung host must not leave the drives at their last torque: their own watchdog stops them.
         if self.process.watchdog_cycles().is_none() {
@@ -197,7 +211,7 @@ impl<P: ProcessImage> Backend for DriveBackend<P> {
         self.inputs = self
             .process
             .read_only()
-            .map_err(|e| self.failed(format!("the drives' inputs cannot be read: {e}")))?;
+            .map_err(|e| self.failed_by(format!("the drives' inputs cannot be read: {e}"), e))?;
         self.lifecycle
             .transition("configure", Lifecycle::Unconfigured, Lifecycle::Inactive)
     }
@@ -270,5 +284,109 @@ impl<P: ProcessImage> Backend for DriveBackend<P> {
             return Err(self.failed(f));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::process::TransportError;
+    use std::error::Error as _;
+
+    /// A segment of six drives whose exchanges and reads fail with the errors given.
+    struct Failing {
+        exchange: TransportError,
+        read_only: Option<TransportError>,
+    }
+
+    impl ProcessImage for Failing {
+        fn slaves(&self) -> usize {
+            6
+        }
+        fn exchange(&mut self, _rx: &[RxPdo; 6]) -> Result<[TxPdo; 6], TransportError> {
+            Err(self.exchange.clone())
+        }
+        fn read_only(&mut self) -> Result<[TxPdo; 6], TransportError> {
+            self.read_only
+                .clone()
+                .map_or(Ok([TxPdo::default(); 6]), Err)
+        }
+        fn watchdog_cycles(&self) -> Option<u32> {
+            Some(10)
+        }
+    }
+
+    fn backend(process: Failing) -> DriveBackend<Failing> {
+        let cfg = AdapterConfig {
+            scaling: Scaling {
+                force_constant_n_per_a: 50.0,
+                rated_current_a: 3.0,
+                peak_current_a: 9.0,
+                m_per_count: 1e-7,
+                m_per_s_per_unit: 1e-7,
+            },
+            period_s: 0.0005,
+            // Cyclic synchronous torque (bit 9).
+            supported_modes: 1 << 9,
+        };
+        DriveBackend::new(process, cfg, "failing drives")
+    }
+
+    /// The transport's error under a back-end failure, downcast to its own type.
+    fn transport_source(e: &BackendError) -> Option<&TransportError> {
+        e.source()?.downcast_ref::<TransportError>()
+    }
+
+    #[test]
+    fn a_failed_exchange_keeps_the_transport_error_as_the_source() {
+        let lost = TransportError::NoFrame { missed: 3 };
+        let mut b = backend(Failing {
+            exchange: lost.clone(),
+            read_only: None,
+        });
+        b.configure().expect("configure reads without a cycle");
+        let e = b.activate().expect_err("no frame comes back");
+        assert_eq!(
+            e.to_string(),
+            "failing drives: no process data for 3 cycles (working counter 0) at t = 0.0000 s"
+        );
+        assert_eq!(transport_source(&e), Some(&lost), "{e:?}");
+    }
+
+    #[test]
+    fn unreadable_inputs_keep_the_transport_error_as_the_source() {
+        let down = TransportError::Segment {
+            message: "not up".into(),
+        };
+        let mut b = backend(Failing {
+            exchange: TransportError::NoFrame { missed: 1 },
+            read_only: Some(down.clone()),
+        });
+        let e = b.configure().expect_err("the inputs cannot be read");
+        assert_eq!(
+            e.to_string(),
+            "failing drives: the drives' inputs cannot be read: segment: not up at t = 0.0000 s"
+        );
+        assert_eq!(transport_source(&e), Some(&down), "{e:?}");
+        // A clone keeps the same source, and compares equal.
+        assert_eq!(e.clone(), e);
+    }
+
+    #[test]
+    fn a_refused_period_keeps_the_cycle_error_as_the_source() {
+        let mut b = backend(Failing {
+            exchange: TransportError::NoFrame { missed: 1 },
+            read_only: None,
+        });
+        b.cfg.period_s = 0.0003;
+        let e = b.configure().expect_err("0.3 ms is no drive cycle");
+        let cycle = e
+            .source()
+            .and_then(|s| s.downcast_ref::<crate::cycle::CycleError>())
+            .expect("the cycle error is the source");
+        assert_eq!(
+            e.to_string(),
+            format!("failing drives: {cycle} at t = 0.0000 s")
+        );
     }
 }

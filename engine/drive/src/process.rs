@@ -63,7 +63,7 @@ pub enum TransportError {
     },
     /// The plant behind emulated drives failed (its error is the source).
     #[error("segment: {0}")]
-    Plant(crate::emulated::PlantError),
+    Plant(#[source] crate::emulated::PlantError),
 }
 
 /// One exchange of outputs and inputs per servo period.
@@ -79,4 +79,24 @@ pub trait ProcessImage {
     /// The drives' process-data watchdog in cycles: without process data for that long they fault
     /// and stop their output stage. `None` when it is off; the adapter refuses to configure then.
     fn watchdog_cycles(&self) -> Option<u32>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::emulated::PlantError;
+    use std::error::Error as _;
+
+    /// The plant's error behind emulated drives is the transport error's source.
+    #[test]
+    fn a_plant_error_is_the_transport_errors_source() {
+        let io = std::io::Error::other("the plant stopped");
+        let plant = PlantError::new(io);
+        let t = TransportError::Plant(plant.clone());
+        assert_eq!(t.to_string(), "segment: the plant stopped");
+        assert_eq!(
+            t.source().and_then(|s| s.downcast_ref::<PlantError>()),
+            Some(&plant)
+        );
+    }
 }

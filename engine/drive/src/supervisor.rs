@@ -340,6 +340,7 @@ impl<B: Backend> Supervisor<B> {
             backend: self.name.clone(),
             message: format!("tripped: {why}; {after}"),
             time_s: self.last_state.map_or(0.0, |s| s.time_s),
+            source: None,
         }
     }
 

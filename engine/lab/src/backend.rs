@@ -36,6 +36,7 @@ impl SimBackend {
             backend: self.name.clone(),
             message: e.to_string(),
             time_s: self.rig.read().time_s,
+            source: None,
         }
     }
 }

@@ -93,15 +93,34 @@ pub enum RigError {
         /// The time of the latest reading (s).
         time_s: f64,
     },
-    /// The machine as built cannot be simulated: its platform does not validate, it does not
-    /// assemble at the start, or a slider's friction and cable drag make the servo-period step
-    /// unstable.
+    /// The machine as built cannot be simulated: a slider's friction and cable drag make the
+    /// servo-period step unstable.
     #[error("the rig {rig}: {problem}")]
     AsBuilt {
         /// Where the machine as built came from ([`MachineAsBuilt::source`]).
         rig: String,
         /// What is wrong.
         problem: String,
+    },
+    /// The machine as built cannot be simulated: its platform (the drawing with the machine's
+    /// deviations) does not validate.
+    #[error("the rig {rig}: {source}")]
+    AsBuiltPlatform {
+        /// Where the machine as built came from ([`MachineAsBuilt::source`]).
+        rig: String,
+        /// Why the platform as built is refused.
+        #[source]
+        source: sim_model::DescriptionError,
+    },
+    /// The machine as built cannot be simulated: it does not assemble at the start (the drawing's
+    /// slider positions put its platform nowhere, or at a singular pose).
+    #[error("the rig {rig}: the machine as built does not assemble at the start: {source}")]
+    AsBuiltStart {
+        /// Where the machine as built came from ([`MachineAsBuilt::source`]).
+        rig: String,
+        /// The kinematics' failure.
+        #[source]
+        source: sim_model::KinematicsError,
     },
 }
 
@@ -222,14 +241,18 @@ impl Rig {
             rig: m.source.clone(),
             problem,
         };
-        let built = m.true_platform(p).map_err(|e| as_built(e.to_string()))?;
+        let built = m
+            .true_platform(p)
+            .map_err(|source| RigError::AsBuiltPlatform {
+                rig: m.source.clone(),
+                source,
+            })?;
         let (pose, twist) = if m.deviations.is_none() {
             (*pose, *twist)
         } else {
-            as_built_start(p, &built, pose, twist).map_err(|e| {
-                as_built(format!(
-                    "the machine as built does not assemble at the start: {e}"
-                ))
+            as_built_start(p, &built, pose, twist).map_err(|source| RigError::AsBuiltStart {
+                rig: m.source.clone(),
+                source,
             })?
         };
         let plant = build_plant(cfg.plant, &built, &cfg.settings, &pose, &twist)?;
@@ -432,5 +455,52 @@ mod tests {
             rig.write(&bad),
             Err(RigError::NonFiniteCommand { slider: 2, .. })
         ));
+    }
+
+    /// A machine whose platform as built does not validate is refused with the description's
+    /// error kept whole as the source, in the same words as before.
+    #[test]
+    fn a_refused_platform_as_built_keeps_its_description_error_as_the_source() {
+        use std::error::Error as _;
+        let p = Platform::default_platform().expect("platform");
+        let mut m = MachineAsBuilt::ideal();
+        m.source = "short-leg rig".into();
+        // A leg 0.3 m short cannot reach its rail at home.
+        m.deviations.leg_length_m[3] = -0.3;
+        let description = m.true_platform(&p).expect_err("does not assemble");
+        let mut cfg = RigConfig::default_for(&p).expect("config");
+        cfg.plant = PlantKind::Reduced;
+        cfg.machine = Arc::new(m);
+        let Err(e) = Rig::new(&p, &cfg, &p.home(), &Vector6::zeros()) else {
+            panic!("the rig was built");
+        };
+        assert_eq!(
+            e.to_string(),
+            format!("the rig short-leg rig: {description}")
+        );
+        assert_eq!(
+            e.source()
+                .and_then(|s| s.downcast_ref::<sim_model::DescriptionError>()),
+            Some(&description),
+            "{e:?}"
+        );
+        // A machine that does not assemble at the start says so before the kinematics' words.
+        let k = sim_model::KinematicsError::Singular {
+            leg: 0,
+            min_leg_rail_cos: 0.0,
+        };
+        let e = RigError::AsBuiltStart {
+            rig: "r".into(),
+            source: k.clone(),
+        };
+        assert_eq!(
+            e.to_string(),
+            format!("the rig r: the machine as built does not assemble at the start: {k}")
+        );
+        assert_eq!(
+            e.source()
+                .and_then(|s| s.downcast_ref::<sim_model::KinematicsError>()),
+            Some(&k)
+        );
     }
 }

@@ -21,7 +21,7 @@ use std::f64::consts::{PI, SQRT_2};
 
 use super::{
     IN_CODE_NAME, InstrumentsError, PlatformKinematics, check_bits, check_finite,
-    check_non_negative, check_period, check_positive, invalid,
+    check_non_negative, check_period, check_positive, invalid, normal_noise,
 };
 
 /// Standard gravity (m/s^2, CGPM 1901), for the check that an ADC range holds the sensor at rest.
@@ -242,13 +242,7 @@ impl Accelerometer {
             "gravity_m_per_s2",
             gravity_m_per_s2.as_slice(),
         )?;
-        let noise = if cfg.noise_std_v > 0.0 {
-            let normal = Normal::new(0.0, cfg.noise_std_v)
-                .map_err(|e| invalid(IN_CODE_NAME, "accelerometer.noise_std_v", e.to_string()))?;
-            Some(normal)
-        } else {
-            None
-        };
+        let noise = normal_noise("accelerometer.noise_std_v", cfg.noise_std_v)?;
         let s = &cfg.sensitivity_mv_per_m_s2;
         let adc_full_counts = 2f64.powi(cfg.adc_bits as i32 - 1);
         Ok(Self {

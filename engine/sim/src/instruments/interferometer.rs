@@ -23,7 +23,7 @@ use std::f64::consts::PI;
 
 use super::{
     IN_CODE_NAME, InstrumentsError, PlatformKinematics, check_finite, check_non_negative,
-    check_positive, check_unit, invalid, mount_point_in_base_m,
+    check_positive, check_unit, invalid, mount_point_in_base_m, normal_noise,
 };
 
 /// Largest phase step (rad) the fringe counter allows between two looks: half of the +-pi an unwrap
@@ -109,18 +109,10 @@ impl Interferometer {
     /// An interferometer whose noise stream starts from `seed`.
     pub fn new(cfg: &InterferometerConfig, seed: u64) -> Result<Self, InstrumentsError> {
         cfg.validate(IN_CODE_NAME)?;
-        let noise = if cfg.quadrature_noise_std > 0.0 {
-            let normal = Normal::new(0.0, cfg.quadrature_noise_std).map_err(|e| {
-                invalid(
-                    IN_CODE_NAME,
-                    "interferometer.quadrature_noise_std",
-                    e.to_string(),
-                )
-            })?;
-            Some(normal)
-        } else {
-            None
-        };
+        let noise = normal_noise(
+            "interferometer.quadrature_noise_std",
+            cfg.quadrature_noise_std,
+        )?;
         Ok(Self {
             axis_in_base: Vector3::from(cfg.axis_in_base),
             mount_in_platform_m: Vector3::from(cfg.mount_in_platform_m),

@@ -24,6 +24,7 @@ pub use encoder::{
 pub use interferometer::{Interferometer, InterferometerConfig, InterferometerReading};
 
 use nalgebra::{Matrix3, Vector3, Vector6};
+use rand_distr::Normal;
 use serde::{Deserialize, Serialize};
 use sim_model::DescriptionError;
 use sim_model::description::{parse_toml, read_text};
@@ -61,6 +62,19 @@ pub enum InstrumentsError {
     InvalidPeriod {
         /// The interval given (s).
         dt_s: f64,
+    },
+    /// A noise level the normal distribution refuses (one that is not finite), said as a field
+    /// refused by validation is; the distribution's error is the source. The instruments validate
+    /// their configuration first, so this is not expected in practice.
+    #[error("{file}: field `{field}`: {source}")]
+    Noise {
+        /// The configuration's name ([`IN_CODE_NAME`] from the instruments' constructors).
+        file: String,
+        /// The field's path, e.g. `accelerometer.noise_std_v`.
+        field: String,
+        /// The distribution's error.
+        #[source]
+        source: rand_distr::NormalError,
     },
 }
 
@@ -269,6 +283,22 @@ fn invalid(file: &str, field: &str, problem: String) -> InstrumentsError {
         field: field.to_string(),
         problem,
     })
+}
+
+/// Zero-mean normal noise of standard deviation `std` for `field` of the configuration built in
+/// code: none when `std` is not positive, an error (the distribution's, kept) when it is not finite.
+fn normal_noise(field: &str, std: f64) -> Result<Option<Normal<f64>>, InstrumentsError> {
+    if std > 0.0 {
+        Normal::new(0.0, std)
+            .map(Some)
+            .map_err(|source| InstrumentsError::Noise {
+                file: IN_CODE_NAME.to_string(),
+                field: field.to_string(),
+                source,
+            })
+    } else {
+        Ok(None)
+    }
 }
 
 fn check_period(dt_s: f64) -> Result<(), InstrumentsError> {
@@ -556,5 +586,30 @@ mod tests {
         all.reset();
         assert_eq!(first, run(&mut all));
         assert!(Instruments::new(&cfg, -1.0, g, 5).is_err());
+    }
+
+    /// A noise level the distribution refuses keeps the distribution's error as the source, in
+    /// the words of a field refused by validation; none is asked for a level that is not positive.
+    #[test]
+    fn refused_noise_keeps_the_distribution_error_as_the_source() {
+        use std::error::Error as _;
+        let field = "accelerometer.noise_std_v";
+        let Err(e) = normal_noise(field, f64::INFINITY) else {
+            panic!("an infinite noise level was taken");
+        };
+        let bad = rand_distr::NormalError::BadVariance;
+        assert_eq!(
+            e.to_string(),
+            invalid(IN_CODE_NAME, field, bad.to_string()).to_string()
+        );
+        assert_eq!(
+            e.source()
+                .and_then(|s| s.downcast_ref::<rand_distr::NormalError>()),
+            Some(&bad),
+            "{e:?}"
+        );
+        assert!(matches!(normal_noise(field, 0.0), Ok(None)));
+        assert!(matches!(normal_noise(field, f64::NAN), Ok(None)));
+        assert!(matches!(normal_noise(field, 1e-3), Ok(Some(_))));
     }
 }
