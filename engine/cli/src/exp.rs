@@ -437,11 +437,16 @@ fn write_certificate(
         } else {
             crate::figures::markdown(figures, out)
         };
-        let certificate =
-            sim_lab::experiment::calibration_certificate(results, report, &spec, &figures_md);
+        let certificate = sim_lab::experiment::calibration_certificate(
+            results,
+            report,
+            &exp.points,
+            &spec,
+            &figures_md,
+        );
         for (name, text) in [
             ("certificate.md", certificate),
-            ("budget.csv", budget_csv(results)),
+            ("budget.csv", budget_csv(results, &exp.points)),
         ] {
             std::fs::write(out.join(name), text)
                 .with_context(|| format!("writing {}", out.join(name).display()))?;
@@ -457,9 +462,9 @@ fn write_certificate(
 
 /// Every calibration point's budget: one row per point and source group, its contribution to the
 /// relative standard uncertainty of |S| and to the phase's (k = 1), in SI.
-fn budget_csv(r: &Results) -> String {
+fn budget_csv(r: &Results, points: &[sim_lab::experiment::Point]) -> String {
     let mut out = String::from("axis,frequency_hz,source,u_relative,u_phase_rad\n");
-    for row in sim_lab::experiment::calibration_rows(r) {
+    for row in sim_lab::experiment::calibration_rows(r, points) {
         for (g, rel, phase) in &row.contributions {
             out.push_str(&format!(
                 "{},{},{},{:e},{:e}\n",
@@ -554,7 +559,7 @@ fn report(exp: &Experiment, r: &Results) -> Vec<Block> {
     // The kind is checked when the experiment loads.
     if let Some(spec) = &exp.base.report {
         if spec.kind == ReportKind::Calibration {
-            blocks.extend(calibration_report(r, spec));
+            blocks.extend(calibration_report(r, spec, &exp.points));
         } else if spec.kind == ReportKind::Ablation {
             blocks.extend(sim_lab::experiment::ablation_report(r));
         } else {

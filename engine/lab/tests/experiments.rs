@@ -311,7 +311,7 @@ fn calibration(golden: &str, sets: &[&str]) -> Vec<sim_lab::experiment::Calibrat
     let (r, _) = run(&exp, &out, None, false, 2);
     std::fs::remove_dir_all(&out).ok();
     assert_golden(golden, &r);
-    let rows = sim_lab::experiment::calibration_rows(&r);
+    let rows = sim_lab::experiment::calibration_rows(&r, &exp.points);
     assert_eq!(
         rows.len(),
         9,
@@ -654,4 +654,50 @@ fn the_shipped_results_keep_exactly_the_metric_names_the_type_has() {
     let all: std::collections::BTreeSet<String> =
         Metric::all().into_iter().map(Metric::key).collect();
     assert_eq!(kept, all);
+}
+
+/// A calibration point's amplitude in the certificate is the one it ran at: swept or not. The
+/// points here sweep axis and frequency only, at the experiment's 7 mm; the rows read 7 mm
+/// (they read NaN when the amplitude was taken from the swept values alone), and NaN only for
+/// results whose declaration is not at hand.
+#[test]
+fn a_calibration_row_s_amplitude_is_the_declared_one_when_not_swept() {
+    use sim_lab::experiment::{Metric, PointResult, calibration_rows, expand};
+    let decl = json!({
+        "name": "cal",
+        "motion": { "axis": "x", "amplitude_mm": 7.0, "frequency_hz": 1.0, "cycles": 4.0 },
+        "controllers": [ { "label": "PID", "script": "native:pid" } ],
+        "sweep": { "motion.axis": ["x", "y"], "motion.frequency_hz": [1.0, 2.0] }
+    });
+    let points = expand(&decl).expect("points");
+    assert_eq!(points.len(), 4);
+    let metrics: std::collections::BTreeMap<String, f64> =
+        Metric::all().into_iter().map(|m| (m.key(), 1e-3)).collect();
+    let results = Results {
+        schema_version: sim_lab::experiment::RESULTS_SCHEMA_VERSION,
+        experiment: "cal".into(),
+        title: String::new(),
+        source: "cal.rhai".into(),
+        sim_version: "0".into(),
+        declaration_hash: "h".into(),
+        points_total: points.len(),
+        shard: None,
+        points: points
+            .iter()
+            .map(|p| PointResult {
+                index: p.index,
+                values: p.values.clone(),
+                status: sim_lab::RunStatus::Completed,
+                error: None,
+                window_s: [0.0, 1.0],
+                sliders: Vec::new(),
+                metrics: metrics.clone(),
+            })
+            .collect(),
+    };
+    let rows = calibration_rows(&results, &points);
+    assert_eq!(rows.len(), 4);
+    assert!(rows.iter().all(|r| r.amplitude_mm == 7.0), "{rows:?}");
+    let without = calibration_rows(&results, &[]);
+    assert!(without.iter().all(|r| r.amplitude_mm.is_nan()));
 }

@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 use super::quantity::{Channel, Metric};
 use super::report::data_rows;
 use super::results::Results;
-use super::spec::{ConditionsSpec, ReportSpec};
+use super::spec::{ConditionsSpec, Point, ReportSpec};
 use super::table::{Block, Table};
 use crate::calibration::Group;
 use crate::run::RunSpec;
@@ -26,8 +26,8 @@ pub struct CalibrationRow {
     pub axis: String,
     /// The excitation frequency (Hz): the point's swept `motion.frequency_hz`.
     pub freq_hz: f64,
-    /// The displacement amplitude (mm): the point's swept `motion.amplitude_mm`; NaN when the
-    /// amplitude is not among the point's values.
+    /// The displacement amplitude (mm) the point declares (`motion.amplitude_mm`, swept or the
+    /// experiment's); NaN for a point of results whose declaration is not at hand.
     pub amplitude_mm: f64,
     /// The corrected sensitivity |S| (V/(m/s^2)).
     pub sensitivity_v_per_m_s2: f64,
@@ -85,8 +85,24 @@ impl CalibrationRow {
     }
 }
 
+/// The displacement amplitude (mm) point `p` ran at: its swept value, or its declaration's among
+/// `points` (the experiment's motion, when the amplitude is not swept).
+fn declared_amplitude_mm(p: &super::PointResult, points: &[Point]) -> Option<f64> {
+    if let Some(a) = p.values.get("motion.amplitude_mm") {
+        return a.as_f64();
+    }
+    points
+        .iter()
+        .find(|q| q.index == p.index)?
+        .decl
+        .motion
+        .amplitude_mm
+}
+
 /// The calibration results by axis and frequency (completed points with the budget's metrics).
-pub fn calibration_rows(results: &Results) -> Vec<CalibrationRow> {
+/// `points` are the experiment's (the results' points by index), for what a point declares
+/// without sweeping it (its amplitude).
+pub fn calibration_rows(results: &Results, points: &[Point]) -> Vec<CalibrationRow> {
     let mut rows: Vec<CalibrationRow> = results
         .points
         .iter()
@@ -113,11 +129,7 @@ pub fn calibration_rows(results: &Results) -> Vec<CalibrationRow> {
             Some(CalibrationRow {
                 axis: p.values.get("motion.axis")?.as_str()?.to_string(),
                 freq_hz: p.values.get("motion.frequency_hz")?.as_f64()?,
-                amplitude_mm: p
-                    .values
-                    .get("motion.amplitude_mm")
-                    .and_then(|v| v.as_f64())
-                    .unwrap_or(f64::NAN),
+                amplitude_mm: declared_amplitude_mm(p, points).unwrap_or(f64::NAN),
                 sensitivity_v_per_m_s2: g(Metric::CorrectedSensitivity)?,
                 expanded_uncertainty_v_per_m_s2: g(Metric::SensitivityExpandedUncertainty)?,
                 raw_sensitivity_v_per_m_s2: g(Metric::Sensitivity)?,
@@ -185,8 +197,8 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
 
 /// The calibration as a report: a line on the method, the table of every point, the repeats
 /// pooled, each axis's budget and the paper's Table 3 against our uncertainty.
-pub fn calibration_report(results: &Results, spec: &ReportSpec) -> Vec<Block> {
-    let rows = calibration_rows(results);
+pub fn calibration_report(results: &Results, spec: &ReportSpec, points: &[Point]) -> Vec<Block> {
+    let rows = calibration_rows(results, points);
     let mut blocks = vec![Block::Text(
         "Sensitivity by ISO 16063-11 method 3, corrected for the laboratory's known effects, in mV/(m/s^2). \
          U: GUM expanded uncertainty (k = 2); MC: Monte Carlo 95 % interval (GUM S1); true: the configured \
@@ -452,15 +464,16 @@ fn scatter_factors(ours: &[&CalibrationRow], target: f64) -> Vec<String> {
 /// A certificate of the calibration (ISO/IEC 17025, 7.8, as a calibration laboratory lays it
 /// out), in Markdown: the item, the method, the conditions, the traceability, the results per
 /// axis with U (k = 2), the points outside the conditions, and the budget at the band's ends.
-/// `spec` is one point's run (the rig, the instruments, the laboratory's sources); `figures`
-/// the Markdown of the figures to include.
+/// `points` are the experiment's ([`calibration_rows`]); `spec` is one point's run (the rig, the
+/// instruments, the laboratory's sources); `figures` the Markdown of the figures to include.
 pub fn calibration_certificate(
     results: &Results,
     report: &ReportSpec,
+    points: &[Point],
     spec: &RunSpec,
     figures: &str,
 ) -> String {
-    let rows = calibration_rows(results);
+    let rows = calibration_rows(results, points);
     let m = &spec.rig.machine;
     let s = &m.measurement;
     let acc = &spec.rig.instruments.accelerometer;
