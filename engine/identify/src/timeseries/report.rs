@@ -49,9 +49,17 @@ impl TimeSeriesFit {
         ));
         s.push_str(&format!("Known rig: {}.\n\n", self.known_rig));
         s.push_str("| | |\n|---|---|\n");
+        // A filtered record's samples are what the derivative filter leaves of it (its ends
+        // trimmed): say so, not to read as the file's length.
         s.push_str(&format!(
-            "| record | {:.2} s at {:.0} Hz |\n",
-            self.duration_s, self.record_rate_hz
+            "| record | {:.2} s at {:.0} Hz{} |\n",
+            self.duration_s,
+            self.record_rate_hz,
+            if self.filtered {
+                ", after the derivative filter's ends are trimmed"
+            } else {
+                ""
+            }
         ));
         if self.filtered {
             s.push_str(&format!(
