@@ -43,6 +43,17 @@ pub enum EthercatError {
         /// The SYNC0 cycle that has no such encoding.
         period_us: f64,
     },
+    /// A time or limit of the [`SegmentConfig`] out of its range: a frame timeout or a settling
+    /// time that is not a positive time (up to 1 s and 600 s), or a clock alignment below 1 ns.
+    #[error("SegmentConfig.{field}: expected {expected}, found {found}")]
+    Setting {
+        /// The field, e.g. `settle_s`.
+        field: &'static str,
+        /// Its range, in words.
+        expected: &'static str,
+        /// The value found.
+        found: String,
+    },
     /// The process-data watchdog is shorter than one servo period or longer than 65535 ticks of
     /// 100 us ([`cycle::watchdog_ticks`]).
     #[error(
@@ -122,7 +133,9 @@ pub enum EthercatError {
         state: String,
         /// Its AL status code (register 0x0134).
         code: u16,
-        /// The AL status code in ethercrab's words, or in hex when ethercrab does not know it.
+        /// The AL status code as ethercrab prints it, its number in hex and its words
+        /// (`0x0030: Invalid DC SYNC Configuration`), or the number alone when ethercrab does not
+        /// know it.
         reason: String,
         /// How many other drives refused too.
         others: usize,

@@ -123,10 +123,46 @@ pub struct EthercatSegment {
 /// The servo cycle, the interpolation time and the watchdog ticks a configuration asks for, or the
 /// rule it breaks.
 fn rules(cfg: &SegmentConfig) -> Result<(Duration, (u8, i8), u16), EthercatError> {
+    timing_rules(cfg)?;
     let cycle = sync0_cycle(cfg.period_s)?;
     let interpolation = interpolation_time(cycle)?;
     let watchdog = watchdog_ticks(cfg.watchdog_s, cfg.period_s)?;
     Ok((cycle, interpolation, watchdog))
+}
+
+/// The bring-up's own times and limit in range, before any becomes a `Duration` (which a NaN, a
+/// negative or a huge time would panic) or a never-met alignment.
+fn timing_rules(cfg: &SegmentConfig) -> Result<(), EthercatError> {
+    for (field, v, max_s, expected) in [
+        (
+            "frame_timeout_s",
+            cfg.frame_timeout_s,
+            1.0,
+            "a time above 0 s and at most 1 s",
+        ),
+        (
+            "settle_s",
+            cfg.settle_s,
+            600.0,
+            "a time above 0 s and at most 600 s",
+        ),
+    ] {
+        if !(v > 0.0 && v <= max_s) {
+            return Err(EthercatError::Setting {
+                field,
+                expected,
+                found: format!("{v} s"),
+            });
+        }
+    }
+    if cfg.dc_settled_ns < 1 {
+        return Err(EthercatError::Setting {
+            field: "dc_settled_ns",
+            expected: "at least 1 ns",
+            found: format!("{} ns", cfg.dc_settled_ns),
+        });
+    }
+    Ok(())
 }
 
 /// Lockstep asked of a real segment.

@@ -136,13 +136,50 @@ fn a_refused_state_change_names_the_drive_and_the_al_status_code() {
     let msg = e.to_string();
     assert!(
         msg.contains("drive 2 refused SAFE-OP: it is in PRE-OP")
-            && msg.contains("Invalid DC SYNC Configuration"),
+            && msg.contains("AL status code 0x0030: Invalid DC SYNC Configuration"),
         "{msg}"
     );
     let r = ring.lock();
     assert_eq!(r.drives[1].al_state(), state::PRE_OP);
     assert!(r.drives[1].al_error());
     assert_eq!(r.drives[1].al_status_code(), 0x0030);
+}
+
+/// The bring-up's own times are checked before any frame: a NaN, negative or huge timeout or
+/// settling time (which would panic as a `Duration`) and an alignment limit no clock can meet
+/// (which would wait out the settling time and name no drive) are refused by field.
+#[test]
+fn a_segment_config_out_of_range_is_refused_by_field() {
+    let ring = common::ring();
+    type Edit = fn(&mut SegmentConfig);
+    let cases: [(Edit, &str); 5] = [
+        (
+            |c| c.settle_s = f64::NAN,
+            "SegmentConfig.settle_s: expected a time above 0 s and at most 600 s, found NaN s",
+        ),
+        (|c| c.settle_s = -1.0, "SegmentConfig.settle_s"),
+        (
+            |c| c.frame_timeout_s = 1e30,
+            "SegmentConfig.frame_timeout_s",
+        ),
+        (|c| c.frame_timeout_s = 0.0, "SegmentConfig.frame_timeout_s"),
+        (
+            |c| c.dc_settled_ns = 0,
+            "SegmentConfig.dc_settled_ns: expected at least 1 ns, found 0 ns",
+        ),
+    ];
+    for (edit, expected) in cases {
+        let mut cfg = quick();
+        edit(&mut cfg);
+        let e = EthercatSegment::open_emulated(&cfg, &ring)
+            .err()
+            .expect("refused");
+        assert!(matches!(e, EthercatError::Setting { .. }), "{e:?}");
+        assert!(e.to_string().starts_with(expected), "{e}");
+        // The real segment refuses it the same way, before looking for the interface.
+        let e = EthercatSegment::open(&cfg).err().expect("refused");
+        assert!(e.to_string().starts_with(expected), "{e}");
+    }
 }
 
 #[test]
