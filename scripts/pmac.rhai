@@ -50,6 +50,12 @@ fn init(p) {
     if p.ix34 != 0.0 && p.ix34 != 1.0 {
         throw `ix34: expected 0 or 1, found ${p.ix34}`;
     }
+    // Sizes and limits (counts, DAC bits) are magnitudes; the servo equation clamps to +- them.
+    for name in ["ix63", "ix65", "ix69"] {
+        if !(p[name] >= 0.0) {
+            throw `${name}: expected 0 or more, found ${p[name]}`;
+        }
+    }
     if p.segment_s <= 0.0 {
         throw `segment_s: expected a positive time, found ${p.segment_s}`;
     }
@@ -69,26 +75,22 @@ fn init(p) {
     }
 }
 
-/// The servo equation for one motor (DAC bits, before the limit).
+/// -1, 0 or +1 for each value as this language's own comparisons see it: Rhai compares floats
+/// against an epsilon, so `x > 0.0` is false for x up to 2.2e-16 (f64::EPSILON), where `sign`
+/// compares exactly. A spline's velocity at the end of a hold is such a residue (1e-25 counts per
+/// cycle): it is no move, for the friction feedforward as for native:pmac.
+fn rhai_sign(v) {
+    let eps = 2.220446049250313e-16;
+    sign(v - clamp(v, -eps, eps))
+}
+
+/// The servo equation for the six motors (DAC bits, before the limit).
 fn output_bits(p, fe, cv, ca, av, ie) {
-    let band = p.ix65 / 16.0;
-    let fe_eff = fe;
-    if fe > 0.0 {
-        fe_eff = fe + min(fe, band) * p.ix64 / 16.0;
-    } else if fe < 0.0 {
-        fe_eff = fe - min(-fe, band) * p.ix64 / 16.0;
-    }
-    let integral = p.ix30 * p.ix08 * p.ix33 * ie / 4398046511104.0;   // 2^42
-    if integral > p.ix63 { integral = p.ix63; }
-    if integral < -p.ix63 { integral = -p.ix63; }
-    let friction = 0.0;
-    if cv > 0.0 {
-        friction = p.ix68;
-    } else if cv < 0.0 {
-        friction = -p.ix68;
-    }
-    p.ix30 / 524288.0 * (p.ix08 * (fe_eff + (p.ix32 * cv + p.ix35 * ca) / 128.0)
-        - p.ix31 * p.ix09 * av / 128.0) + integral + friction
+    let fe_eff = fe + rhai_sign(fe) * clamp(abs(fe), 0.0, p.ix65 / 16.0) * p.ix64 / 16.0;
+    let integral = sat(ie * (p.ix30 * p.ix08 * p.ix33) / 4398046511104.0, p.ix63);   // 2^42
+    let friction = rhai_sign(cv) * p.ix68;
+    ((fe_eff + (cv * p.ix32 + ca * p.ix35) / 128.0) * p.ix08 - av * (p.ix31 * p.ix09) / 128.0)
+        * (p.ix30 / 524288.0) + integral + friction
 }
 
 /// The inverse-dynamics force at the spline waypoint of knot i (N), from the programmed poses.
@@ -133,21 +135,25 @@ fn step(obs, p) {
         this.last_counts = counts;
         this.started = true;
     }
+    let dt = obs.dt_s;
+    let fe = r.q_m / p.count_m - counts;
+    let cv = r.q_dot_m_per_s * dt / p.count_m;
+    let ca = r.q_ddot_m_per_s2 * dt * dt / p.count_m;
+    let av = counts - this.last_counts;
+    // The integrator takes nothing while its motor's output saturated, nor, with Ix34 = 1,
+    // while a move is commanded. The servo equation itself runs on the six motors at once.
+    let hold_moving = p.ix34 == 1.0;
+    for k in 0..6 {
+        if !(this.saturated[k] || (hold_moving && cv[k] != 0.0)) {
+            this.integrated[k] += fe[k];
+        }
+    }
+    let b = output_bits(p, fe, cv, ca, av, this.integrated);
+    let limited = sat(b, p.ix69);
     let bits = zeros();
     for k in 0..6 {
-        let fe = r.q_m[k] / p.count_m - counts[k];
-        let cv = r.q_dot_m_per_s[k] * obs.dt_s / p.count_m;
-        let ca = r.q_ddot_m_per_s2[k] * obs.dt_s * obs.dt_s / p.count_m;
-        let av = counts[k] - this.last_counts[k];
-        let frozen = this.saturated[k] || (p.ix34 == 1.0 && cv != 0.0);
-        if !frozen {
-            this.integrated[k] += fe;
-        }
-        let b = output_bits(p, fe, cv, ca, av, this.integrated[k]);
-        this.saturated[k] = abs(b) >= p.ix69;
-        if b > p.ix69 { b = p.ix69; }
-        if b < -p.ix69 { b = -p.ix69; }
-        bits[k] = round(b);
+        this.saturated[k] = abs(b[k]) >= p.ix69;
+        bits[k] = round(limited[k]);
     }
     this.last_counts = counts;
     command(bits * this.count_n, this.feedforward_force(obs, p))
