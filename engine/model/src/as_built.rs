@@ -18,7 +18,7 @@ use crate::error::DescriptionError;
 pub struct ChainDeviations {
     /// Displacement of each rail's origin (the slider joint centre at q = 0), base frame (m).
     pub rail_origin_m: [Vector3<f64>; 6],
-    /// Rotation vector turning each rail direction e_i (rad): e_i' = exp([theta]x) e_i.
+    /// Rotation vector turning each rail direction e_i (rad): `e_i' = exp([theta]x) e_i`.
     pub rail_rotation_rad: [Vector3<f64>; 6],
     /// Displacement of each platform joint S_i, platform frame (m).
     pub platform_joint_m: [Vector3<f64>; 6],

@@ -10,7 +10,7 @@
 //!   forces (feedback only), or a map `#{ feedback_n, feedforward_n }` (feedforward_n optional).
 //!
 //! The script's top level runs once, when the controller starts; it is never re-run per tick, and
-//! its variables are not visible inside functions. Every call runs in the [`crate::sandbox`]: no
+//! its variables are not visible inside functions. Every call runs in the sandbox (`crate::sandbox`): no
 //! clock, files, network or modules, strict variables, a per-call budget of operations (callbacks
 //! included) and wall-clock time, bounded data, and a panic caught as an error, so that a runaway
 //! stops with an error naming the script, the line and the simulated time.

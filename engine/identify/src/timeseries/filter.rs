@@ -82,7 +82,7 @@ pub fn edge_samples(cutoff_hz: f64, rate_hz: f64) -> usize {
 /// The rate is the five-point central difference (x[k-2] - 8 x[k-1] + 8 x[k+1] - x[k+2]) / 12 dt,
 /// the rate at the instant to O(dt^4): the three-point one is the mean rate over two periods, low
 /// by (w dt)^2 / 6 for a sine, 2.6e-5 at 5 Hz and 0.4 ms. The acceleration is the second difference
-/// (x[k+1] - 2 x[k] + x[k-1]) / dt^2: exactly the mean of the second derivative under a triangle
+/// `(x[k+1] - 2 x[k] + x[k-1]) / dt^2`: exactly the mean of the second derivative under a triangle
 /// of half-width dt about sample k, the same weighting a force held over each period gets when the
 /// two periods beside the sample are averaged.
 pub fn central_differences(x: &[f64], dt_s: f64) -> (Vec<f64>, Vec<f64>) {

@@ -108,7 +108,7 @@ pub fn samples_of_record(
 
 /// Every column of Y and the forces as signals over the samples, before the filter.
 pub struct Signals {
-    /// columns[j][r]: parameter j's column on row r of `column_rows`.
+    /// `columns[j][r]`: parameter j's column on row r of `column_rows`.
     pub columns: Vec<Vec<Vec<f64>>>,
     /// The forces less the known terms, per slider.
     pub y: Vec<Vec<f64>>,

@@ -234,7 +234,7 @@ impl World {
 /// The reaction force of the mechanism on its frame (N, base frame) at each pose: minus the second
 /// derivative of the first mass moment of the platform (with payload), the six sliders and the
 /// six legs, positioned by the inverse kinematics of `platform` (the machine as built), smoothed
-/// by a zero-phase low-pass ([`REACTION_CUTOFF_HZ`]) before the central differences.
+/// by a zero-phase low-pass at 50 Hz (`REACTION_CUTOFF_HZ`) before the central differences.
 pub fn reaction_force(platform: &Platform, pose: &[Vector6<f64>], dt_s: f64) -> Vec<Vector3<f64>> {
     let n = pose.len();
     if n < 3 {

@@ -196,7 +196,7 @@ pub struct FigureSpec {
     #[serde(default)]
     pub x: String,
     /// metric and bars: a quantity of each point ([`super::Quantity`], e.g. "transverse_ratio";
-    /// in a metric figure `<c>` for one series per channel, e.g. "cross_axis_<c>_ratio"); series:
+    /// in a metric figure `<c>` for one series per channel, e.g. `cross_axis_<c>_ratio`); series:
     /// a time series ([`super::SeriesKind`], e.g. "following_error" or "command").
     pub y: super::FigureY,
     /// Keys whose values split the points into series; the controller's label by default.
@@ -349,7 +349,7 @@ pub struct PointDecl {
     #[serde(default = "default_max_ticks")]
     pub max_ticks: f64,
     /// The most points the experiment may have (sweeps, points, controllers and repeats
-    /// multiplied); more are refused before any is built. Default [`MAX_POINTS`].
+    /// multiplied); more are refused before any is built. Default 10,000 (`MAX_POINTS`).
     #[serde(default = "default_max_points")]
     pub max_points: f64,
     /// The motion, one sine on one axis about home (and any extra sines).
