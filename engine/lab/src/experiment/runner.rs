@@ -11,9 +11,9 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use super::results::{PointResult, RESULTS_SCHEMA_VERSION, Results, fnv1a_hex, read_results};
-use super::spec::FigureKind;
 use super::spec::{
-    Point, PointDecl, TrajectoryKind, check_decl, describe, expand, parse_value, set_path,
+    FigureKind, Point, PointDecl, TrajectoryKind, check_decl, describe, expand, parse_value,
+    set_path,
 };
 use super::{ExperimentError, FigureY, Plotted, SeriesKind, report};
 use crate::choice::ControllerChoice;
@@ -136,7 +136,7 @@ pub enum DeclError {
     /// fields it overrides.
     #[error("{path}: {source}")]
     Overrides {
-        /// The field's dotted path, e.g. `drive.peak_current_a`.
+        /// The field's dotted path, e.g. `drive.current_peak_a`.
         path: String,
         /// The JSON error, as serde gives it.
         #[source]
