@@ -260,10 +260,10 @@ impl FromStr for Metric {
     type Err = QuantityError;
 
     fn from_str(s: &str) -> Result<Metric, QuantityError> {
-        Metric::all()
-            .into_iter()
-            .find(|m| m.key() == s)
-            .ok_or_else(|| QuantityError::of(s))
+        match s.parse::<Quantity>()? {
+            Quantity::Metric(m) => Ok(m),
+            _ => Err(QuantityError::of(s)),
+        }
     }
 }
 
@@ -437,14 +437,26 @@ impl FromStr for Quantity {
     type Err = QuantityError;
 
     fn from_str(s: &str) -> Result<Quantity, QuantityError> {
-        if let Ok(m) = s.parse::<Metric>() {
-            return Ok(Quantity::Metric(m));
-        }
-        Quantity::others()
-            .into_iter()
-            .find(|q| q.key() == s)
+        by_name()
+            .get(s)
+            .copied()
             .ok_or_else(|| QuantityError::of(s))
     }
+}
+
+/// Every quantity by its name, built once: a declaration parses its figures' names at every
+/// point, and each name would otherwise be looked for among all the names written out anew.
+fn by_name() -> &'static std::collections::HashMap<String, Quantity> {
+    static TABLE: std::sync::OnceLock<std::collections::HashMap<String, Quantity>> =
+        std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        Metric::all()
+            .into_iter()
+            .map(Quantity::Metric)
+            .chain(Quantity::others())
+            .map(|q| (q.key(), q))
+            .collect()
+    })
 }
 
 /// A name that is not a metric or quantity.
